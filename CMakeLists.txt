@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled on purpose: Debian's PCL config pulls VTK/MPI checks that fail without it.
+project(ferret VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(FerretOptions)
+include(FerretDependencies)
+
+if(FERRET_BUILD_TESTS)
+  enable_testing()
+  include(GoogleTest)
+endif()
+
+add_subdirectory(proto)
+add_subdirectory(planner)
+add_subdirectory(perception)
+add_subdirectory(server)
+add_subdirectory(client)
+if(FERRET_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+
+# The layering rule of ARCHITECTURE.md, checked on every configure.
+ferret_forbid_links(ferret_planner "([Gg][Rr][Pp][Cc]|[Pp]rotobuf)")
+ferret_forbid_links(ferret_perception "([Gg][Rr][Pp][Cc]|[Pp]rotobuf)")

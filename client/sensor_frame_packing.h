@@ -1,0 +1,28 @@
+// Packing a robot's point cloud and image into the wire SensorFrame, so that robot code never
+// writes byte loops. Packed clouds are little-endian float32, exactly as
+// ferret.v1.PointCloud documents (12 bytes per point for XYZ, 16 for XYZRGB).
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+#include <Eigen/Core>
+
+#include "ferret/v1/observation.pb.h"
+
+namespace ferret::client {
+
+// An unorganized cloud of points (camera frame, metres).
+ferret::v1::PointCloud PackXyz(std::span<const Eigen::Vector3f> points);
+
+// An organized cloud: points.size() must be width * height (row-major, NaN for invalid).
+// Returns an empty cloud (no data) when the sizes disagree.
+ferret::v1::PointCloud PackXyzOrganized(std::span<const Eigen::Vector3f> points,
+                                        std::uint32_t width, std::uint32_t height);
+
+// Points with colours (0x00RRGGBB per point); sizes must match, else an empty cloud.
+ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
+                                  std::span<const std::uint32_t> rgb, std::uint32_t width = 0,
+                                  std::uint32_t height = 0);
+
+}  // namespace ferret::client

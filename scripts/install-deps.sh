@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages ferret builds, tests and runs with. The one list of them:
+# CI, the README and docker/Dockerfile all call this script.
+#
+#   scripts/install-deps.sh           install what is missing (needs root or sudo)
+#   scripts/install-deps.sh --check   only report what is missing; exit 1 if anything is
+#   scripts/install-deps.sh --list    print the package list and exit
+#
+# Idempotent and non-interactive: with everything present it changes nothing and runs no
+# apt-get at all; otherwise it runs `apt-get update` once, then one `apt-get install`.
+set -euo pipefail
+
+packages=(
+  # toolchain
+  g++ cmake ninja-build ccache pkg-config git ca-certificates
+  # wire API and service
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
+  # numerics, logging, flags, config, serialisation
+  libeigen3-dev libspdlog-dev libfmt-dev libabsl-dev libcli11-dev libyaml-cpp-dev
+  nlohmann-json3-dev libsqlite3-dev
+  # perception
+  libpcl-dev libopencv-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # formatting and static checks
+  clang-format clang-tidy
+)
+
+mode=install
+case "${1:-}" in
+  --check) mode=check ;;
+  --list) printf '%s\n' "${packages[@]}"; exit 0 ;;
+  "") ;;
+  *) echo "usage: $0 [--check|--list]" >&2; exit 2 ;;
+esac
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+if [ "$mode" = check ]; then
+  echo "install-deps: missing: ${missing[*]}"
+  exit 1
+fi
+
+sudo=()
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "install-deps: run as root or install sudo" >&2; exit 1; }
+  sudo=(sudo)
+fi
+
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update -qq
+"${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install-deps: done"

@@ -1,0 +1,38 @@
+# One gtest binary per module, mirroring the source tree. Tests are discovered with
+# gtest_discover_tests so that ctest lists (and can filter) every single test.
+
+# ferret_add_test(NAME SOURCES src... LIBS lib...)
+function(ferret_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  ferret_target_defaults(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "FERRET_TEST_DATA=${CMAKE_BINARY_DIR}/test-data")
+endfunction()
+
+ferret_add_test(proto_test
+  SOURCES proto/round_trip_test.cc
+  LIBS ferret_proto)
+
+ferret_add_test(planner_test
+  SOURCES planner/rng_test.cc
+  LIBS ferret_planner)
+
+ferret_add_test(perception_test
+  SOURCES perception/point_cloud_test.cc
+  LIBS ferret_perception)
+
+ferret_add_test(server_test
+  SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
+  LIBS ferret_service ferret_client)
+
+ferret_add_test(client_test
+  SOURCES client/sensor_frame_packing_test.cc
+  LIBS ferret_client)
+
+# Links only the two gRPC-free libraries and checks at run time that no gRPC library was
+# loaded: the configure-time graph check (ferret_forbid_links) seen from the other side.
+ferret_add_test(layering_test
+  SOURCES build/layering_test.cc
+  LIBS ferret_planner ferret_perception)
