@@ -1,8 +1,21 @@
-# ferret_planner: the generic online POMDP engine and the object-search model. Depends on Eigen,
-# spdlog and abseil only; never on gRPC or protobuf (checked by ferret_forbid_links).
-add_library(ferret_planner INTERFACE)
+# ferret_planner: the generic online POMDP engine (POMCP with tree reuse, root parallelism and
+# trajectory recording), its benchmark domains, and the object-search model. Depends on Eigen,
+# spdlog, fmt and abseil only; never on gRPC or protobuf (checked by ferret_forbid_links).
+add_library(ferret_planner STATIC
+  stop_condition.cc
+  pomcp_options.cc
+  plan_result.cc
+  search_tree.cc
+  domains/rocksample.cc
+  domains/tiger.cc
+  domains/tag.cc
+)
 add_library(ferret::planner ALIAS ferret_planner)
-target_include_directories(ferret_planner INTERFACE ${PROJECT_SOURCE_DIR})
-target_link_libraries(ferret_planner INTERFACE Eigen3::Eigen spdlog::spdlog absl::status
-                      absl::statusor)
-target_compile_features(ferret_planner INTERFACE cxx_std_20)
+ferret_target_defaults(ferret_planner)
+target_include_directories(ferret_planner PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ferret_planner
+  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map absl::hash fmt::fmt
+         Threads::Threads
+  PRIVATE spdlog::spdlog)
+
+add_subdirectory(bench)

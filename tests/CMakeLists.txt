@@ -16,8 +16,15 @@ ferret_add_test(proto_test
   LIBS ferret_proto)
 
 ferret_add_test(planner_test
-  SOURCES planner/rng_test.cc
+  SOURCES
+    planner/rng_test.cc
+    planner/pomcp_options_test.cc
+    planner/stop_condition_test.cc
+    planner/search_tree_test.cc
+    planner/pomcp_test.cc
+    planner/domains/domains_test.cc
   LIBS ferret_planner)
+target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR})
 
 ferret_add_test(perception_test
   SOURCES perception/point_cloud_test.cc

@@ -1,0 +1,110 @@
+// The generative-model contract every planner in ferret runs on (POMCP: Silver & Veness 2010,
+// "a black-box simulator"; GPOMCP appendix Algorithms 4 and 6).
+//
+// A model is a const object: all its methods are const and safe to call from several threads
+// at once; randomness comes in through the Rng argument. Planners are templates over the model
+// (checked by the GenerativeModel concept), so a simulated step is a direct, inlinable call,
+// never a virtual one.
+//
+// One deliberate difference from STYLE.md's `Step(const State&, Action, Rng&) -> State`: Step
+// advances the state in place. A planner simulates millions of steps per second and each
+// simulation owns a private copy of its state anyway, so returning a fresh state would only
+// add a copy per step. The model itself stays const.
+#pragma once
+
+#include <array>
+#include <concepts>
+#include <cstdint>
+#include <utility>
+
+#include "planner/rng.h"
+
+namespace ferret::planner {
+
+// Actions are small integers in [0, NumActions()); their meaning is the model's.
+using Action = std::int32_t;
+inline constexpr Action kNoAction = -1;
+
+// A list of actions with a fixed capacity, filled by the model without allocating.
+// Capacity 256 covers the object-search model's largest workspaces (moves + 2 per object).
+class ActionList {
+ public:
+  static constexpr int kCapacity = 256;
+  void clear() { size_ = 0; }
+  // Precondition: size() < kCapacity (checked in debug builds).
+  void push_back(Action a) { items_[static_cast<std::size_t>(size_++)] = a; }
+  int size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  Action operator[](int i) const { return items_[static_cast<std::size_t>(i)]; }
+  const Action* begin() const { return items_.data(); }
+  const Action* end() const { return items_.data() + size_; }
+  bool contains(Action a) const {
+    for (Action b : *this) {
+      if (b == a) return true;
+    }
+    return false;
+  }
+
+ private:
+  std::array<Action, kCapacity> items_;  // not zeroed: filled before read, on hot paths
+  int size_ = 0;
+};
+
+// What one simulated step returns besides the advanced state.
+template <typename Observation>
+struct StepOutcome {
+  Observation observation{};
+  double reward = 0.0;
+  bool terminal = false;
+};
+
+// The reward range, for the automatic UCB exploration constant (max - min).
+struct RewardRange {
+  double min = 0.0;
+  double max = 0.0;
+};
+
+// The contract:
+// - State: copyable (copied once per simulation and per stored particle).
+// - Observation: equality-comparable and hashable through `absl::Hash` (AbslHashValue) or
+//   std::hash; observations of one history step are interned to integer ids by the planner.
+// - NumActions(): upper bound of action ids (the tree sizes per-action data with it).
+// - Step(state, a, rng): advances `state` by action `a` (which must be legal in it).
+// - LegalActions(state, out): the actions the tree may try in `state`'s history. States
+//   sharing a history must share their legal actions (the planner asks the first state that
+//   reaches a node).
+// - PreferredActions(state, out): "smart knowledge" of POMCP; may leave `out` empty.
+// - RolloutAction(state, rng, use_preferred): the default policy's action.
+// - Discount() in (0, 1], Rewards(): the reward range.
+template <typename M>
+concept GenerativeModel = requires(const M& m, typename M::State& s, const typename M::State& cs,
+                                   Action a, Rng& rng, ActionList& out) {
+  typename M::State;
+  typename M::Observation;
+  requires std::copyable<typename M::State>;
+  requires std::equality_comparable<typename M::Observation>;
+  { m.NumActions() } -> std::convertible_to<int>;
+  { m.Step(s, a, rng) } -> std::same_as<StepOutcome<typename M::Observation>>;
+  { m.LegalActions(cs, out) } -> std::same_as<void>;
+  { m.PreferredActions(cs, out) } -> std::same_as<void>;
+  { m.RolloutAction(cs, rng, true) } -> std::convertible_to<Action>;
+  { m.Discount() } -> std::convertible_to<double>;
+  { m.Rewards() } -> std::same_as<RewardRange>;
+};
+
+// Optional: a model that can sample its initial belief.
+template <typename M>
+concept HasInitialBelief = requires(const M& m, Rng& rng) {
+  { m.SampleInitialState(rng) } -> std::same_as<typename M::State>;
+};
+
+// Optional: POMCP's local transformations ("LocalMove") to reinvigorate a depleted belief.
+// Perturbs `state` (a particle consistent with the history up to the last real step) and
+// returns true if the result is still consistent with the last real (action, observation).
+template <typename M>
+concept HasReinvigoration = requires(const M& m, typename M::State& s, Action a,
+                                     const typename M::Observation& o, Rng& rng) {
+  { m.Reinvigorate(s, a, o, rng) } -> std::same_as<bool>;
+};
+
+}  // namespace ferret::planner

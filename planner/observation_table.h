@@ -1,0 +1,51 @@
+// ObservationTable: the two hash tables of the GPOMCP appendix (section G): observation -> id
+// and id -> observation. The search tree stores only the small integer ids; observation nodes
+// of an action are told apart by id, so splitting a node when replayed observations differ
+// (Algorithm 3, line 14) is an id comparison.
+//
+// Thread-safety: none; each search thread owns its table.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/container/flat_hash_map.h"
+
+namespace ferret::planner {
+
+using ObservationId = std::uint32_t;
+
+template <typename Observation>
+class ObservationTable {
+ public:
+  // The id of `o`, adding it when new. Ids are dense, in order of first appearance.
+  ObservationId Intern(const Observation& o) {
+    auto [it, inserted] = ids_.try_emplace(o, static_cast<ObservationId>(values_.size()));
+    if (inserted) values_.push_back(o);
+    return it->second;
+  }
+  // The id of `o`, or false when it was never interned.
+  bool Find(const Observation& o, ObservationId* id) const {
+    auto it = ids_.find(o);
+    if (it == ids_.end()) return false;
+    *id = it->second;
+    return true;
+  }
+  // Precondition: id < size().
+  const Observation& Get(ObservationId id) const { return values_[id]; }
+  std::size_t size() const { return values_.size(); }
+  void clear() {
+    ids_.clear();
+    values_.clear();
+  }
+  std::size_t MemoryBytes() const {
+    return values_.capacity() * sizeof(Observation) +
+           ids_.capacity() * (sizeof(Observation) + sizeof(ObservationId) + 1);
+  }
+
+ private:
+  absl::flat_hash_map<Observation, ObservationId> ids_;
+  std::vector<Observation> values_;
+};
+
+}  // namespace ferret::planner

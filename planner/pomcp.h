@@ -1,0 +1,448 @@
+// Pomcp: Partially Observable Monte Carlo Planning (Silver & Veness, NeurIPS 2010) over any
+// GenerativeModel, with the extensions ferret needs:
+// - the tree is vectors of nodes with a node budget (SearchTree);
+// - the subtree of the executed (action, observation) is kept between steps, with its
+//   statistics ("inherited" visits; POMCP 1.0 threw it away);
+// - root parallelisation: `threads` independent trees searched at once from the same belief,
+//   their root statistics merged for the decision;
+// - optional recording of every simulation (TrajectoryStore), for GPOMCP's replay;
+// - belief update: particles of the matching child, then rejection sampling from the previous
+//   belief, then the model's local reinvigoration, each counted in UpdateStats.
+//
+// UCB1 in the tree: score(a) = Q(b,a) + C_N * sqrt(log N(b) / N(b,a)); unvisited actions first
+// (a random one among them). Rollouts (appendix Algorithm 6) stop when gamma^j < C_r or
+// j > C_max or at a terminal state. Particles are stored at the root's children only, which is
+// all the next belief update reads.
+//
+// Reproducibility: the same seed, belief and simulation budget give the same trees and action,
+// for any thread count (each thread has its own generator forked from the seed, its own tree
+// and a fixed share of the simulation budget); only deadlines make runs differ.
+//
+// Ownership and threads: the model is borrowed and must outlive the planner; a Pomcp object is
+// not thread-safe (one caller at a time); Plan() itself uses `threads` threads.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "planner/model.h"
+#include "planner/observation_table.h"
+#include "planner/plan_result.h"
+#include "planner/pomcp_options.h"
+#include "planner/rng.h"
+#include "planner/search_tree.h"
+#include "planner/stop_condition.h"
+#include "planner/trajectory_store.h"
+
+namespace ferret::planner {
+
+template <GenerativeModel M>
+class Pomcp {
+ public:
+  using State = typename M::State;
+  using Observation = typename M::Observation;
+  using Trajectories = TrajectoryStore<State, Observation>;
+
+  // Precondition: options.Validate() is OK (checked: aborts otherwise, a programming error;
+  // callers validate user input first).
+  Pomcp(const M& model, PomcpOptions options, std::uint64_t seed)
+      : model_(model), options_(std::move(options)), rng_(seed) {
+    const absl::Status valid = options_.Validate();
+    if (!valid.ok()) {
+      std::fprintf(stderr, "Pomcp: invalid options: %s\n", valid.ToString().c_str());
+      std::abort();
+    }
+    exploration_ = options_.exploration >= 0.0 ? options_.exploration
+                                               : model_.Rewards().max - model_.Rewards().min;
+    gamma_ = model_.Discount();
+    workers_.resize(static_cast<std::size_t>(options_.threads));
+    const std::size_t per_worker = options_.node_budget / workers_.size();
+    for (Worker& w : workers_) {
+      w.rng = rng_.Fork();
+      w.tree.set_node_budget(per_worker);
+      w.tree.Clear();
+      w.trajectories.Configure(options_.record_states, options_.trajectory_budget_bytes);
+    }
+  }
+
+  // Replaces the belief and clears the trees. Precondition: particles is not empty.
+  void Reset(std::vector<State> particles) {
+    belief_ = std::move(particles);
+    for (Worker& w : workers_) ClearWorker(w);
+  }
+
+  const std::vector<State>& belief() const { return belief_; }
+  const PomcpOptions& options() const { return options_; }
+  double exploration() const { return exploration_; }
+  // Per-thread internals, for tests and statistics.
+  const SearchTree& tree(int thread = 0) const { return workers_[thread].tree; }
+  const Trajectories& trajectories(int thread = 0) const { return workers_[thread].trajectories; }
+  const ObservationTable<Observation>& observations(int thread = 0) const {
+    return workers_[thread].observations;
+  }
+
+  // Searches from the current belief until `stop` says so and returns the greedy action.
+  // Precondition: Reset() was called with a non-empty belief.
+  PlanResult Plan(const StopCondition& stop) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::size_t nodes_before = TotalNodes();
+    for (Worker& w : workers_) {
+      w.simulations = 0;
+      w.max_depth = 0;
+      w.termination = Termination::kSimulations;
+      w.tree.clear_budget_flag();
+    }
+    // Each thread gets its own share of the simulation budget, so that a budget of simulations
+    // gives the same trees whatever the scheduling.
+    std::vector<StopCondition> stops(workers_.size(), stop);
+    if (stop.max_simulations() != StopCondition::kUnlimited) {
+      const std::uint64_t t = workers_.size();
+      for (std::uint64_t i = 0; i < t; ++i) {
+        stops[i].SetMaxSimulations(stop.max_simulations() / t +
+                                   (i < stop.max_simulations() % t ? 1 : 0));
+      }
+    }
+    std::vector<std::thread> threads;
+    threads.reserve(workers_.size() - 1);
+    for (std::size_t i = 1; i < workers_.size(); ++i) {
+      threads.emplace_back([this, i, &stops] { Search(workers_[i], stops[i]); });
+    }
+    Search(workers_[0], stops[0]);
+    for (std::thread& t : threads) t.join();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+    PlanResult result;
+    PlanStats& st = result.stats;
+    st.threads = static_cast<int>(workers_.size());
+    st.elapsed_seconds = elapsed;
+    st.termination = workers_[0].termination;
+    for (Worker& w : workers_) {
+      st.simulations += w.simulations;
+      st.max_depth = std::max(st.max_depth, w.max_depth);
+      st.node_budget_reached = st.node_budget_reached || w.tree.budget_reached();
+      st.trajectories += w.trajectories.size();
+      st.trajectory_bytes += w.trajectories.MemoryBytes();
+      st.trajectory_budget_reached =
+          st.trajectory_budget_reached || w.trajectories.budget_reached();
+      if (w.termination == Termination::kNoActions) st.termination = Termination::kNoActions;
+    }
+    st.inherited_visits = inherited_visits_;
+    st.tree_nodes = TotalNodes();
+    if (elapsed > 0) {
+      st.simulations_per_second = static_cast<double>(st.simulations) / elapsed;
+      st.nodes_per_second = static_cast<double>(st.tree_nodes - nodes_before) / elapsed;
+    }
+    if (st.node_budget_reached && st.termination == Termination::kSimulations &&
+        stop.max_simulations() == StopCondition::kUnlimited) {
+      st.termination = Termination::kNodeBudget;
+    }
+    MergeRoot(&result);
+    return result;
+  }
+
+  // Moves the belief on after the real `action` gave `observation`: new particles, and the
+  // matching subtree as the new root (or a fresh tree). Returns FAILED_PRECONDITION, keeping
+  // the belief and tree unchanged, when no particle consistent with the observation could be
+  // found (the observation is impossible under the model and belief).
+  absl::Status Update(Action action, const Observation& observation, UpdateStats* stats) {
+    UpdateStats local;
+    UpdateStats& us = stats != nullptr ? *stats : local;
+    us = UpdateStats{};
+    const auto target = static_cast<std::size_t>(options_.particles);
+
+    // 1. Particles stored at the matching child of every thread's root.
+    std::vector<State> next;
+    std::vector<NodeId> matching(workers_.size(), kNoNode);
+    for (std::size_t i = 0; i < workers_.size(); ++i) {
+      Worker& w = workers_[i];
+      const std::int64_t q = w.tree.FindAction(w.tree.root(), action);
+      ObservationId oid;
+      if (q < 0 || !w.observations.Find(observation, &oid)) continue;
+      const NodeId c = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
+      if (c == kNoNode) continue;
+      matching[i] = c;
+      const std::int32_t slot = w.tree.v(c).particle_slot;
+      if (slot < 0) continue;
+      for (const State& s : w.particle_slots[static_cast<std::size_t>(slot)]) next.push_back(s);
+    }
+    if (next.size() > target) {
+      // Keep a uniform random subset.
+      for (std::size_t i = 0; i < target; ++i) {
+        const std::size_t j = i + rng_.UniformInt(static_cast<std::uint32_t>(next.size() - i));
+        std::swap(next[i], next[j]);
+      }
+      next.resize(target);
+    }
+    us.from_tree = static_cast<int>(next.size());
+    us.depleted = next.size() < target;
+
+    // 2. Rejection sampling from the previous belief.
+    if (next.size() < target && options_.rejection_attempts_per_particle > 0 && !belief_.empty()) {
+      const std::uint64_t max_attempts =
+          static_cast<std::uint64_t>(target - next.size()) *
+          static_cast<std::uint64_t>(options_.rejection_attempts_per_particle);
+      const auto n = static_cast<std::uint32_t>(belief_.size());
+      for (std::uint64_t k = 0; k < max_attempts && next.size() < target; ++k) {
+        State s = belief_[rng_.UniformInt(n)];
+        const auto out = model_.Step(s, action, rng_);
+        ++us.rejection_attempts;
+        if (!out.terminal && out.observation == observation) {
+          next.push_back(std::move(s));
+          ++us.from_rejection;
+        }
+      }
+    }
+
+    // 3. The model's local transformations of the particles found so far.
+    if constexpr (HasReinvigoration<M>) {
+      if (!next.empty() && next.size() < target) {
+        const std::size_t base = next.size();
+        const std::uint64_t max_attempts = static_cast<std::uint64_t>(target - base) * 4;
+        for (std::uint64_t k = 0; k < max_attempts && next.size() < target; ++k) {
+          State s = next[rng_.UniformInt(static_cast<std::uint32_t>(base))];
+          if (model_.Reinvigorate(s, action, observation, rng_)) {
+            next.push_back(std::move(s));
+            ++us.from_reinvigoration;
+          }
+        }
+      }
+    }
+
+    if (next.empty()) {
+      return absl::FailedPreconditionError(
+          "belief depleted: no particle is consistent with the observation after action " +
+          std::to_string(action));
+    }
+
+    // 4. The trees: the matching subtree becomes the root.
+    inherited_visits_ = 0;
+    for (std::size_t i = 0; i < workers_.size(); ++i) {
+      Worker& w = workers_[i];
+      if (options_.reuse_tree && matching[i] != kNoNode) {
+        std::vector<ObservationId> old_ids;
+        w.tree.Reroot(matching[i], &old_ids);
+        ObservationTable<Observation> table;
+        for (ObservationId old : old_ids) table.Intern(w.observations.Get(old));
+        w.observations = std::move(table);
+        inherited_visits_ += w.tree.v(w.tree.root()).visits;
+      } else {
+        w.tree.Clear();
+        w.observations.clear();
+      }
+      w.particle_slots.clear();
+      if (options_.record_trajectories) {
+        w.trajectories.KeepMatching(
+            action, observation, [](const Observation& a, const Observation& b) { return a == b; });
+      }
+    }
+    us.inherited_visits = inherited_visits_;
+    belief_ = std::move(next);
+    us.particles = static_cast<int>(belief_.size());
+    return absl::OkStatus();
+  }
+
+ private:
+  struct Worker {
+    SearchTree tree;
+    ObservationTable<Observation> observations;
+    std::vector<std::vector<State>> particle_slots;
+    Trajectories trajectories;
+    Rng rng;
+    std::uint64_t simulations = 0;
+    int max_depth = 0;
+    Termination termination = Termination::kSimulations;
+  };
+
+  void ClearWorker(Worker& w) {
+    w.tree.Clear();
+    w.observations.clear();
+    w.particle_slots.clear();
+    w.trajectories.Clear();
+    inherited_visits_ = 0;
+  }
+
+  std::size_t TotalNodes() const {
+    std::size_t n = 0;
+    for (const Worker& w : workers_) n += w.tree.num_nodes();
+    return n;
+  }
+
+  void Search(Worker& w, const StopCondition& stop) {
+    const auto n = static_cast<std::uint32_t>(belief_.size());
+    const bool record = options_.record_trajectories;
+    while (!stop.ShouldStop(w.simulations, &w.termination)) {
+      State s = belief_[w.rng.UniformInt(n)];
+      const bool recording = record && w.trajectories.Begin(s);
+      Simulate(w, s, w.tree.root(), 0, recording);
+      if (recording) w.trajectories.End();
+      ++w.simulations;
+      if (w.tree.v(w.tree.root()).num_q == 0) {
+        // The root could not be expanded: no legal action, or no budget for one node.
+        w.termination = Termination::kNoActions;
+        break;
+      }
+    }
+  }
+
+  bool ExpandNode(Worker& w, NodeId v, const State& s) {
+    ActionList legal;
+    model_.LegalActions(s, legal);
+    if (legal.empty()) return false;
+    ActionList preferred;
+    if (options_.tree_knowledge == Knowledge::kPreferred) model_.PreferredActions(s, preferred);
+    return w.tree.Expand(v, legal, preferred, options_.smart_tree_count, options_.smart_tree_value);
+  }
+
+  std::uint32_t SelectUcb(Worker& w, NodeId v) {
+    const VNode& vn = w.tree.v(v);
+    const std::uint32_t first = vn.first_q;
+    const std::uint32_t count = vn.num_q;
+    // Unvisited actions first, starting the scan at a random offset so that ties are broken
+    // at random.
+    if (vn.visits < count * 2) {
+      const std::uint32_t offset = w.rng.UniformInt(count);
+      for (std::uint32_t k = 0; k < count; ++k) {
+        std::uint32_t i = offset + k;
+        if (i >= count) i -= count;
+        if (w.tree.q(first + i).visits == 0) return first + i;
+      }
+    }
+    const double log_n = std::log(static_cast<double>(std::max<std::uint32_t>(vn.visits, 1)));
+    double best = -std::numeric_limits<double>::infinity();
+    std::uint32_t best_q = first;
+    for (std::uint32_t i = 0; i < count; ++i) {
+      const QNode& qn = w.tree.q(first + i);
+      if (qn.visits == 0) return first + i;
+      const double score =
+          qn.value + exploration_ * std::sqrt(log_n / static_cast<double>(qn.visits));
+      if (score > best) {
+        best = score;
+        best_q = first + i;
+      }
+    }
+    return best_q;
+  }
+
+  double Simulate(Worker& w, State& s, NodeId v, int depth, bool recording) {
+    if (depth >= options_.max_depth) return 0.0;
+    w.max_depth = std::max(w.max_depth, depth);
+    if (w.tree.v(v).num_q == 0 && !ExpandNode(w, v, s)) {
+      return Rollout(w, s, depth, recording);
+    }
+    const std::uint32_t q = SelectUcb(w, v);
+    const Action a = w.tree.q(q).action;
+    auto out = model_.Step(s, a, w.rng);
+    if (recording) {
+      w.trajectories.Add({out.observation, out.reward, a, true, out.terminal}, s);
+    }
+    double ret = out.reward;
+    if (!out.terminal) {
+      const ObservationId oid = w.observations.Intern(out.observation);
+      NodeId c = w.tree.FindChild(q, oid);
+      if (c == kNoNode &&
+          (depth == 0 || w.tree.q(q).visits >= static_cast<std::uint32_t>(options_.expand_count))) {
+        c = w.tree.AddChild(q, oid);
+      }
+      if (depth == 0 && c != kNoNode) StoreParticle(w, c, s);
+      ret += gamma_ * (c != kNoNode ? Simulate(w, s, c, depth + 1, recording)
+                                    : Rollout(w, s, depth + 1, recording));
+    }
+    QNode& qn = w.tree.q(q);  // re-fetched: the recursion may have grown the vectors
+    ++qn.visits;
+    qn.value += (ret - qn.value) / static_cast<double>(qn.visits);
+    ++w.tree.v(v).visits;
+    return ret;
+  }
+
+  double Rollout(Worker& w, State& s, int depth, bool recording) {
+    const bool preferred = options_.rollout_knowledge == Knowledge::kPreferred;
+    const int last = std::min(options_.rollout_max_depth, options_.max_depth - 1);
+    double discount_abs = std::pow(gamma_, depth);  // gamma^j, j counted from the root
+    double discount_rel = 1.0;
+    double total = 0.0;
+    for (int j = depth; j <= last; ++j) {
+      if (discount_abs < options_.rollout_min_discount) break;
+      const Action a = model_.RolloutAction(s, w.rng, preferred);
+      const auto out = model_.Step(s, a, w.rng);
+      if (recording) {
+        w.trajectories.Add({out.observation, out.reward, a, false, out.terminal}, s);
+      }
+      total += discount_rel * out.reward;
+      if (out.terminal) break;
+      discount_rel *= gamma_;
+      discount_abs *= gamma_;
+    }
+    return total;
+  }
+
+  void StoreParticle(Worker& w, NodeId c, const State& s) {
+    std::int32_t slot = w.tree.v(c).particle_slot;
+    if (slot < 0) {
+      slot = static_cast<std::int32_t>(w.particle_slots.size());
+      w.particle_slots.emplace_back();
+      w.tree.v(c).particle_slot = slot;
+    }
+    auto& particles = w.particle_slots[static_cast<std::size_t>(slot)];
+    if (particles.size() < static_cast<std::size_t>(options_.max_particles_per_node)) {
+      particles.push_back(s);
+    }
+  }
+
+  // Merges the root actions of all threads by action and picks the greedy one (highest mean
+  // value among visited actions; ties: the first in the tree's order).
+  void MergeRoot(PlanResult* result) {
+    std::vector<ActionValue>& merged = result->root;
+    for (Worker& w : workers_) {
+      const VNode& root = w.tree.v(w.tree.root());
+      for (std::uint32_t i = 0; i < root.num_q; ++i) {
+        const QNode& qn = w.tree.q(root.first_q + i);
+        auto it = std::find_if(merged.begin(), merged.end(),
+                               [&](const ActionValue& m) { return m.action == qn.action; });
+        if (it == merged.end()) {
+          merged.push_back({qn.action, 0, 0.0});
+          it = merged.end() - 1;
+        }
+        const std::uint64_t total = it->visits + qn.visits;
+        if (total > 0) {
+          it->value = (it->value * static_cast<double>(it->visits) +
+                       qn.value * static_cast<double>(qn.visits)) /
+                      static_cast<double>(total);
+        }
+        it->visits = total;
+      }
+    }
+    double best = -std::numeric_limits<double>::infinity();
+    for (const ActionValue& m : merged) {
+      if (m.visits > 0 && m.value > best) {
+        best = m.value;
+        result->action = m.action;
+      }
+    }
+    if (result->action == kNoAction && !merged.empty()) result->action = merged.front().action;
+    result->stats.expected_value = best == -std::numeric_limits<double>::infinity() ? 0.0 : best;
+  }
+
+  const M& model_;
+  PomcpOptions options_;
+  Rng rng_;
+  double exploration_ = 1.0;
+  double gamma_ = 0.95;
+  std::vector<State> belief_;
+  std::vector<Worker> workers_;
+  std::uint64_t inherited_visits_ = 0;
+};
+
+}  // namespace ferret::planner

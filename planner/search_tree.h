@@ -1,0 +1,101 @@
+// SearchTree: the POMCP search tree as two vectors of nodes addressed by integer ids (no
+// pointers, no per-node allocation), with a node budget.
+//
+// Belief nodes (VNode) alternate with action nodes (QNode). A belief node's actions are
+// contiguous in the action-node vector, allocated when the node is expanded. An action node's
+// observation children form a singly linked list through VNode::next_sibling; once an action
+// has more than kScanLimit children, lookups go through a hash map keyed by (action node,
+// observation id) instead of the list.
+//
+// The tree is independent of the model: states live in the planner, observations are ids of
+// an ObservationTable. Thread-safety: none; each search thread owns its tree.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "absl/container/flat_hash_map.h"
+#include "planner/model.h"
+#include "planner/observation_table.h"
+
+namespace ferret::planner {
+
+using NodeId = std::uint32_t;
+inline constexpr NodeId kNoNode = std::numeric_limits<NodeId>::max();
+
+struct VNode {
+  std::uint32_t visits = 0;
+  std::uint32_t first_q = 0;  // index of the first action node
+  std::uint32_t num_q = 0;    // 0 while not expanded
+  ObservationId obs = 0;      // the observation that led here (undefined for the root)
+  NodeId next_sibling = kNoNode;
+  std::int32_t particle_slot = -1;  // planner-owned particle storage, -1 for none
+};
+
+struct QNode {
+  Action action = kNoAction;
+  std::uint32_t visits = 0;
+  double value = 0.0;  // mean discounted return of the simulations through this action
+  NodeId first_child = kNoNode;
+  std::uint32_t num_children = 0;
+};
+
+class SearchTree {
+ public:
+  static constexpr std::uint32_t kScanLimit = 8;
+
+  explicit SearchTree(std::size_t node_budget = 4'000'000) : node_budget_(node_budget) {}
+
+  // Drops every node and makes a fresh, unexpanded root.
+  void Clear();
+  NodeId root() const { return root_; }
+
+  // Expands `v` with one action node per entry of `legal`; entries also in `preferred` start
+  // with (prior_count, prior_value). Returns false, changing nothing, when the budget would be
+  // exceeded. Precondition: `v` is not expanded and `legal` is not empty.
+  bool Expand(NodeId v, const ActionList& legal, const ActionList& preferred, int prior_count,
+              double prior_value);
+
+  // The child of action node `q` reached by observation `obs`, or kNoNode.
+  NodeId FindChild(std::uint32_t q, ObservationId obs) const;
+  // Adds that child (precondition: absent). kNoNode when the budget is exhausted.
+  NodeId AddChild(std::uint32_t q, ObservationId obs);
+
+  VNode& v(NodeId id) { return vnodes_[id]; }
+  const VNode& v(NodeId id) const { return vnodes_[id]; }
+  QNode& q(std::uint32_t id) { return qnodes_[id]; }
+  const QNode& q(std::uint32_t id) const { return qnodes_[id]; }
+
+  // The action node of `action` below `v`, or -1 when `v` lacks it.
+  std::int64_t FindAction(NodeId v, Action action) const;
+
+  // Makes the subtree below `new_root` the whole tree, renumbering nodes depth-first and
+  // observation ids densely. `obs_old_ids` receives, for each new observation id, the old one.
+  // Particle slots are reset to -1 everywhere. Precondition: new_root is a node of this tree.
+  void Reroot(NodeId new_root, std::vector<ObservationId>* obs_old_ids);
+
+  std::size_t num_vnodes() const { return vnodes_.size(); }
+  std::size_t num_qnodes() const { return qnodes_.size(); }
+  std::size_t num_nodes() const { return vnodes_.size() + qnodes_.size(); }
+  std::size_t node_budget() const { return node_budget_; }
+  void set_node_budget(std::size_t n) { node_budget_ = n; }
+  bool budget_reached() const { return budget_reached_; }
+  void clear_budget_flag() { budget_reached_ = false; }
+  std::size_t MemoryBytes() const;
+
+ private:
+  static std::uint64_t EdgeKey(std::uint32_t q, ObservationId obs) {
+    return (static_cast<std::uint64_t>(q) << 32) | obs;
+  }
+
+  std::vector<VNode> vnodes_;
+  std::vector<QNode> qnodes_;
+  absl::flat_hash_map<std::uint64_t, NodeId> edges_;  // for actions past kScanLimit children
+  NodeId root_ = kNoNode;
+  std::size_t node_budget_;
+  bool budget_reached_ = false;
+};
+
+}  // namespace ferret::planner

@@ -1,0 +1,132 @@
+// TrajectoryStore: the history list H of the GPOMCP appendix (Algorithm 2). For every
+// simulation it keeps the start state and, per step, the action, observation, reward, whether
+// the step was inside the tree or in the rollout, and optionally the state after the step.
+// GPOMCP replays these (Algorithms 3 and 5) when new objects appear, instead of simulating
+// again.
+//
+// Storage is three flat vectors (trajectory headers, steps, states), so a store with millions
+// of steps costs three allocations. Memory is accounted in bytes (sizeof-based: a State that
+// owns heap memory is undercounted by that memory) and capped: once the budget is reached,
+// Begin() refuses new trajectories and budget_reached() says so.
+//
+// Thread-safety: none; each search thread owns its store.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "planner/model.h"
+
+namespace ferret::planner {
+
+template <typename State, typename Observation>
+class TrajectoryStore {
+ public:
+  struct Step {
+    Observation observation{};
+    double reward = 0.0;
+    Action action = kNoAction;
+    bool in_tree = false;  // false: the rollout part
+    bool terminal = false;
+  };
+  struct Trajectory {
+    std::size_t first_step = 0;
+    std::size_t first_state = 0;  // the start state; then one state per step if states are kept
+    std::uint32_t num_steps = 0;
+    std::uint32_t tree_steps = 0;  // steps [0, tree_steps) were inside the tree
+  };
+
+  void Configure(bool record_states, std::size_t budget_bytes) {
+    record_states_ = record_states;
+    budget_bytes_ = budget_bytes;
+  }
+  bool records_states() const { return record_states_; }
+
+  // Starts a trajectory at `start`. False (and nothing recorded until the next Begin) when the
+  // memory budget is reached.
+  bool Begin(const State& start) {
+    if (MemoryBytes() >= budget_bytes_) {
+      budget_reached_ = true;
+      open_ = false;
+      return false;
+    }
+    Trajectory& t = trajectories_.emplace_back();
+    t.first_step = steps_.size();
+    t.first_state = states_.size();
+    states_.push_back(start);
+    open_ = true;
+    return true;
+  }
+  // Appends a step to the open trajectory; `after` is the state after the step (ignored unless
+  // states are recorded). No-op when no trajectory is open.
+  void Add(const Step& step, const State& after) {
+    if (!open_) return;
+    steps_.push_back(step);
+    Trajectory& t = trajectories_.back();
+    ++t.num_steps;
+    if (step.in_tree) t.tree_steps = t.num_steps;
+    if (record_states_) states_.push_back(after);
+  }
+  void End() { open_ = false; }
+
+  // Keeps only the trajectories whose first step is (action, observation) and not terminal,
+  // with that step removed: what remains starts at the new root after a real step
+  // (Algorithm 2, line 2). Needs recorded states (the new start state is the state after the
+  // first step); without them every trajectory is dropped.
+  template <typename Eq>
+  void KeepMatching(Action action, const Observation& observation, Eq equal) {
+    TrajectoryStore kept;
+    kept.Configure(record_states_, budget_bytes_);
+    if (record_states_) {
+      for (const Trajectory& t : trajectories_) {
+        if (t.num_steps < 2) continue;
+        const Step& first = steps_[t.first_step];
+        if (first.action != action || first.terminal || !equal(first.observation, observation)) {
+          continue;
+        }
+        kept.Begin(states_[t.first_state + 1]);
+        for (std::uint32_t i = 1; i < t.num_steps; ++i) {
+          kept.Add(steps_[t.first_step + i], states_[t.first_state + 1 + i]);
+        }
+        kept.trajectories_.back().tree_steps = t.tree_steps > 0 ? t.tree_steps - 1 : 0;
+        kept.End();
+      }
+    }
+    *this = std::move(kept);
+  }
+
+  void Clear() {
+    trajectories_.clear();
+    steps_.clear();
+    states_.clear();
+    budget_reached_ = false;
+    open_ = false;
+  }
+
+  std::size_t size() const { return trajectories_.size(); }
+  const Trajectory& trajectory(std::size_t i) const { return trajectories_[i]; }
+  const Step& step(const Trajectory& t, std::uint32_t i) const { return steps_[t.first_step + i]; }
+  const State& start_state(const Trajectory& t) const { return states_[t.first_state]; }
+  // The state after step i. Precondition: records_states().
+  const State& state_after(const Trajectory& t, std::uint32_t i) const {
+    return states_[t.first_state + 1 + i];
+  }
+  std::size_t num_steps() const { return steps_.size(); }
+  bool budget_reached() const { return budget_reached_; }
+  std::size_t MemoryBytes() const {
+    return trajectories_.size() * sizeof(Trajectory) + steps_.size() * sizeof(Step) +
+           states_.size() * sizeof(State);
+  }
+
+ private:
+  std::vector<Trajectory> trajectories_;
+  std::vector<Step> steps_;
+  std::vector<State> states_;
+  std::size_t budget_bytes_ = std::size_t{256} << 20;
+  bool record_states_ = false;
+  bool budget_reached_ = false;
+  bool open_ = false;
+};
+
+}  // namespace ferret::planner
