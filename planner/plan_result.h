@@ -40,6 +40,8 @@ struct PlanResult {
   Action action = kNoAction;  // kNoAction only when the root has no legal action
   PlanStats stats;
   std::vector<ActionValue> root;  // merged over threads, in the tree's action order
+  // Exploration-free values (Pomcp::GreedyRootValues), when PomcpOptions::greedy_values is set.
+  std::vector<ActionValue> greedy;
 };
 
 struct UpdateStats {

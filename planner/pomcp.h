@@ -150,7 +150,40 @@ class Pomcp {
       st.termination = Termination::kNodeBudget;
     }
     MergeRoot(&result);
+    if (options_.greedy_values) {
+      result.greedy = GreedyRootValues(static_cast<std::uint32_t>(options_.greedy_min_visits));
+    }
     return result;
+  }
+
+  // Exploration-free values of the root actions from the current trees: each action's Monte
+  // Carlo mean with, below it, every belief node's mixture of its actions replaced by the best
+  // of them (recursively, for nodes with at least `min_visits` visits). UCB's mean includes the
+  // returns of the exploratory actions below; this does not, so it estimates the value of
+  // acting greedily in the tree. Merged over threads by visits. Costs one pass over the trees.
+  std::vector<ActionValue> GreedyRootValues(std::uint32_t min_visits = 100) const {
+    std::vector<ActionValue> merged;
+    for (const Worker& w : workers_) {
+      const VNode& root = w.tree.v(w.tree.root());
+      for (std::uint32_t i = 0; i < root.num_q; ++i) {
+        const QNode& qn = w.tree.q(root.first_q + i);
+        const double value = GreedyQ(w.tree, root.first_q + i, min_visits);
+        auto it = std::find_if(merged.begin(), merged.end(),
+                               [&](const ActionValue& m) { return m.action == qn.action; });
+        if (it == merged.end()) {
+          merged.push_back({qn.action, 0, 0.0});
+          it = merged.end() - 1;
+        }
+        const std::uint64_t total = it->visits + qn.visits;
+        if (total > 0) {
+          it->value = (it->value * static_cast<double>(it->visits) +
+                       value * static_cast<double>(qn.visits)) /
+                      static_cast<double>(total);
+        }
+        it->visits = total;
+      }
+    }
+    return merged;
   }
 
   // Moves the belief on after the real `action` gave `observation`: new particles, and the
@@ -255,7 +288,8 @@ class Pomcp {
   }
 
  private:
-  struct Worker {
+  // Aligned so that two threads' hot counters never share a cache line.
+  struct alignas(128) Worker {
     SearchTree tree;
     ObservationTable<Observation> observations;
     std::vector<std::vector<State>> particle_slots;
@@ -264,6 +298,7 @@ class Pomcp {
     std::uint64_t simulations = 0;
     int max_depth = 0;
     Termination termination = Termination::kSimulations;
+    char padding[128] = {};  // keeps the next worker's first fields off these lines
   };
 
   void ClearWorker(Worker& w) {
@@ -399,6 +434,43 @@ class Pomcp {
     if (particles.size() < static_cast<std::size_t>(options_.max_particles_per_node)) {
       particles.push_back(s);
     }
+  }
+
+  // The visit-weighted mean of a belief node's action values: its Monte Carlo value.
+  static double MixedValue(const SearchTree& tree, const VNode& vn) {
+    double sum = 0.0;
+    std::uint64_t n = 0;
+    for (std::uint32_t i = 0; i < vn.num_q; ++i) {
+      const QNode& qn = tree.q(vn.first_q + i);
+      sum += qn.value * qn.visits;
+      n += qn.visits;
+    }
+    return n > 0 ? sum / static_cast<double>(n) : 0.0;
+  }
+
+  double GreedyV(const SearchTree& tree, NodeId v, std::uint32_t min_visits) const {
+    const VNode& vn = tree.v(v);
+    double best = -std::numeric_limits<double>::infinity();
+    for (std::uint32_t i = 0; i < vn.num_q; ++i) {
+      if (tree.q(vn.first_q + i).visits == 0) continue;
+      best = std::max(best, GreedyQ(tree, vn.first_q + i, min_visits));
+    }
+    return best;
+  }
+
+  // Q(q) with each child's Monte Carlo value swapped for its greedy value:
+  // Q + gamma * sum_c n_c / n_q * (V_greedy(c) - V_mc(c)).
+  double GreedyQ(const SearchTree& tree, std::uint32_t q, std::uint32_t min_visits) const {
+    const QNode& qn = tree.q(q);
+    if (qn.visits == 0) return qn.value;
+    double correction = 0.0;
+    for (NodeId c = qn.first_child; c != kNoNode; c = tree.v(c).next_sibling) {
+      const VNode& cn = tree.v(c);
+      if (cn.visits < min_visits || cn.num_q == 0) continue;
+      correction += static_cast<double>(cn.visits) *
+                    (GreedyV(tree, c, min_visits) - MixedValue(tree, cn));
+    }
+    return qn.value + gamma_ * correction / static_cast<double>(qn.visits);
   }
 
   // Merges the root actions of all threads by action and picks the greedy one (highest mean

@@ -51,6 +51,7 @@ absl::Status PomcpOptions::Validate() const {
       Rule(threads >= 1 && threads <= 256, "threads", threads, "must be in [1, 256]"),
       Rule(node_budget / static_cast<std::size_t>(threads > 0 ? threads : 1) >= 16, "node_budget",
            node_budget, "must leave >= 16 nodes per search thread"),
+      Rule(greedy_min_visits >= 1, "greedy_min_visits", greedy_min_visits, "must be >= 1"),
       Rule(!record_states || record_trajectories, "record_states", record_states,
            "needs record_trajectories"),
   };

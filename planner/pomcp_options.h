@@ -61,6 +61,11 @@ struct PomcpOptions {
   // Memory cap of the recorded trajectories, per search thread; recording stops when reached.
   std::size_t trajectory_budget_bytes = std::size_t{256} << 20;
 
+  // Also report exploration-free root values (PlanResult::greedy) from belief nodes with at
+  // least greedy_min_visits visits; one extra pass over the tree per step.
+  bool greedy_values = false;
+  int greedy_min_visits = 100;
+
   absl::Status Validate() const;
 };
 

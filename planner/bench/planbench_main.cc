@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
   bool json = false, quick = false, no_reuse = false, progress = false;
   int particles = 1000;
   int options_expand = 1;
+  bool options_greedy = false;
   app.add_option("--domain", domain, "tiger | rocksample | tag")
       ->check(CLI::IsMember({"tiger", "rocksample", "tag"}));
   app.add_option("--size", size, "RockSample grid size n")->check(CLI::Range(1, 64));
@@ -85,7 +86,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "search threads per planner")->check(CLI::Range(1, 256));
   app.add_option("--jobs", jobs, "episodes run at once (each with --threads threads)")
       ->check(CLI::Range(1, 256));
-  app.add_option("--knowledge", knowledge, "legal | preferred (tree prior and rollouts)")
+  app.add_option("--knowledge", knowledge,
+                 "legal | preferred: the rollout policy (preferred = the domain's smart actions)")
       ->check(CLI::IsMember({"legal", "preferred"}));
   app.add_option("--seed", seed, "seed of episode 0; episode i uses seed + i");
   app.add_option("--max-steps", max_steps, "step limit per episode")->check(CLI::Range(1, 10000));
@@ -97,11 +99,15 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON object instead of a table");
   app.add_flag("--quick", quick, "a smoke run: 3 episodes of 500 simulations per move");
   app.add_flag("--progress", progress, "print each finished episode on stderr");
-  std::string tree_knowledge;
+  // POMCP's tree prior (10 visits at value 1.0 for preferred actions) measured worse on
+  // RockSample(7,8) at 4,096 simulations per move (12.6 vs 21.7), so it is opt-in.
+  std::string tree_knowledge = "legal";
   app.add_option("--tree-knowledge", tree_knowledge,
-                 "legal | preferred: the tree prior alone (default: as --knowledge)")
+                 "legal | preferred: prior visits for preferred actions in the tree")
       ->check(CLI::IsMember({"legal", "preferred"}));
   bool trace = false;
+  app.add_flag("--greedy-values", options_greedy,
+               "also compute exploration-free root values (shown by --trace)");
   app.add_flag("--trace", trace, "print every step (action, reward, root values) on stderr");
   CLI11_PARSE(app, argc, argv);
 
@@ -121,10 +127,11 @@ int main(int argc, char** argv) {
   options.particles = particles;
   options.reuse_tree = !no_reuse;
   options.expand_count = options_expand;
+  options.greedy_values = options_greedy;
   Knowledge k = Knowledge::kLegal;
   ferret::planner::ParseKnowledge(knowledge, &k);
   options.rollout_knowledge = k;
-  if (!tree_knowledge.empty()) ferret::planner::ParseKnowledge(tree_knowledge, &k);
+  ferret::planner::ParseKnowledge(tree_knowledge, &k);
   options.tree_knowledge = k;
   if (const absl::Status s = options.Validate(); !s.ok()) {
     std::cerr << "ferret-planbench: " << s.message() << "\n";
@@ -141,6 +148,8 @@ int main(int argc, char** argv) {
       for (const auto& a : plan.root) {
         values += fmt::format(" {}:{:.2f}/{}", a.action, a.value, a.visits);
       }
+      values += " greedy";
+      for (const auto& a : plan.greedy) values += fmt::format(" {}:{:.2f}", a.action, a.value);
       std::fprintf(stderr, "step %d action %d reward %.1f%s |%s\n", step, plan.action, reward,
                    terminal ? " terminal" : "", values.c_str());
     };
@@ -190,6 +199,7 @@ int main(int argc, char** argv) {
       {"threads", threads},
       {"jobs", jobs},
       {"knowledge", knowledge},
+      {"tree_knowledge", tree_knowledge},
       {"tree_reuse", !no_reuse},
       {"mean_discounted_return", mean},
       {"stderr_discounted_return", stderr_return},

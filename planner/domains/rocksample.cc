@@ -31,6 +31,18 @@ RockSample::RockSample(int size, int rocks, std::uint64_t layout_seed)
   for (int i = 0; i < rocks; ++i) {
     grid_[static_cast<std::size_t>(rocks_[i].y * size_ + rocks_[i].x)] = i;
   }
+  efficiency_.resize(static_cast<std::size_t>(size * size * rocks));
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      for (int r = 0; r < rocks; ++r) {
+        const double dx = x - rocks_[static_cast<std::size_t>(r)].x;
+        const double dy = y - rocks_[static_cast<std::size_t>(r)].y;
+        const double d = std::sqrt(dx * dx + dy * dy);
+        efficiency_[static_cast<std::size_t>((y * size + x) * rocks + r)] =
+            (1.0 + std::exp2(-d / half_efficiency_distance_)) * 0.5;
+      }
+    }
+  }
 }
 
 RockSample::State RockSample::SampleInitialState(Rng& rng) const {
@@ -42,13 +54,6 @@ RockSample::State RockSample::SampleInitialState(Rng& rng) const {
     s.prob_valuable[static_cast<std::size_t>(i)] = 0.5f;
   }
   return s;
-}
-
-double RockSample::Efficiency(const State& s, int rock) const {
-  const double dx = s.x - rocks_[static_cast<std::size_t>(rock)].x;
-  const double dy = s.y - rocks_[static_cast<std::size_t>(rock)].y;
-  const double d = std::sqrt(dx * dx + dy * dy);
-  return (1.0 + std::exp2(-d / half_efficiency_distance_)) * 0.5;
 }
 
 StepOutcome<RockSample::Observation> RockSample::Step(State& s, Action a, Rng& rng) const {

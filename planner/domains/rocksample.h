@@ -65,7 +65,10 @@ class RockSample {
   Cell start() const { return start_; }
 
  private:
-  double Efficiency(const State& s, int rock) const;
+  // Sensor efficiency of checking `rock` from the rover's cell, from a table made once.
+  double Efficiency(const State& s, int rock) const {
+    return efficiency_[static_cast<std::size_t>((s.y * size_ + s.x) * num_rocks_ + rock)];
+  }
 
   int size_;
   int num_rocks_;
@@ -73,6 +76,7 @@ class RockSample {
   std::vector<int> grid_;
   Cell start_;
   double half_efficiency_distance_ = 20.0;
+  std::vector<double> efficiency_;  // [cell * num_rocks + rock]
 };
 
 }  // namespace ferret::planner::domains

@@ -193,6 +193,30 @@ TEST(PomcpTest, TigerDecisionsMatchValueIteration) {
   EXPECT_GE(heard, 2);  // the optimal policy listens at least twice
 }
 
+TEST(PomcpTest, GreedyRootValuesAreCloserToValueIterationThanUcbMeans) {
+  // UCB's Monte Carlo mean of "listen" includes every exploratory action below it; the
+  // exploration-free backup replaces those mixtures by the best action's value.
+  const Tiger model;
+  PomcpOptions o;
+  o.particles = 2000;
+  Pomcp<Tiger> planner(model, o, 2024);
+  planner.Reset(Prior(model, 2000, 9));
+  const PlanResult r = planner.Plan(StopCondition::Simulations(100000));
+  const double exact = domains::TigerValueIteration().listen;
+  const std::vector<ActionValue> greedy = planner.GreedyRootValues();
+  ASSERT_EQ(greedy.size(), r.root.size());
+  for (std::size_t i = 0; i < greedy.size(); ++i) {
+    ASSERT_EQ(greedy[i].action, r.root[i].action);
+    if (greedy[i].action != Tiger::kListen) {
+      // Opening is terminal: nothing below to correct.
+      EXPECT_DOUBLE_EQ(greedy[i].value, r.root[i].value);
+      continue;
+    }
+    EXPECT_LT(std::abs(greedy[i].value - exact), std::abs(r.root[i].value - exact))
+        << "greedy " << greedy[i].value << " ucb " << r.root[i].value << " exact " << exact;
+  }
+}
+
 TEST(PomcpTest, RockSampleTinyInstanceFollowsTheOptimalSequence) {
   // One rock under the rover on a 1x1 grid: the check is exact at distance 0, so the optimal
   // policy is check; then sample if good; then leave east.
