@@ -9,6 +9,11 @@ add_library(ferret_planner STATIC
   domains/rocksample.cc
   domains/tiger.cc
   domains/tag.cc
+  object_search/geometry.cc
+  object_search/workspace.cc
+  object_search/grid_world.cc
+  object_search/model_options.cc
+  object_search/object_search_model.cc
 )
 add_library(ferret::planner ALIAS ferret_planner)
 ferret_target_defaults(ferret_planner)

@@ -98,6 +98,13 @@ concept HasInitialBelief = requires(const M& m, Rng& rng) {
   { m.SampleInitialState(rng) } -> std::same_as<typename M::State>;
 };
 
+// Optional: the legal actions at the root, when they differ from those deeper in the tree
+// (the object search may declare its guessed object only inside simulations).
+template <typename M>
+concept HasRootLegalActions = requires(const M& m, const typename M::State& s, ActionList& out) {
+  { m.RootLegalActions(s, out) } -> std::same_as<void>;
+};
+
 // Optional: POMCP's local transformations ("LocalMove") to reinvigorate a depleted belief.
 // Perturbs `state` (a particle consistent with the history up to the last real step) and
 // returns true if the result is still consistent with the last real (action, observation).

@@ -334,7 +334,15 @@ class Pomcp {
 
   bool ExpandNode(Worker& w, NodeId v, const State& s) {
     ActionList legal;
-    model_.LegalActions(s, legal);
+    if constexpr (HasRootLegalActions<M>) {
+      if (v == w.tree.root()) {
+        model_.RootLegalActions(s, legal);
+      } else {
+        model_.LegalActions(s, legal);
+      }
+    } else {
+      model_.LegalActions(s, legal);
+    }
     if (legal.empty()) return false;
     ActionList preferred;
     if (options_.tree_knowledge == Knowledge::kPreferred) model_.PreferredActions(s, preferred);
@@ -467,8 +475,8 @@ class Pomcp {
     for (NodeId c = qn.first_child; c != kNoNode; c = tree.v(c).next_sibling) {
       const VNode& cn = tree.v(c);
       if (cn.visits < min_visits || cn.num_q == 0) continue;
-      correction += static_cast<double>(cn.visits) *
-                    (GreedyV(tree, c, min_visits) - MixedValue(tree, cn));
+      correction +=
+          static_cast<double>(cn.visits) * (GreedyV(tree, c, min_visits) - MixedValue(tree, cn));
     }
     return qn.value + gamma_ * correction / static_cast<double>(qn.visits);
   }

@@ -23,6 +23,9 @@ ferret_add_test(planner_test
     planner/search_tree_test.cc
     planner/pomcp_test.cc
     planner/domains/domains_test.cc
+    planner/object_search/geometry_test.cc
+    planner/object_search/object_search_model_test.cc
+    planner/object_search/grid_world_test.cc
   LIBS ferret_planner)
 target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR})
 

@@ -1,0 +1,75 @@
+// Geometry of the object-search model: boxes whose vertical axis is the map's z axis, their
+// octants, ray casting against them, and the pinhole camera's frustum.
+//
+// Frames and units as in the wire API (ferret/v1/geometry.proto): metres, radians, right-handed
+// map frame with z up; the camera's optical frame has z forward, x right, y down.
+// All functions are pure and thread-safe.
+#pragma once
+
+#include <array>
+
+#include <Eigen/Geometry>
+
+namespace ferret::planner::object_search {
+
+// An upright box: centre (map frame), yaw about +z, full side lengths along its own axes.
+struct Box {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double yaw = 0.0;
+  Eigen::Vector3d extents = Eigen::Vector3d::Ones();
+
+  // The map-frame point of box-frame coordinates `p` (relative to the centre).
+  Eigen::Vector3d ToMap(const Eigen::Vector3d& p) const;
+  // The box-frame coordinates of map point `p`.
+  Eigen::Vector3d ToBox(const Eigen::Vector3d& p) const;
+  bool Contains(const Eigen::Vector3d& p, double margin = 0.0) const;
+  // Whether the footprint (the box seen from above) contains map point (x, y).
+  bool FootprintContains(double x, double y) const;
+};
+
+// Octant i of a box is i = ix + 2*iy + 4*iz, with ix (iy, iz) = 1 for the + half along the
+// box's x (y, z) axis; the same numbering as ObjectMeasurement.visible_octants.
+inline constexpr int kOctants = 8;
+Eigen::Vector3d OctantCenter(const Box& box, int octant);
+
+// Distance along the ray `origin + t * direction` (direction of unit length) at which it
+// enters `box`, if it does for some t in (0, max_t); the slab method in the box's frame.
+bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
+                const Box& box, double* t_enter = nullptr);
+
+// Pinhole intrinsics of an undistorted image.
+struct Intrinsics {
+  int width = 640;
+  int height = 480;
+  double fx = 554.0;  // 60 degree horizontal field of view at 640 px
+  double fy = 554.0;
+  double cx = 319.5;
+  double cy = 239.5;
+  double min_range = 0.3;
+  double max_range = 4.0;
+};
+
+// A camera: its optical frame in the map frame, and its intrinsics.
+class Camera {
+ public:
+  Camera() = default;
+  Camera(const Eigen::Isometry3d& camera_to_map, const Intrinsics& intrinsics)
+      : camera_to_map_(camera_to_map),
+        map_to_camera_(camera_to_map.inverse()),
+        intrinsics_(intrinsics) {}
+
+  const Eigen::Isometry3d& camera_to_map() const { return camera_to_map_; }
+  const Intrinsics& intrinsics() const { return intrinsics_; }
+  Eigen::Vector3d position() const { return camera_to_map_.translation(); }
+  // Whether map point `p` projects inside the image and lies within the valid depth range.
+  bool InFrustum(const Eigen::Vector3d& p) const;
+  // Pixel (u, v) and depth of map point `p`; false when behind the camera.
+  bool Project(const Eigen::Vector3d& p, double* u, double* v, double* depth) const;
+
+ private:
+  Eigen::Isometry3d camera_to_map_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d map_to_camera_ = Eigen::Isometry3d::Identity();
+  Intrinsics intrinsics_;
+};
+
+}  // namespace ferret::planner::object_search

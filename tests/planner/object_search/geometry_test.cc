@@ -1,0 +1,103 @@
+#include "planner/object_search/geometry.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "tests/planner/object_search/test_workspace.h"
+
+namespace ferret::planner::object_search {
+namespace {
+
+void ExpectNear(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  EXPECT_NEAR((a - b).norm(), 0.0, 1e-9) << a.transpose() << " vs " << b.transpose();
+}
+
+TEST(GeometryTest, OctantNumberingFollowsTheBoxAxes) {
+  Box b;
+  b.extents = {2.0, 2.0, 2.0};
+  ExpectNear(OctantCenter(b, 0), {-0.5, -0.5, -0.5});
+  ExpectNear(OctantCenter(b, 1), {0.5, -0.5, -0.5});
+  ExpectNear(OctantCenter(b, 2), {-0.5, 0.5, -0.5});
+  ExpectNear(OctantCenter(b, 4), {-0.5, -0.5, 0.5});
+  ExpectNear(OctantCenter(b, 7), {0.5, 0.5, 0.5});
+  b.yaw = std::numbers::pi / 2;  // the box's +x now points along the map's +y
+  ExpectNear(OctantCenter(b, 1), {0.5, 0.5, -0.5});
+}
+
+TEST(GeometryTest, RaysHitMissAndStopShort) {
+  Box b;
+  b.center = {2.0, 0.0, 0.0};
+  b.extents = {1.0, 1.0, 1.0};
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+  double t = -1;
+  EXPECT_TRUE(RayHitsBox({0, 0, 0}, x, 10.0, b, &t));
+  EXPECT_NEAR(t, 1.5, 1e-12);
+  EXPECT_FALSE(RayHitsBox({0, 0, 0}, x, 1.4, b));             // ends before the box
+  EXPECT_FALSE(RayHitsBox({0, 0.6, 0}, x, 10.0, b));          // passes beside it
+  EXPECT_FALSE(RayHitsBox({0, 0, 0}, -x, 10.0, b));           // points away
+  EXPECT_TRUE(RayHitsBox({2.0, 0.0, 0.0}, x, 0.1, b, &t));    // starts inside
+  EXPECT_EQ(t, 0.0);
+  b.yaw = std::numbers::pi / 4;  // a diamond: corner at x = 2 - 0.707
+  EXPECT_TRUE(RayHitsBox({0, 0, 0}, x, 10.0, b, &t));
+  EXPECT_NEAR(t, 2.0 - std::sqrt(0.5), 1e-9);
+}
+
+TEST(GeometryTest, FootprintAndContainmentRespectYaw) {
+  Box b;
+  b.center = {1.0, 1.0, 0.5};
+  b.extents = {1.0, 0.2, 1.0};
+  EXPECT_TRUE(b.FootprintContains(1.45, 1.0));
+  EXPECT_FALSE(b.FootprintContains(1.0, 1.15));
+  b.yaw = std::numbers::pi / 2;
+  EXPECT_FALSE(b.FootprintContains(1.45, 1.0));
+  EXPECT_TRUE(b.FootprintContains(1.0, 1.45));
+  EXPECT_TRUE(b.Contains({1.0, 1.45, 0.9}));
+  EXPECT_FALSE(b.Contains({1.0, 1.45, 1.1}));
+}
+
+TEST(GeometryTest, FrontCameraSeesTheTableAndNotBehindIt) {
+  const Workspace w = TableWorkspace();
+  ASSERT_TRUE(w.Validate().ok()) << w.Validate();
+  const Camera cam = w.CameraAt({0, 0, 0});
+  // The camera is above the front base pose, looking along +x and down.
+  EXPECT_NEAR(cam.position().y(), 0.0, 1e-9);
+  EXPECT_GT(cam.position().z(), 1.0);
+  EXPECT_TRUE(cam.InFrustum({1.0, 0.0, 0.75}));     // the table centre
+  EXPECT_FALSE(cam.InFrustum({-1.0, 0.0, 0.75}));   // behind the robot
+  EXPECT_FALSE(cam.InFrustum({9.0, 0.0, 0.75}));    // beyond the range
+  EXPECT_FALSE(cam.InFrustum({1.0, 3.0, 0.75}));    // far to the side
+  // The optical axis projects on the principal point.
+  const Eigen::Vector3d ahead = cam.camera_to_map() * Eigen::Vector3d(0, 0, 1.5);
+  double u, v, depth;
+  ASSERT_TRUE(cam.Project(ahead, &u, &v, &depth));
+  EXPECT_NEAR(u, w.robot.camera.cx, 1e-6);
+  EXPECT_NEAR(v, w.robot.camera.cy, 1e-6);
+  EXPECT_NEAR(depth, 1.5, 1e-9);
+  // Panning left (+pan) moves the view towards +y: a point on the left enters the image.
+  const Camera left = w.CameraAt({0, 1, 0});
+  double ul, vl, dl, uc, vc, dc;
+  ASSERT_TRUE(left.Project({1.0, 0.3, 0.75}, &ul, &vl, &dl));
+  ASSERT_TRUE(cam.Project({1.0, 0.3, 0.75}, &uc, &vc, &dc));
+  EXPECT_GT(ul, uc);
+  // Raising the lift raises the camera by the lift height.
+  EXPECT_NEAR(w.CameraAt({0, 0, 1}).position().z() - cam.position().z(), 0.3, 1e-9);
+}
+
+TEST(WorkspaceTest, ValidateNamesTheProblem) {
+  Workspace w = TableWorkspace();
+  w.lift_levels.clear();
+  EXPECT_EQ(w.Validate().message(), "Workspace::lift_levels is empty, needs at least one");
+  w = TableWorkspace();
+  w.initial.base = 7;
+  EXPECT_NE(w.Validate().message().find("initial"), std::string::npos);
+  w = TableWorkspace();
+  w.bounds_max.x() = 0.0;
+  EXPECT_EQ(w.Validate().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(RobotModelByName("roomba").ok());
+  EXPECT_EQ(RobotModelByName("stretch")->name, "stretch");
+}
+
+}  // namespace
+}  // namespace ferret::planner::object_search

@@ -1,0 +1,186 @@
+#include "planner/object_search/object_search_model.h"
+
+#include <gtest/gtest.h>
+
+#include "planner/pomcp.h"
+#include "tests/planner/object_search/test_workspace.h"
+
+namespace ferret::planner::object_search {
+namespace {
+
+class ObjectSearchModelTest : public testing::Test {
+ protected:
+  // Seen from the front pose (camera at x ~ 0.1), `near` stands in front of `far`.
+  ObjectSearchModel Make(std::vector<KnownObject> objects, ModelOptions options = {}) {
+    auto m = ObjectSearchModel::Create(workspace_, std::move(objects), options);
+    EXPECT_TRUE(m.ok()) << m.status();
+    return *std::move(m);
+  }
+  Workspace workspace_ = TableWorkspace();
+  KnownObject near_{OnTable(0.8, 0.0, 0.1, 0.3, 0.3), 0.9};
+  KnownObject far_{OnTable(1.2, 0.0, 0.08, 0.08, 0.12), 0.9};
+};
+
+TEST_F(ObjectSearchModelTest, AnObjectBehindAnotherIsHiddenUntilTheOtherIsRemoved) {
+  const ObjectSearchModel m = Make({near_, far_});
+  SearchState s;
+  s.target = 1;
+  EXPECT_EQ(m.VisibleOctants(s, 0), 0xFFu);  // nothing in front of `near`: all eight octants
+  EXPECT_EQ(m.VisibleOctants(s, 1), 0u);     // `far` is wholly behind it
+  s.removed = 1u << 0;
+  EXPECT_EQ(m.VisibleOctants(s, 0), 0u);     // removed objects are not seen
+  EXPECT_EQ(m.VisibleOctants(s, 1), 0xFFu);
+  // From the back pose the roles swap: `far` hides part of nothing, `near` is behind `far`
+  // only where `far` covers it (it is smaller), so `near` keeps some octants.
+  s.removed = 0;
+  s.base = 3;
+  EXPECT_EQ(m.VisibleOctants(s, 1), 0xFFu);
+  const std::uint32_t near_from_back = m.VisibleOctants(s, 0);
+  EXPECT_NE(near_from_back, 0u);
+}
+
+TEST_F(ObjectSearchModelTest, TheGuessOccludesOnlyWhenItIsTheTarget) {
+  const ObjectSearchModel m = Make({far_});
+  SearchState s;
+  s.guess_center = OnTable(1.1, 0.0, 0.08, 0.08, 0.12).center.cast<float>();
+  s.target = kGuess;  // the target is the guessed object, standing just in front of `far`
+  EXPECT_NE(m.VisibleOctants(s, kGuess), 0u);
+  EXPECT_NE(m.VisibleOctants(s, 0), 0xFFu);  // part of `far` is hidden behind the guess
+  s.target = 0;  // the target is `far`: no guessed object stands anywhere
+  EXPECT_EQ(m.VisibleOctants(s, kGuess), 0u);
+  EXPECT_EQ(m.VisibleOctants(s, 0), 0xFFu);
+}
+
+TEST_F(ObjectSearchModelTest, FurnitureHidesWhatIsUnderTheTableTop) {
+  KnownObject under{Box{}, 0.5};
+  under.box.center = {1.0, 0.0, 0.2};
+  under.box.extents = {0.1, 0.1, 0.1};
+  const ObjectSearchModel m = Make({under});
+  SearchState s;
+  EXPECT_EQ(m.VisibleOctants(s, 0), 0u);
+}
+
+TEST_F(ObjectSearchModelTest, DeclareAndRemoveFollowTheOctantThresholds) {
+  ModelOptions o;  // n_odds 2, C_t 2, C_d -2
+  const ObjectSearchModel m = Make({near_, far_}, o);
+  SearchState s;
+  s.log_odds[0].fill(2.5f);
+  EXPECT_TRUE(m.Declarable(s, 0));
+  s.log_odds[0][3] = 0.0f;  // one octant never seen: two smallest average 1.25 < 2
+  EXPECT_FALSE(m.Declarable(s, 0));
+  s.log_odds[0][3] = 1.5f;  // (1.5 + 2.5) / 2 = 2
+  EXPECT_TRUE(m.Declarable(s, 0));
+  s.removed = 1u;
+  EXPECT_FALSE(m.Declarable(s, 0));
+
+  s = SearchState{};
+  s.log_odds[1].fill(-3.0f);
+  EXPECT_TRUE(m.Removable(s, 1));
+  s.log_odds[1][0] = 0.0f;  // two largest: (0 - 3) / 2 = -1.5 > -2
+  EXPECT_FALSE(m.Removable(s, 1));
+  ActionList legal;
+  m.RootLegalActions(s, legal);
+  EXPECT_FALSE(legal.contains(m.Remove(1)));
+  EXPECT_FALSE(legal.contains(m.MoveBase(0)));  // already there
+  EXPECT_TRUE(legal.contains(m.MoveBase(2)));
+
+  const ObjectSearchModel heavy = Make({KnownObject{near_.box, 0.0}});
+  SearchState t;
+  t.log_odds[0].fill(-5.0f);
+  EXPECT_FALSE(heavy.Removable(t, 0));  // r_move = 0 is never worth trying
+
+  // n_odds = 1 is the hardest test: every octant must pass.
+  ModelOptions strict = o;
+  strict.n_odds = 1;
+  const ObjectSearchModel m1 = Make({near_}, strict);
+  SearchState u;
+  u.log_odds[0].fill(2.5f);
+  u.log_odds[0][6] = 1.9f;
+  EXPECT_FALSE(m1.Declarable(u, 0));
+  EXPECT_TRUE(m.Declarable(u, 0));
+}
+
+TEST_F(ObjectSearchModelTest, TheGuessIsDeclarableInsideTheTreeOnly) {
+  const ObjectSearchModel m = Make({near_});
+  SearchState s;
+  s.log_odds[kGuess].fill(3.0f);
+  ActionList tree, root;
+  m.LegalActions(s, tree);
+  m.RootLegalActions(s, root);
+  EXPECT_TRUE(tree.contains(m.DeclareGuess()));
+  EXPECT_FALSE(root.contains(m.DeclareGuess()));
+}
+
+TEST_F(ObjectSearchModelTest, RewardsOfDeclaringAndRemoving) {
+  const ObjectSearchModel m = Make({near_, far_});
+  Rng rng(1);
+  SearchState s;
+  s.target = 1;
+  SearchState t = s;
+  auto out = m.Step(t, m.Declare(1), rng);
+  EXPECT_TRUE(out.terminal);
+  EXPECT_EQ(out.reward, 10000.0);
+  t = s;
+  EXPECT_EQ(m.Step(t, m.Declare(0), rng).reward, -10000.0);
+  t = s;
+  out = m.Step(t, m.Remove(0), rng);  // not movable in this particle
+  EXPECT_EQ(out.reward, -20.0 - 100.0);
+  EXPECT_EQ(t.removed, 0u);
+  t = s;
+  t.movable = 1u;
+  out = m.Step(t, m.Remove(0), rng);
+  EXPECT_EQ(out.reward, -20.0);
+  EXPECT_EQ(t.removed, 1u);
+  // With `near` gone, `far` (the target) is seen and its octants move.
+  EXPECT_EQ(out.observation.Mask(1), 0xFFu);
+  const float expected = out.observation.Detected(1) ? 1.0f : -1.0f;
+  EXPECT_EQ(t.log_odds[1][0], expected);
+}
+
+TEST(SearchObservationTest, EveryObjectsBitsRoundTrip) {
+  Rng rng(5);
+  for (int trial = 0; trial < 200; ++trial) {
+    SearchObservation o;
+    std::array<std::uint32_t, kMaxObjects + 1> masks{};
+    std::array<bool, kMaxObjects + 1> det{};
+    for (int j = 0; j <= kMaxObjects; ++j) {
+      masks[static_cast<std::size_t>(j)] = rng.UniformInt(256);
+      det[static_cast<std::size_t>(j)] = rng.Bernoulli(0.5);
+      o.Set(j, masks[static_cast<std::size_t>(j)], det[static_cast<std::size_t>(j)]);
+    }
+    for (int j = 0; j <= kMaxObjects; ++j) {
+      ASSERT_EQ(o.Mask(j), masks[static_cast<std::size_t>(j)]) << j;
+      ASSERT_EQ(o.Detected(j), det[static_cast<std::size_t>(j)]) << j;
+    }
+    SearchObservation copy = o;
+    EXPECT_EQ(copy, o);
+    EXPECT_EQ(absl::Hash<SearchObservation>{}(copy), absl::Hash<SearchObservation>{}(o));
+    copy.Set(3, 0, true);  // one more bit
+    if (!det[3]) {
+      EXPECT_NE(copy, o);
+    }
+  }
+}
+
+TEST_F(ObjectSearchModelTest, PomcpPlansOnTheModel) {
+  // The model satisfies the engine's contract and a search runs on it.
+  const ObjectSearchModel m = Make({near_, far_});
+  PomcpOptions o;
+  o.particles = 100;
+  Pomcp<ObjectSearchModel> planner(m, o, 3);
+  std::vector<SearchState> particles(100);
+  Rng rng(2);
+  for (SearchState& s : particles) {
+    s.target = static_cast<std::int8_t>(rng.Bernoulli(0.5) ? 1 : kGuess);
+    s.movable = rng.Bernoulli(0.9) ? 1u : 0u;
+    s.guess_center = OnTable(1.2, 0.3, 0.08, 0.08, 0.12).center.cast<float>();
+  }
+  planner.Reset(particles);
+  const PlanResult r = planner.Plan(StopCondition::Simulations(2000));
+  EXPECT_NE(r.action, kNoAction);
+  int index = 0;
+  EXPECT_NE(m.Decode(r.action, &index), ObjectSearchModel::Kind::kDeclareGuess);
+}
+
+}  // namespace
+}  // namespace ferret::planner::object_search
