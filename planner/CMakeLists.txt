@@ -1,6 +1,7 @@
 # ferret_planner: the generic online POMDP engine (POMCP with tree reuse, root parallelism and
 # trajectory recording), its benchmark domains, and the object-search model. Depends on Eigen,
-# spdlog, fmt and abseil only; never on gRPC or protobuf (checked by ferret_forbid_links).
+# spdlog, fmt and abseil, and privately on yaml-cpp for the scene format (robot geometry is
+# data); never on gRPC or protobuf (checked by ferret_forbid_links).
 add_library(ferret_planner STATIC
   stop_condition.cc
   pomcp_options.cc
@@ -14,6 +15,8 @@ add_library(ferret_planner STATIC
   object_search/grid_world.cc
   object_search/model_options.cc
   object_search/object_search_model.cc
+  object_search/scene.cc
+  object_search/scene_yaml.cc
 )
 add_library(ferret::planner ALIAS ferret_planner)
 ferret_target_defaults(ferret_planner)
@@ -21,6 +24,6 @@ target_include_directories(ferret_planner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ferret_planner
   PUBLIC Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map absl::hash fmt::fmt
          Threads::Threads
-  PRIVATE spdlog::spdlog)
+  PRIVATE spdlog::spdlog yaml-cpp)
 
 add_subdirectory(bench)

@@ -77,8 +77,8 @@ bool Camera::Project(const Eigen::Vector3d& p, double* u, double* v, double* dep
 bool Camera::InFrustum(const Eigen::Vector3d& p) const {
   double u, v, depth;
   if (!Project(p, &u, &v, &depth)) return false;
-  return depth >= intrinsics_.min_range && depth <= intrinsics_.max_range && u >= 0.0 &&
-         v >= 0.0 && u < intrinsics_.width && v < intrinsics_.height;
+  return depth >= intrinsics_.min_range && depth <= intrinsics_.max_range && u >= 0.0 && v >= 0.0 &&
+         u < intrinsics_.width && v < intrinsics_.height;
 }
 
 }  // namespace ferret::planner::object_search

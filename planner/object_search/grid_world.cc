@@ -13,9 +13,9 @@ absl::Status GridWorldOptions::Validate() const {
         fmt::format("GridWorldOptions::resolution = {}, must be in (0, 1] m", resolution));
   }
   if (!(free_decrement >= 0.0) || !(object_decrement >= 0.0) || !(target_increment >= 0.0)) {
-    return absl::InvalidArgumentError(fmt::format(
-        "GridWorldOptions increments = ({}, {}, {}), must be >= 0", free_decrement,
-        object_decrement, target_increment));
+    return absl::InvalidArgumentError(
+        fmt::format("GridWorldOptions increments = ({}, {}, {}), must be >= 0", free_decrement,
+                    object_decrement, target_increment));
   }
   if (!(min_log_odds < 0.0) || !(max_log_odds > 0.0)) {
     return absl::InvalidArgumentError(
@@ -169,8 +169,8 @@ Eigen::Vector3d GridWorld::SampleGuessCenter(Rng& rng, int* row, int* col) const
 
 absl::Status GridWorld::SetRawLogOdds(std::vector<float> values) {
   if (values.size() != log_odds_.size()) {
-    return absl::InvalidArgumentError(fmt::format(
-        "grid world has {} cells, the snapshot {}", log_odds_.size(), values.size()));
+    return absl::InvalidArgumentError(
+        fmt::format("grid world has {} cells, the snapshot {}", log_odds_.size(), values.size()));
   }
   log_odds_ = std::move(values);
   RebuildSampler();

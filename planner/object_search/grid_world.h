@@ -31,11 +31,11 @@
 namespace ferret::planner::object_search {
 
 struct GridWorldOptions {
-  double resolution = 0.02;       // metres; must be below the target's smallest x/y size
-  double free_decrement = 0.4;    // log-odds
+  double resolution = 0.02;     // metres; must be below the target's smallest x/y size
+  double free_decrement = 0.4;  // log-odds
   double object_decrement = 0.4;
   double target_increment = 0.85;
-  double min_log_odds = -8.0;     // clamps, so that evidence can still be overturned
+  double min_log_odds = -8.0;  // clamps, so that evidence can still be overturned
   double max_log_odds = 8.0;
 
   absl::Status Validate() const;
@@ -60,7 +60,8 @@ class GridWorld {
   Eigen::Vector2d origin() const { return origin_; }  // map (x, y) of cell (0, 0)'s corner
   // Map (x, y) of the centre of cell (r, c).
   Eigen::Vector2d CellCenter(int r, int c) const {
-    return origin_ + Eigen::Vector2d((c + 0.5) * options_.resolution, (r + 0.5) * options_.resolution);
+    return origin_ +
+           Eigen::Vector2d((c + 0.5) * options_.resolution, (r + 0.5) * options_.resolution);
   }
   bool CellOf(double x, double y, int* r, int* c) const;
 

@@ -11,11 +11,11 @@ namespace ferret::planner::object_search {
 struct ModelOptions {
   double detection_true_positive = 0.9;   // p_tp: the detector fires on the visible target
   double detection_false_positive = 0.1;  // p_fp: ... on a visible non-target
-  double log_odds_hit = 1.0;   // l_hit: a visible octant's log-odds after "target detected"
-  double log_odds_miss = 1.0;  // l_miss: ... decrease after "not the target"
-  int n_odds = 2;              // octants averaged by the declare/remove tests (appendix I)
-  double declare_threshold = 2.0;  // C_t > 0: declare when mean of the n_odds smallest >= C_t
-  double remove_threshold = -2.0;  // C_d < 0: remove when mean of the n_odds largest <= C_d
+  double log_odds_hit = 1.0;        // l_hit: a visible octant's log-odds after "target detected"
+  double log_odds_miss = 1.0;       // l_miss: ... decrease after "not the target"
+  int n_odds = 2;                   // octants averaged by the declare/remove tests (appendix I)
+  double declare_threshold = 2.0;   // C_t > 0: declare when mean of the n_odds smallest >= C_t
+  double remove_threshold = -2.0;   // C_d < 0: remove when mean of the n_odds largest <= C_d
   double reward_step = -20.0;       // R_min, every step (any of -1..-20 behaves alike)
   double reward_declare = 10000.0;  // +R_max for the true target, -R_max for a wrong one
   double reward_failed_remove = -100.0;  // extra cost of a removal that fails

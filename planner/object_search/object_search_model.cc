@@ -148,7 +148,8 @@ SearchObservation ObjectSearchModel::Observe(State& s, Rng& rng) const {
                                                   : options_.detection_false_positive);
     obs.Set(object, mask, detected);
     auto& lo = s.log_odds[static_cast<std::size_t>(object)];
-    const float delta = static_cast<float>(detected ? options_.log_odds_hit : -options_.log_odds_miss);
+    const float delta =
+        static_cast<float>(detected ? options_.log_odds_hit : -options_.log_odds_miss);
     for (int o = 0; o < kOctants; ++o) {
       if ((mask >> o) & 1u) lo[static_cast<std::size_t>(o)] += delta;
     }

@@ -76,7 +76,8 @@ struct SearchObservation {
     const int bit = object * 9;
     const std::uint64_t value = (mask & 0xFFu) | (detected ? 0x100u : 0u);
     words[static_cast<std::size_t>(bit / 64)] |= value << (bit % 64);
-    if (bit % 64 > 64 - 9) words[static_cast<std::size_t>(bit / 64 + 1)] |= value >> (64 - bit % 64);
+    if (bit % 64 > 64 - 9)
+      words[static_cast<std::size_t>(bit / 64 + 1)] |= value >> (64 - bit % 64);
   }
   std::uint32_t Mask(int object) const { return Field(object) & 0xFFu; }
   bool Detected(int object) const { return (Field(object) & 0x100u) != 0; }
@@ -167,9 +168,9 @@ class ObjectSearchModel {
   ModelOptions options_;
   int bases_, heads_, lifts_;
   int first_object_action_;
-  std::vector<Camera> cameras_;        // per configuration index
-  std::vector<Box> furniture_boxes_;   // occluders
-  std::vector<OctantView> views_;      // [config * n + object]
+  std::vector<Camera> cameras_;       // per configuration index
+  std::vector<Box> furniture_boxes_;  // occluders
+  std::vector<OctantView> views_;     // [config * n + object]
 };
 
 }  // namespace ferret::planner::object_search

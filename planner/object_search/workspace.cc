@@ -69,7 +69,8 @@ absl::Status Check(bool ok, const std::string& what) {
 }  // namespace
 
 absl::Status Workspace::Validate() const {
-  if (!Finite(bounds_min) || !Finite(bounds_max) || (bounds_min.array() >= bounds_max.array()).any()) {
+  if (!Finite(bounds_min) || !Finite(bounds_max) ||
+      (bounds_min.array() >= bounds_max.array()).any()) {
     return Check(false, fmt::format("bounds = [{}, {}, {}] .. [{}, {}, {}], must be finite with "
                                     "min < max on every axis",
                                     bounds_min.x(), bounds_min.y(), bounds_min.z(), bounds_max.x(),
@@ -81,8 +82,8 @@ absl::Status Workspace::Validate() const {
   for (std::size_t i = 0; i < base_poses.size(); ++i) {
     const BasePose& b = base_poses[i];
     if (!std::isfinite(b.x) || !std::isfinite(b.y) || !std::isfinite(b.yaw)) {
-      return Check(false, fmt::format("base_poses[{}] = ({}, {}, {}), must be finite", i, b.x,
-                                      b.y, b.yaw));
+      return Check(
+          false, fmt::format("base_poses[{}] = ({}, {}, {}), must be finite", i, b.x, b.y, b.yaw));
     }
   }
   for (std::size_t i = 0; i < head_presets.size(); ++i) {
@@ -103,8 +104,8 @@ absl::Status Workspace::Validate() const {
     const Box& b = furniture[i].box;
     if (!Finite(b.center) || !std::isfinite(b.yaw) || !Finite(b.extents) ||
         (b.extents.array() <= 0.0).any()) {
-      return Check(false, fmt::format("furniture[{}] ('{}') box must be finite with extents > 0",
-                                      i, furniture[i].name));
+      return Check(false, fmt::format("furniture[{}] ('{}') box must be finite with extents > 0", i,
+                                      furniture[i].name));
     }
   }
   const Intrinsics& k = robot.camera;

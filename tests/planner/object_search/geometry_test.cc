@@ -34,10 +34,10 @@ TEST(GeometryTest, RaysHitMissAndStopShort) {
   double t = -1;
   EXPECT_TRUE(RayHitsBox({0, 0, 0}, x, 10.0, b, &t));
   EXPECT_NEAR(t, 1.5, 1e-12);
-  EXPECT_FALSE(RayHitsBox({0, 0, 0}, x, 1.4, b));             // ends before the box
-  EXPECT_FALSE(RayHitsBox({0, 0.6, 0}, x, 10.0, b));          // passes beside it
-  EXPECT_FALSE(RayHitsBox({0, 0, 0}, -x, 10.0, b));           // points away
-  EXPECT_TRUE(RayHitsBox({2.0, 0.0, 0.0}, x, 0.1, b, &t));    // starts inside
+  EXPECT_FALSE(RayHitsBox({0, 0, 0}, x, 1.4, b));           // ends before the box
+  EXPECT_FALSE(RayHitsBox({0, 0.6, 0}, x, 10.0, b));        // passes beside it
+  EXPECT_FALSE(RayHitsBox({0, 0, 0}, -x, 10.0, b));         // points away
+  EXPECT_TRUE(RayHitsBox({2.0, 0.0, 0.0}, x, 0.1, b, &t));  // starts inside
   EXPECT_EQ(t, 0.0);
   b.yaw = std::numbers::pi / 4;  // a diamond: corner at x = 2 - 0.707
   EXPECT_TRUE(RayHitsBox({0, 0, 0}, x, 10.0, b, &t));
@@ -64,10 +64,10 @@ TEST(GeometryTest, FrontCameraSeesTheTableAndNotBehindIt) {
   // The camera is above the front base pose, looking along +x and down.
   EXPECT_NEAR(cam.position().y(), 0.0, 1e-9);
   EXPECT_GT(cam.position().z(), 1.0);
-  EXPECT_TRUE(cam.InFrustum({1.0, 0.0, 0.75}));     // the table centre
-  EXPECT_FALSE(cam.InFrustum({-1.0, 0.0, 0.75}));   // behind the robot
-  EXPECT_FALSE(cam.InFrustum({9.0, 0.0, 0.75}));    // beyond the range
-  EXPECT_FALSE(cam.InFrustum({1.0, 3.0, 0.75}));    // far to the side
+  EXPECT_TRUE(cam.InFrustum({1.0, 0.0, 0.75}));    // the table centre
+  EXPECT_FALSE(cam.InFrustum({-1.0, 0.0, 0.75}));  // behind the robot
+  EXPECT_FALSE(cam.InFrustum({9.0, 0.0, 0.75}));   // beyond the range
+  EXPECT_FALSE(cam.InFrustum({1.0, 3.0, 0.75}));   // far to the side
   // The optical axis projects on the principal point.
   const Eigen::Vector3d ahead = cam.camera_to_map() * Eigen::Vector3d(0, 0, 1.5);
   double u, v, depth;

@@ -14,7 +14,8 @@ double MassInside(const GridWorld& g, const Box& box) {
   for (int r = 0; r < g.rows(); ++r) {
     for (int c = 0; c < g.cols(); ++c) {
       const Eigen::Vector2d xy = g.CellCenter(r, c);
-      if (box.FootprintContains(xy.x(), xy.y())) mass += p[static_cast<std::size_t>(r * g.cols() + c)];
+      if (box.FootprintContains(xy.x(), xy.y()))
+        mass += p[static_cast<std::size_t>(r * g.cols() + c)];
     }
   }
   return mass;

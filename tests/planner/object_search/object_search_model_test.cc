@@ -28,7 +28,7 @@ TEST_F(ObjectSearchModelTest, AnObjectBehindAnotherIsHiddenUntilTheOtherIsRemove
   EXPECT_EQ(m.VisibleOctants(s, 0), 0xFFu);  // nothing in front of `near`: all eight octants
   EXPECT_EQ(m.VisibleOctants(s, 1), 0u);     // `far` is wholly behind it
   s.removed = 1u << 0;
-  EXPECT_EQ(m.VisibleOctants(s, 0), 0u);     // removed objects are not seen
+  EXPECT_EQ(m.VisibleOctants(s, 0), 0u);  // removed objects are not seen
   EXPECT_EQ(m.VisibleOctants(s, 1), 0xFFu);
   // From the back pose the roles swap: `far` hides part of nothing, `near` is behind `far`
   // only where `far` covers it (it is smaller), so `near` keeps some octants.
