@@ -105,6 +105,15 @@ concept HasRootLegalActions = requires(const M& m, const typename M::State& s, A
   { m.RootLegalActions(s, out) } -> std::same_as<void>;
 };
 
+// Optional, for rebuilding trees from recorded histories (GPOMCP, Algorithms 3 and 5): applies
+// action `a` to `state` as Step would, but with `observation` given instead of drawn (the
+// observation's consequences on the state, such as log-odds, applied the same way).
+template <typename M>
+concept HasReplayStep = requires(const M& m, typename M::State& s, Action a,
+                                 const typename M::Observation& o) {
+  { m.ReplayStep(s, a, o) } -> std::same_as<StepOutcome<typename M::Observation>>;
+};
+
 // Optional: POMCP's local transformations ("LocalMove") to reinvigorate a depleted belief.
 // Perturbs `state` (a particle consistent with the history up to the last real step) and
 // returns true if the result is still consistent with the last real (action, observation).

@@ -58,15 +58,17 @@ class Pomcp {
   // Precondition: options.Validate() is OK (checked: aborts otherwise, a programming error;
   // callers validate user input first).
   Pomcp(const M& model, PomcpOptions options, std::uint64_t seed)
-      : model_(model), options_(std::move(options)), rng_(seed) {
+      : model_(&model), options_(std::move(options)), rng_(seed) {
     const absl::Status valid = options_.Validate();
     if (!valid.ok()) {
       std::fprintf(stderr, "Pomcp: invalid options: %s\n", valid.ToString().c_str());
       std::abort();
     }
     exploration_ = options_.exploration >= 0.0 ? options_.exploration
-                                               : model_.Rewards().max - model_.Rewards().min;
-    gamma_ = model_.Discount();
+                                               : model_->Rewards().max - model_->Rewards().min;
+    gamma_ = model_->Discount();
+    belief_weight_ = options_.belief_distance_weight >= 0.0 ? options_.belief_distance_weight
+                                                             : exploration_;
     workers_.resize(static_cast<std::size_t>(options_.threads));
     const std::size_t per_worker = options_.node_budget / workers_.size();
     for (Worker& w : workers_) {
@@ -75,6 +77,59 @@ class Pomcp {
       w.tree.Clear();
       w.trajectories.Configure(options_.record_states, options_.trajectory_budget_bytes);
     }
+  }
+
+  // Points the planner at another model, keeping trees, belief and recorded histories. The
+  // new model must keep the old one's action ids and observations meaningful (the object
+  // search does when objects are added). `model` is borrowed and must outlive the planner.
+  void ReplaceModel(const M& model) { model_ = &model; }
+
+  // One history to replay into a tree (GPOMCP, Algorithms 3 and 5): a start state and its
+  // steps, possibly extended with new objects, each flagged when the extension's
+  // approximation would have changed what it observed.
+  struct ReplayStepRecord {
+    Observation observation{};
+    double reward = 0.0;
+    Action action = kNoAction;
+    bool in_tree = false;
+    bool terminal = false;
+    bool approximate = false;
+  };
+  struct Replay {
+    State start;
+    std::vector<ReplayStepRecord> steps;
+  };
+  struct RebuildStats {
+    std::uint64_t replayed = 0;        // histories replayed into the trees
+    std::uint64_t replayed_steps = 0;  // tree steps they added as visits
+    std::uint64_t approximate = 0;     // histories with at least one approximate step
+    double seconds = 0.0;
+  };
+
+  // Rebuilds every thread's tree from `replays[thread]` without simulating: tree steps follow
+  // the recorded actions and observations (observation nodes split where they now differ),
+  // recorded rewards give the returns (tree and rollout parts), and the root's children get
+  // the states after the first step as particles. The histories become the threads' recorded
+  // trajectories (when recording), and `belief` the root belief. Needs the model's ReplayStep
+  // to rebuild states along the way. Precondition: replays.size() == threads, belief not empty.
+  RebuildStats Rebuild(std::vector<State> belief, const std::vector<std::vector<Replay>>& replays)
+    requires HasReplayStep<M>
+  {
+    const auto start = std::chrono::steady_clock::now();
+    RebuildStats rs;
+    belief_ = std::move(belief);
+    inherited_visits_ = 0;
+    for (std::size_t t = 0; t < workers_.size(); ++t) {
+      Worker& w = workers_[t];
+      ClearWorker(w);
+      for (const Replay& r : replays[t]) {
+        ReplayInto(w, r, &rs);
+      }
+      inherited_visits_ += w.tree.v(w.tree.root()).visits;
+    }
+    rs.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return rs;
   }
 
   // Replaces the belief and clears the trees. Precondition: particles is not empty.
@@ -230,7 +285,7 @@ class Pomcp {
       const auto n = static_cast<std::uint32_t>(belief_.size());
       for (std::uint64_t k = 0; k < max_attempts && next.size() < target; ++k) {
         State s = belief_[rng_.UniformInt(n)];
-        const auto out = model_.Step(s, action, rng_);
+        const auto out = model_->Step(s, action, rng_);
         ++us.rejection_attempts;
         if (!out.terminal && out.observation == observation) {
           next.push_back(std::move(s));
@@ -246,7 +301,7 @@ class Pomcp {
         const std::uint64_t max_attempts = static_cast<std::uint64_t>(target - base) * 4;
         for (std::uint64_t k = 0; k < max_attempts && next.size() < target; ++k) {
           State s = next[rng_.UniformInt(static_cast<std::uint32_t>(base))];
-          if (model_.Reinvigorate(s, action, observation, rng_)) {
+          if (model_->Reinvigorate(s, action, observation, rng_)) {
             next.push_back(std::move(s));
             ++us.from_reinvigoration;
           }
@@ -309,6 +364,59 @@ class Pomcp {
     inherited_visits_ = 0;
   }
 
+  void ReplayInto(Worker& w, const Replay& r, RebuildStats* rs)
+    requires HasReplayStep<M>
+  {
+    const std::size_t n = r.steps.size();
+    if (n == 0) return;
+    // Returns from every step (tree and rollout parts alike, Algorithm 5) and whether any
+    // step from there on is approximate.
+    std::vector<double> returns(n + 1, 0.0);
+    std::vector<char> approximate(n + 1, 0);
+    for (std::size_t j = n; j-- > 0;) {
+      returns[j] = r.steps[j].reward + (r.steps[j].terminal ? 0.0 : gamma_ * returns[j + 1]);
+      approximate[j] = static_cast<char>(r.steps[j].approximate || approximate[j + 1]);
+    }
+    ++rs->replayed;
+    rs->approximate += approximate[0] ? 1 : 0;
+    if (options_.record_trajectories && w.trajectories.Begin(r.start)) {
+      State t = r.start;
+      for (const ReplayStepRecord& st : r.steps) {
+        if (w.trajectories.records_states()) model_->ReplayStep(t, st.action, st.observation);
+        w.trajectories.Add({st.observation, st.reward, st.action, st.in_tree, st.terminal}, t);
+      }
+      w.trajectories.End();
+    }
+    State s = r.start;
+    NodeId v = w.tree.root();
+    for (std::size_t j = 0; j < n && r.steps[j].in_tree; ++j) {
+      const ReplayStepRecord& st = r.steps[j];
+      if (w.tree.v(v).num_q == 0 && !ExpandNode(w, v, s)) break;
+      const std::int64_t q = w.tree.FindAction(v, st.action);
+      if (q < 0) break;  // not legal any more: the rest cannot be placed
+      {
+        QNode& qn = w.tree.q(static_cast<std::uint32_t>(q));
+        ++qn.visits;
+        qn.value += (returns[j] - qn.value) / static_cast<double>(qn.visits);
+        qn.approximate += approximate[j] ? 1u : 0u;
+        ++w.tree.v(v).visits;
+      }
+      ++rs->replayed_steps;
+      model_->ReplayStep(s, st.action, st.observation);
+      if (st.terminal) break;
+      // As Simulate: the root's children always exist; deeper, a child exists when the
+      // history went on inside the tree.
+      const bool continues = j + 1 < n && r.steps[j + 1].in_tree;
+      if (j != 0 && !continues) break;
+      const ObservationId oid = w.observations.Intern(st.observation);
+      NodeId c = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
+      if (c == kNoNode) c = w.tree.AddChild(static_cast<std::uint32_t>(q), oid);
+      if (c == kNoNode) break;
+      if (j == 0) StoreParticle(w, c, s);
+      v = c;
+    }
+  }
+
   std::size_t TotalNodes() const {
     std::size_t n = 0;
     for (const Worker& w : workers_) n += w.tree.num_nodes();
@@ -336,16 +444,16 @@ class Pomcp {
     ActionList legal;
     if constexpr (HasRootLegalActions<M>) {
       if (v == w.tree.root()) {
-        model_.RootLegalActions(s, legal);
+        model_->RootLegalActions(s, legal);
       } else {
-        model_.LegalActions(s, legal);
+        model_->LegalActions(s, legal);
       }
     } else {
-      model_.LegalActions(s, legal);
+      model_->LegalActions(s, legal);
     }
     if (legal.empty()) return false;
     ActionList preferred;
-    if (options_.tree_knowledge == Knowledge::kPreferred) model_.PreferredActions(s, preferred);
+    if (options_.tree_knowledge == Knowledge::kPreferred) model_->PreferredActions(s, preferred);
     return w.tree.Expand(v, legal, preferred, options_.smart_tree_count, options_.smart_tree_value);
   }
 
@@ -369,8 +477,11 @@ class Pomcp {
     for (std::uint32_t i = 0; i < count; ++i) {
       const QNode& qn = w.tree.q(first + i);
       if (qn.visits == 0) return first + i;
-      const double score =
-          qn.value + exploration_ * std::sqrt(log_n / static_cast<double>(qn.visits));
+      double score = qn.value + exploration_ * std::sqrt(log_n / static_cast<double>(qn.visits));
+      if (qn.approximate > 0) {
+        score += belief_weight_ * static_cast<double>(qn.approximate) /
+                 static_cast<double>(qn.visits);
+      }
       if (score > best) {
         best = score;
         best_q = first + i;
@@ -387,7 +498,7 @@ class Pomcp {
     }
     const std::uint32_t q = SelectUcb(w, v);
     const Action a = w.tree.q(q).action;
-    auto out = model_.Step(s, a, w.rng);
+    auto out = model_->Step(s, a, w.rng);
     if (recording) {
       w.trajectories.Add({out.observation, out.reward, a, true, out.terminal}, s);
     }
@@ -418,8 +529,8 @@ class Pomcp {
     double total = 0.0;
     for (int j = depth; j <= last; ++j) {
       if (discount_abs < options_.rollout_min_discount) break;
-      const Action a = model_.RolloutAction(s, w.rng, preferred);
-      const auto out = model_.Step(s, a, w.rng);
+      const Action a = model_->RolloutAction(s, w.rng, preferred);
+      const auto out = model_->Step(s, a, w.rng);
       if (recording) {
         w.trajectories.Add({out.observation, out.reward, a, false, out.terminal}, s);
       }
@@ -515,11 +626,12 @@ class Pomcp {
     result->stats.expected_value = best == -std::numeric_limits<double>::infinity() ? 0.0 : best;
   }
 
-  const M& model_;
+  const M* model_;
   PomcpOptions options_;
   Rng rng_;
   double exploration_ = 1.0;
   double gamma_ = 0.95;
+  double belief_weight_ = 0.0;
   std::vector<State> belief_;
   std::vector<Worker> workers_;
   std::uint64_t inherited_visits_ = 0;

@@ -23,6 +23,11 @@ bool ParseKnowledge(std::string_view text, Knowledge* out);
 struct PomcpOptions {
   // UCB1 exploration constant C_N. Negative: the model's reward range (max - min), as POMCP.
   double exploration = -1.0;
+  // GPOMCP's belief-distance weight C_b (appendix Algorithm 4, line 8): the score of an
+  // action gains C_b * delta(b,a), delta being the share of its visits that came from
+  // replayed histories the reuse approximation would have changed. 0 = plain UCB1.
+  // Negative: the exploration constant's value.
+  double belief_distance_weight = 0.0;
   // Tree plus rollout depth limit, counted from the root.
   int max_depth = 100;
   // Algorithm 6 (appendix): a rollout stops when gamma^j < rollout_min_discount ...

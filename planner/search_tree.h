@@ -40,6 +40,9 @@ struct QNode {
   double value = 0.0;  // mean discounted return of the simulations through this action
   NodeId first_child = kNoNode;
   std::uint32_t num_children = 0;
+  // Visits that came from replayed histories whose observations the reuse approximation would
+  // have changed (GPOMCP's belief distance: delta(b,a) ~ approximate / visits).
+  std::uint32_t approximate = 0;
 };
 
 class SearchTree {

@@ -41,6 +41,17 @@ class Tiger {
     const bool opened_tiger = (a == kOpenLeft) == s.tiger_left;
     return {kNothing, opened_tiger ? -100.0 : 10.0, true};
   }
+  // Step with the observation given (for rebuilding trees from recorded histories).
+  StepOutcome<Observation> ReplayStep(State& s, Action a, const Observation& o) const {
+    if (a == kListen) {
+      if (s.heard > -100 && s.heard < 100) {
+        s.heard = static_cast<std::int8_t>(s.heard + (o == kHearLeft ? 1 : -1));
+      }
+      return {o, -1.0, false};
+    }
+    const bool opened_tiger = (a == kOpenLeft) == s.tiger_left;
+    return {kNothing, opened_tiger ? -100.0 : 10.0, true};
+  }
   void LegalActions(const State&, ActionList& out) const {
     out.push_back(kListen);
     out.push_back(kOpenLeft);

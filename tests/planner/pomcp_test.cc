@@ -283,3 +283,86 @@ TEST(PomcpTest, TrajectoryBudgetStopsRecording) {
 
 }  // namespace
 }  // namespace ferret::planner
+
+namespace ferret::planner {
+namespace {
+
+// Rebuilding a tree from its own recorded histories, unchanged, must give the same tree: the
+// replay machinery adds nothing and loses nothing (the GPOMCP reuse rests on it).
+TEST(PomcpRebuildTest, ReplayingUnchangedHistoriesReproducesTheTree) {
+  const Tiger model;
+  PomcpOptions o;
+  o.particles = 300;
+  o.record_trajectories = true;
+  Pomcp<Tiger> original(model, o, 31);
+  std::vector<Tiger::State> belief = Prior(model, 300, 8);
+  original.Reset(belief);
+  original.Plan(StopCondition::Simulations(5000));
+
+  using Planner = Pomcp<Tiger>;
+  std::vector<std::vector<Planner::Replay>> replays(1);
+  const auto& store = original.trajectories();
+  for (std::size_t i = 0; i < store.size(); ++i) {
+    const auto& t = store.trajectory(i);
+    Planner::Replay r{store.start_state(t), {}};
+    for (std::uint32_t k = 0; k < t.num_steps; ++k) {
+      const auto& st = store.step(t, k);
+      r.steps.push_back({st.observation, st.reward, st.action, st.in_tree, st.terminal, false});
+    }
+    replays[0].push_back(std::move(r));
+  }
+  Planner rebuilt(model, o, 99);  // another seed: nothing may be drawn at random
+  const Planner::RebuildStats rs = rebuilt.Rebuild(belief, replays);
+  EXPECT_EQ(rs.replayed, 5000u);
+  EXPECT_EQ(rs.approximate, 0u);
+
+  const SearchTree& a = original.tree();
+  const SearchTree& b = rebuilt.tree();
+  EXPECT_EQ(b.num_vnodes(), a.num_vnodes());
+  EXPECT_EQ(b.num_qnodes(), a.num_qnodes());
+  EXPECT_EQ(b.v(b.root()).visits, a.v(a.root()).visits);
+  const VNode& ra = a.v(a.root());
+  for (std::uint32_t i = 0; i < ra.num_q; ++i) {
+    const QNode& qa = a.q(ra.first_q + i);
+    const std::int64_t qb = b.FindAction(b.root(), qa.action);
+    ASSERT_GE(qb, 0);
+    EXPECT_EQ(b.q(static_cast<std::uint32_t>(qb)).visits, qa.visits);
+    EXPECT_NEAR(b.q(static_cast<std::uint32_t>(qb)).value, qa.value, 1e-9);
+    EXPECT_EQ(b.q(static_cast<std::uint32_t>(qb)).approximate, 0u);
+  }
+  // Planning on goes from the rebuilt tree as from the original one.
+  EXPECT_EQ(rebuilt.Plan(StopCondition::Simulations(1000)).stats.inherited_visits,
+            a.v(a.root()).visits);
+}
+
+TEST(PomcpRebuildTest, ApproximateReplaysRaiseTheBeliefDistanceBonus) {
+  const Tiger model;
+  PomcpOptions o;
+  o.particles = 100;
+  o.belief_distance_weight = 1000.0;
+  using Planner = Pomcp<Tiger>;
+  Planner planner(model, o, 3);
+  // 100 histories of "open left" marked approximate, 100 of "listen" exact.
+  std::vector<std::vector<Planner::Replay>> replays(1);
+  Rng rng(1);
+  for (int i = 0; i < 100; ++i) {
+    Tiger::State s = model.SampleInitialState(rng);
+    replays[0].push_back({s, {{Tiger::kNothing, s.tiger_left ? -100.0 : 10.0, Tiger::kOpenLeft,
+                               true, true, true}}});
+    replays[0].push_back({s, {{Tiger::kHearLeft, -1.0, Tiger::kListen, true, false, false}}});
+  }
+  planner.Rebuild(Prior(model, 100, 2), replays);
+  const SearchTree& t = planner.tree();
+  const std::int64_t open = t.FindAction(t.root(), Tiger::kOpenLeft);
+  ASSERT_GE(open, 0);
+  EXPECT_EQ(t.q(static_cast<std::uint32_t>(open)).approximate, 100u);
+  // With a large C_b the next simulations revisit the approximately known action first.
+  const std::uint32_t before = t.q(static_cast<std::uint32_t>(open)).visits;
+  planner.Plan(StopCondition::Simulations(50));
+  const SearchTree& t2 = planner.tree();
+  EXPECT_GT(t2.q(static_cast<std::uint32_t>(t2.FindAction(t2.root(), Tiger::kOpenLeft))).visits,
+            before + 40);
+}
+
+}  // namespace
+}  // namespace ferret::planner
