@@ -57,8 +57,8 @@ class Pomcp {
 
   // Precondition: options.Validate() is OK (checked: aborts otherwise, a programming error;
   // callers validate user input first).
-  Pomcp(const M& model, PomcpOptions options, std::uint64_t seed)
-      : model_(&model), options_(std::move(options)), rng_(seed) {
+  Pomcp(const M& model, const PomcpOptions& options, std::uint64_t seed)
+      : model_(&model), options_(options), rng_(seed) {
     const absl::Status valid = options_.Validate();
     if (!valid.ok()) {
       std::fprintf(stderr, "Pomcp: invalid options: %s\n", valid.ToString().c_str());

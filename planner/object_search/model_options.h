@@ -20,6 +20,10 @@ struct ModelOptions {
   double reward_declare = 10000.0;  // +R_max for the true target, -R_max for a wrong one
   double reward_failed_remove = -100.0;  // extra cost of a removal that fails
   double discount = 0.95;
+  // Whether the guessed target object exists (GPOMCP, POMCP_f). Without it (plain POMCP) a
+  // particle whose target is not among the detected objects has no object standing for it:
+  // nothing to see, occlude or declare.
+  bool use_guess = true;
   // Size of the guessed target object (expected target extents, metres).
   Eigen::Vector3d target_size{0.08, 0.08, 0.12};
 

@@ -102,7 +102,7 @@ Box ObjectSearchModel::GuessBox(const State& s) const {
 std::uint32_t ObjectSearchModel::VisibleOctants(const State& s, int object) const {
   const int ci = workspace_->ConfigurationIndex(s.config());
   const Camera& camera = cameras_[static_cast<std::size_t>(ci)];
-  const bool guess_present = s.target == kGuess;
+  const bool guess_present = GuessPresent(s);
   const Box guess = GuessBox(s);
   const Eigen::Vector3d from = camera.position();
   std::uint32_t mask = 0;
@@ -141,22 +141,32 @@ std::uint32_t ObjectSearchModel::VisibleOctants(const State& s, int object) cons
 
 SearchObservation ObjectSearchModel::Observe(State& s, Rng& rng) const {
   Observation obs;
-  const auto update = [&](int object, std::uint32_t mask) {
+  const auto draw = [&](int object, std::uint32_t mask) {
     if (mask == 0) return;
     const bool is_target = s.target == object;
-    const bool detected = rng.Bernoulli(is_target ? options_.detection_true_positive
-                                                  : options_.detection_false_positive);
-    obs.Set(object, mask, detected);
+    obs.Set(object, mask,
+            rng.Bernoulli(is_target ? options_.detection_true_positive
+                                    : options_.detection_false_positive));
+  };
+  for (int j = 0; j < num_objects(); ++j) draw(j, VisibleOctants(s, j));
+  draw(kGuess, VisibleOctants(s, kGuess));
+  ApplyObservation(s, obs);
+  return obs;
+}
+
+void ObjectSearchModel::ApplyObservation(State& s, const Observation& o) const {
+  const auto apply = [&](int object) {
+    const std::uint32_t mask = o.Mask(object);
+    if (mask == 0) return;
     auto& lo = s.log_odds[static_cast<std::size_t>(object)];
     const float delta =
-        static_cast<float>(detected ? options_.log_odds_hit : -options_.log_odds_miss);
-    for (int o = 0; o < kOctants; ++o) {
-      if ((mask >> o) & 1u) lo[static_cast<std::size_t>(o)] += delta;
+        static_cast<float>(o.Detected(object) ? options_.log_odds_hit : -options_.log_odds_miss);
+    for (int k = 0; k < kOctants; ++k) {
+      if ((mask >> k) & 1u) lo[static_cast<std::size_t>(k)] += delta;
     }
   };
-  for (int j = 0; j < num_objects(); ++j) update(j, VisibleOctants(s, j));
-  update(kGuess, VisibleOctants(s, kGuess));
-  return obs;
+  for (int j = 0; j < num_objects(); ++j) apply(j);
+  apply(kGuess);
 }
 
 namespace {
@@ -207,9 +217,9 @@ ObjectSearchModel::Kind ObjectSearchModel::Decode(Action a, int* index) const {
   return (k % 2 == 0) ? Kind::kRemove : Kind::kDeclare;
 }
 
-StepOutcome<SearchObservation> ObjectSearchModel::Step(State& s, Action a, Rng& rng) const {
-  StepOutcome<Observation> out;
-  out.reward = options_.reward_step;
+double ObjectSearchModel::Transition(State& s, Action a, bool* terminal) const {
+  double reward = options_.reward_step;
+  *terminal = false;
   int i = 0;
   switch (Decode(a, &i)) {
     case Kind::kMoveBase:
@@ -225,16 +235,32 @@ StepOutcome<SearchObservation> ObjectSearchModel::Step(State& s, Action a, Rng& 
       if ((s.movable >> i) & 1u) {
         s.removed |= 1u << i;
       } else {
-        out.reward += options_.reward_failed_remove;
+        reward += options_.reward_failed_remove;
       }
       break;
     case Kind::kDeclare:
     case Kind::kDeclareGuess:
-      out.reward = s.target == i ? options_.reward_declare : -options_.reward_declare;
-      out.terminal = true;
-      return out;
+      *terminal = true;
+      return s.target == i ? options_.reward_declare : -options_.reward_declare;
   }
-  out.observation = Observe(s, rng);
+  return reward;
+}
+
+StepOutcome<SearchObservation> ObjectSearchModel::Step(State& s, Action a, Rng& rng) const {
+  StepOutcome<Observation> out;
+  out.reward = Transition(s, a, &out.terminal);
+  if (!out.terminal) out.observation = Observe(s, rng);
+  return out;
+}
+
+StepOutcome<SearchObservation> ObjectSearchModel::ReplayStep(State& s, Action a,
+                                                             const Observation& o) const {
+  StepOutcome<Observation> out;
+  out.reward = Transition(s, a, &out.terminal);
+  if (!out.terminal) {
+    out.observation = o;
+    ApplyObservation(s, o);
+  }
   return out;
 }
 
@@ -256,14 +282,14 @@ void ObjectSearchModel::RootLegalActions(const State& s, ActionList& out) const 
 
 void ObjectSearchModel::LegalActions(const State& s, ActionList& out) const {
   RootLegalActions(s, out);
-  if (Declarable(s, kGuess)) out.push_back(DeclareGuess());
+  if (options_.use_guess && Declarable(s, kGuess)) out.push_back(DeclareGuess());
 }
 
 void ObjectSearchModel::PreferredActions(const State& s, ActionList& out) const {
   for (int i = 0; i < num_objects(); ++i) {
     if (Declarable(s, i)) out.push_back(Declare(i));
   }
-  if (Declarable(s, kGuess)) out.push_back(DeclareGuess());
+  if (options_.use_guess && Declarable(s, kGuess)) out.push_back(DeclareGuess());
   if (!out.empty()) return;
   for (int i = 0; i < num_objects(); ++i) {
     if (Removable(s, i)) out.push_back(Remove(i));

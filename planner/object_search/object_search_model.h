@@ -128,6 +128,12 @@ class ObjectSearchModel {
   RewardRange Rewards() const { return {-options_.reward_declare, options_.reward_declare}; }
 
   StepOutcome<Observation> Step(State& s, Action a, Rng& rng) const;
+  // Step with the observation given instead of drawn: the transition, then the log-odds
+  // update of `o` (for rebuilding trees from recorded histories).
+  StepOutcome<Observation> ReplayStep(State& s, Action a, const Observation& o) const;
+  // The log-odds update an observation implies: each object's visible octants move by
+  // +l_hit when it was detected, -l_miss otherwise.
+  void ApplyObservation(State& s, const Observation& o) const;
   void LegalActions(const State& s, ActionList& out) const;
   // As LegalActions without declare_guess: the guessed object is not a real object.
   void RootLegalActions(const State& s, ActionList& out) const;
@@ -161,6 +167,9 @@ class ObjectSearchModel {
     return views_[static_cast<std::size_t>(config_index * num_objects() + object)];
   }
   Box GuessBox(const State& s) const;
+  bool GuessPresent(const State& s) const { return options_.use_guess && s.target == kGuess; }
+  // The action's effect without the observation; returns the reward and whether it ends.
+  double Transition(State& s, Action a, bool* terminal) const;
   bool FurnitureBlocks(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
 
   const Workspace* workspace_;

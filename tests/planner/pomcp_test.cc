@@ -154,6 +154,7 @@ TEST(PomcpTest, AnImpossibleObservationFailsAndChangesNothing) {
   Pomcp<Tag> planner(model, o, 11);
   std::vector<Tag::State> belief;
   Rng rng(4);
+  belief.reserve(100);
   for (int i = 0; i < 100; ++i) belief.push_back(model.SampleBeliefGiven({0, 0}, rng));
   planner.Reset(belief);
   planner.Plan(StopCondition::Simulations(500));
@@ -271,7 +272,7 @@ TEST(PomcpTest, TrajectoryBudgetStopsRecording) {
   const RockSample model(7, 8);
   PomcpOptions o;
   o.record_trajectories = true;
-  o.trajectory_budget_bytes = 64 * 1024;
+  o.trajectory_budget_bytes = std::size_t{64} * 1024;
   Pomcp<RockSample> planner(model, o, 1);
   planner.Reset(Prior(model, 100, 1));
   const PlanResult r = planner.Plan(StopCondition::Simulations(5000));

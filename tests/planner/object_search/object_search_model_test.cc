@@ -11,7 +11,7 @@ namespace {
 class ObjectSearchModelTest : public testing::Test {
  protected:
   // Seen from the front pose (camera at x ~ 0.1), `near` stands in front of `far`.
-  ObjectSearchModel Make(std::vector<KnownObject> objects, ModelOptions options = {}) {
+  ObjectSearchModel Make(std::vector<KnownObject> objects, const ModelOptions& options = {}) {
     auto m = ObjectSearchModel::Create(workspace_, std::move(objects), options);
     EXPECT_TRUE(m.ok()) << m.status();
     return *std::move(m);
