@@ -67,8 +67,8 @@ class Pomcp {
     exploration_ = options_.exploration >= 0.0 ? options_.exploration
                                                : model_->Rewards().max - model_->Rewards().min;
     gamma_ = model_->Discount();
-    belief_weight_ = options_.belief_distance_weight >= 0.0 ? options_.belief_distance_weight
-                                                             : exploration_;
+    belief_weight_ =
+        options_.belief_distance_weight >= 0.0 ? options_.belief_distance_weight : exploration_;
     workers_.resize(static_cast<std::size_t>(options_.threads));
     const std::size_t per_worker = options_.node_budget / workers_.size();
     for (Worker& w : workers_) {
@@ -112,9 +112,8 @@ class Pomcp {
   // the states after the first step as particles. The histories become the threads' recorded
   // trajectories (when recording), and `belief` the root belief. Needs the model's ReplayStep
   // to rebuild states along the way. Precondition: replays.size() == threads, belief not empty.
-  RebuildStats Rebuild(std::vector<State> belief, const std::vector<std::vector<Replay>>& replays)
-    requires HasReplayStep<M>
-  {
+  RebuildStats Rebuild(std::vector<State> belief,
+                       const std::vector<std::vector<Replay>>& replays) requires HasReplayStep<M> {
     const auto start = std::chrono::steady_clock::now();
     RebuildStats rs;
     belief_ = std::move(belief);
@@ -127,8 +126,7 @@ class Pomcp {
       }
       inherited_visits_ += w.tree.v(w.tree.root()).visits;
     }
-    rs.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    rs.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return rs;
   }
 
@@ -315,7 +313,35 @@ class Pomcp {
           std::to_string(action));
     }
 
-    // 4. The trees: the matching subtree becomes the root.
+    AdvanceTrees(action, observation, matching);
+    us.inherited_visits = inherited_visits_;
+    belief_ = std::move(next);
+    us.particles = static_cast<int>(belief_.size());
+    return absl::OkStatus();
+  }
+
+  // The tree part of Update alone, for callers that update the belief themselves: the child of
+  // (action, observation) becomes every thread's root (or the trees are cleared), and recorded
+  // histories are cut to those that went through it. Returns the visits kept, all threads.
+  std::uint64_t AdvanceTree(Action action, const Observation& observation) {
+    std::vector<NodeId> matching(workers_.size(), kNoNode);
+    for (std::size_t i = 0; i < workers_.size(); ++i) {
+      Worker& w = workers_[i];
+      const std::int64_t q = w.tree.FindAction(w.tree.root(), action);
+      ObservationId oid;
+      if (q < 0 || !w.observations.Find(observation, &oid)) continue;
+      matching[i] = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
+    }
+    AdvanceTrees(action, observation, matching);
+    return inherited_visits_;
+  }
+
+  // Replaces the root belief, keeping the trees. Precondition: particles is not empty.
+  void SetBelief(std::vector<State> particles) { belief_ = std::move(particles); }
+
+ private:
+  void AdvanceTrees(Action action, const Observation& observation,
+                    const std::vector<NodeId>& matching) {
     inherited_visits_ = 0;
     for (std::size_t i = 0; i < workers_.size(); ++i) {
       Worker& w = workers_[i];
@@ -333,16 +359,16 @@ class Pomcp {
       w.particle_slots.clear();
       if (options_.record_trajectories) {
         w.trajectories.KeepMatching(
-            action, observation, [](const Observation& a, const Observation& b) { return a == b; });
+            action, observation, [](const Observation& a, const Observation& b) { return a == b; },
+            [this](State& s, const typename Trajectories::Step& first) {
+              if constexpr (HasReplayStep<M>) {
+                model_->ReplayStep(s, first.action, first.observation);
+              }
+            });
       }
     }
-    us.inherited_visits = inherited_visits_;
-    belief_ = std::move(next);
-    us.particles = static_cast<int>(belief_.size());
-    return absl::OkStatus();
   }
 
- private:
   // Aligned so that two threads' hot counters never share a cache line.
   struct alignas(128) Worker {
     SearchTree tree;
@@ -364,9 +390,7 @@ class Pomcp {
     inherited_visits_ = 0;
   }
 
-  void ReplayInto(Worker& w, const Replay& r, RebuildStats* rs)
-    requires HasReplayStep<M>
-  {
+  void ReplayInto(Worker& w, const Replay& r, RebuildStats* rs) requires HasReplayStep<M> {
     const std::size_t n = r.steps.size();
     if (n == 0) return;
     // Returns from every step (tree and rollout parts alike, Algorithm 5) and whether any
@@ -479,8 +503,8 @@ class Pomcp {
       if (qn.visits == 0) return first + i;
       double score = qn.value + exploration_ * std::sqrt(log_n / static_cast<double>(qn.visits));
       if (qn.approximate > 0) {
-        score += belief_weight_ * static_cast<double>(qn.approximate) /
-                 static_cast<double>(qn.visits);
+        score +=
+            belief_weight_ * static_cast<double>(qn.approximate) / static_cast<double>(qn.visits);
       }
       if (score > best) {
         best = score;

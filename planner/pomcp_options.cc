@@ -35,8 +35,8 @@ absl::Status PomcpOptions::Validate() const {
   const absl::Status checks[] = {
       Rule(std::isfinite(exploration), "exploration", exploration,
            "must be finite (negative = from the reward range)"),
-      Rule(std::isfinite(belief_distance_weight), "belief_distance_weight",
-           belief_distance_weight, "must be finite (negative = the exploration constant)"),
+      Rule(std::isfinite(belief_distance_weight), "belief_distance_weight", belief_distance_weight,
+           "must be finite (negative = the exploration constant)"),
       Rule(max_depth >= 1, "max_depth", max_depth, "must be >= 1"),
       Rule(rollout_min_discount >= 0.0 && rollout_min_discount < 1.0, "rollout_min_discount",
            rollout_min_discount, "must be in [0, 1)"),

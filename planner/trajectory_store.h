@@ -72,26 +72,32 @@ class TrajectoryStore {
 
   // Keeps only the trajectories whose first step is (action, observation) and not terminal,
   // with that step removed: what remains starts at the new root after a real step
-  // (Algorithm 2, line 2). Needs recorded states (the new start state is the state after the
-  // first step); without them every trajectory is dropped.
-  template <typename Eq>
-  void KeepMatching(Action action, const Observation& observation, Eq equal) {
+  // (Algorithm 2, line 2). The new start state is the recorded state after the first step, or,
+  // without recorded states, `advance(start, first_step)` applied to the old start (a model's
+  // ReplayStep); an advance that does nothing leaves the old start state.
+  template <typename Eq, typename Advance>
+  void KeepMatching(Action action, const Observation& observation, Eq equal, Advance advance) {
     TrajectoryStore kept;
     kept.Configure(record_states_, budget_bytes_);
-    if (record_states_) {
-      for (const Trajectory& t : trajectories_) {
-        if (t.num_steps < 2) continue;
-        const Step& first = steps_[t.first_step];
-        if (first.action != action || first.terminal || !equal(first.observation, observation)) {
-          continue;
-        }
-        kept.Begin(states_[t.first_state + 1]);
-        for (std::uint32_t i = 1; i < t.num_steps; ++i) {
-          kept.Add(steps_[t.first_step + i], states_[t.first_state + 1 + i]);
-        }
-        kept.trajectories_.back().tree_steps = t.tree_steps > 0 ? t.tree_steps - 1 : 0;
-        kept.End();
+    for (const Trajectory& t : trajectories_) {
+      if (t.num_steps < 2) continue;
+      const Step& first = steps_[t.first_step];
+      if (first.action != action || first.terminal || !equal(first.observation, observation)) {
+        continue;
       }
+      if (record_states_) {
+        kept.Begin(states_[t.first_state + 1]);
+      } else {
+        State s = states_[t.first_state];
+        advance(s, first);
+        kept.Begin(s);
+      }
+      for (std::uint32_t i = 1; i < t.num_steps; ++i) {
+        kept.Add(steps_[t.first_step + i],
+                 record_states_ ? states_[t.first_state + 1 + i] : states_[t.first_state]);
+      }
+      kept.trajectories_.back().tree_steps = t.tree_steps > 0 ? t.tree_steps - 1 : 0;
+      kept.End();
     }
     *this = std::move(kept);
   }

@@ -79,6 +79,13 @@ struct SearchObservation {
     if (bit % 64 > 64 - 9)
       words[static_cast<std::size_t>(bit / 64 + 1)] |= value >> (64 - bit % 64);
   }
+  void Clear(int object) {
+    const int bit = object * 9;
+    words[static_cast<std::size_t>(bit / 64)] &= ~(std::uint64_t{0x1FF} << (bit % 64));
+    if (bit % 64 > 64 - 9) {
+      words[static_cast<std::size_t>(bit / 64 + 1)] &= ~(std::uint64_t{0x1FF} >> (64 - bit % 64));
+    }
+  }
   std::uint32_t Mask(int object) const { return Field(object) & 0xFFu; }
   bool Detected(int object) const { return (Field(object) & 0x100u) != 0; }
   bool operator==(const SearchObservation&) const = default;
@@ -131,6 +138,11 @@ class ObjectSearchModel {
   // Step with the observation given instead of drawn: the transition, then the log-odds
   // update of `o` (for rebuilding trees from recorded histories).
   StepOutcome<Observation> ReplayStep(State& s, Action a, const Observation& o) const;
+  // Whether the guessed object stands in the world of `s` (it is the target, and the model
+  // has a guess at all).
+  bool GuessPresent(const State& s) const { return options_.use_guess && s.target == kGuess; }
+  // The action's effect without the observation; returns the reward and whether it ends.
+  double Transition(State& s, Action a, bool* terminal) const;
   // The log-odds update an observation implies: each object's visible octants move by
   // +l_hit when it was detected, -l_miss otherwise.
   void ApplyObservation(State& s, const Observation& o) const;
@@ -167,9 +179,6 @@ class ObjectSearchModel {
     return views_[static_cast<std::size_t>(config_index * num_objects() + object)];
   }
   Box GuessBox(const State& s) const;
-  bool GuessPresent(const State& s) const { return options_.use_guess && s.target == kGuess; }
-  // The action's effect without the observation; returns the reward and whether it ends.
-  double Transition(State& s, Action a, bool* terminal) const;
   bool FurnitureBlocks(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
 
   const Workspace* workspace_;

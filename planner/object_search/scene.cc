@@ -19,9 +19,11 @@ absl::Status Scene::Validate() const {
   std::set<std::string> names;
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const SceneObject& o = objects[i];
-    if (o.name.empty()) return absl::InvalidArgumentError(fmt::format("objects[{}] has no name", i));
+    if (o.name.empty())
+      return absl::InvalidArgumentError(fmt::format("objects[{}] has no name", i));
     if (!names.insert(o.name).second) {
-      return absl::InvalidArgumentError(fmt::format("objects[{}]: name '{}' is used twice", i, o.name));
+      return absl::InvalidArgumentError(
+          fmt::format("objects[{}]: name '{}' is used twice", i, o.name));
     }
     const Box& b = o.box;
     if (!b.center.allFinite() || !std::isfinite(b.yaw) || !b.extents.allFinite() ||
@@ -31,9 +33,9 @@ absl::Status Scene::Validate() const {
     }
     if ((b.center.array() < workspace.bounds_min.array()).any() ||
         (b.center.array() > workspace.bounds_max.array()).any()) {
-      return absl::InvalidArgumentError(fmt::format(
-          "objects[{}] ('{}'): centre ({}, {}, {}) is outside the workspace bounds", i, o.name,
-          b.center.x(), b.center.y(), b.center.z()));
+      return absl::InvalidArgumentError(
+          fmt::format("objects[{}] ('{}'): centre ({}, {}, {}) is outside the workspace bounds", i,
+                      o.name, b.center.x(), b.center.y(), b.center.z()));
     }
   }
   if (TargetIndex() < 0) {

@@ -348,8 +348,8 @@ TEST(PomcpRebuildTest, ApproximateReplaysRaiseTheBeliefDistanceBonus) {
   Rng rng(1);
   for (int i = 0; i < 100; ++i) {
     Tiger::State s = model.SampleInitialState(rng);
-    replays[0].push_back({s, {{Tiger::kNothing, s.tiger_left ? -100.0 : 10.0, Tiger::kOpenLeft,
-                               true, true, true}}});
+    replays[0].push_back(
+        {s, {{Tiger::kNothing, s.tiger_left ? -100.0 : 10.0, Tiger::kOpenLeft, true, true, true}}});
     replays[0].push_back({s, {{Tiger::kHearLeft, -1.0, Tiger::kListen, true, false, false}}});
   }
   planner.Rebuild(Prior(model, 100, 2), replays);

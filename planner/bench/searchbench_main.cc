@@ -1,0 +1,232 @@
+// ferret-searchbench: the paper's experiments on the measurement-level world: scenes x planners
+// x trials, in parallel, printed as the appendix's table (95 % confidence interval of the
+// discounted cumulative reward | steps | success rate within the step limit).
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "planner/object_search/scene_yaml.h"
+#include "planner/object_search/sim/search_episode.h"
+
+namespace {
+
+using namespace ferret::planner::object_search;  // NOLINT(google-build-using-namespace)
+
+// Two-sided 97.5 % quantile of Student's t with `df` degrees of freedom.
+double TQuantile(int df) {
+  static const double table[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306,
+                                 2.262,  2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120,
+                                 2.110,  2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+                                 2.060,  2.056, 2.052, 2.048, 2.045, 2.042};
+  if (df < 1) return 0.0;
+  return df <= 30 ? table[df - 1] : 1.96;
+}
+
+struct Summary {
+  double mean = 0, ci95 = 0;
+};
+Summary Summarise(const std::vector<double>& v) {
+  Summary s;
+  if (v.empty()) return s;
+  for (double x : v) s.mean += x;
+  s.mean /= static_cast<double>(v.size());
+  if (v.size() > 1) {
+    double ss = 0;
+    for (double x : v) ss += (x - s.mean) * (x - s.mean);
+    const double sd = std::sqrt(ss / static_cast<double>(v.size() - 1));
+    s.ci95 = TQuantile(static_cast<int>(v.size()) - 1) * sd / std::sqrt(static_cast<double>(v.size()));
+  }
+  return s;
+}
+
+struct Job {
+  int scene, planner, trial;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"ferret-searchbench: GPOMCP and its baselines on the scene suite"};
+  std::vector<std::string> scene_paths;
+  std::string planners_arg = "gpomcp,pomcp_f";
+  int trials = 20, jobs = 2, max_steps = 50, particles = 500;
+  double budget_seconds = 0.0, grid_resolution = 0.02, r_min = -20.0;
+  std::uint64_t budget_sims = 0, seed = 1;
+  int n_odds = 2;
+  bool quick = false, progress = false;
+  std::string json_path;
+  app.add_option("--scenes", scene_paths, "scene YAML files")->required()->check(CLI::ExistingFile);
+  app.add_option("--planners", planners_arg, "comma-separated: gpomcp, gpomcp_ucb1, pomcp_f, pomcp");
+  app.add_option("--trials", trials, "trials per scene and planner")->check(CLI::Range(1, 10000));
+  app.add_option("--budget-seconds", budget_seconds, "planning seconds per step");
+  app.add_option("--budget-sims", budget_sims, "simulations per step (default 2000)");
+  app.add_option("--jobs", jobs, "trials run at once")->check(CLI::Range(1, 256));
+  app.add_option("--seed", seed, "seed of trial 0; trial i uses seed + i");
+  app.add_option("--max-steps", max_steps, "step limit (success = declared within it)");
+  app.add_option("--particles", particles, "root particles")->check(CLI::Range(1, 1000000));
+  app.add_option("--grid-resolution", grid_resolution, "grid world cell size, metres");
+  app.add_option("--r-min", r_min, "reward per step R_min (< 0)");
+  app.add_option("--n-odds", n_odds, "octants averaged by declare/remove tests")
+      ->check(CLI::Range(1, 8));
+  app.add_flag("--quick", quick, "smoke run: 2 trials at 300 simulations per step");
+  app.add_flag("--progress", progress, "print each finished trial on stderr");
+  app.add_option("--json", json_path, "write the results as a JSON array to this file");
+  CLI11_PARSE(app, argc, argv);
+
+  if (budget_seconds > 0 && budget_sims > 0) {
+    std::cerr << "ferret-searchbench: give --budget-seconds or --budget-sims, not both\n";
+    return 2;
+  }
+  if (quick) {
+    trials = std::min(trials, 2);
+    if (budget_seconds <= 0 && budget_sims == 0) budget_sims = 300;
+  }
+  if (budget_seconds <= 0 && budget_sims == 0) budget_sims = 2000;
+
+  std::vector<PlannerKind> planners;
+  for (std::size_t b = 0; b <= planners_arg.size();) {
+    const std::size_t e = std::min(planners_arg.find(',', b), planners_arg.size());
+    PlannerKind k;
+    const std::string name = planners_arg.substr(b, e - b);
+    if (!ParsePlannerKind(name, &k)) {
+      std::cerr << "ferret-searchbench: unknown planner '" << name
+                << "' (gpomcp, gpomcp_ucb1, pomcp_f, pomcp)\n";
+      return 2;
+    }
+    planners.push_back(k);
+    b = e + 1;
+  }
+  std::vector<Scene> scenes;
+  for (const std::string& p : scene_paths) {
+    auto s = LoadSceneFile(p);
+    if (!s.ok()) {
+      std::cerr << "ferret-searchbench: " << s.status().message() << "\n";
+      return 2;
+    }
+    scenes.push_back(*std::move(s));
+  }
+  SessionOptions base;
+  base.max_steps = max_steps;
+  base.pomcp.particles = particles;
+  base.pomcp.max_particles_per_node = particles;
+  base.grid.resolution = grid_resolution;
+  base.model.reward_step = r_min;
+  base.model.n_odds = n_odds;
+  if (const absl::Status s = base.Validate(); !s.ok()) {
+    std::cerr << "ferret-searchbench: " << s.message() << "\n";
+    return 2;
+  }
+  const EpisodeBudget budget{budget_seconds, budget_sims};
+
+  std::vector<Job> work;
+  for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
+    for (int p = 0; p < static_cast<int>(planners.size()); ++p) {
+      for (int t = 0; t < trials; ++t) work.push_back({s, p, t});
+    }
+  }
+  std::vector<SearchEpisodeResult> results(work.size());
+  std::vector<std::string> errors(work.size());
+  std::atomic<std::size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex print;
+  auto run = [&] {
+    for (std::size_t i = next++; i < work.size(); i = next++) {
+      const Job& j = work[i];
+      SessionOptions o = base;
+      o.planner = planners[static_cast<std::size_t>(j.planner)];
+      auto r = RunSearchEpisode(scenes[static_cast<std::size_t>(j.scene)], o, WorldOptions{},
+                                budget, seed + static_cast<std::uint64_t>(j.trial));
+      if (r.ok()) {
+        results[i] = *r;
+      } else {
+        errors[i] = std::string(r.status().message());
+      }
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard lock(print);
+        std::fprintf(stderr, "  %d/%zu %s %s trial %d: %s, %d steps, %.1f\n", d, work.size(),
+                     scenes[static_cast<std::size_t>(j.scene)].name.c_str(),
+                     std::string(ToString(o.planner)).c_str(), j.trial,
+                     errors[i].empty() ? std::string(ToString(results[i].outcome)).c_str()
+                                       : errors[i].c_str(),
+                     results[i].steps, results[i].discounted_reward);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 1; k < jobs; ++k) pool.emplace_back(run);
+  run();
+  for (auto& t : pool) t.join();
+
+  nlohmann::json out = nlohmann::json::array();
+  std::cout << fmt::format("per-step budget: {}\n\n",
+                           budget_seconds > 0 ? fmt::format("{} s", budget_seconds)
+                                              : fmt::format("{} simulations", budget_sims));
+  std::cout << "| scene | planner | discounted reward (95% CI) | steps (95% CI) | success |\n"
+               "|---|---|---|---|---|\n";
+  int failures = 0;
+  for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
+    for (int p = 0; p < static_cast<int>(planners.size()); ++p) {
+      std::vector<double> reward, steps;
+      double plan_s = 0;
+      std::uint64_t fresh = 0, replayed = 0;
+      int success = 0, n = 0;
+      for (std::size_t i = 0; i < work.size(); ++i) {
+        if (work[i].scene != s || work[i].planner != p) continue;
+        if (!errors[i].empty()) {
+          ++failures;
+          std::cerr << "ferret-searchbench: trial failed: " << errors[i] << "\n";
+          continue;
+        }
+        const SearchEpisodeResult& r = results[i];
+        ++n;
+        reward.push_back(r.discounted_reward);
+        steps.push_back(r.steps);
+        success += r.outcome == EpisodeOutcome::kFound ? 1 : 0;
+        plan_s += r.planning_seconds;
+        fresh += r.fresh_simulations;
+        replayed += r.replayed_histories;
+      }
+      const Summary rs = Summarise(reward), ss = Summarise(steps);
+      const std::string planner(ToString(planners[static_cast<std::size_t>(p)]));
+      const double rate = n > 0 ? static_cast<double>(success) / n : 0.0;
+      std::cout << fmt::format("| {} | {} | {:.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:.0f} % |\n",
+                               scenes[static_cast<std::size_t>(s)].name, planner, rs.mean,
+                               rs.ci95, ss.mean, ss.ci95, 100.0 * rate);
+      const double total_steps = std::max(1.0, ss.mean * n);
+      out.push_back({{"scene", scenes[static_cast<std::size_t>(s)].name},
+                     {"planner", planner},
+                     {"trials", n},
+                     {"success_rate", rate},
+                     {"mean_discounted_reward", rs.mean},
+                     {"ci95_discounted_reward", rs.ci95},
+                     {"mean_steps", ss.mean},
+                     {"ci95_steps", ss.ci95},
+                     {"mean_planning_seconds", plan_s / total_steps},
+                     {"replayed_simulation_share",
+                      fresh + replayed > 0 ? static_cast<double>(replayed) /
+                                                 static_cast<double>(fresh + replayed)
+                                           : 0.0}});
+    }
+  }
+  if (!json_path.empty()) {
+    std::ofstream f(json_path);
+    f << out.dump(2) << "\n";
+    if (!f) {
+      std::cerr << "ferret-searchbench: cannot write " << json_path << "\n";
+      return 1;
+    }
+  }
+  return failures > 0 ? 1 : 0;
+}
