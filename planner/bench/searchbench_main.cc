@@ -12,8 +12,8 @@
 #include <thread>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "planner/object_search/scene_yaml.h"
@@ -45,7 +45,8 @@ Summary Summarise(const std::vector<double>& v) {
     double ss = 0;
     for (double x : v) ss += (x - s.mean) * (x - s.mean);
     const double sd = std::sqrt(ss / static_cast<double>(v.size() - 1));
-    s.ci95 = TQuantile(static_cast<int>(v.size()) - 1) * sd / std::sqrt(static_cast<double>(v.size()));
+    s.ci95 =
+        TQuantile(static_cast<int>(v.size()) - 1) * sd / std::sqrt(static_cast<double>(v.size()));
   }
   return s;
 }
@@ -67,7 +68,8 @@ int main(int argc, char** argv) {
   bool quick = false, progress = false;
   std::string json_path;
   app.add_option("--scenes", scene_paths, "scene YAML files")->required()->check(CLI::ExistingFile);
-  app.add_option("--planners", planners_arg, "comma-separated: gpomcp, gpomcp_ucb1, pomcp_f, pomcp");
+  app.add_option("--planners", planners_arg,
+                 "comma-separated: gpomcp, gpomcp_ucb1, pomcp_f, pomcp");
   app.add_option("--trials", trials, "trials per scene and planner")->check(CLI::Range(1, 10000));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step");
   app.add_option("--budget-sims", budget_sims, "simulations per step (default 2000)");
@@ -81,6 +83,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 8));
   app.add_flag("--quick", quick, "smoke run: 2 trials at 300 simulations per step");
   app.add_flag("--progress", progress, "print each finished trial on stderr");
+  bool trace = false;
+  app.add_flag("--trace", trace, "print every step of every trial on stderr (use with --jobs 1)");
   app.add_option("--json", json_path, "write the results as a JSON array to this file");
   CLI11_PARSE(app, argc, argv);
 
@@ -145,8 +149,27 @@ int main(int argc, char** argv) {
       const Job& j = work[i];
       SessionOptions o = base;
       o.planner = planners[static_cast<std::size_t>(j.planner)];
+      EpisodeTrace tracer;
+      if (trace) {
+        tracer = [&](const SessionStep& st, const SearchSession& session) {
+          std::string probs;
+          const std::vector<double> p = session.TargetProbabilities();
+          for (std::size_t k = 0; k < p.size(); ++k) {
+            probs += fmt::format(" {}:{:.2f}", session.objects()[k].id, p[k]);
+          }
+          std::lock_guard lock(print);
+          std::fprintf(stderr,
+                       "    step %d: action %d (kind %d, index %d) value %.1f new %d sims %llu "
+                       "replayed %llu inherited %llu | p(target)%s\n",
+                       session.steps(), st.action.action, static_cast<int>(st.action.kind),
+                       st.action.index, st.plan.expected_value, st.new_objects,
+                       static_cast<unsigned long long>(st.plan.simulations),
+                       static_cast<unsigned long long>(st.replayed),
+                       static_cast<unsigned long long>(st.inherited_visits), probs.c_str());
+        };
+      }
       auto r = RunSearchEpisode(scenes[static_cast<std::size_t>(j.scene)], o, WorldOptions{},
-                                budget, seed + static_cast<std::uint64_t>(j.trial));
+                                budget, seed + static_cast<std::uint64_t>(j.trial), tracer);
       if (r.ok()) {
         results[i] = *r;
       } else {
@@ -202,8 +225,8 @@ int main(int argc, char** argv) {
       const std::string planner(ToString(planners[static_cast<std::size_t>(p)]));
       const double rate = n > 0 ? static_cast<double>(success) / n : 0.0;
       std::cout << fmt::format("| {} | {} | {:.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:.0f} % |\n",
-                               scenes[static_cast<std::size_t>(s)].name, planner, rs.mean,
-                               rs.ci95, ss.mean, ss.ci95, 100.0 * rate);
+                               scenes[static_cast<std::size_t>(s)].name, planner, rs.mean, rs.ci95,
+                               ss.mean, ss.ci95, 100.0 * rate);
       const double total_steps = std::max(1.0, ss.mean * n);
       out.push_back({{"scene", scenes[static_cast<std::size_t>(s)].name},
                      {"planner", planner},
@@ -215,9 +238,9 @@ int main(int argc, char** argv) {
                      {"ci95_steps", ss.ci95},
                      {"mean_planning_seconds", plan_s / total_steps},
                      {"replayed_simulation_share",
-                      fresh + replayed > 0 ? static_cast<double>(replayed) /
-                                                 static_cast<double>(fresh + replayed)
-                                           : 0.0}});
+                      fresh + replayed > 0
+                          ? static_cast<double>(replayed) / static_cast<double>(fresh + replayed)
+                          : 0.0}});
     }
   }
   if (!json_path.empty()) {

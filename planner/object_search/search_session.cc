@@ -68,8 +68,9 @@ absl::Status SessionOptions::Validate() const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Create(
-    const Workspace& workspace, const SessionOptions& options, std::uint64_t seed) {
+absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Create(const Workspace& workspace,
+                                                                     const SessionOptions& options,
+                                                                     std::uint64_t seed) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   if (absl::Status s = workspace.Validate(); !s.ok()) return s;
   std::unique_ptr<SearchSession> session(new SearchSession(workspace, options, seed));
@@ -137,9 +138,9 @@ absl::Status SearchSession::CheckMeasurement(const Measurement& m) const {
           fmt::format("objects[{}].moveability = {}, must be in [0, 1]", i, o.moveability));
     }
     if (o.visible_octants > 0xFFu) {
-      return absl::InvalidArgumentError(fmt::format(
-          "objects[{}].visible_octants = {:#x}, only the low 8 bits may be set", i,
-          o.visible_octants));
+      return absl::InvalidArgumentError(
+          fmt::format("objects[{}].visible_octants = {:#x}, only the low 8 bits may be set", i,
+                      o.visible_octants));
     }
   }
   return absl::OkStatus();
@@ -209,103 +210,79 @@ SearchObservation SearchSession::RealObservation(const ObjectSearchModel& model,
   return o;
 }
 
-void SearchSession::UpdateParticles(const SearchObservation& o, ActionOutcome outcome,
-                                    SessionStep* st) {
-  const ModelOptions& mo = options_.model;
-  int index = 0;
-  const ObjectSearchModel::Kind kind = model_->Decode(last_action_, &index);
-  std::vector<SearchState> moved;
-  std::vector<double> weights;
-  moved.reserve(particles_.size());
-  weights.reserve(particles_.size());
-  double total = 0.0, total_sq = 0.0;
-  for (const SearchState& p : particles_) {
-    SearchState s = p;
-    double w = 1.0;
-    if (kind == ObjectSearchModel::Kind::kRemove && outcome != ActionOutcome::kNotExecuted) {
-      const bool movable = (s.movable >> index) & 1u;
-      if (movable != (outcome == ActionOutcome::kSucceeded)) w = 0.0;
-      if (outcome == ActionOutcome::kSucceeded) s.removed |= 1u << index;
-    }
-    s.base = static_cast<std::int8_t>(config_.base);
-    s.head = static_cast<std::int8_t>(config_.head);
-    s.lift = static_cast<std::int8_t>(config_.lift);
-    model_->ApplyObservation(s, o);
-    for (int j = 0; j < model_->num_objects(); ++j) {
-      if (o.Mask(j) == 0) continue;
-      const bool target = s.target == j;
-      const double p_det = target ? mo.detection_true_positive : mo.detection_false_positive;
-      w *= o.Detected(j) ? p_det : 1.0 - p_det;
-    }
-    total += w;
-    total_sq += w * w;
-    moved.push_back(s);
-    weights.push_back(w);
+std::vector<double> SearchSession::PosteriorWeights() const {
+  std::vector<double> w;
+  w.reserve(objects_.size() + 1);
+  double claimed = 0.0;
+  double max_llr = 0.0;
+  for (const TrackedObject& o : objects_) max_llr = std::max(max_llr, o.log_likelihood_ratio);
+  // Weights scaled by exp(-max_llr) so that long runs of detections cannot overflow.
+  for (const TrackedObject& o : objects_) {
+    w.push_back(o.prior * std::exp(o.log_likelihood_ratio - max_llr));
+    claimed += o.prior;
   }
-  st->effective_particles = total_sq > 0 ? total * total / total_sq : 0.0;
-  const auto n = static_cast<std::size_t>(options_.pomcp.particles);
-  if (!(total > 0.0)) {
-    // Nothing explains the observation: start again from what is known for sure (the shared
-    // log-odds and removals) with fresh hidden variables, and say so.
-    st->depleted = true;
-    SearchState known = moved.empty() ? Representative() : moved.front();
-    known.target = kGuess;
-    particles_.assign(n, known);
-    for (SearchState& s : particles_) {
-      s.movable = 0;
-      for (std::size_t j = 0; j < objects_.size(); ++j) {
-        if (rng_.Bernoulli(objects_[j].moveability)) s.movable |= 1u << j;
+  w.push_back(std::max(1e-6, 1.0 - claimed) * std::exp(-max_llr));
+  return w;
+}
+
+std::vector<double> SearchSession::TargetProbabilities() const {
+  std::vector<double> w = PosteriorWeights();
+  double total = 0.0;
+  for (double v : w) total += v;
+  w.pop_back();
+  for (double& v : w) v /= total;
+  return w;
+}
+
+void SearchSession::DrawParticles(const std::vector<double>& weights) {
+  double total = 0.0;
+  for (double v : weights) total += v;
+  particles_.assign(static_cast<std::size_t>(options_.pomcp.particles), knowledge_);
+  for (SearchState& s : particles_) {
+    double u = rng_.Uniform01() * total;
+    s.target = kGuess;
+    for (std::size_t j = 0; j + 1 < weights.size(); ++j) {
+      if (u < weights[j]) {
+        s.target = static_cast<std::int8_t>(j);
+        break;
       }
+      u -= weights[j];
     }
-    return;
-  }
-  // Systematic resampling.
-  particles_.clear();
-  particles_.reserve(n);
-  const double step = total / static_cast<double>(n);
-  double u = rng_.Uniform01() * step, acc = 0.0;
-  std::size_t i = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double target = u + static_cast<double>(k) * step;
-    while (i + 1 < moved.size() && acc + weights[i] < target) acc += weights[i++];
-    particles_.push_back(moved[i]);
+    s.movable = 0;
+    for (std::size_t j = 0; j < objects_.size(); ++j) {
+      if (rng_.Bernoulli(objects_[j].moveability)) s.movable |= 1u << j;
+    }
+    s.guess_center = grid_->SampleGuessCenter(rng_).cast<float>();
+    s.log_odds[kGuess].fill(0.0f);
   }
 }
 
-void SearchSession::GrowParticles(std::vector<SearchState>& states, int first_new,
-                                  const Measurement& m, const std::vector<int>& assoc,
-                                  const std::vector<double>& target_prior, Rng& rng) const {
-  const ModelOptions& mo = options_.model;
-  const SearchState rep = Representative();
-  const SearchObservation seen =
-      RealObservation(*model_, rep, m, assoc, first_new, model_->num_objects());
-  for (int j = first_new; j < model_->num_objects(); ++j) {
-    // The posterior that new object j is the target, for a particle whose target was not
-    // among the known objects: the grid world's mass under it, times the detection's
-    // likelihood ratio.
-    const double prior = target_prior[static_cast<std::size_t>(j - first_new)];
-    const bool det = seen.Detected(j);
-    const double l1 = det ? mo.detection_true_positive : 1.0 - mo.detection_true_positive;
-    const double l0 = det ? mo.detection_false_positive : 1.0 - mo.detection_false_positive;
-    const double q = prior * l1 / (prior * l1 + (1.0 - prior) * l0);
-    const double r_move = objects_[static_cast<std::size_t>(j)].moveability;
-    for (SearchState& s : states) {
-      s.log_odds[static_cast<std::size_t>(j)].fill(0.0f);
-      if (rng.Bernoulli(r_move)) s.movable |= 1u << j;
-      if (s.target == kGuess && rng.Bernoulli(q)) s.target = static_cast<std::int8_t>(j);
+void SearchSession::ExtendState(SearchState& s, int first_new, const SearchObservation& seen_new,
+                                const std::vector<double>& weights, Rng& rng) const {
+  const int n = static_cast<int>(objects_.size());
+  for (int j = first_new; j < n; ++j) {
+    s.log_odds[static_cast<std::size_t>(j)].fill(0.0f);
+    if (rng.Bernoulli(objects_[static_cast<std::size_t>(j)].moveability)) s.movable |= 1u << j;
+  }
+  if (s.target == kGuess) {
+    // The target was not among the old objects: it is one of the new ones, or still
+    // elsewhere, with the posterior's odds.
+    double total = weights.back();
+    for (int j = first_new; j < n; ++j) total += weights[static_cast<std::size_t>(j)];
+    double u = rng.Uniform01() * total;
+    for (int j = first_new; j < n; ++j) {
+      if (u < weights[static_cast<std::size_t>(j)]) {
+        s.target = static_cast<std::int8_t>(j);
+        break;
+      }
+      u -= weights[static_cast<std::size_t>(j)];
     }
   }
-  // The new objects' part of the real observation moves their log-odds.
-  SearchObservation new_part;
-  for (int j = first_new; j < model_->num_objects(); ++j) {
-    if (seen.Mask(j) != 0) new_part.Set(j, seen.Mask(j), seen.Detected(j));
-  }
-  for (SearchState& s : states) model_->ApplyObservation(s, new_part);
+  model_->ApplyObservation(s, seen_new);
 }
 
 std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHistories(
-    int first_new, const Measurement& m, const std::vector<int>& assoc,
-    const std::vector<double>& prior) {
+    int first_new, const SearchObservation& seen_new, const std::vector<double>& weights) {
   const ModelOptions& mo = options_.model;
   const ObjectSearchModel& grown = *model_;
   std::vector<std::vector<Planner::Replay>> replays(
@@ -316,14 +293,13 @@ std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHi
     out.reserve(store.size());
     for (std::size_t i = 0; i < store.size(); ++i) {
       const auto& traj = store.trajectory(i);
-      std::vector<SearchState> start{store.start_state(traj)};
-      GrowParticles(start, first_new, m, assoc, prior, rng_);
-      Planner::Replay r{start[0], {}};
+      SearchState s = store.start_state(traj);
+      ExtendState(s, first_new, seen_new, weights, rng_);
+      Planner::Replay r{s, {}};
       r.steps.reserve(traj.num_steps);
-      SearchState s = start[0];
       for (std::uint32_t k = 0; k < traj.num_steps; ++k) {
         const auto& st = store.step(traj, k);
-        Planner::ReplayStepRecord rec{st.observation, st.reward, st.action,
+        Planner::ReplayStepRecord rec{st.observation, st.reward,   st.action,
                                       st.in_tree,     st.terminal, false};
         if (!st.terminal) {
           SearchState next = s;
@@ -346,8 +322,8 @@ std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHi
           for (int j = first_new; j < grown.num_objects(); ++j) {
             const std::uint32_t mask = grown.VisibleOctants(next, j);
             if (mask == 0) continue;
-            const double p = next.target == j ? mo.detection_true_positive
-                                              : mo.detection_false_positive;
+            const double p =
+                next.target == j ? mo.detection_true_positive : mo.detection_false_positive;
             o.Set(j, mask, rng_.Bernoulli(p));
           }
           grown.ApplyObservation(next, o);
@@ -359,25 +335,6 @@ std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHi
     }
   }
   return replays;
-}
-
-void SearchSession::DrawGuesses(std::vector<SearchState>& states, Rng& rng) const {
-  for (SearchState& s : states) {
-    s.guess_center = grid_->SampleGuessCenter(rng).cast<float>();
-    s.log_odds[kGuess].fill(0.0f);
-  }
-}
-
-std::vector<double> SearchSession::TargetProbabilities() const {
-  std::vector<double> p(objects_.size(), 0.0);
-  if (particles_.empty()) return p;
-  for (const SearchState& s : particles_) {
-    if (s.target >= 0 && s.target < static_cast<int>(p.size())) {
-      p[static_cast<std::size_t>(s.target)] += 1.0;
-    }
-  }
-  for (double& v : p) v /= static_cast<double>(particles_.size());
-  return p;
 }
 
 ActionChoice SearchSession::Describe(Action a) const {
@@ -404,19 +361,27 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
 
   int new_count = 0;
   std::vector<int> assoc = Associate(m, &new_count);
-  if (objects_.size() + static_cast<std::size_t>(new_count) > static_cast<std::size_t>(kMaxObjects)) {
+  if (objects_.size() + static_cast<std::size_t>(new_count) >
+      static_cast<std::size_t>(kMaxObjects)) {
     return absl::ResourceExhaustedError(
         fmt::format("{} objects known and {} new: a session tracks at most {}", objects_.size(),
                     new_count, kMaxObjects));
   }
   // From here on nothing fails: the session changes.
   config_ = m.config;
+  knowledge_.base = static_cast<std::int8_t>(config_.base);
+  knowledge_.head = static_cast<std::int8_t>(config_.head);
+  knowledge_.lift = static_cast<std::int8_t>(config_.lift);
   int last_index = 0;
   if (last_action_ != kNoAction &&
       model_->Decode(last_action_, &last_index) == ObjectSearchModel::Kind::kRemove &&
       m.last_action_outcome == ActionOutcome::kSucceeded) {
     objects_[static_cast<std::size_t>(last_index)].removed = true;
+    knowledge_.removed |= 1u << last_index;
   }
+
+  // New objects, with the grid world's mass under them (before this view) as their prior.
+  const std::vector<float> mass = grid_->Probabilities();
   const int old_count = static_cast<int>(objects_.size());
   for (std::size_t k = 0; k < m.objects.size(); ++k) {
     if (assoc[k] >= 0) {
@@ -431,30 +396,24 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     o.box = m.objects[k].box;
     o.moveability = m.objects[k].moveability;
     o.times_seen = 1;
-    assoc[k] = static_cast<int>(objects_.size());
-    objects_.push_back(o);
-  }
-
-  // The grid world's prior for the new objects, then its update from this view.
-  const std::vector<float> mass = grid_->Probabilities();
-  std::vector<double> prior;
-  for (int j = old_count; j < static_cast<int>(objects_.size()); ++j) {
-    const Box& b = objects_[static_cast<std::size_t>(j)].box;
-    double p = 0.0;
     for (int r = 0; r < grid_->rows(); ++r) {
       for (int c = 0; c < grid_->cols(); ++c) {
         const Eigen::Vector2d xy = grid_->CellCenter(r, c);
-        if (b.FootprintContains(xy.x(), xy.y())) {
-          p += mass[static_cast<std::size_t>(r * grid_->cols() + c)];
+        if (o.box.FootprintContains(xy.x(), xy.y())) {
+          o.prior += mass[static_cast<std::size_t>(r * grid_->cols() + c)];
         }
       }
     }
-    prior.push_back(std::clamp(p, 1e-3, 0.999));
+    o.prior = std::clamp(o.prior, 1e-3, 0.999);
+    assoc[k] = static_cast<int>(objects_.size());
+    objects_.push_back(o);
   }
   {
     std::vector<GridObject> seen;
     std::vector<int> measured(objects_.size(), -1);
-    for (std::size_t k = 0; k < assoc.size(); ++k) measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
+    for (std::size_t k = 0; k < assoc.size(); ++k) {
+      measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
+    }
     for (std::size_t j = 0; j < objects_.size(); ++j) {
       if (objects_[j].removed) continue;
       const int k = measured[j];
@@ -466,42 +425,57 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     grid_->Update(workspace_.CameraAt(config_), seen);
   }
 
-  if (last_action_ == kNoAction) {
-    // First observation: the belief starts here.
+  // The tree follows the real step (with the model the tree was built with), then the model
+  // grows.
+  const SearchState rep = Representative();
+  const SearchObservation seen_old = RealObservation(*model_, rep, m, assoc, 0, old_count);
+  if (last_action_ != kNoAction) {
+    st.kept_visits = planner_->AdvanceTree(last_action_, seen_old);
+    st.inherited_visits = st.kept_visits;
+  }
+  if (new_count > 0) {
     if (absl::Status s = RebuildModel(); !s.ok()) return s;
-    SearchState known = Representative();
-    known.target = kGuess;
-    particles_.assign(static_cast<std::size_t>(options_.pomcp.particles), known);
-    GrowParticles(particles_, 0, m, assoc, prior, rng_);
-    DrawGuesses(particles_, rng_);
+  }
+  const SearchObservation seen_new =
+      RealObservation(*model_, rep, m, assoc, old_count, static_cast<int>(objects_.size()));
+
+  // What every particle shares, and the posterior over the target.
+  model_->ApplyObservation(knowledge_, seen_old);
+  model_->ApplyObservation(knowledge_, seen_new);
+  const ModelOptions& mo = options_.model;
+  const double llr_hit = std::log(mo.detection_true_positive / mo.detection_false_positive);
+  const double llr_miss =
+      std::log((1.0 - mo.detection_true_positive) / (1.0 - mo.detection_false_positive));
+  for (int j = 0; j < static_cast<int>(objects_.size()); ++j) {
+    const SearchObservation& o = j < old_count ? seen_old : seen_new;
+    if (o.Mask(j) == 0) continue;
+    objects_[static_cast<std::size_t>(j)].log_likelihood_ratio +=
+        o.Detected(j) ? llr_hit : llr_miss;
+  }
+  const std::vector<double> weights = PosteriorWeights();
+  DrawParticles(weights);
+
+  if (last_action_ == kNoAction) {
     planner_->Reset(particles_);
-  } else {
-    const SearchObservation o_old =
-        RealObservation(*model_, Representative(), m, assoc, 0, old_count);
-    UpdateParticles(o_old, m.last_action_outcome, &st);
-    st.inherited_visits = planner_->AdvanceTree(last_action_, o_old);
-    if (new_count > 0) {
-      if (absl::Status s = RebuildModel(); !s.ok()) return s;
-      GrowParticles(particles_, old_count, m, assoc, prior, rng_);
-      DrawGuesses(particles_, rng_);
-      if (options_.pomcp.record_trajectories) {
-        const auto replays = ExtendHistories(old_count, m, assoc, prior);
-        const auto rs = planner_->Rebuild(particles_, replays);
-        st.replayed = rs.replayed;
-        st.replayed_approximate = rs.approximate;
-        st.replay_seconds = rs.seconds;
-        st.inherited_visits = planner_->tree().v(planner_->tree().root()).visits;
-      } else {
-        planner_->Reset(particles_);
-        st.inherited_visits = 0;
-      }
+  } else if (new_count > 0) {
+    if (options_.pomcp.record_trajectories) {
+      const auto replays = ExtendHistories(old_count, seen_new, weights);
+      const auto rs = planner_->Rebuild(particles_, replays);
+      st.replayed = rs.replayed;
+      st.replayed_approximate = rs.approximate;
+      st.replay_seconds = rs.seconds;
+      st.inherited_visits = planner_->tree().v(planner_->tree().root()).visits;
     } else {
-      DrawGuesses(particles_, rng_);
-      planner_->SetBelief(particles_);
+      planner_->Reset(particles_);
+      st.inherited_visits = 0;
     }
+  } else {
+    planner_->SetBelief(particles_);
   }
   st.new_objects = new_count;
   st.particles = static_cast<int>(particles_.size());
+  for (double p : TargetProbabilities())
+    st.best_target_probability = std::max(st.best_target_probability, p);
   st.update_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
       st.replay_seconds;

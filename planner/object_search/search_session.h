@@ -8,22 +8,28 @@
 //     get the next object ids; a known object keeps its first box, so that the model's
 //     geometry (and with it the tree's observations) stays fixed;
 //  3. updates the grid world of the guessed target from the view;
-//  4. updates the particles with the executed action and the observation of the known
-//     objects: the transition (a removal must agree with the reported outcome), the log-odds
-//     of what was seen, and a weight from the detector model, then resamples. The observation
-//     used is the model's predicted octant masks for the real configuration (the measured
-//     masks only decide whether an object was seen), so that it is one the tree can contain;
-//  5. moves the tree to the child of (action, observation);
-//  6. when new objects were detected, grows the state: each particle gets the new objects
-//     (move-ability drawn from r_move, the target moving to a new object with the posterior
-//     of the detection given the grid world's mass under it); then, by planner:
+//  4. moves the tree to the child of (executed action, observation of the known objects). The
+//     observation is the model's predicted octant masks for the real configuration with the
+//     measured detections (the measured masks only say whether an object was seen), so that
+//     it is one the tree can contain;
+//  5. updates what every particle shares, the history-determined part of the state (the
+//     configuration, the removals, the octant log-odds), and the exact posterior over which
+//     object is the target: the hidden variables are independent given the history, so the
+//     belief over them is kept in closed form rather than by weighting particles (no particle
+//     depletion): P(target = j) is proportional to the grid world's mass under object j when
+//     it was first seen times the likelihood ratio of its detections since, and "not among the
+//     detected objects" keeps the rest of the mass;
+//  6. draws the particles: the target from that posterior, each object's move-ability from
+//     r_move (re-drawn every step, as the appendix does), the guessed object from the grid
+//     world (log-odds reset);
+//  7. when new objects were detected, by planner:
 //       gpomcp, gpomcp_ucb1: the recorded histories through the new root are extended with the
-//         new objects (old objects occlude the new ones, not the reverse; steps whose old
+//         new objects (their move-ability drawn, the target moving to one of them with the
+//         posterior's odds; old objects occlude the new ones, not the reverse; steps whose old
 //         observations the new objects would have changed are marked approximate) and the
 //         tree is rebuilt from them (Algorithms 2, 3, 5);
 //       pomcp_f, pomcp: the tree restarts from scratch;
-//  7. draws each particle's guessed object from the grid world (log-odds reset), plans within
-//     the stop condition, and returns the action with statistics.
+//  8. plans within the stop condition and returns the action with statistics.
 // The first Step has no executed action: it only sets up the belief from what is seen.
 //
 // Thread-safety: none (one Step at a time); Step itself uses PomcpOptions::threads threads.
@@ -73,6 +79,8 @@ struct TrackedObject {
   double moveability = 0.0;
   int times_seen = 0;
   bool removed = false;
+  double prior = 0.0;                 // P(target) when first seen: the grid world's mass under it
+  double log_likelihood_ratio = 0.0;  // of its detections since: log P(d | target) / P(d | not)
 };
 
 struct SessionOptions {
@@ -101,10 +109,10 @@ struct SessionStep {
   PlanStats plan;
   int new_objects = 0;
   int particles = 0;
-  double effective_particles = 0.0;  // of the weights before resampling
-  bool depleted = false;             // no particle explained the observation: reinitialised
-  std::uint64_t inherited_visits = 0;
-  std::uint64_t replayed = 0;          // histories replayed into the tree (GPOMCP)
+  double best_target_probability = 0.0;  // the highest P(target = j) over the known objects
+  std::uint64_t kept_visits = 0;         // root visits of the subtree kept after the real step
+  std::uint64_t inherited_visits = 0;    // root visits the planning starts from (after a rebuild)
+  std::uint64_t replayed = 0;            // histories replayed into the tree (GPOMCP)
   std::uint64_t replayed_approximate = 0;
   double replay_seconds = 0.0;
   double update_seconds = 0.0;  // association, grid, particles, growth (without replay)
@@ -124,7 +132,8 @@ class SearchSession {
   const SessionOptions& options() const { return options_; }
   const std::vector<TrackedObject>& objects() const { return objects_; }
   const GridWorld& grid() const { return *grid_; }
-  // Share of particles in which each known object is the target (same order as objects()).
+  // P(target = j) for each known object (same order as objects()), from the closed-form
+  // posterior described above; the rest is "not among the detected objects".
   std::vector<double> TargetProbabilities() const;
   int steps() const { return steps_; }
   bool done() const { return done_; }
@@ -137,19 +146,19 @@ class SearchSession {
   // Indices into objects_ per measured object (new objects appended).
   std::vector<int> Associate(const Measurement& m, int* new_count);
   absl::Status RebuildModel();
-  void UpdateParticles(const SearchObservation& o, ActionOutcome outcome, SessionStep* st);
-  void GrowParticles(std::vector<SearchState>& states, int first_new, const Measurement& m,
-                     const std::vector<int>& assoc, const std::vector<double>& target_prior,
-                     Rng& rng) const;
-  std::vector<std::vector<Planner::Replay>> ExtendHistories(int first_new, const Measurement& m,
-                                                            const std::vector<int>& assoc,
-                                                            const std::vector<double>& prior);
+  // Unnormalised posterior weights: [objects..., not among them].
+  std::vector<double> PosteriorWeights() const;
+  void DrawParticles(const std::vector<double>& weights);
+  // Adds the new objects [first_new, n) to a state of the previous model at the new root.
+  void ExtendState(SearchState& s, int first_new, const SearchObservation& seen_new,
+                   const std::vector<double>& weights, Rng& rng) const;
+  std::vector<std::vector<Planner::Replay>> ExtendHistories(int first_new,
+                                                            const SearchObservation& seen_new,
+                                                            const std::vector<double>& weights);
   SearchState Representative() const;
   SearchObservation RealObservation(const ObjectSearchModel& model, const SearchState& rep,
-                                    const Measurement& m, const std::vector<int>& assoc,
-                                    int first, int last) const;
-  std::vector<SearchState> FreshParticles(Rng& rng) const;
-  void DrawGuesses(std::vector<SearchState>& states, Rng& rng) const;
+                                    const Measurement& m, const std::vector<int>& assoc, int first,
+                                    int last) const;
   ActionChoice Describe(Action a) const;
 
   Workspace workspace_;
@@ -163,6 +172,7 @@ class SearchSession {
   std::unique_ptr<ObjectSearchModel> model_;
   std::unique_ptr<Planner> planner_;
   std::vector<SearchState> particles_;
+  SearchState knowledge_;  // what every particle shares: configuration, removals, log-odds
   Configuration config_;
   Action last_action_ = kNoAction;
   int steps_ = 0;

@@ -90,10 +90,10 @@ Measurement MeasurementWorld::Observe() {
     o.box = reported_[static_cast<std::size_t>(i)];
     o.visible_octants = mask;
     const bool target = i == scene_.TargetIndex();
-    o.detection_probability = std::clamp(
-        target ? options_.target_score_mean + options_.target_score_sd * normal()
-               : options_.other_score_mean + options_.other_score_sd * normal(),
-        0.0, 1.0);
+    o.detection_probability =
+        std::clamp(target ? options_.target_score_mean + options_.target_score_sd * normal()
+                          : options_.other_score_mean + options_.other_score_sd * normal(),
+                   0.0, 1.0);
     o.moveability =
         scene_.objects[static_cast<std::size_t>(i)].movable ? options_.moveability_movable : 0.0;
     m.objects.push_back(o);

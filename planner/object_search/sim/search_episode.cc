@@ -4,12 +4,9 @@
 
 namespace ferret::planner::object_search {
 
-absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(const Scene& scene,
-                                                     const SessionOptions& session_options,
-                                                     const WorldOptions& world_options,
-                                                     const EpisodeBudget& budget,
-                                                     std::uint64_t seed,
-                                                     const EpisodeTrace& trace) {
+absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
+    const Scene& scene, const SessionOptions& session_options, const WorldOptions& world_options,
+    const EpisodeBudget& budget, std::uint64_t seed, const EpisodeTrace& trace) {
   auto world = MeasurementWorld::Create(scene, world_options, seed * 2 + 1);
   if (!world.ok()) return world.status();
   auto session = SearchSession::Create(scene.workspace, session_options, seed * 2 + 2);
@@ -27,7 +24,6 @@ absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(const Scene& scene,
     r.replay_seconds += st->replay_seconds;
     r.fresh_simulations += st->plan.simulations;
     r.replayed_histories += st->replayed;
-    r.depletions += st->depleted ? 1 : 0;
     r.max_objects = std::max(r.max_objects, static_cast<int>((*session)->objects().size()));
     if (st->action.action == kNoAction) break;
     std::uint64_t track = 0;
@@ -51,7 +47,7 @@ absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(const Scene& scene,
     if (st->action.done || (*session)->done()) break;
   }
   r.outcome = (*world)->outcome() == EpisodeOutcome::kRunning ? EpisodeOutcome::kOutOfSteps
-                                                               : (*world)->outcome();
+                                                              : (*world)->outcome();
   return r;
 }
 

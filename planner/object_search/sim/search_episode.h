@@ -14,8 +14,8 @@
 namespace ferret::planner::object_search {
 
 struct EpisodeBudget {
-  double seconds = 0.0;            // per step; used when > 0
-  std::uint64_t simulations = 0;   // per step; used when seconds <= 0
+  double seconds = 0.0;           // per step; used when > 0
+  std::uint64_t simulations = 0;  // per step; used when seconds <= 0
 };
 
 struct SearchEpisodeResult {
@@ -26,18 +26,14 @@ struct SearchEpisodeResult {
   double replay_seconds = 0.0;
   std::uint64_t fresh_simulations = 0;
   std::uint64_t replayed_histories = 0;
-  int depletions = 0;
   int max_objects = 0;
 };
 
 // Called after every step with the session's statistics and the world's state.
 using EpisodeTrace = std::function<void(const SessionStep&, const SearchSession&)>;
 
-absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(const Scene& scene,
-                                                     const SessionOptions& session,
-                                                     const WorldOptions& world,
-                                                     const EpisodeBudget& budget,
-                                                     std::uint64_t seed,
-                                                     const EpisodeTrace& trace = {});
+absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
+    const Scene& scene, const SessionOptions& session, const WorldOptions& world,
+    const EpisodeBudget& budget, std::uint64_t seed, const EpisodeTrace& trace = {});
 
 }  // namespace ferret::planner::object_search
