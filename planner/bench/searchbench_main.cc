@@ -77,7 +77,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of trial 0; trial i uses seed + i");
   app.add_option("--max-steps", max_steps, "step limit (success = declared within it)");
   app.add_option("--particles", particles, "root particles")->check(CLI::Range(1, 1000000));
-  app.add_option("--grid-resolution", grid_resolution, "grid world cell size, metres");
+  app.add_option("--grid-resolution", grid_resolution,
+                 "grid world cell size, metres (coarser than the target allowed here, for the "
+                 "appendix H ablation)");
   app.add_option("--r-min", r_min, "reward per step R_min (< 0)");
   app.add_option("--n-odds", n_odds, "octants averaged by declare/remove tests")
       ->check(CLI::Range(1, 8));
@@ -125,6 +127,7 @@ int main(int argc, char** argv) {
   base.pomcp.particles = particles;
   base.pomcp.max_particles_per_node = particles;
   base.grid.resolution = grid_resolution;
+  base.allow_coarse_grid = true;
   base.model.reward_step = r_min;
   base.model.n_odds = n_odds;
   if (const absl::Status s = base.Validate(); !s.ok()) {
@@ -159,10 +162,10 @@ int main(int argc, char** argv) {
           }
           std::lock_guard lock(print);
           std::fprintf(stderr,
-                       "    step %d: action %d (kind %d, index %d) value %.1f new %d sims %llu "
-                       "replayed %llu inherited %llu | p(target)%s\n",
-                       session.steps(), st.action.action, static_cast<int>(st.action.kind),
-                       st.action.index, st.plan.expected_value, st.new_objects,
+                       "    step %2d: %-22s value %8.1f  objects %zu (+%d)  sims %llu, replayed %llu, "
+                       "kept %llu | P(target)%s\n",
+                       session.steps(), session.ActionName(st.action).c_str(),
+                       st.plan.expected_value, session.objects().size(), st.new_objects,
                        static_cast<unsigned long long>(st.plan.simulations),
                        static_cast<unsigned long long>(st.replayed),
                        static_cast<unsigned long long>(st.inherited_visits), probs.c_str());
@@ -202,7 +205,7 @@ int main(int argc, char** argv) {
   for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
     for (int p = 0; p < static_cast<int>(planners.size()); ++p) {
       std::vector<double> reward, steps;
-      double plan_s = 0;
+      double plan_s = 0, replay_s = 0;
       std::uint64_t fresh = 0, replayed = 0;
       int success = 0, n = 0;
       for (std::size_t i = 0; i < work.size(); ++i) {
@@ -218,6 +221,7 @@ int main(int argc, char** argv) {
         steps.push_back(r.steps);
         success += r.outcome == EpisodeOutcome::kFound ? 1 : 0;
         plan_s += r.planning_seconds;
+        replay_s += r.replay_seconds;
         fresh += r.fresh_simulations;
         replayed += r.replayed_histories;
       }

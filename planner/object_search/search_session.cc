@@ -51,7 +51,8 @@ absl::Status SessionOptions::Validate() const {
   if (absl::Status s = pomcp.Validate(); !s.ok()) return s;
   if (absl::Status s = model.Validate(); !s.ok()) return s;
   if (absl::Status s = grid.Validate(); !s.ok()) return s;
-  if (grid.resolution >= std::min(model.target_size.x(), model.target_size.y())) {
+  if (!allow_coarse_grid &&
+      grid.resolution >= std::min(model.target_size.x(), model.target_size.y())) {
     return absl::InvalidArgumentError(fmt::format(
         "GridWorldOptions::resolution = {}, must be below the target's smallest x/y size {} "
         "(appendix H: coarser grids lose the target)",
@@ -348,6 +349,26 @@ ActionChoice SearchSession::Describe(Action a) const {
   c.done = c.kind == ObjectSearchModel::Kind::kDeclare ||
            c.kind == ObjectSearchModel::Kind::kDeclareGuess;
   return c;
+}
+
+std::string SearchSession::ActionName(const ActionChoice& a) const {
+  if (a.action == kNoAction) return "none";
+  const auto i = static_cast<std::size_t>(a.index);
+  switch (a.kind) {
+    case ObjectSearchModel::Kind::kMoveBase:
+      return "move_base " + workspace_.base_poses[i].name;
+    case ObjectSearchModel::Kind::kMoveHead:
+      return "move_head " + workspace_.head_presets[i].name;
+    case ObjectSearchModel::Kind::kMoveLift:
+      return "move_lift " + workspace_.lift_levels[i].name;
+    case ObjectSearchModel::Kind::kRemove:
+      return fmt::format("remove object {}", a.object_id);
+    case ObjectSearchModel::Kind::kDeclare:
+      return fmt::format("declare object {}", a.object_id);
+    case ObjectSearchModel::Kind::kDeclareGuess:
+      return "declare guess";
+  }
+  return "unknown";
 }
 
 absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const StopCondition& stop) {

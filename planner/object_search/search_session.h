@@ -90,6 +90,9 @@ struct SessionOptions {
   GridWorldOptions grid;
   double association_distance = 0.06;  // metres between box centres
   int max_steps = 50;
+  // Validate() refuses a grid resolution at or above the target's smallest x/y size (appendix H:
+  // it measurably fails); ablations that want to show it set this.
+  bool allow_coarse_grid = false;
 
   static PomcpOptions DefaultPomcpOptions();
   absl::Status Validate() const;
@@ -132,6 +135,8 @@ class SearchSession {
   const SessionOptions& options() const { return options_; }
   const std::vector<TrackedObject>& objects() const { return objects_; }
   const GridWorld& grid() const { return *grid_; }
+  // "move_base front", "move_head left", "move_lift high", "remove object 3", "declare object 4".
+  std::string ActionName(const ActionChoice& a) const;
   // P(target = j) for each known object (same order as objects()), from the closed-form
   // posterior described above; the rest is "not among the detected objects".
   std::vector<double> TargetProbabilities() const;
