@@ -130,6 +130,19 @@ class Pomcp {
     return rs;
   }
 
+  // The states of the planner's generators (its own, then one per thread), for snapshots.
+  std::vector<Rng::StateWords> GeneratorStates() const {
+    std::vector<Rng::StateWords> out{rng_.state()};
+    for (const Worker& w : workers_) out.push_back(w.rng.state());
+    return out;
+  }
+  // Precondition: states.size() == threads + 1 (as GeneratorStates returned).
+  void SetGeneratorStates(const std::vector<Rng::StateWords>& states) {
+    rng_.set_state(states[0]);
+    for (std::size_t i = 0; i < workers_.size(); ++i) workers_[i].rng.set_state(states[i + 1]);
+  }
+  int threads() const { return static_cast<int>(workers_.size()); }
+
   // Replaces the belief and clears the trees. Precondition: particles is not empty.
   void Reset(std::vector<State> particles) {
     belief_ = std::move(particles);
@@ -220,20 +233,7 @@ class Pomcp {
       const VNode& root = w.tree.v(w.tree.root());
       for (std::uint32_t i = 0; i < root.num_q; ++i) {
         const QNode& qn = w.tree.q(root.first_q + i);
-        const double value = GreedyQ(w.tree, root.first_q + i, min_visits);
-        auto it = std::find_if(merged.begin(), merged.end(),
-                               [&](const ActionValue& m) { return m.action == qn.action; });
-        if (it == merged.end()) {
-          merged.push_back({qn.action, 0, 0.0});
-          it = merged.end() - 1;
-        }
-        const std::uint64_t total = it->visits + qn.visits;
-        if (total > 0) {
-          it->value = (it->value * static_cast<double>(it->visits) +
-                       value * static_cast<double>(qn.visits)) /
-                      static_cast<double>(total);
-        }
-        it->visits = total;
+        Accumulate(merged, qn.action, qn.visits, GreedyQ(w.tree, root.first_q + i, min_visits));
       }
     }
     return merged;
@@ -393,12 +393,24 @@ class Pomcp {
   void ReplayInto(Worker& w, const Replay& r, RebuildStats* rs) requires HasReplayStep<M> {
     const std::size_t n = r.steps.size();
     if (n == 0) return;
-    // Returns from every step (tree and rollout parts alike, Algorithm 5) and whether any
-    // step from there on is approximate.
+    // Returns from every step (Algorithm 5), computed as Simulate and Rollout compute them so
+    // that a rebuilt tree matches the original bit for bit: the rollout part summed forwards,
+    // the tree part backwards. And whether any step from there on is approximate.
+    std::size_t boundary = 0;
+    while (boundary < n && r.steps[boundary].in_tree) ++boundary;
+    double rollout = 0.0, discount_rel = 1.0;
+    for (std::size_t j = boundary; j < n; ++j) {
+      rollout += discount_rel * r.steps[j].reward;
+      if (r.steps[j].terminal) break;
+      discount_rel *= gamma_;
+    }
     std::vector<double> returns(n + 1, 0.0);
     std::vector<char> approximate(n + 1, 0);
-    for (std::size_t j = n; j-- > 0;) {
+    returns[boundary] = rollout;
+    for (std::size_t j = boundary; j-- > 0;) {
       returns[j] = r.steps[j].reward + (r.steps[j].terminal ? 0.0 : gamma_ * returns[j + 1]);
+    }
+    for (std::size_t j = n; j-- > 0;) {
       approximate[j] = static_cast<char>(r.steps[j].approximate || approximate[j + 1]);
     }
     ++rs->replayed;
@@ -407,7 +419,8 @@ class Pomcp {
       State t = r.start;
       for (const ReplayStepRecord& st : r.steps) {
         if (w.trajectories.records_states()) model_->ReplayStep(t, st.action, st.observation);
-        w.trajectories.Add({st.observation, st.reward, st.action, st.in_tree, st.terminal}, t);
+        w.trajectories.Add(
+            {st.observation, st.reward, st.action, st.in_tree, st.terminal, st.approximate}, t);
       }
       w.trajectories.End();
     }
@@ -579,6 +592,25 @@ class Pomcp {
     }
   }
 
+  // Adds one thread's (visits, value) of `action` to the merged list: visits add up, values
+  // average by visits.
+  static void Accumulate(std::vector<ActionValue>& merged, Action action, std::uint64_t visits,
+                         double value) {
+    auto it = std::find_if(merged.begin(), merged.end(),
+                           [&](const ActionValue& m) { return m.action == action; });
+    if (it == merged.end()) {
+      merged.push_back({action, 0, 0.0});
+      it = merged.end() - 1;
+    }
+    const std::uint64_t total = it->visits + visits;
+    if (total > 0) {
+      it->value =
+          (it->value * static_cast<double>(it->visits) + value * static_cast<double>(visits)) /
+          static_cast<double>(total);
+    }
+    it->visits = total;
+  }
+
   // The visit-weighted mean of a belief node's action values: its Monte Carlo value.
   static double MixedValue(const SearchTree& tree, const VNode& vn) {
     double sum = 0.0;
@@ -624,19 +656,7 @@ class Pomcp {
       const VNode& root = w.tree.v(w.tree.root());
       for (std::uint32_t i = 0; i < root.num_q; ++i) {
         const QNode& qn = w.tree.q(root.first_q + i);
-        auto it = std::find_if(merged.begin(), merged.end(),
-                               [&](const ActionValue& m) { return m.action == qn.action; });
-        if (it == merged.end()) {
-          merged.push_back({qn.action, 0, 0.0});
-          it = merged.end() - 1;
-        }
-        const std::uint64_t total = it->visits + qn.visits;
-        if (total > 0) {
-          it->value = (it->value * static_cast<double>(it->visits) +
-                       qn.value * static_cast<double>(qn.visits)) /
-                      static_cast<double>(total);
-        }
-        it->visits = total;
+        Accumulate(merged, qn.action, qn.visits, qn.value);
       }
     }
     double best = -std::numeric_limits<double>::infinity();

@@ -10,6 +10,7 @@
 // independent streams (e.g. one per search thread) from one session seed.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 
@@ -61,6 +62,13 @@ class Rng {
 
   // True with probability p (p <= 0: never, p >= 1: always).
   bool Bernoulli(double p) { return Uniform01() < p; }
+
+  // The generator's whole state, to snapshot and restore it exactly.
+  using StateWords = std::array<std::uint64_t, 4>;
+  StateWords state() const { return {s_[0], s_[1], s_[2], s_[3]}; }
+  void set_state(const StateWords& w) {
+    for (std::size_t i = 0; i < 4; ++i) s_[i] = w[i];
+  }
 
   // A generator whose stream is independent of this one's; advances this one by one draw.
   Rng Fork() { return Rng((*this)() ^ 0x9E3779B97F4A7C15ULL); }

@@ -29,6 +29,7 @@ class TrajectoryStore {
     Action action = kNoAction;
     bool in_tree = false;  // false: the rollout part
     bool terminal = false;
+    bool approximate = false;  // a replayed step the reuse approximation changed (GPOMCP)
   };
   struct Trajectory {
     std::size_t first_step = 0;

@@ -94,7 +94,7 @@ void ObjectSearchModel::Precompute() {
 
 Box ObjectSearchModel::GuessBox(const State& s) const {
   Box b;
-  b.center = s.guess_center.cast<double>();
+  b.center = s.guess();
   b.extents = options_.target_size;
   return b;
 }

@@ -61,7 +61,15 @@ struct SearchState {
   std::int8_t target = kGuess;  // index of the target object, or kGuess
   std::uint32_t movable = 0;    // bit i: object i can be picked (hidden)
   std::uint32_t removed = 0;    // bit i: object i was picked away
-  Eigen::Vector3f guess_center = Eigen::Vector3f::Zero();
+  // Centre of the guessed object (map frame). Plain floats keep the state trivially copyable
+  // (snapshots copy states as bytes).
+  std::array<float, 3> guess_center{};
+
+  void set_guess_center(const Eigen::Vector3d& c) {
+    guess_center = {static_cast<float>(c.x()), static_cast<float>(c.y()),
+                    static_cast<float>(c.z())};
+  }
+  Eigen::Vector3d guess() const { return {guess_center[0], guess_center[1], guess_center[2]}; }
   // Octant log-odds of being the target, per object and (last) the guess.
   std::array<std::array<float, 8>, kMaxObjects + 1> log_odds{};
 

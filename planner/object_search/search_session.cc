@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "planner/internal/byte_codec.h"
+
 namespace ferret::planner::object_search {
 
 std::string_view ToString(PlannerKind k) {
@@ -91,8 +93,11 @@ SearchSession::SearchSession(const Workspace& workspace, const SessionOptions& o
   } else {
     p.belief_distance_weight = 0.0;
   }
-  p.record_trajectories = gpomcp;
+  // Every planner records its simulations: gpomcp replays them when objects appear, and all
+  // of them rebuild their trees from them when a session is restored from a snapshot.
+  p.record_trajectories = true;
   p.record_states = false;  // histories are rebuilt with the model's ReplayStep
+  replays_on_growth_ = gpomcp;
   options_.model.use_guess = options_.planner != PlannerKind::kPomcp;
   config_ = workspace_.initial;
   grid_ = std::make_unique<GridWorld>(workspace_, options_.grid, options_.model.target_size);
@@ -253,7 +258,7 @@ void SearchSession::DrawParticles(const std::vector<double>& weights) {
     for (std::size_t j = 0; j < objects_.size(); ++j) {
       if (rng_.Bernoulli(objects_[j].moveability)) s.movable |= 1u << j;
     }
-    s.guess_center = grid_->SampleGuessCenter(rng_).cast<float>();
+    s.set_guess_center(grid_->SampleGuessCenter(rng_));
     s.log_odds[kGuess].fill(0.0f);
   }
 }
@@ -479,7 +484,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   if (last_action_ == kNoAction) {
     planner_->Reset(particles_);
   } else if (new_count > 0) {
-    if (options_.pomcp.record_trajectories) {
+    if (replays_on_growth_) {
       const auto replays = ExtendHistories(old_count, seen_new, weights);
       const auto rs = planner_->Rebuild(particles_, replays);
       st.replayed = rs.replayed;
@@ -511,6 +516,171 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     done_ = true;
   }
   return st;
+}
+
+namespace {
+
+constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
+constexpr std::uint32_t kSnapshotVersion = 1;
+
+static_assert(std::is_trivially_copyable_v<SearchState>);
+static_assert(std::is_trivially_copyable_v<SearchObservation>);
+
+void PutBox(internal::ByteWriter& w, const Box& b) {
+  for (int i = 0; i < 3; ++i) w.Put(b.center[i]);
+  w.Put(b.yaw);
+  for (int i = 0; i < 3; ++i) w.Put(b.extents[i]);
+}
+
+bool GetBox(internal::ByteReader& r, Box* b) {
+  bool ok = true;
+  for (int i = 0; i < 3; ++i) ok = ok && r.Get(&b->center[i]);
+  ok = ok && r.Get(&b->yaw);
+  for (int i = 0; i < 3; ++i) ok = ok && r.Get(&b->extents[i]);
+  return ok;
+}
+
+}  // namespace
+
+std::string SearchSession::Snapshot() const {
+  internal::ByteWriter w;
+  w.Put(kSnapshotMagic);
+  w.Put(kSnapshotVersion);
+  w.Put(static_cast<std::int32_t>(steps_));
+  w.Put(static_cast<std::uint8_t>(done_));
+  w.Put(static_cast<std::int32_t>(last_action_));
+  w.Put(next_object_id_);
+  w.Put(static_cast<std::int32_t>(config_.base));
+  w.Put(static_cast<std::int32_t>(config_.head));
+  w.Put(static_cast<std::int32_t>(config_.lift));
+  w.Put(rng_.state());
+  w.Put(static_cast<std::uint64_t>(objects_.size()));
+  for (const TrackedObject& o : objects_) {
+    w.Put(o.id);
+    w.Put(o.track_id);
+    PutBox(w, o.box);
+    w.Put(o.moveability);
+    w.Put(static_cast<std::int32_t>(o.times_seen));
+    w.Put(static_cast<std::uint8_t>(o.removed));
+    w.Put(o.prior);
+    w.Put(o.log_likelihood_ratio);
+  }
+  const std::vector<float>& grid = grid_->raw_log_odds();
+  w.Put(static_cast<std::uint64_t>(grid.size()));
+  for (float v : grid) w.Put(v);
+  w.Put(knowledge_);
+  w.Put(static_cast<std::uint64_t>(particles_.size()));
+  for (const SearchState& s : particles_) w.Put(s);
+  const std::vector<Rng::StateWords> rngs = planner_->GeneratorStates();
+  w.Put(static_cast<std::uint64_t>(rngs.size()));
+  for (const Rng::StateWords& r : rngs) w.Put(r);
+  for (int t = 0; t < planner_->threads(); ++t) {
+    const auto& store = planner_->trajectories(t);
+    w.Put(static_cast<std::uint64_t>(store.size()));
+    for (std::size_t i = 0; i < store.size(); ++i) {
+      const auto& traj = store.trajectory(i);
+      w.Put(store.start_state(traj));
+      w.Put(traj.num_steps);
+      for (std::uint32_t k = 0; k < traj.num_steps; ++k) {
+        const auto& st = store.step(traj, k);
+        w.Put(st.observation);
+        w.Put(st.reward);
+        w.Put(static_cast<std::int32_t>(st.action));
+        w.Put(static_cast<std::uint8_t>((st.in_tree ? 1 : 0) | (st.terminal ? 2 : 0) |
+                                        (st.approximate ? 4 : 0)));
+      }
+    }
+  }
+  return w.Take();
+}
+
+absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Workspace& workspace,
+                                                                      const SessionOptions& options,
+                                                                      std::uint64_t seed,
+                                                                      std::string_view bytes) {
+  auto created = Create(workspace, options, seed);
+  if (!created.ok()) return created.status();
+  std::unique_ptr<SearchSession> s = *std::move(created);
+  internal::ByteReader r(bytes);
+  const auto corrupt = [](const char* what) {
+    return absl::InvalidArgumentError(fmt::format("not a session snapshot: {}", what));
+  };
+  std::uint64_t magic = 0;
+  std::uint32_t version = 0;
+  if (!r.Get(&magic) || magic != kSnapshotMagic) return corrupt("bad magic");
+  if (!r.Get(&version) || version != kSnapshotVersion) return corrupt("unknown version");
+  std::int32_t steps = 0, last_action = 0, base = 0, head = 0, lift = 0;
+  std::uint8_t done = 0;
+  Rng::StateWords rng_state{};
+  if (!r.Get(&steps) || !r.Get(&done) || !r.Get(&last_action) || !r.Get(&s->next_object_id_) ||
+      !r.Get(&base) || !r.Get(&head) || !r.Get(&lift) || !r.Get(&rng_state)) {
+    return corrupt("truncated header");
+  }
+  s->steps_ = steps;
+  s->done_ = done != 0;
+  s->last_action_ = last_action;
+  s->config_ = {base, head, lift};
+  s->rng_.set_state(rng_state);
+  std::uint64_t n = 0;
+  if (!r.GetCount(&n, 8) || n > static_cast<std::uint64_t>(kMaxObjects)) {
+    return corrupt("object count");
+  }
+  for (std::uint64_t i = 0; i < n; ++i) {
+    TrackedObject o;
+    std::int32_t seen = 0;
+    std::uint8_t removed = 0;
+    if (!r.Get(&o.id) || !r.Get(&o.track_id) || !GetBox(r, &o.box) || !r.Get(&o.moveability) ||
+        !r.Get(&seen) || !r.Get(&removed) || !r.Get(&o.prior) || !r.Get(&o.log_likelihood_ratio)) {
+      return corrupt("truncated object");
+    }
+    o.times_seen = seen;
+    o.removed = removed != 0;
+    s->objects_.push_back(o);
+  }
+  if (absl::Status st = s->RebuildModel(); !st.ok()) return st;
+  if (!r.GetCount(&n, sizeof(float))) return corrupt("grid size");
+  std::vector<float> grid(n);
+  for (float& v : grid) r.Get(&v);
+  if (absl::Status st = s->grid_->SetRawLogOdds(std::move(grid)); !st.ok()) {
+    return corrupt("grid world of another workspace or resolution");
+  }
+  if (!r.Get(&s->knowledge_)) return corrupt("truncated knowledge");
+  if (!r.GetCount(&n, sizeof(SearchState))) return corrupt("particle count");
+  s->particles_.resize(n);
+  for (SearchState& p : s->particles_) r.Get(&p);
+  if (!r.GetCount(&n, sizeof(Rng::StateWords)) ||
+      n != static_cast<std::uint64_t>(s->planner_->threads()) + 1) {
+    return corrupt("generator count (another thread count?)");
+  }
+  std::vector<Rng::StateWords> rngs(n);
+  for (Rng::StateWords& g : rngs) r.Get(&g);
+  std::vector<std::vector<Planner::Replay>> replays(
+      static_cast<std::size_t>(s->planner_->threads()));
+  for (auto& list : replays) {
+    std::uint64_t count = 0;
+    if (!r.GetCount(&count, sizeof(SearchState))) return corrupt("history count");
+    list.resize(count);
+    for (Planner::Replay& h : list) {
+      std::uint32_t steps_n = 0;
+      if (!r.Get(&h.start) || !r.Get(&steps_n)) return corrupt("truncated history");
+      h.steps.resize(steps_n);
+      for (Planner::ReplayStepRecord& st : h.steps) {
+        std::int32_t action = 0;
+        std::uint8_t flags = 0;
+        if (!r.Get(&st.observation) || !r.Get(&st.reward) || !r.Get(&action) || !r.Get(&flags)) {
+          return corrupt("truncated history step");
+        }
+        st.action = action;
+        st.in_tree = (flags & 1) != 0;
+        st.terminal = (flags & 2) != 0;
+        st.approximate = (flags & 4) != 0;
+      }
+    }
+  }
+  if (!r.done()) return corrupt("trailing bytes");
+  if (!s->particles_.empty()) s->planner_->Rebuild(s->particles_, replays);
+  s->planner_->SetGeneratorStates(rngs);
+  return s;
 }
 
 }  // namespace ferret::planner::object_search

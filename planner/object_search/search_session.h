@@ -131,6 +131,18 @@ class SearchSession {
   // See the file comment. FAILED_PRECONDITION once the session is done.
   absl::StatusOr<SessionStep> Step(const Measurement& measurement, const StopCondition& stop);
 
+  // The whole session as bytes: objects, grid world, shared knowledge, particles, generator
+  // states and the recorded histories from which Restore rebuilds the search trees exactly.
+  std::string Snapshot() const;
+  // The session Snapshot() saw: for the same next measurement and budget in simulations it
+  // returns the same action with the same statistics. `workspace`, `options` and `seed` must be
+  // those the session was created with. INVALID_ARGUMENT for bytes that are not a snapshot of
+  // such a session.
+  static absl::StatusOr<std::unique_ptr<SearchSession>> Restore(const Workspace& workspace,
+                                                                const SessionOptions& options,
+                                                                std::uint64_t seed,
+                                                                std::string_view bytes);
+
   const Workspace& workspace() const { return workspace_; }
   const SessionOptions& options() const { return options_; }
   const std::vector<TrackedObject>& objects() const { return objects_; }
@@ -182,6 +194,7 @@ class SearchSession {
   Action last_action_ = kNoAction;
   int steps_ = 0;
   bool done_ = false;
+  bool replays_on_growth_ = false;  // gpomcp, gpomcp_ucb1
 };
 
 }  // namespace ferret::planner::object_search

@@ -42,7 +42,7 @@ TEST_F(ObjectSearchModelTest, AnObjectBehindAnotherIsHiddenUntilTheOtherIsRemove
 TEST_F(ObjectSearchModelTest, TheGuessOccludesOnlyWhenItIsTheTarget) {
   const ObjectSearchModel m = Make({far_});
   SearchState s;
-  s.guess_center = OnTable(1.1, 0.0, 0.08, 0.08, 0.12).center.cast<float>();
+  s.set_guess_center(OnTable(1.1, 0.0, 0.08, 0.08, 0.12).center);
   s.target = kGuess;  // the target is the guessed object, standing just in front of `far`
   EXPECT_NE(m.VisibleOctants(s, kGuess), 0u);
   EXPECT_NE(m.VisibleOctants(s, 0), 0xFFu);  // part of `far` is hidden behind the guess
@@ -173,7 +173,7 @@ TEST_F(ObjectSearchModelTest, PomcpPlansOnTheModel) {
   for (SearchState& s : particles) {
     s.target = static_cast<std::int8_t>(rng.Bernoulli(0.5) ? 1 : kGuess);
     s.movable = rng.Bernoulli(0.9) ? 1u : 0u;
-    s.guess_center = OnTable(1.2, 0.3, 0.08, 0.08, 0.12).center.cast<float>();
+    s.set_guess_center(OnTable(1.2, 0.3, 0.08, 0.08, 0.12).center);
   }
   planner.Reset(particles);
   const PlanResult r = planner.Plan(StopCondition::Simulations(2000));

@@ -179,3 +179,78 @@ TEST(SearchEpisodeTest, EveryPlannerFindsTheTargetOnTheSuite) {
 
 }  // namespace
 }  // namespace ferret::planner::object_search
+
+namespace ferret::planner::object_search {
+namespace {
+
+// A session restored from a snapshot takes the same next decision, with the same statistics,
+// as the one that kept running: the server's crash recovery rests on this.
+TEST(SearchSessionSnapshotTest, RestoredSessionTakesTheSameNextStep) {
+  auto scene = LoadSceneFile(kSuite + "hidden_2.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  for (PlannerKind kind : {PlannerKind::kGpomcp, PlannerKind::kPomcpF}) {
+    SessionOptions o;
+    o.planner = kind;
+    o.pomcp.particles = 200;
+    auto world = MeasurementWorld::Create(*scene, WorldOptions{}, 5);
+    ASSERT_TRUE(world.ok());
+    auto running = SearchSession::Create(scene->workspace, o, 99);
+    ASSERT_TRUE(running.ok());
+    std::string snapshot;
+    for (int step = 0; step < 4; ++step) {
+      const Measurement m = (*world)->Observe();
+      if (step == 3) {
+        auto restored = SearchSession::Restore(scene->workspace, o, 99, snapshot);
+        ASSERT_TRUE(restored.ok()) << restored.status();
+        EXPECT_EQ((*restored)->steps(), 3);
+        EXPECT_EQ((*restored)->objects().size(), (*running)->objects().size());
+        EXPECT_EQ((*restored)->TargetProbabilities(), (*running)->TargetProbabilities());
+        const auto a = (*running)->Step(m, StopCondition::Simulations(800));
+        const auto b = (*restored)->Step(m, StopCondition::Simulations(800));
+        ASSERT_TRUE(a.ok() && b.ok());
+        EXPECT_EQ(b->action.action, a->action.action) << ToString(kind);
+        EXPECT_EQ(b->plan.expected_value, a->plan.expected_value) << ToString(kind);
+        EXPECT_EQ(b->inherited_visits, a->inherited_visits) << ToString(kind);
+        EXPECT_EQ(b->new_objects, a->new_objects);
+        // The restored tree is no copy of the old one: it was rebuilt from the histories.
+        EXPECT_GT(b->kept_visits, 0u) << ToString(kind);
+        break;
+      }
+      auto st = (*running)->Step(m, StopCondition::Simulations(800));
+      ASSERT_TRUE(st.ok()) << st.status();
+      ASSERT_FALSE(st->action.done);
+      std::uint64_t track = 0;
+      if (st->action.object_id != 0) {
+        track = (*running)->objects()[static_cast<std::size_t>(st->action.index)].track_id;
+      }
+      (*world)->Execute(st->action, track);
+      if (step == 2) snapshot = (*running)->Snapshot();
+    }
+  }
+}
+
+TEST(SearchSessionSnapshotTest, DamagedSnapshotsAreRefused) {
+  const Workspace w = TableWorkspace();
+  SessionOptions o;
+  o.pomcp.particles = 50;
+  auto session = SearchSession::Create(w, o, 1);
+  ASSERT_TRUE(session.ok());
+  Measurement m;
+  m.objects.push_back(Seen(1, OnTable(1.0, 0.0, 0.1, 0.1, 0.1), 0.3));
+  ASSERT_TRUE((*session)->Step(m, StopCondition::Simulations(100)).ok());
+  const std::string good = (*session)->Snapshot();
+  ASSERT_TRUE(SearchSession::Restore(w, o, 1, good).ok());
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, "").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, good.substr(0, good.size() / 2)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, good + "x").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  std::string flipped = good;
+  flipped[0] = static_cast<char>(flipped[0] ^ 0x55);
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, flipped).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace ferret::planner::object_search
