@@ -358,13 +358,19 @@ class Pomcp {
       }
       w.particle_slots.clear();
       if (options_.record_trajectories) {
-        w.trajectories.KeepMatching(
-            action, observation, [](const Observation& a, const Observation& b) { return a == b; },
-            [this](State& s, const typename Trajectories::Step& first) {
-              if constexpr (HasReplayStep<M>) {
-                model_->ReplayStep(s, first.action, first.observation);
-              }
-            });
+        const auto equal = [](const Observation& a, const Observation& b) { return a == b; };
+        if constexpr (HasReplayStep<M>) {
+          w.trajectories.KeepMatching(action, observation, equal,
+                                      [this](State& s, const typename Trajectories::Step& first) {
+                                        model_->ReplayStep(s, first.action, first.observation);
+                                        return true;
+                                      });
+        } else {
+          // Without ReplayStep the new start state is known only from recorded states.
+          w.trajectories.KeepMatching(
+              action, observation, equal,
+              [](State&, const typename Trajectories::Step&) { return false; });
+        }
       }
     }
   }

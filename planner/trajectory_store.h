@@ -75,7 +75,7 @@ class TrajectoryStore {
   // with that step removed: what remains starts at the new root after a real step
   // (Algorithm 2, line 2). The new start state is the recorded state after the first step, or,
   // without recorded states, `advance(start, first_step)` applied to the old start (a model's
-  // ReplayStep); an advance that does nothing leaves the old start state.
+  // ReplayStep); an advance that returns false drops the trajectory.
   template <typename Eq, typename Advance>
   void KeepMatching(Action action, const Observation& observation, Eq equal, Advance advance) {
     TrajectoryStore kept;
@@ -90,7 +90,7 @@ class TrajectoryStore {
         kept.Begin(states_[t.first_state + 1]);
       } else {
         State s = states_[t.first_state];
-        advance(s, first);
+        if (!advance(s, first)) continue;
         kept.Begin(s);
       }
       for (std::uint32_t i = 1; i < t.num_steps; ++i) {

@@ -245,7 +245,13 @@ int main(int argc, char** argv) {
                      {"replayed_simulation_share",
                       fresh + replayed > 0
                           ? static_cast<double>(replayed) / static_cast<double>(fresh + replayed)
-                          : 0.0}});
+                          : 0.0},
+                     // Rebuilding by replay against simulating afresh, per history.
+                     {"replayed_histories", replayed},
+                     {"replay_seconds_total", replay_s},
+                     {"replayed_per_second", replay_s > 0 ? replayed / replay_s : 0.0},
+                     {"fresh_simulations", fresh},
+                     {"fresh_per_second", plan_s > 0 ? fresh / plan_s : 0.0}});
     }
   }
   if (!json_path.empty()) {
