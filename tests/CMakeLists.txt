@@ -35,6 +35,9 @@ target_compile_definitions(planner_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOU
 ferret_add_test(perception_test
   SOURCES perception/point_cloud_test.cc
   LIBS ferret_perception)
+# pcl_bridge.h is meant for perception's own translation units; its test needs PCL's headers.
+target_include_directories(perception_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(perception_test PRIVATE ${PCL_LIBRARIES})
 
 ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
