@@ -251,15 +251,11 @@ class Pomcp {
 
     // 1. Particles stored at the matching child of every thread's root.
     std::vector<State> next;
-    std::vector<NodeId> matching(workers_.size(), kNoNode);
+    const std::vector<NodeId> matching = MatchingChildren(action, observation);
     for (std::size_t i = 0; i < workers_.size(); ++i) {
       Worker& w = workers_[i];
-      const std::int64_t q = w.tree.FindAction(w.tree.root(), action);
-      ObservationId oid;
-      if (q < 0 || !w.observations.Find(observation, &oid)) continue;
-      const NodeId c = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
+      const NodeId c = matching[i];
       if (c == kNoNode) continue;
-      matching[i] = c;
       const std::int32_t slot = w.tree.v(c).particle_slot;
       if (slot < 0) continue;
       for (const State& s : w.particle_slots[static_cast<std::size_t>(slot)]) next.push_back(s);
@@ -324,15 +320,7 @@ class Pomcp {
   // (action, observation) becomes every thread's root (or the trees are cleared), and recorded
   // histories are cut to those that went through it. Returns the visits kept, all threads.
   std::uint64_t AdvanceTree(Action action, const Observation& observation) {
-    std::vector<NodeId> matching(workers_.size(), kNoNode);
-    for (std::size_t i = 0; i < workers_.size(); ++i) {
-      Worker& w = workers_[i];
-      const std::int64_t q = w.tree.FindAction(w.tree.root(), action);
-      ObservationId oid;
-      if (q < 0 || !w.observations.Find(observation, &oid)) continue;
-      matching[i] = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
-    }
-    AdvanceTrees(action, observation, matching);
+    AdvanceTrees(action, observation, MatchingChildren(action, observation));
     return inherited_visits_;
   }
 
@@ -340,6 +328,19 @@ class Pomcp {
   void SetBelief(std::vector<State> particles) { belief_ = std::move(particles); }
 
  private:
+  // Per thread, the child of the root reached by (action, observation), or kNoNode.
+  std::vector<NodeId> MatchingChildren(Action action, const Observation& observation) const {
+    std::vector<NodeId> matching(workers_.size(), kNoNode);
+    for (std::size_t i = 0; i < workers_.size(); ++i) {
+      const Worker& w = workers_[i];
+      const std::int64_t q = w.tree.FindAction(w.tree.root(), action);
+      ObservationId oid;
+      if (q < 0 || !w.observations.Find(observation, &oid)) continue;
+      matching[i] = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
+    }
+    return matching;
+  }
+
   void AdvanceTrees(Action action, const Observation& observation,
                     const std::vector<NodeId>& matching) {
     inherited_visits_ = 0;

@@ -15,6 +15,11 @@ printf '%s\n' "${files[@]}" |
     --extra-arg=-Wno-unknown-warning-option --extra-arg=-Wno-unused-command-line-argument 2>&1 |
   grep -v -E '^[0-9]+ warnings? generated|^Suppressed [0-9]+ warnings|^Use -header-filter|^Use -system-headers' |
   tee /tmp/ferret-tidy.$$ || true
+if grep -q -E 'Stack dump|PLEASE submit a bug report' /tmp/ferret-tidy.$$; then
+  rm -f /tmp/ferret-tidy.$$
+  echo "check-tidy: clang-tidy crashed (see the stack dump above); its files were not checked" >&2
+  exit 1
+fi
 if grep -q -E '(warning|error):' /tmp/ferret-tidy.$$; then
   rm -f /tmp/ferret-tidy.$$
   echo "check-tidy: findings above" >&2

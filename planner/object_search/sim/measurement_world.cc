@@ -59,15 +59,16 @@ MeasurementWorld::MeasurementWorld(const Scene& scene, const WorldOptions& optio
   reported_.resize(scene_.objects.size());
   for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
     Box b = scene_.objects[i].box;
-    // A normal draw from two uniforms (Box-Muller) keeps the stream platform-independent.
-    const auto normal = [this] {
-      const double u1 = std::max(rng_.Uniform01(), 1e-12), u2 = rng_.Uniform01();
-      return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
-    };
-    b.center += Eigen::Vector3d(normal(), normal(), 0.0) * options_.center_noise;
-    b.yaw += normal() * options_.yaw_noise;
+    b.center += Eigen::Vector3d(Normal(), Normal(), 0.0) * options_.center_noise;
+    b.yaw += Normal() * options_.yaw_noise;
     reported_[i] = b;
   }
+}
+
+double MeasurementWorld::Normal() {
+  // Box-Muller from the world's own generator keeps the stream platform-independent.
+  const double u1 = std::max(rng_.Uniform01(), 1e-12), u2 = rng_.Uniform01();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
 }
 
 Measurement MeasurementWorld::Observe() {
@@ -77,10 +78,6 @@ Measurement MeasurementWorld::Observe() {
   state_.base = static_cast<std::int8_t>(config_.base);
   state_.head = static_cast<std::int8_t>(config_.head);
   state_.lift = static_cast<std::int8_t>(config_.lift);
-  const auto normal = [this] {
-    const double u1 = std::max(rng_.Uniform01(), 1e-12), u2 = rng_.Uniform01();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
-  };
   for (int i = 0; i < static_cast<int>(scene_.objects.size()); ++i) {
     const std::uint32_t mask = truth_->VisibleOctants(state_, i);
     if (std::popcount(mask) < options_.min_visible_octants) continue;
@@ -91,8 +88,8 @@ Measurement MeasurementWorld::Observe() {
     o.visible_octants = mask;
     const bool target = i == scene_.TargetIndex();
     o.detection_probability =
-        std::clamp(target ? options_.target_score_mean + options_.target_score_sd * normal()
-                          : options_.other_score_mean + options_.other_score_sd * normal(),
+        std::clamp(target ? options_.target_score_mean + options_.target_score_sd * Normal()
+                          : options_.other_score_mean + options_.other_score_sd * Normal(),
                    0.0, 1.0);
     o.moveability =
         scene_.objects[static_cast<std::size_t>(i)].movable ? options_.moveability_movable : 0.0;

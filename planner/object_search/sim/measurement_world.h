@@ -60,6 +60,7 @@ class MeasurementWorld {
 
  private:
   MeasurementWorld(const Scene& scene, const WorldOptions& options, std::uint64_t seed);
+  double Normal();  // a standard normal draw
 
   Scene scene_;
   WorldOptions options_;
