@@ -130,6 +130,12 @@ absl::Status SearchSession::CheckMeasurement(const Measurement& m) const {
   }
   for (std::size_t i = 0; i < m.objects.size(); ++i) {
     const MeasuredObject& o = m.objects[i];
+    for (std::size_t k = 0; k < i && o.track_id != 0; ++k) {
+      if (m.objects[k].track_id == o.track_id) {
+        return absl::InvalidArgumentError(
+            fmt::format("objects[{}] and objects[{}] have the same track_id {}", k, i, o.track_id));
+      }
+    }
     if (!o.box.center.allFinite() || !std::isfinite(o.box.yaw) || !o.box.extents.allFinite() ||
         (o.box.extents.array() <= 0.0).any()) {
       return absl::InvalidArgumentError(

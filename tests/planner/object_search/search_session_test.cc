@@ -66,6 +66,23 @@ TEST_F(SearchSessionTest, MalformedMeasurementsAreRejectedAndChangeNothing) {
   EXPECT_EQ(session->Step(bad, StopCondition::Simulations(300)).status().code(),
             absl::StatusCode::kInvalidArgument);
 
+  bad = good;
+  bad.objects.push_back(Seen(1, OnTable(1.2, 0.2, 0.1, 0.1, 0.1), 0.5));  // track 1 twice
+  r = session->Step(bad, StopCondition::Simulations(300));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("same track_id"), std::string::npos) << r.status();
+
+  // More objects than a session tracks: a limit, not a malformed request.
+  bad = good;
+  for (int i = 0; i < kMaxObjects; ++i) {
+    bad.objects.push_back(Seen(static_cast<std::uint64_t>(10 + i),
+                               OnTable(0.65 + 0.03 * (i % 24), -0.5 + 0.04 * i, 0.02, 0.02, 0.05),
+                               0.1));
+  }
+  r = session->Step(bad, StopCondition::Simulations(300));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(r.status().message().find("at most 24"), std::string::npos) << r.status();
+
   EXPECT_EQ(session->objects().size(), 1u);
   EXPECT_EQ(session->steps(), 1);
   // And the session goes on.
