@@ -222,18 +222,22 @@ class Pomcp {
     return result;
   }
 
-  // Exploration-free values of the root actions from the current trees: each action's Monte
-  // Carlo mean with, below it, every belief node's mixture of its actions replaced by the best
-  // of them (recursively, for nodes with at least `min_visits` visits). UCB's mean includes the
-  // returns of the exploratory actions below; this does not, so it estimates the value of
-  // acting greedily in the tree. Merged over threads by visits. Costs one pass over the trees.
+  // Exploration-free values of the root actions. Below the root, every belief node's mixture
+  // of its actions is replaced by the best of them (recursively, for nodes with at least
+  // `min_visits` visits): UCB's Monte Carlo mean includes the returns of the exploratory
+  // actions below, this does not, so it estimates the value of acting greedily in the tree.
+  // At the root, each action is evaluated on the root particles themselves (one model step
+  // each: the immediate reward in expectation over the belief, then the greedy value of the
+  // child the step reaches), so that an action UCB rightly rarely tries, such as a terminal
+  // one, still gets an accurate value. Merged over threads by visits. Costs one pass over the
+  // trees and one step per particle and root action; the planner's generators are untouched.
   std::vector<ActionValue> GreedyRootValues(std::uint32_t min_visits = 100) const {
     std::vector<ActionValue> merged;
     for (const Worker& w : workers_) {
       const VNode& root = w.tree.v(w.tree.root());
       for (std::uint32_t i = 0; i < root.num_q; ++i) {
         const QNode& qn = w.tree.q(root.first_q + i);
-        Accumulate(merged, qn.action, qn.visits, GreedyQ(w.tree, root.first_q + i, min_visits));
+        Accumulate(merged, qn.action, qn.visits, BeliefQ(w, root.first_q + i, min_visits));
       }
     }
     return merged;
@@ -638,6 +642,43 @@ class Pomcp {
       best = std::max(best, GreedyQ(tree, vn.first_q + i, min_visits));
     }
     return best;
+  }
+
+  // A root action's value on the belief: for each particle, the step's reward plus gamma times
+  // the greedy value of the child it reaches (the child's Monte Carlo mixture when it has
+  // fewer than `min_visits` visits; the action's own Monte Carlo continuation when the step
+  // reaches no child).
+  double BeliefQ(const Worker& w, std::uint32_t q, std::uint32_t min_visits) const {
+    const QNode& qn = w.tree.q(q);
+    if (belief_.empty()) return GreedyQ(w.tree, q, min_visits);
+    Rng rng(0x9E3779B97F4A7C15ULL ^ (static_cast<std::uint64_t>(q) << 20) ^ qn.visits);
+    // The action's Monte Carlo continuation, from its value and the particles' mean reward.
+    double reward_sum = 0.0;
+    std::vector<StepOutcome<Observation>> outcomes;
+    outcomes.reserve(belief_.size());
+    for (const State& p : belief_) {
+      State s = p;
+      outcomes.push_back(model_->Step(s, qn.action, rng));
+      reward_sum += outcomes.back().reward;
+    }
+    const double n = static_cast<double>(belief_.size());
+    const double fallback = (GreedyQ(w.tree, q, min_visits) - reward_sum / n) / gamma_;
+    double total = 0.0;
+    for (const StepOutcome<Observation>& out : outcomes) {
+      total += out.reward;
+      if (out.terminal) continue;
+      double next = fallback;
+      ObservationId oid;
+      if (w.observations.Find(out.observation, &oid)) {
+        const NodeId c = w.tree.FindChild(q, oid);
+        if (c != kNoNode && w.tree.v(c).num_q > 0) {
+          next = w.tree.v(c).visits >= min_visits ? GreedyV(w.tree, c, min_visits)
+                                                  : MixedValue(w.tree, w.tree.v(c));
+        }
+      }
+      total += gamma_ * next;
+    }
+    return total / n;
   }
 
   // Q(q) with each child's Monte Carlo value swapped for its greedy value:

@@ -108,6 +108,10 @@ int main(int argc, char** argv) {
   bool trace = false;
   app.add_flag("--greedy-values", options_greedy,
                "also compute exploration-free root values (shown by --trace)");
+  int greedy_min_visits = 100;
+  app.add_option("--greedy-min-visits", greedy_min_visits,
+                 "belief nodes below this many visits keep their Monte Carlo value")
+      ->check(CLI::Range(1, 1000000000));
   app.add_flag("--trace", trace, "print every step (action, reward, root values) on stderr");
   CLI11_PARSE(app, argc, argv);
 
@@ -128,6 +132,7 @@ int main(int argc, char** argv) {
   options.reuse_tree = !no_reuse;
   options.expand_count = options_expand;
   options.greedy_values = options_greedy;
+  options.greedy_min_visits = greedy_min_visits;
   Knowledge k = Knowledge::kLegal;
   ferret::planner::ParseKnowledge(knowledge, &k);
   options.rollout_knowledge = k;
