@@ -52,3 +52,22 @@ ferret_add_test(client_test
 ferret_add_test(layering_test
   SOURCES build/layering_test.cc
   LIBS ferret_planner ferret_perception)
+
+# Smoke runs of the benchmark programs in their --quick modes: they must start, run and print
+# a result (the figures themselves come from the full modes, see the README).
+if(FERRET_BUILD_BENCHMARKS)
+  add_test(NAME planbench_quick COMMAND ferret-planbench --quick --json)
+  set_tests_properties(planbench_quick PROPERTIES PASS_REGULAR_EXPRESSION "\"mean_discounted_return\"")
+  add_test(NAME planbench_quick_tag_threads COMMAND ferret-planbench --quick --domain tag --threads 2)
+  set_tests_properties(planbench_quick_tag_threads PROPERTIES PASS_REGULAR_EXPRESSION "\\| tag \\|")
+  add_test(NAME searchbench_quick
+           COMMAND ferret-searchbench --quick --planners gpomcp,gpomcp_ucb1,pomcp_f,pomcp
+                   --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml
+                            ${PROJECT_SOURCE_DIR}/scenes/hidden_1.yaml)
+  set_tests_properties(searchbench_quick PROPERTIES PASS_REGULAR_EXPRESSION "\\| hidden_1 \\| pomcp \\|")
+  add_test(NAME searchbench_rejects_unknown_planner
+           COMMAND ferret-searchbench --quick --planners alphazero
+                   --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml)
+  set_tests_properties(searchbench_rejects_unknown_planner PROPERTIES
+                       PASS_REGULAR_EXPRESSION "unknown planner .alphazero.")
+endif()
