@@ -77,6 +77,17 @@ std::vector<float> GridWorld::Probabilities() const {
   return p;
 }
 
+double GridWorld::MassUnder(const std::vector<float>& probabilities, const Box& box) const {
+  double mass = 0.0;
+  for (int r = 0; r < rows_; ++r) {
+    for (int c = 0; c < cols_; ++c) {
+      const Eigen::Vector2d xy = CellCenter(r, c);
+      if (box.FootprintContains(xy.x(), xy.y())) mass += probabilities[Index(r, c)];
+    }
+  }
+  return mass;
+}
+
 void GridWorld::Update(const Camera& camera, const std::vector<GridObject>& objects) {
   const double half_height = target_size_.z() * 0.5;
   for (int r = 0; r < rows_; ++r) {

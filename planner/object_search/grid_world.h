@@ -70,6 +70,9 @@ class GridWorld {
   bool supported(int r, int c) const { return !supports_[Index(r, c)].empty(); }
   // Normalised probabilities over supported cells (sums to 1), row-major.
   std::vector<float> Probabilities() const;
+  // The share of `probabilities` (as Probabilities() returned) on cells whose centre lies in
+  // the footprint of `box`: the chance that the target stands there.
+  double MassUnder(const std::vector<float>& probabilities, const Box& box) const;
 
   // Applies one real observation from `camera`: `objects` are all known, non-removed objects
   // (they occlude), with what this observation said about them.

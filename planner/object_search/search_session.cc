@@ -428,15 +428,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     o.box = m.objects[k].box;
     o.moveability = m.objects[k].moveability;
     o.times_seen = 1;
-    for (int r = 0; r < grid_->rows(); ++r) {
-      for (int c = 0; c < grid_->cols(); ++c) {
-        const Eigen::Vector2d xy = grid_->CellCenter(r, c);
-        if (o.box.FootprintContains(xy.x(), xy.y())) {
-          o.prior += mass[static_cast<std::size_t>(r * grid_->cols() + c)];
-        }
-      }
-    }
-    o.prior = std::clamp(o.prior, 1e-3, 0.999);
+    o.prior = std::clamp(grid_->MassUnder(mass, o.box), 1e-3, 0.999);
     assoc[k] = static_cast<int>(objects_.size());
     objects_.push_back(o);
   }

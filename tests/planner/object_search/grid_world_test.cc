@@ -9,16 +9,7 @@ namespace ferret::planner::object_search {
 namespace {
 
 double MassInside(const GridWorld& g, const Box& box) {
-  const std::vector<float> p = g.Probabilities();
-  double mass = 0.0;
-  for (int r = 0; r < g.rows(); ++r) {
-    for (int c = 0; c < g.cols(); ++c) {
-      const Eigen::Vector2d xy = g.CellCenter(r, c);
-      if (box.FootprintContains(xy.x(), xy.y()))
-        mass += p[static_cast<std::size_t>(r * g.cols() + c)];
-    }
-  }
-  return mass;
+  return g.MassUnder(g.Probabilities(), box);
 }
 
 TEST(GridWorldTest, OptionsValidate) {
