@@ -362,6 +362,67 @@ ActionChoice SearchSession::Describe(Action a) const {
   return c;
 }
 
+absl::StatusOr<ActionChoice> SearchSession::OverrideLastAction(ObjectSearchModel::Kind kind,
+                                                               int index) {
+  if (steps_ == 0) {
+    return absl::FailedPreconditionError("no action to override before the first step");
+  }
+  using Kind = ObjectSearchModel::Kind;
+  auto count = [&]() -> std::size_t {
+    switch (kind) {
+      case Kind::kMoveBase:
+        return workspace_.base_poses.size();
+      case Kind::kMoveHead:
+        return workspace_.head_presets.size();
+      case Kind::kMoveLift:
+        return workspace_.lift_levels.size();
+      case Kind::kRemove:
+      case Kind::kDeclare:
+        return objects_.size();
+      case Kind::kDeclareGuess:
+        return 1;
+    }
+    return 0;
+  }();
+  if (index < 0 || static_cast<std::size_t>(index) >= count) {
+    return absl::InvalidArgumentError(
+        fmt::format("override index {} out of range: {} choices", index, count));
+  }
+  if ((kind == Kind::kRemove || kind == Kind::kDeclare) &&
+      objects_[static_cast<std::size_t>(index)].removed) {
+    return absl::InvalidArgumentError(
+        fmt::format("object {} was removed", objects_[static_cast<std::size_t>(index)].id));
+  }
+  Action a = kNoAction;
+  switch (kind) {
+    case Kind::kMoveBase:
+      a = model_->MoveBase(index);
+      break;
+    case Kind::kMoveHead:
+      a = model_->MoveHead(index);
+      break;
+    case Kind::kMoveLift:
+      a = model_->MoveLift(index);
+      break;
+    case Kind::kRemove:
+      a = model_->Remove(index);
+      break;
+    case Kind::kDeclare:
+      a = model_->Declare(index);
+      break;
+    case Kind::kDeclareGuess:
+      a = model_->DeclareGuess();
+      break;
+  }
+  last_action_ = a;
+  ActionChoice c = Describe(a);
+  // The step limit still ends the search; a declaration ends it too. An override of the last
+  // action of a finished search can only change which declaration ended it.
+  done_ = c.done || steps_ >= options_.max_steps;
+  c.done = done_;
+  return c;
+}
+
 std::string SearchSession::ActionName(const ActionChoice& a) const {
   if (a.action == kNoAction) return "none";
   const auto i = static_cast<std::size_t>(a.index);

@@ -131,6 +131,14 @@ class SearchSession {
   // See the file comment. FAILED_PRECONDITION once the session is done.
   absl::StatusOr<SessionStep> Step(const Measurement& measurement, const StopCondition& stop);
 
+  // The robot executes `kind`/`index` instead of the action the last Step returned (an
+  // operator's override): the next Step follows the tree along it. `index` is the pose, preset
+  // or level index for moves and the object's position in objects() for remove/declare; a
+  // declaration ends the search, and a move replacing a declaration un-ends it (unless the
+  // step limit is reached). INVALID_ARGUMENT for an index out of range or a removed object,
+  // FAILED_PRECONDITION before the first Step. Returns the decoded action.
+  absl::StatusOr<ActionChoice> OverrideLastAction(ObjectSearchModel::Kind kind, int index);
+
   // The whole session as bytes: objects, grid world, shared knowledge, particles, generator
   // states and the recorded histories from which Restore rebuilds the search trees exactly.
   std::string Snapshot() const;
