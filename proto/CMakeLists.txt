@@ -1,15 +1,18 @@
 # ferret_proto: the generated C++ code of the ferret.v1 wire API (messages, gRPC services and
 # gmock stubs). The only library that includes protobuf/gRPC headers besides server/ and client/.
 
-set(_proto_files geometry scene observation action belief session service)
+# Paths under proto/, without ".proto". grpc/health/v1/health is the standard health protocol.
+set(_proto_files
+  ferret/v1/geometry ferret/v1/scene ferret/v1/observation ferret/v1/action ferret/v1/belief
+  ferret/v1/session ferret/v1/service grpc/health/v1/health)
 set(_gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${_gen_dir})
 
 set(_srcs "")
 set(_hdrs "")
 foreach(_name IN LISTS _proto_files)
-  set(_proto ${CMAKE_CURRENT_SOURCE_DIR}/ferret/v1/${_name}.proto)
-  set(_out ${_gen_dir}/ferret/v1/${_name})
+  set(_proto ${CMAKE_CURRENT_SOURCE_DIR}/${_name}.proto)
+  set(_out ${_gen_dir}/${_name})
   add_custom_command(
     OUTPUT ${_out}.pb.cc ${_out}.pb.h ${_out}.grpc.pb.cc ${_out}.grpc.pb.h ${_out}_mock.grpc.pb.h
     COMMAND ${Protobuf_PROTOC_EXECUTABLE}
@@ -19,7 +22,7 @@ foreach(_name IN LISTS _proto_files)
             --plugin=protoc-gen-grpc=${FERRET_GRPC_CPP_PLUGIN}
             ${_proto}
     DEPENDS ${_proto}
-    COMMENT "protoc ferret/v1/${_name}.proto"
+    COMMENT "protoc ${_name}.proto"
     VERBATIM)
   list(APPEND _srcs ${_out}.pb.cc ${_out}.grpc.pb.cc)
   list(APPEND _hdrs ${_out}.pb.h ${_out}.grpc.pb.h ${_out}_mock.grpc.pb.h)

@@ -1,12 +1,32 @@
 # ferret_service: sessions, planning work, persistence, limits and the gRPC glue (proto <->
-# domain conversion). The ferretd executable will only parse flags and wire this library.
+# domain conversion); ferretd only parses flags and wires it together.
 add_library(ferret_service STATIC
   grpc_status.cc
   convert/point_cloud_convert.cc
+  convert/session_config_convert.cc
+  convert/observation_convert.cc
+  convert/action_convert.cc
+  convert/belief_convert.cc
+  store/sqlite_session_store.cc
+  work/latency_recorder.cc
+  work/planning_pool.cc
+  auth/authenticator.cc
+  session/server_session.cc
+  session/session_registry.cc
+  ferret_service.cc
+  server_options.cc
+  ferretd.cc
 )
 add_library(ferret::service ALIAS ferret_service)
 ferret_target_defaults(ferret_service)
 target_include_directories(ferret_service PUBLIC ${PROJECT_SOURCE_DIR})
+# OpenCV's headers stay private: only belief_convert.cc draws the heat map.
+target_include_directories(ferret_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_service
   PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor gRPC::grpc++
-  PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3)
+  PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 yaml-cpp gRPC::grpc++_reflection
+          opencv_core opencv_imgproc opencv_imgcodecs)
+
+add_executable(ferretd ferretd_main.cc)
+ferret_target_defaults(ferretd)
+target_link_libraries(ferretd PRIVATE ferret_service spdlog::spdlog CLI11::CLI11)

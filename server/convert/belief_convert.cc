@@ -1,0 +1,117 @@
+#include "server/convert/belief_convert.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace ferret::server {
+namespace {
+
+namespace os = planner::object_search;
+
+std::string PackFloats(const std::vector<float>& values) {
+  std::string bytes(values.size() * sizeof(float), '\0');
+  std::memcpy(bytes.data(), values.data(), bytes.size());
+  return bytes;
+}
+
+}  // namespace
+
+v1::Belief ToProto(const os::SearchSession& session) {
+  v1::Belief b;
+  const os::GridWorld& g = session.grid();
+  v1::GridWorld* grid = b.mutable_grid();
+  grid->set_rows(static_cast<std::uint32_t>(g.rows()));
+  grid->set_cols(static_cast<std::uint32_t>(g.cols()));
+  grid->set_resolution(g.resolution());
+  grid->mutable_origin()->set_x(g.origin().x());
+  grid->mutable_origin()->set_y(g.origin().y());
+  grid->set_probabilities(PackFloats(g.Probabilities()));
+  grid->set_log_odds(PackFloats(g.raw_log_odds()));
+  const std::vector<double> p = session.TargetProbabilities();
+  for (std::size_t i = 0; i < session.objects().size(); ++i) {
+    const os::TrackedObject& o = session.objects()[i];
+    v1::ObjectBelief* ob = b.add_objects();
+    ob->set_object_id(o.id);
+    ob->set_track_id(o.track_id);
+    v1::OrientedBox* box = ob->mutable_box();
+    box->mutable_center()->set_x(o.box.center.x());
+    box->mutable_center()->set_y(o.box.center.y());
+    box->mutable_center()->set_z(o.box.center.z());
+    box->set_yaw(o.box.yaw);
+    box->mutable_extents()->set_x(o.box.extents.x());
+    box->mutable_extents()->set_y(o.box.extents.y());
+    box->mutable_extents()->set_z(o.box.extents.z());
+    ob->set_target_probability(i < p.size() ? p[i] : 0.0);
+    ob->set_moveability(o.moveability);
+    ob->set_removed(o.removed);
+    ob->set_times_seen(static_cast<std::uint32_t>(o.times_seen));
+  }
+  return b;
+}
+
+absl::StatusOr<std::string> RenderBeliefPng(const v1::Belief& belief, int scale) {
+  const v1::GridWorld& g = belief.grid();
+  const int rows = static_cast<int>(g.rows()), cols = static_cast<int>(g.cols());
+  if (rows <= 0 || cols <= 0 ||
+      g.probabilities().size() != static_cast<std::size_t>(rows) * cols * sizeof(float)) {
+    return absl::InternalError("belief grid has no cells or its size disagrees with rows x cols");
+  }
+  scale = std::max(1, scale);
+  std::vector<float> p(static_cast<std::size_t>(rows) * cols);
+  std::memcpy(p.data(), g.probabilities().data(), g.probabilities().size());
+  const float peak = std::max(*std::max_element(p.begin(), p.end()), 1e-12F);
+  cv::Mat gray(rows, cols, CV_8UC1);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      // Row 0 of the image is the largest y.
+      const float v = p[static_cast<std::size_t>(r) * cols + c] / peak;
+      gray.at<std::uint8_t>(rows - 1 - r, c) =
+          static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0F, 1.0F) * 255.0F));
+    }
+  }
+  cv::Mat colour;
+  cv::applyColorMap(gray, colour, cv::COLORMAP_INFERNO);
+  if (scale > 1) cv::resize(colour, colour, {}, scale, scale, cv::INTER_NEAREST);
+
+  double best = -1.0;
+  int best_index = -1;
+  for (int i = 0; i < belief.objects_size(); ++i) {
+    if (!belief.objects(i).removed() && belief.objects(i).target_probability() > best) {
+      best = belief.objects(i).target_probability();
+      best_index = i;
+    }
+  }
+  const double px = scale / g.resolution();
+  for (int i = 0; i < belief.objects_size(); ++i) {
+    const v1::ObjectBelief& o = belief.objects(i);
+    if (o.removed()) continue;
+    const v1::OrientedBox& b = o.box();
+    const double cx = (b.center().x() - g.origin().x()) * px;
+    const double cy = (rows * scale) - (b.center().y() - g.origin().y()) * px;
+    const cv::RotatedRect rect(
+        {static_cast<float>(cx), static_cast<float>(cy)},
+        {static_cast<float>(b.extents().x() * px), static_cast<float>(b.extents().y() * px)},
+        static_cast<float>(-b.yaw() * 180.0 / M_PI));
+    cv::Point2f corners[4];
+    rect.points(corners);
+    std::vector<cv::Point> poly;
+    for (const cv::Point2f& q : corners) poly.emplace_back(cvRound(q.x), cvRound(q.y));
+    const cv::Scalar colour_line =
+        i == best_index ? cv::Scalar(0, 255, 0) : cv::Scalar(255, 255, 255);
+    cv::polylines(colour, poly, true, colour_line, std::max(1, scale / 4));
+  }
+  std::vector<std::uint8_t> png;
+  try {
+    if (!cv::imencode(".png", colour, png)) return absl::InternalError("PNG encoding failed");
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(std::string("PNG encoding failed: ") + e.what());
+  }
+  return std::string(png.begin(), png.end());
+}
+
+}  // namespace ferret::server

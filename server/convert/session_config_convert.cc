@@ -1,0 +1,312 @@
+#include "server/convert/session_config_convert.h"
+
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+
+namespace ferret::server {
+namespace {
+
+namespace os = planner::object_search;
+
+absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError(message); }
+
+bool Finite(const v1::Vector3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
+
+absl::StatusOr<os::Box> BoxFromProto(const v1::OrientedBox& b, const std::string& field) {
+  if (!Finite(b.center()) || !std::isfinite(b.yaw()) || !Finite(b.extents())) {
+    return Bad(fmt::format("{} must be finite", field));
+  }
+  os::Box box;
+  box.center = ToEigen(b.center());
+  box.yaw = b.yaw();
+  box.extents = ToEigen(b.extents());
+  if ((box.extents.array() <= 0.0).any()) {
+    return Bad(fmt::format("{}.extents must all be > 0", field));
+  }
+  return box;
+}
+
+absl::Status WorkspaceFromProto(const v1::Workspace& w, os::Workspace* out) {
+  if (!w.has_bounds() || !Finite(w.bounds().min()) || !Finite(w.bounds().max())) {
+    return Bad("workspace.bounds is required and must be finite");
+  }
+  out->bounds_min = ToEigen(w.bounds().min());
+  out->bounds_max = ToEigen(w.bounds().max());
+  for (int i = 0; i < w.furniture_size(); ++i) {
+    const v1::Furniture& f = w.furniture(i);
+    os::Furniture g;
+    g.name = f.name();
+    switch (f.kind()) {
+      case v1::Furniture::KIND_TABLE:
+        g.kind = os::Furniture::Kind::kTable;
+        break;
+      case v1::Furniture::KIND_SHELF:
+        g.kind = os::Furniture::Kind::kShelf;
+        break;
+      case v1::Furniture::KIND_WALL:
+        g.kind = os::Furniture::Kind::kWall;
+        break;
+      case v1::Furniture::KIND_OBSTACLE:
+        g.kind = os::Furniture::Kind::kObstacle;
+        break;
+      default:
+        return Bad(
+            fmt::format("workspace.furniture[{}].kind = {}, must be TABLE, SHELF, WALL "
+                        "or OBSTACLE",
+                        i, static_cast<int>(f.kind())));
+    }
+    auto box = BoxFromProto(f.box(), fmt::format("workspace.furniture[{}].box", i));
+    if (!box.ok()) return box.status();
+    g.box = *box;
+    g.shelf_levels.assign(f.shelf_levels().begin(), f.shelf_levels().end());
+    for (double h : g.shelf_levels) {
+      if (!std::isfinite(h)) return Bad(fmt::format("workspace.furniture[{}].shelf_levels", i));
+    }
+    if (f.board_thickness() != 0.0) g.board_thickness = f.board_thickness();
+    out->furniture.push_back(std::move(g));
+  }
+  for (const auto& b : w.base_poses()) {
+    out->base_poses.push_back({b.name(), b.pose().x(), b.pose().y(), b.pose().yaw()});
+  }
+  for (const auto& h : w.head_presets()) out->head_presets.push_back({h.name(), h.pan(), h.tilt()});
+  for (const auto& l : w.lift_levels()) out->lift_levels.push_back({l.name(), l.height()});
+  out->initial.base = static_cast<int>(w.initial_base_pose());
+  out->initial.head = static_cast<int>(w.initial_head_preset());
+  out->initial.lift = static_cast<int>(w.initial_lift_level());
+  return absl::OkStatus();
+}
+
+absl::Status RobotFromProto(const v1::RobotModel& r, os::RobotModel* out) {
+  auto base = os::RobotModelByName(r.name().empty() ? "fetch" : r.name());
+  if (!base.ok()) return Bad(fmt::format("robot.name: {}", std::string(base.status().message())));
+  *out = *base;
+  const v1::CameraIntrinsics& c = r.camera();
+  const double numbers[] = {c.fx(), c.fy(), c.cx(), c.cy(), c.min_range(), c.max_range()};
+  for (double v : numbers) {
+    if (!std::isfinite(v) || v < 0.0) return Bad("robot.camera fields must be finite and >= 0");
+  }
+  if (c.width() != 0) out->camera.width = static_cast<int>(c.width());
+  if (c.height() != 0) out->camera.height = static_cast<int>(c.height());
+  if (c.fx() != 0.0) out->camera.fx = c.fx();
+  if (c.fy() != 0.0) out->camera.fy = c.fy();
+  if (c.cx() != 0.0) out->camera.cx = c.cx();
+  if (c.cy() != 0.0) out->camera.cy = c.cy();
+  if (c.min_range() != 0.0) out->camera.min_range = c.min_range();
+  if (c.max_range() != 0.0) out->camera.max_range = c.max_range();
+  if (out->camera.max_range <= out->camera.min_range) {
+    return Bad(fmt::format("robot.camera.max_range = {} must exceed min_range = {}",
+                           out->camera.max_range, out->camera.min_range));
+  }
+  if (r.has_camera_mount()) {
+    if (!Finite(r.camera_mount().position())) return Bad("robot.camera_mount must be finite");
+    // The model's camera looks along the head's x axis; the mount's position is the optical
+    // centre at zero pan/tilt, so the head centre sits at it with no offset.
+    out->head_position = ToEigen(r.camera_mount().position());
+    out->camera_offset = 0.0;
+  }
+  if (!std::isfinite(r.gripper_max_opening()) || r.gripper_max_opening() < 0.0) {
+    return Bad("robot.gripper_max_opening must be finite and >= 0");
+  }
+  if (r.gripper_max_opening() != 0.0) out->gripper_max_opening = r.gripper_max_opening();
+  if (!std::isfinite(r.arm_reach()) || r.arm_reach() < 0.0) {
+    return Bad("robot.arm_reach must be finite and >= 0");
+  }
+  if (r.arm_reach() != 0.0) out->arm_reach = r.arm_reach();
+  return absl::OkStatus();
+}
+
+// Sets `*field` to `value` unless it is 0 (the default); NaN/inf are refused.
+absl::Status Take(double value, const char* name, double* field) {
+  if (!std::isfinite(value))
+    return Bad(fmt::format("planner_options.{} = {}, must be finite", name, value));
+  if (value != 0.0) *field = value;
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+os::PlannerKind FromProto(v1::PlannerKind kind) {
+  switch (kind) {
+    case v1::PLANNER_KIND_GPOMCP_UCB1:
+      return os::PlannerKind::kGpomcpUcb1;
+    case v1::PLANNER_KIND_POMCP_F:
+      return os::PlannerKind::kPomcpF;
+    case v1::PLANNER_KIND_POMCP:
+      return os::PlannerKind::kPomcp;
+    default:
+      return os::PlannerKind::kGpomcp;
+  }
+}
+
+v1::PlannerKind ToProto(os::PlannerKind kind) {
+  switch (kind) {
+    case os::PlannerKind::kGpomcp:
+      return v1::PLANNER_KIND_GPOMCP;
+    case os::PlannerKind::kGpomcpUcb1:
+      return v1::PLANNER_KIND_GPOMCP_UCB1;
+    case os::PlannerKind::kPomcpF:
+      return v1::PLANNER_KIND_POMCP_F;
+    case os::PlannerKind::kPomcp:
+      return v1::PLANNER_KIND_POMCP;
+  }
+  return v1::PLANNER_KIND_GPOMCP;
+}
+
+absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
+  DomainConfig d;
+  if (!config.has_workspace()) return Bad("workspace is required");
+  if (absl::Status s = WorkspaceFromProto(config.workspace(), &d.workspace); !s.ok()) return s;
+  if (absl::Status s = RobotFromProto(config.robot(), &d.workspace.robot); !s.ok()) return s;
+  if (absl::Status s = d.workspace.Validate(); !s.ok()) {
+    return Bad(fmt::format("workspace: {}", std::string(s.message())));
+  }
+
+  const v1::TargetDescription& t = config.target();
+  if (t.images_size() > 16) {
+    return Bad(fmt::format("target.images has {} images, at most 16", t.images_size()));
+  }
+  for (int i = 0; i < t.images_size(); ++i) {
+    if (t.images(i).size() > (std::size_t{8} << 20)) {
+      return Bad(
+          fmt::format("target.images[{}] is {} bytes, at most 8 MiB", i, t.images(i).size()));
+    }
+  }
+  os::SessionOptions& o = d.options;
+  if (t.has_expected_size()) {
+    if (!Finite(t.expected_size())) return Bad("target.expected_size must be finite");
+    const Eigen::Vector3d given = ToEigen(t.expected_size());
+    for (int i = 0; i < 3; ++i) {
+      if (given[i] < 0.0) return Bad("target.expected_size components must be >= 0");
+      if (given[i] > 0.0) o.model.target_size[i] = given[i];
+    }
+  }
+  if (!v1::PlannerKind_IsValid(config.planner())) {
+    return Bad(fmt::format("planner = {}, unknown", static_cast<int>(config.planner())));
+  }
+  o.planner = FromProto(config.planner());
+
+  const v1::PlannerOptions& p = config.planner_options();
+  absl::Status s;
+  if (s = Take(p.exploration(), "exploration", &o.pomcp.exploration); !s.ok()) return s;
+  if (s = Take(p.belief_distance_weight(), "belief_distance_weight",
+               &o.pomcp.belief_distance_weight);
+      !s.ok()) {
+    return s;
+  }
+  if (s = Take(p.discount(), "discount", &o.model.discount); !s.ok()) return s;
+  if (s = Take(p.rollout_min_discount(), "rollout_min_discount", &o.pomcp.rollout_min_discount);
+      !s.ok()) {
+    return s;
+  }
+  if (s = Take(p.reward_step(), "reward_step", &o.model.reward_step); !s.ok()) return s;
+  if (s = Take(p.reward_declare(), "reward_declare", &o.model.reward_declare); !s.ok()) return s;
+  if (s = Take(p.reward_failed_remove(), "reward_failed_remove", &o.model.reward_failed_remove);
+      !s.ok()) {
+    return s;
+  }
+  if (s = Take(p.declare_threshold(), "declare_threshold", &o.model.declare_threshold); !s.ok()) {
+    return s;
+  }
+  if (s = Take(p.remove_threshold(), "remove_threshold", &o.model.remove_threshold); !s.ok()) {
+    return s;
+  }
+  if (s = Take(p.grid_resolution(), "grid_resolution", &o.grid.resolution); !s.ok()) return s;
+  if (s = Take(p.detection_true_positive(), "detection_true_positive",
+               &o.model.detection_true_positive);
+      !s.ok()) {
+    return s;
+  }
+  if (s = Take(p.detection_false_positive(), "detection_false_positive",
+               &o.model.detection_false_positive);
+      !s.ok()) {
+    return s;
+  }
+  constexpr std::uint32_t kIntMax = 1u << 30;
+  const std::pair<std::uint32_t, const char*> counts[] = {
+      {p.particles(), "particles"},
+      {p.max_depth(), "max_depth"},
+      {p.rollout_max_steps(), "rollout_max_steps"},
+      {p.threads(), "threads"},
+      {p.n_odds(), "n_odds"},
+      {p.max_steps(), "max_steps"}};
+  for (const auto& [v, name] : counts) {
+    if (v > kIntMax) return Bad(fmt::format("planner_options.{} = {} is too large", name, v));
+  }
+  if (p.particles() != 0) {
+    o.pomcp.particles = static_cast<int>(p.particles());
+    o.pomcp.max_particles_per_node = o.pomcp.particles;
+  }
+  if (p.max_depth() != 0) o.pomcp.max_depth = static_cast<int>(p.max_depth());
+  if (p.rollout_max_steps() != 0)
+    o.pomcp.rollout_max_depth = static_cast<int>(p.rollout_max_steps());
+  if (p.threads() != 0) o.pomcp.threads = static_cast<int>(p.threads());
+  if (p.n_odds() != 0) o.model.n_odds = static_cast<int>(p.n_odds());
+  if (p.max_steps() != 0) o.max_steps = static_cast<int>(p.max_steps());
+  if (p.node_budget() != 0) o.pomcp.node_budget = p.node_budget();
+  if (absl::Status v = o.Validate(); !v.ok()) {
+    return Bad(fmt::format("planner_options: {}", std::string(v.message())));
+  }
+
+  const v1::PlanningBudget& b = config.default_budget();
+  if (!std::isfinite(b.seconds()) || b.seconds() < 0.0 || b.seconds() > 600.0) {
+    return Bad(fmt::format("default_budget.seconds = {}, must be in [0, 600]", b.seconds()));
+  }
+  if (b.simulations() > 100'000'000) {
+    return Bad(
+        fmt::format("default_budget.simulations = {}, at most 100,000,000", b.simulations()));
+  }
+  if (b.seconds() > 0.0 || b.simulations() > 0) {
+    d.default_budget_seconds = b.seconds();
+    d.default_budget_simulations = b.simulations();
+  }
+  for (const auto& [key, value] : config.labels()) {
+    if (key.size() > 128 || value.size() > 1024) {
+      return Bad(fmt::format("labels: key '{}' longer than 128 bytes or value longer than 1024",
+                             key.substr(0, 32)));
+    }
+  }
+  return d;
+}
+
+v1::SessionConfig Complete(const v1::SessionConfig& config, const DomainConfig& domain) {
+  v1::SessionConfig c = config;
+  const os::SessionOptions& o = domain.options;
+  c.set_planner(ToProto(o.planner));
+  if (c.robot().name().empty()) c.mutable_robot()->set_name(domain.workspace.robot.name);
+  v1::PlannerOptions* p = c.mutable_planner_options();
+  if (o.pomcp.exploration > 0.0) p->set_exploration(o.pomcp.exploration);
+  if (o.pomcp.belief_distance_weight > 0.0) {
+    p->set_belief_distance_weight(o.pomcp.belief_distance_weight);
+  }
+  p->set_discount(o.model.discount);
+  p->set_particles(static_cast<std::uint32_t>(o.pomcp.particles));
+  p->set_max_depth(static_cast<std::uint32_t>(o.pomcp.max_depth));
+  p->set_rollout_min_discount(o.pomcp.rollout_min_discount);
+  p->set_rollout_max_steps(static_cast<std::uint32_t>(o.pomcp.rollout_max_depth));
+  p->set_node_budget(o.pomcp.node_budget);
+  p->set_threads(static_cast<std::uint32_t>(o.pomcp.threads));
+  p->set_reward_step(o.model.reward_step);
+  p->set_reward_declare(o.model.reward_declare);
+  p->set_reward_failed_remove(o.model.reward_failed_remove);
+  p->set_n_odds(static_cast<std::uint32_t>(o.model.n_odds));
+  p->set_declare_threshold(o.model.declare_threshold);
+  p->set_remove_threshold(o.model.remove_threshold);
+  p->set_grid_resolution(o.grid.resolution);
+  p->set_detection_true_positive(o.model.detection_true_positive);
+  p->set_detection_false_positive(o.model.detection_false_positive);
+  p->set_max_steps(static_cast<std::uint32_t>(o.max_steps));
+  c.mutable_default_budget()->set_seconds(domain.default_budget_seconds);
+  c.mutable_default_budget()->set_simulations(domain.default_budget_simulations);
+  v1::Vector3* size = c.mutable_target()->mutable_expected_size();
+  size->set_x(o.model.target_size.x());
+  size->set_y(o.model.target_size.y());
+  size->set_z(o.model.target_size.z());
+  return c;
+}
+
+}  // namespace ferret::server

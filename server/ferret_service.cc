@@ -1,0 +1,336 @@
+#include "server/ferret_service.h"
+
+#include <unistd.h>
+
+#include <fstream>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "server/grpc_status.h"
+
+namespace ferret::server {
+namespace {
+
+std::string Authorization(const grpc::ServerContext* ctx) {
+  const auto& md = ctx->client_metadata();
+  auto it = md.find("authorization");
+  return it == md.end() ? std::string() : std::string(it->second.data(), it->second.size());
+}
+
+std::optional<std::chrono::system_clock::time_point> Deadline(const grpc::ServerContext* ctx) {
+  const auto d = ctx->deadline();
+  // gRPC reports "no deadline" as a time point centuries away.
+  if (d > std::chrono::system_clock::now() + std::chrono::hours(24 * 365)) return std::nullopt;
+  return d;
+}
+
+void SetLatency(const LatencySummary& s, v1::LatencyStats* out) {
+  out->set_count(s.count);
+  out->set_errors(s.errors);
+  out->set_p50_seconds(s.p50);
+  out->set_p90_seconds(s.p90);
+  out->set_p99_seconds(s.p99);
+  out->set_max_seconds(s.max);
+}
+
+std::uint64_t ResidentBytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::uint64_t size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+}
+
+v1::StepError ToStepError(const absl::Status& s, std::uint64_t expected) {
+  v1::StepError e;
+  e.set_code(ToStepErrorCode(s));
+  e.set_message(std::string(s.message()));
+  if (s.code() == absl::StatusCode::kAborted) e.set_expected_sequence(expected);
+  return e;
+}
+
+}  // namespace
+
+FerretService::FerretService(SessionRegistry* registry, PlanningPool* pool,
+                             const Authenticator* auth, LatencyRecorder* metrics,
+                             ServiceOptions options)
+    : registry_(registry),
+      pool_(pool),
+      auth_(auth),
+      metrics_(metrics),
+      options_(std::move(options)) {}
+
+void FerretService::StartDraining() {
+  draining_.store(true);
+  for (const auto& s : registry_->All()) s->WakeWatchers();
+}
+
+grpc::Status FerretService::Handle(const char* method, grpc::ServerContext* ctx,
+                                   const std::function<absl::Status(const Principal&)>& body) {
+  const auto start = std::chrono::steady_clock::now();
+  absl::Status status;
+  if (!ready_.load()) {
+    status = absl::UnavailableError("the server is restoring sessions; retry shortly");
+  } else if (draining_.load()) {
+    status = absl::UnavailableError("the server is shutting down; retry on another replica");
+  } else {
+    absl::StatusOr<Principal> who = auth_->Authenticate(Authorization(ctx));
+    status = who.ok() ? body(*who) : who.status();
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  metrics_->Record(method, seconds, !status.ok());
+  if (status.code() == absl::StatusCode::kInternal) {
+    spdlog::error("{}: {}", method, std::string(status.message()));
+  }
+  return ToGrpcStatus(status);
+}
+
+grpc::Status FerretService::CreateSession(grpc::ServerContext* ctx,
+                                          const v1::CreateSessionRequest* request,
+                                          v1::Session* response) {
+  return Handle("CreateSession", ctx, [&](const Principal& who) {
+    auto s = registry_->Create(who, *request);
+    if (!s.ok()) return s.status();
+    *response = (*s)->Describe();
+    spdlog::info("session {} created by '{}' ({} planner)", response->id(), who.name,
+                 v1::PlannerKind_Name(response->config().planner()));
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::GetSession(grpc::ServerContext* ctx,
+                                       const v1::GetSessionRequest* request,
+                                       v1::Session* response) {
+  return Handle("GetSession", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    *response = (*s)->Describe();
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::ListSessions(grpc::ServerContext* ctx,
+                                         const v1::ListSessionsRequest* request,
+                                         v1::ListSessionsResponse* response) {
+  return Handle("ListSessions", ctx, [&](const Principal& who) {
+    auto list = registry_->List(who, *request);
+    if (!list.ok()) return list.status();
+    *response = *std::move(list);
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::CloseSession(grpc::ServerContext* ctx,
+                                         const v1::CloseSessionRequest* request,
+                                         v1::Session* response) {
+  return Handle("CloseSession", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    auto closed = (*s)->Close();
+    if (!closed.ok()) return closed.status();
+    *response = *std::move(closed);
+    return absl::OkStatus();
+  });
+}
+
+absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
+                                                     ServerSession& session,
+                                                     const v1::ObservationMessage& message) {
+  StepContext step;
+  step.pool = pool_;
+  step.metrics = metrics_;
+  step.deadline = Deadline(ctx);
+  step.deadline_margin = options_.deadline_margin;
+  step.cancelled = [ctx, this] { return ctx->IsCancelled(); };
+  step.observation_limits = options_.observation_limits;
+  return session.Step(message.sequence(), message.observation(), message.budget(), step);
+}
+
+grpc::Status FerretService::Step(grpc::ServerContext* ctx, const v1::StepRequest* request,
+                                 v1::StepReply* response) {
+  std::uint64_t expected = 0;
+  grpc::Status status = Handle("Step", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    v1::ObservationMessage message;
+    message.set_sequence(request->sequence());
+    *message.mutable_observation() = request->observation();
+    *message.mutable_budget() = request->budget();
+    auto reply = RunStep(ctx, **s, message);
+    if (!reply.ok()) {
+      expected = (*s)->next_sequence();
+      return reply.status();
+    }
+    *response = *std::move(reply);
+    return absl::OkStatus();
+  });
+  if (status.error_code() == grpc::StatusCode::ABORTED) {
+    // The expected sequence travels in the status details as a serialized StepError.
+    absl::Status aborted = absl::AbortedError(status.error_message());
+    return {status.error_code(), status.error_message(),
+            ToStepError(aborted, expected).SerializeAsString()};
+  }
+  return status;
+}
+
+grpc::Status FerretService::Connect(
+    grpc::ServerContext* ctx,
+    grpc::ServerReaderWriter<v1::ServerMessage, v1::RobotMessage>* stream) {
+  const auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<Principal> who = auth_->Authenticate(Authorization(ctx));
+  if (!who.ok()) return ToGrpcStatus(who.status());
+  if (!ready_.load() || draining_.load()) {
+    return ToGrpcStatus(absl::UnavailableError("the server is not serving; retry shortly"));
+  }
+  std::shared_ptr<ServerSession> session;
+  v1::RobotMessage in;
+  while (stream->Read(&in)) {
+    v1::ServerMessage out;
+    if (in.has_attach()) {
+      auto s = registry_->Find(*who, in.attach().session_id());
+      if (!s.ok()) {
+        // Attaching to what does not exist cannot be fixed on this stream.
+        return ToGrpcStatus(s.status());
+      }
+      session = *s;
+      *out.mutable_attached()->mutable_session() = session->Describe();
+    } else if (in.has_observation()) {
+      const auto step_start = std::chrono::steady_clock::now();
+      v1::StepReply* reply = out.mutable_step();
+      absl::StatusOr<v1::StepReply> r =
+          session ? RunStep(ctx, *session, in.observation())
+                  : absl::FailedPreconditionError("attach to a session before observing");
+      if (draining_.load() && !r.ok()) {
+        r = absl::UnavailableError("the server is shutting down; reconnect and resend");
+      }
+      if (r.ok()) {
+        *reply = *std::move(r);
+      } else {
+        reply->set_sequence(in.observation().sequence());
+        if (session) reply->set_session_id(session->id());
+        *reply->mutable_error() = ToStepError(r.status(), session ? session->next_sequence() : 0);
+      }
+      metrics_->Record(
+          "Connect.step",
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - step_start).count(),
+          !r.ok());
+    } else {
+      v1::StepReply* reply = out.mutable_step();
+      *reply->mutable_error() = ToStepError(absl::InvalidArgumentError("empty RobotMessage"), 0);
+    }
+    if (!stream->Write(out)) break;
+  }
+  metrics_->Record("Connect",
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return grpc::Status::OK;
+}
+
+grpc::Status FerretService::GetBelief(grpc::ServerContext* ctx, const v1::GetBeliefRequest* request,
+                                      v1::Belief* response) {
+  return Handle("GetBelief", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    auto b = (*s)->Belief(request->include_png(), request->include_log_odds());
+    if (!b.ok()) return b.status();
+    *response = *std::move(b);
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::WatchSession(grpc::ServerContext* ctx,
+                                         const v1::WatchSessionRequest* request,
+                                         grpc::ServerWriter<v1::SessionEvent>* writer) {
+  std::shared_ptr<ServerSession> session;
+  grpc::Status status = Handle("WatchSession", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    session = *s;
+    return absl::OkStatus();
+  });
+  if (!status.ok()) return status;
+  // Events after `seen` follow the snapshot; one that lands in between is sent twice at most.
+  std::uint64_t seen = session->WaitEvents(0, std::chrono::milliseconds(0), nullptr);
+  v1::SessionEvent first = session->SnapshotEvent();
+  auto ended = [](const v1::Session& s) {
+    return s.state() == v1::SESSION_STATE_DONE || s.state() == v1::SESSION_STATE_CLOSED;
+  };
+  if (!writer->Write(first) || ended(first.session())) return grpc::Status::OK;
+  while (!ctx->IsCancelled() && !draining_.load()) {
+    std::vector<v1::SessionEvent> events;
+    seen = session->WaitEvents(seen, std::chrono::milliseconds(200), &events);
+    for (const v1::SessionEvent& e : events) {
+      if (!writer->Write(e)) return grpc::Status::OK;
+      if (ended(e.session())) return grpc::Status::OK;
+    }
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status FerretService::PauseSession(grpc::ServerContext* ctx,
+                                         const v1::PauseSessionRequest* request,
+                                         v1::Session* response) {
+  return Handle("PauseSession", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    auto r = (*s)->Pause();
+    if (!r.ok()) return r.status();
+    *response = *std::move(r);
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::ResumeSession(grpc::ServerContext* ctx,
+                                          const v1::ResumeSessionRequest* request,
+                                          v1::Session* response) {
+  return Handle("ResumeSession", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    auto r = (*s)->Resume();
+    if (!r.ok()) return r.status();
+    *response = *std::move(r);
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::OverrideNextAction(grpc::ServerContext* ctx,
+                                               const v1::OverrideNextActionRequest* request,
+                                               v1::Session* response) {
+  return Handle("OverrideNextAction", ctx, [&](const Principal& who) {
+    auto s = registry_->Find(who, request->session_id());
+    if (!s.ok()) return s.status();
+    auto r = (*s)->Override(request->action());
+    if (!r.ok()) return r.status();
+    *response = *std::move(r);
+    return absl::OkStatus();
+  });
+}
+
+grpc::Status FerretService::GetServerStats(grpc::ServerContext* ctx,
+                                           const v1::GetServerStatsRequest* /*request*/,
+                                           v1::ServerStats* response) {
+  return Handle("GetServerStats", ctx, [&](const Principal& /*who*/) {
+    response->set_version(options_.version);
+    response->set_uptime_seconds(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
+    response->set_open_sessions(static_cast<std::uint32_t>(registry_->open_sessions()));
+    response->set_planning_workers(static_cast<std::uint32_t>(pool_->workers()));
+    response->set_planning_in_flight(static_cast<std::uint32_t>(pool_->in_flight()));
+    response->set_planning_queued(static_cast<std::uint32_t>(pool_->queued()));
+    for (const auto& [name, summary] : metrics_->All()) {
+      if (name == "planning") {
+        SetLatency(summary, response->mutable_planning());
+      } else if (name == "queue_wait") {
+        SetLatency(summary, response->mutable_queue_wait());
+      } else if (name == "perception") {
+        SetLatency(summary, response->mutable_perception());
+      } else {
+        SetLatency(summary, &(*response->mutable_rpc())[name]);
+      }
+    }
+    response->set_resident_bytes(ResidentBytes());
+    return absl::OkStatus();
+  });
+}
+
+}  // namespace ferret::server

@@ -1,0 +1,83 @@
+// FerretService: the ferret.v1.Ferret gRPC service (synchronous API: gRPC's thread pool runs
+// the handlers; planning itself runs on the shared PlanningPool). One short handler per RPC:
+// authenticate, validate and convert, call the registry or the session, convert back; errors
+// leave through ToGrpcStatus (grpc_status.h) only.
+//
+// Thread-safety: every handler may run concurrently; state lives in the registry, the pool
+// and the sessions, each guarded on its own (no lock is held around planning).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <string>
+
+#include "ferret/v1/service.grpc.pb.h"
+#include "server/auth/authenticator.h"
+#include "server/session/session_registry.h"
+#include "server/work/latency_recorder.h"
+#include "server/work/planning_pool.h"
+
+namespace ferret::server {
+
+struct ServiceOptions {
+  double deadline_margin = 0.05;  // seconds kept free before a call's deadline
+  ObservationLimits observation_limits;
+  std::string version = "0.1.0";
+};
+
+class FerretService final : public v1::Ferret::Service {
+ public:
+  // Everything is borrowed and must outlive the service.
+  FerretService(SessionRegistry* registry, PlanningPool* pool, const Authenticator* auth,
+                LatencyRecorder* metrics, ServiceOptions options);
+
+  // While not ready (restoring) or draining, every RPC fails with UNAVAILABLE.
+  void SetReady(bool ready) { ready_.store(ready); }
+  void StartDraining();
+
+  grpc::Status CreateSession(grpc::ServerContext* ctx, const v1::CreateSessionRequest* request,
+                             v1::Session* response) override;
+  grpc::Status GetSession(grpc::ServerContext* ctx, const v1::GetSessionRequest* request,
+                          v1::Session* response) override;
+  grpc::Status ListSessions(grpc::ServerContext* ctx, const v1::ListSessionsRequest* request,
+                            v1::ListSessionsResponse* response) override;
+  grpc::Status CloseSession(grpc::ServerContext* ctx, const v1::CloseSessionRequest* request,
+                            v1::Session* response) override;
+  grpc::Status Connect(
+      grpc::ServerContext* ctx,
+      grpc::ServerReaderWriter<v1::ServerMessage, v1::RobotMessage>* stream) override;
+  grpc::Status Step(grpc::ServerContext* ctx, const v1::StepRequest* request,
+                    v1::StepReply* response) override;
+  grpc::Status GetBelief(grpc::ServerContext* ctx, const v1::GetBeliefRequest* request,
+                         v1::Belief* response) override;
+  grpc::Status WatchSession(grpc::ServerContext* ctx, const v1::WatchSessionRequest* request,
+                            grpc::ServerWriter<v1::SessionEvent>* writer) override;
+  grpc::Status PauseSession(grpc::ServerContext* ctx, const v1::PauseSessionRequest* request,
+                            v1::Session* response) override;
+  grpc::Status ResumeSession(grpc::ServerContext* ctx, const v1::ResumeSessionRequest* request,
+                             v1::Session* response) override;
+  grpc::Status OverrideNextAction(grpc::ServerContext* ctx,
+                                  const v1::OverrideNextActionRequest* request,
+                                  v1::Session* response) override;
+  grpc::Status GetServerStats(grpc::ServerContext* ctx, const v1::GetServerStatsRequest* request,
+                              v1::ServerStats* response) override;
+
+ private:
+  // Availability, authentication, latency accounting and the status conversion around `body`.
+  grpc::Status Handle(const char* method, grpc::ServerContext* ctx,
+                      const std::function<absl::Status(const Principal&)>& body);
+  absl::StatusOr<v1::StepReply> RunStep(grpc::ServerContext* ctx, ServerSession& session,
+                                        const v1::ObservationMessage& message);
+
+  SessionRegistry* const registry_;
+  PlanningPool* const pool_;
+  const Authenticator* const auth_;
+  LatencyRecorder* const metrics_;
+  const ServiceOptions options_;
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::atomic<bool> ready_{false};
+  std::atomic<bool> draining_{false};
+};
+
+}  // namespace ferret::server

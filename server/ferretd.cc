@@ -1,0 +1,111 @@
+#include "server/ferretd.h"
+
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+#include <grpcpp/server_builder.h>
+#include <spdlog/spdlog.h>
+
+namespace ferret::server {
+namespace {
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::InvalidArgumentError(fmt::format("cannot read '{}'", path));
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+Ferretd::Ferretd(ServerOptions options) : options_(std::move(options)) {}
+
+Ferretd::~Ferretd() {
+  if (server_) Drain();
+}
+
+absl::Status Ferretd::Start() {
+  if (absl::Status s = options_.Validate(); !s.ok()) return s;
+  auto store = SqliteSessionStore::Open(options_.store);
+  if (!store.ok()) return store.status();
+  store_ = *std::move(store);
+  registry_ = std::make_unique<SessionRegistry>(store_.get(), options_.limits);
+  const int workers = options_.workers > 0
+                          ? options_.workers
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  pool_ = std::make_unique<PlanningPool>(workers, options_.max_queued_steps);
+  auth_ = std::make_unique<Authenticator>(options_.tokens);
+  metrics_ = std::make_unique<LatencyRecorder>();
+  ServiceOptions so;
+  so.deadline_margin = options_.deadline_margin;
+  service_ = std::make_unique<FerretService>(registry_.get(), pool_.get(), auth_.get(),
+                                             metrics_.get(), so);
+
+  std::shared_ptr<grpc::ServerCredentials> credentials;
+  if (options_.tls_cert.empty()) {
+    credentials = grpc::InsecureServerCredentials();
+  } else {
+    auto cert = ReadFile(options_.tls_cert);
+    auto key = ReadFile(options_.tls_key);
+    if (!cert.ok()) return cert.status();
+    if (!key.ok()) return key.status();
+    grpc::SslServerCredentialsOptions ssl;
+    ssl.pem_key_cert_pairs.push_back({*key, *cert});
+    if (!options_.tls_client_ca.empty()) {
+      auto ca = ReadFile(options_.tls_client_ca);
+      if (!ca.ok()) return ca.status();
+      ssl.pem_root_certs = *ca;
+      ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+    }
+    credentials = grpc::SslServerCredentials(ssl);
+  }
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options_.listen, credentials, &port_);
+  builder.RegisterService(service_.get());
+  builder.SetMaxReceiveMessageSize(options_.max_message_bytes);
+  builder.SetMaxSendMessageSize(options_.max_message_bytes);
+  // Keepalive (documented in the README for clients): the server pings idle connections every
+  // 60 s and accepts client pings every 10 s or more, also without calls in flight.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60'000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20'000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10'000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  server_ = builder.BuildAndStart();
+  if (!server_ || port_ == 0) {
+    server_.reset();
+    return absl::UnavailableError(
+        fmt::format("cannot listen on '{}' (address in use, or not an address of this machine)",
+                    options_.listen));
+  }
+  grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+  health->SetServingStatus(false);
+  auto restored = registry_->RestoreAll();
+  if (!restored.ok()) return restored.status();
+  restored_ = *restored;
+  service_->SetReady(true);
+  health->SetServingStatus(true);
+  return absl::OkStatus();
+}
+
+void Ferretd::Drain() {
+  if (!server_) return;
+  server_->GetHealthCheckService()->SetServingStatus(false);
+  service_->StartDraining();
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::milliseconds(static_cast<int>(options_.drain_seconds * 1000));
+  server_->Shutdown(deadline);
+  server_->Wait();
+  pool_->Shutdown();
+  server_.reset();
+}
+
+}  // namespace ferret::server

@@ -1,0 +1,46 @@
+// Ferretd: the whole server built from ServerOptions: store, registry, planning pool, auth,
+// the gRPC server with the health service and reflection. ferretd's main parses flags and
+// calls Start / Drain; tests can run it in-process the same way.
+#pragma once
+
+#include <memory>
+
+#include <grpcpp/server.h>
+
+#include "absl/status/status.h"
+#include "server/ferret_service.h"
+#include "server/server_options.h"
+#include "server/store/sqlite_session_store.h"
+
+namespace ferret::server {
+
+class Ferretd {
+ public:
+  explicit Ferretd(ServerOptions options);
+  ~Ferretd();
+
+  // Opens the store (UNAVAILABLE when it cannot), binds (UNAVAILABLE naming the address when
+  // it cannot), serves health as NOT_SERVING while it restores every open session, then
+  // SERVING. Returns once serving.
+  absl::Status Start();
+  // The bound port (useful with port 0).
+  int port() const { return port_; }
+  // SIGTERM: health NOT_SERVING, new steps refused with UNAVAILABLE, in-flight calls get up
+  // to drain_seconds to finish (their steps are committed), then everything stops.
+  void Drain();
+  int restored_sessions() const { return restored_; }
+
+ private:
+  ServerOptions options_;
+  std::unique_ptr<SqliteSessionStore> store_;
+  std::unique_ptr<SessionRegistry> registry_;
+  std::unique_ptr<PlanningPool> pool_;
+  std::unique_ptr<Authenticator> auth_;
+  std::unique_ptr<LatencyRecorder> metrics_;
+  std::unique_ptr<FerretService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  int port_ = 0;
+  int restored_ = 0;
+};
+
+}  // namespace ferret::server

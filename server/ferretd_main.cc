@@ -1,0 +1,113 @@
+// ferretd: the ferret planning server. Parses flags (over an optional YAML config), configures
+// logging, starts the server and waits for SIGTERM/SIGINT, then drains and exits.
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "server/ferretd.h"
+
+int main(int argc, char** argv) {
+  using ferret::server::ServerOptions;
+  // Signals are taken by sigwait below; block them before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  CLI::App app{"ferretd: the ferret planning server (robot object search, GPOMCP)"};
+  std::string config_file, token_file, port_file;
+  ServerOptions flags;
+  app.add_option("--config", config_file, "YAML config file; flags override it");
+  auto* listen = app.add_option("--listen", flags.listen, "HOST:PORT (port 0: any free port)");
+  auto* store = app.add_option("--store", flags.store, "SQLite store file");
+  auto* workers = app.add_option("--workers", flags.workers, "planning workers (0: one per core)");
+  auto* max_sessions =
+      app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
+  auto* max_queued =
+      app.add_option("--max-queued-steps", flags.max_queued_steps, "steps waiting at most");
+  auto* max_message =
+      app.add_option("--max-message-bytes", flags.max_message_bytes, "largest request accepted");
+  auto* cert = app.add_option("--tls-cert", flags.tls_cert, "server certificate (PEM)");
+  auto* key = app.add_option("--tls-key", flags.tls_key, "server private key (PEM)");
+  auto* ca = app.add_option("--tls-client-ca", flags.tls_client_ca,
+                            "CA for client certificates (turns on mutual TLS)");
+  app.add_option("--token-file", token_file,
+                 "bearer tokens, one 'robot|operator NAME TOKEN' per line (turns on auth)");
+  auto* insecure = app.add_flag("--allow-insecure-remote", flags.allow_insecure_remote,
+                                "listen beyond loopback without TLS or tokens");
+  auto* level = app.add_option("--log-level", flags.log_level, "trace|debug|info|warn|error");
+  auto* json = app.add_flag("--log-json", flags.log_json, "log one JSON object per line");
+  auto* drain = app.add_option("--drain-seconds", flags.drain_seconds,
+                               "on SIGTERM, how long in-flight calls may finish");
+  app.add_option("--port-file", port_file, "write the bound port to this file once serving");
+  CLI11_PARSE(app, argc, argv);
+
+  ServerOptions options;
+  if (!config_file.empty()) {
+    auto loaded = ferret::server::LoadServerConfig(config_file);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "ferretd: %s\n", std::string(loaded.status().message()).c_str());
+      return 2;
+    }
+    options = *std::move(loaded);
+  }
+  if (*listen) options.listen = flags.listen;
+  if (*store) options.store = flags.store;
+  if (*workers) options.workers = flags.workers;
+  if (*max_sessions) options.limits.max_sessions = flags.limits.max_sessions;
+  if (*max_queued) options.max_queued_steps = flags.max_queued_steps;
+  if (*max_message) options.max_message_bytes = flags.max_message_bytes;
+  if (*cert) options.tls_cert = flags.tls_cert;
+  if (*key) options.tls_key = flags.tls_key;
+  if (*ca) options.tls_client_ca = flags.tls_client_ca;
+  if (*insecure) options.allow_insecure_remote = true;
+  if (*level) options.log_level = flags.log_level;
+  if (*json) options.log_json = true;
+  if (*drain) options.drain_seconds = flags.drain_seconds;
+  if (!token_file.empty()) {
+    if (absl::Status s = ferret::server::LoadTokenFile(token_file, &options.tokens); !s.ok()) {
+      std::fprintf(stderr, "ferretd: %s\n", std::string(s.message()).c_str());
+      return 2;
+    }
+  }
+  if (absl::Status s = options.Validate(); !s.ok()) {
+    std::fprintf(stderr, "ferretd: %s\n", std::string(s.message()).c_str());
+    return 2;
+  }
+
+  auto logger = spdlog::stdout_color_mt("ferretd");
+  if (options.log_json) {
+    logger->set_pattern(
+        R"({"time":"%Y-%m-%dT%H:%M:%S.%e%z","level":"%l","logger":"%n","message":"%v"})");
+  }
+  logger->set_level(spdlog::level::from_str(options.log_level));
+  spdlog::set_default_logger(logger);
+
+  ferret::server::Ferretd server(options);
+  if (absl::Status s = server.Start(); !s.ok()) {
+    spdlog::critical("{}", std::string(s.message()));
+    return 1;
+  }
+  const std::string host = options.listen.substr(0, options.listen.rfind(':'));
+  spdlog::info("ferretd listening on {}:{} ({}; {}), store {}, {} sessions restored", host,
+               server.port(), options.tls_cert.empty() ? "plaintext" : "TLS",
+               options.tokens.empty() ? "no auth" : "bearer tokens", options.store,
+               server.restored_sessions());
+  if (options.tokens.empty() && options.tls_cert.empty() && options.listens_on_loopback()) {
+    spdlog::info("no TLS and no tokens configured: serving loopback only");
+  }
+  if (!port_file.empty()) {
+    std::ofstream(port_file) << server.port() << "\n";
+  }
+  int signal = 0;
+  sigwait(&signals, &signal);
+  spdlog::info("signal {}: draining (up to {} s)", signal, options.drain_seconds);
+  server.Drain();
+  spdlog::info("ferretd stopped");
+  return 0;
+}

@@ -1,0 +1,166 @@
+#include "server/server_options.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+namespace ferret::server {
+namespace {
+
+absl::Status Bad(const std::string& m) { return absl::InvalidArgumentError(m); }
+
+absl::StatusOr<Role> ParseRole(const std::string& s) {
+  if (s == "robot") return Role::kRobot;
+  if (s == "operator") return Role::kOperator;
+  return Bad(fmt::format("token role '{}', must be robot or operator", s));
+}
+
+}  // namespace
+
+bool ServerOptions::listens_on_loopback() const {
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" || host == "::1";
+}
+
+absl::Status ServerOptions::Validate() const {
+  const auto colon = listen.rfind(':');
+  if (colon == std::string::npos || colon + 1 == listen.size()) {
+    return Bad(fmt::format("listen = '{}', must be HOST:PORT", listen));
+  }
+  if (store.empty()) return Bad("store must name a file");
+  if (workers < 0 || workers > 1024) {
+    return Bad(fmt::format("workers = {}, must be in [0, 1024] (0 = one per core)", workers));
+  }
+  if (max_queued_steps < 1) {
+    return Bad(fmt::format("max_queued_steps = {}, must be >= 1", max_queued_steps));
+  }
+  if (limits.max_sessions < 1) {
+    return Bad(fmt::format("max_sessions = {}, must be >= 1", limits.max_sessions));
+  }
+  if (limits.max_threads_per_session < 1) {
+    return Bad(
+        fmt::format("max_threads_per_session = {}, must be >= 1", limits.max_threads_per_session));
+  }
+  if (limits.max_node_budget < 1000) {
+    return Bad(fmt::format("max_node_budget = {}, must be >= 1000", limits.max_node_budget));
+  }
+  if (max_message_bytes < (1 << 20)) {
+    return Bad(fmt::format("max_message_bytes = {}, must be >= 1 MiB", max_message_bytes));
+  }
+  if (!(deadline_margin >= 0.0 && deadline_margin < 10.0)) {
+    return Bad(fmt::format("deadline_margin = {}, must be in [0, 10) seconds", deadline_margin));
+  }
+  if (!(drain_seconds >= 0.0 && drain_seconds <= 600.0)) {
+    return Bad(fmt::format("drain_seconds = {}, must be in [0, 600]", drain_seconds));
+  }
+  if (tls_cert.empty() != tls_key.empty()) {
+    return Bad("tls_cert and tls_key go together");
+  }
+  if (!tls_client_ca.empty() && tls_cert.empty()) {
+    return Bad("tls_client_ca (mutual TLS) needs tls_cert and tls_key");
+  }
+  for (const std::string* f : {&tls_cert, &tls_key, &tls_client_ca}) {
+    if (!f->empty() && !std::ifstream(*f)) return Bad(fmt::format("cannot read '{}'", *f));
+  }
+  static const char* kLevels[] = {"trace", "debug", "info", "warn", "error"};
+  if (std::find(std::begin(kLevels), std::end(kLevels), log_level) == std::end(kLevels)) {
+    return Bad(
+        fmt::format("log_level = '{}', must be trace, debug, info, warn or error", log_level));
+  }
+  if (!listens_on_loopback() && tls_cert.empty() && tokens.empty() && !allow_insecure_remote) {
+    return Bad(
+        fmt::format("listen = '{}' is not loopback and neither TLS nor tokens are "
+                    "configured; pass --allow-insecure-remote to do it anyway",
+                    listen));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOptions o) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    return Bad(fmt::format("config '{}': {}", path, e.what()));
+  }
+  if (!root.IsMap()) return Bad(fmt::format("config '{}': the top level must be a map", path));
+  try {
+    for (const auto& kv : root) {
+      const std::string key = kv.first.as<std::string>();
+      const YAML::Node& v = kv.second;
+      if (key == "listen")
+        o.listen = v.as<std::string>();
+      else if (key == "store")
+        o.store = v.as<std::string>();
+      else if (key == "workers")
+        o.workers = v.as<int>();
+      else if (key == "max_queued_steps")
+        o.max_queued_steps = v.as<int>();
+      else if (key == "max_sessions")
+        o.limits.max_sessions = v.as<int>();
+      else if (key == "max_node_budget")
+        o.limits.max_node_budget = v.as<std::uint64_t>();
+      else if (key == "max_threads_per_session")
+        o.limits.max_threads_per_session = v.as<int>();
+      else if (key == "max_particles")
+        o.limits.max_particles = v.as<std::uint32_t>();
+      else if (key == "max_message_bytes")
+        o.max_message_bytes = v.as<int>();
+      else if (key == "deadline_margin")
+        o.deadline_margin = v.as<double>();
+      else if (key == "drain_seconds")
+        o.drain_seconds = v.as<double>();
+      else if (key == "tls_cert")
+        o.tls_cert = v.as<std::string>();
+      else if (key == "tls_key")
+        o.tls_key = v.as<std::string>();
+      else if (key == "tls_client_ca")
+        o.tls_client_ca = v.as<std::string>();
+      else if (key == "allow_insecure_remote")
+        o.allow_insecure_remote = v.as<bool>();
+      else if (key == "log_level")
+        o.log_level = v.as<std::string>();
+      else if (key == "log_json")
+        o.log_json = v.as<bool>();
+      else if (key == "tokens") {
+        for (const auto& t : v) {
+          auto role = ParseRole(t["role"].as<std::string>("robot"));
+          if (!role.ok()) return role.status();
+          const std::string token = t["token"].as<std::string>();
+          if (token.empty()) return Bad("config: tokens[].token must not be empty");
+          o.tokens[token] = {t["name"].as<std::string>(), *role};
+        }
+      } else {
+        return Bad(fmt::format("config '{}': unknown key '{}'", path, key));
+      }
+    }
+  } catch (const YAML::Exception& e) {
+    return Bad(fmt::format("config '{}': {}", path, e.what()));
+  }
+  return o;
+}
+
+absl::Status LoadTokenFile(const std::string& path, std::map<std::string, TokenEntry>* tokens) {
+  std::ifstream in(path);
+  if (!in) return Bad(fmt::format("cannot read token file '{}'", path));
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::string role, name, token, extra;
+    fields >> role >> name >> token;
+    if (token.empty() || (fields >> extra)) {
+      return Bad(fmt::format("{}:{}: expected 'role name token'", path, n));
+    }
+    auto r = ParseRole(role);
+    if (!r.ok()) return Bad(fmt::format("{}:{}: {}", path, n, std::string(r.status().message())));
+    (*tokens)[token] = {name, *r};
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace ferret::server

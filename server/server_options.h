@@ -1,0 +1,48 @@
+// ServerOptions: everything ferretd is configured with, from a YAML file (--config) and flags
+// that override it. Validate() names the field, the value and the rule.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "server/auth/authenticator.h"
+#include "server/session/session_registry.h"
+
+namespace ferret::server {
+
+struct ServerOptions {
+  std::string listen = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free one
+  std::string store = "ferret.db";         // SQLite file
+  int workers = 0;                         // planning workers; 0 = one per core
+  int max_queued_steps = 256;              // steps waiting for a worker
+  RegistryLimits limits;
+  int max_message_bytes = 64 << 20;
+  double deadline_margin = 0.05;  // seconds kept before a call's deadline
+  double drain_seconds = 10.0;    // SIGTERM: in-flight calls get this long to finish
+  // TLS: PEM files. A client CA turns on mutual TLS (clients must present a certificate).
+  std::string tls_cert;
+  std::string tls_key;
+  std::string tls_client_ca;
+  // Bearer tokens -> principals; empty: auth off.
+  std::map<std::string, TokenEntry> tokens;
+  // Refuse to listen on a non-loopback address without TLS or tokens unless set.
+  bool allow_insecure_remote = false;
+  std::string log_level = "info";  // trace, debug, info, warn, error
+  bool log_json = false;
+
+  absl::Status Validate() const;
+  bool listens_on_loopback() const;
+};
+
+// Reads the YAML config file (keys as the fields above; tokens as a list of
+// {token, name, role: robot|operator}). INVALID_ARGUMENT names the key; unknown keys are
+// refused so that a typo is not silently ignored.
+absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOptions base = {});
+
+// A token file: one "role name token" per line (role robot or operator), '#' comments.
+absl::Status LoadTokenFile(const std::string& path, std::map<std::string, TokenEntry>* tokens);
+
+}  // namespace ferret::server

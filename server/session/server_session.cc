@@ -1,0 +1,493 @@
+#include "server/session/server_session.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "server/convert/action_convert.h"
+#include "server/convert/belief_convert.h"
+
+namespace ferret::server {
+namespace {
+
+namespace os = planner::object_search;
+constexpr std::size_t kMaxEvents = 256;
+
+double UnixNow() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+std::string Summary(const os::Measurement& m, const os::SessionStep& st, const os::Workspace& w) {
+  return fmt::format("base {}, head {}, lift {}; {} objects ({} new); best p = {:.3f}",
+                     w.base_poses[static_cast<std::size_t>(m.config.base)].name,
+                     w.head_presets[static_cast<std::size_t>(m.config.head)].name,
+                     w.lift_levels[static_cast<std::size_t>(m.config.lift)].name, m.objects.size(),
+                     st.new_objects, st.best_target_probability);
+}
+
+v1::PlanStats ToProto(const os::SessionStep& st, double queue_seconds, double budget_seconds,
+                      std::uint64_t budget_simulations) {
+  v1::PlanStats p;
+  p.set_simulations_fresh(st.plan.simulations);
+  p.set_simulations_replayed(st.replayed);
+  p.set_simulations_inherited(st.inherited_visits);
+  p.set_tree_nodes(st.plan.tree_nodes);
+  p.set_max_depth(static_cast<std::uint32_t>(std::max(0, st.plan.max_depth)));
+  p.set_planning_seconds(st.plan.elapsed_seconds);
+  p.set_replay_seconds(st.replay_seconds);
+  p.set_queue_seconds(queue_seconds);
+  double used = 0.0;
+  if (budget_seconds > 0.0) used = std::max(used, st.plan.elapsed_seconds / budget_seconds);
+  if (budget_simulations > 0) {
+    used = std::max(
+        used, static_cast<double>(st.plan.simulations) / static_cast<double>(budget_simulations));
+  }
+  p.set_budget_used(std::clamp(used, 0.0, 1.0));
+  p.set_particles(static_cast<std::uint32_t>(st.particles));
+  p.set_expected_value(st.plan.expected_value);
+  p.set_node_budget_reached(st.plan.node_budget_reached);
+  p.set_termination(std::string(planner::ToString(st.plan.termination)));
+  p.set_new_objects(static_cast<std::uint32_t>(st.new_objects));
+  return p;
+}
+
+}  // namespace
+
+ServerSession::ServerSession(StoredSession row, v1::SessionConfig config, DomainConfig domain,
+                             SessionStore* store)
+    : id_(row.id),
+      owner_(row.owner),
+      request_id_(row.request_id),
+      created_at_(row.created_at),
+      config_(std::move(config)),
+      domain_config_(std::move(domain)),
+      store_(store),
+      row_(std::move(row)) {}
+
+absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Create(StoredSession row,
+                                                                     SessionStore* store) {
+  v1::SessionConfig config;
+  if (!config.ParseFromString(row.config)) return absl::InternalError("unparsable config");
+  auto domain = FromProto(config);
+  if (!domain.ok()) return domain.status();
+  auto search = os::SearchSession::Create(domain->workspace, domain->options, row.seed);
+  if (!search.ok()) return search.status();
+  if (absl::Status s = store->CreateSession(row); !s.ok()) return s;
+  std::unique_ptr<ServerSession> session(
+      new ServerSession(std::move(row), std::move(config), *std::move(domain), store));
+  session->domain_ = *std::move(search);
+  std::lock_guard lock(session->mu_);
+  session->RefreshBeliefLocked();
+  return session;
+}
+
+absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(StoredSession row,
+                                                                      SessionStore* store) {
+  v1::SessionConfig config;
+  if (!config.ParseFromString(row.config)) {
+    return absl::DataLossError(fmt::format("session {}: unparsable config", row.id));
+  }
+  auto domain = FromProto(config);
+  if (!domain.ok()) return domain.status();
+  if (row.state == v1::SESSION_STATE_PLANNING || row.state == v1::SESSION_STATE_RESTORING) {
+    row.state = v1::SESSION_STATE_WAITING;
+  }
+  std::unique_ptr<ServerSession> session(new ServerSession(row, config, *domain, store));
+  auto last = store->LoadLastStep(row.id);
+  if (!last.ok()) return last.status();
+  if (last->has_value()) {
+    v1::StepReply reply;
+    if (!reply.ParseFromString((*last)->reply)) {
+      return absl::DataLossError(fmt::format("session {}: unparsable stored reply", row.id));
+    }
+    session->last_action_ = reply.action();
+    session->last_reply_ = std::move(reply);
+  }
+  if (row.state != v1::SESSION_STATE_CLOSED) {
+    auto snapshot = store->LoadSnapshot(row.id);
+    if (!snapshot.ok()) return snapshot.status();
+    absl::StatusOr<std::unique_ptr<os::SearchSession>> search =
+        snapshot->has_value()
+            ? os::SearchSession::Restore(domain->workspace, domain->options, row.seed, **snapshot)
+            : os::SearchSession::Create(domain->workspace, domain->options, row.seed);
+    if (!search.ok()) return search.status();
+    if (static_cast<std::uint32_t>((*search)->steps()) != row.steps) {
+      return absl::DataLossError(fmt::format("session {}: snapshot after {} steps, row says {}",
+                                             row.id, (*search)->steps(), row.steps));
+    }
+    session->domain_ = *std::move(search);
+  }
+  std::lock_guard lock(session->mu_);
+  session->RefreshBeliefLocked();
+  return session;
+}
+
+void ServerSession::RefreshBeliefLocked() {
+  if (!domain_) return;
+  belief_ = ToProto(*domain_);
+  belief_.set_session_id(id_);
+  belief_.set_sequence(row_.next_sequence - 1);
+}
+
+v1::Session ServerSession::DescribeLocked() const {
+  v1::Session s;
+  s.set_id(id_);
+  *s.mutable_config() = config_;
+  s.set_state(planning_ ? v1::SESSION_STATE_PLANNING : static_cast<v1::SessionState>(row_.state));
+  s.set_outcome(static_cast<v1::SessionOutcome>(row_.outcome));
+  s.set_seed(row_.seed);
+  s.set_next_sequence(row_.next_sequence);
+  s.set_steps(row_.steps);
+  s.set_objects(static_cast<std::uint32_t>(belief_.objects_size()));
+  s.set_created_at(row_.created_at);
+  s.set_updated_at(row_.updated_at);
+  s.set_owner(owner_);
+  if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) *s.mutable_last_action() = last_action_;
+  return s;
+}
+
+v1::Session ServerSession::Describe() const {
+  std::lock_guard lock(mu_);
+  return DescribeLocked();
+}
+
+bool ServerSession::closed() const {
+  std::lock_guard lock(mu_);
+  return row_.state == v1::SESSION_STATE_CLOSED;
+}
+
+std::uint64_t ServerSession::next_sequence() const {
+  std::lock_guard lock(mu_);
+  return row_.next_sequence;
+}
+
+void ServerSession::PublishLocked(v1::SessionEvent event) {
+  events_.push_back(std::move(event));
+  ++last_event_;
+  if (events_.size() > kMaxEvents) events_.pop_front();
+  events_cv_.notify_all();
+}
+
+std::uint64_t ServerSession::WaitEvents(std::uint64_t after, std::chrono::milliseconds timeout,
+                                        std::vector<v1::SessionEvent>* out) const {
+  std::unique_lock lock(mu_);
+  events_cv_.wait_for(lock, timeout, [&] { return last_event_ > after; });
+  const std::uint64_t first = last_event_ - events_.size() + 1;
+  if (out == nullptr) return last_event_;
+  for (std::uint64_t n = std::max(after + 1, first); n <= last_event_; ++n) {
+    out->push_back(events_[n - first]);
+  }
+  return last_event_;
+}
+
+void ServerSession::WakeWatchers() const { events_cv_.notify_all(); }
+
+v1::SessionEvent ServerSession::SnapshotEvent() const {
+  std::lock_guard lock(mu_);
+  v1::SessionEvent e;
+  e.set_kind(v1::SessionEvent::KIND_SNAPSHOT);
+  *e.mutable_session() = DescribeLocked();
+  if (last_reply_) *e.mutable_step() = *last_reply_;
+  double best = 0.0;
+  for (const auto& o : belief_.objects()) best = std::max(best, o.target_probability());
+  e.set_best_target_probability(best);
+  return e;
+}
+
+absl::Status ServerSession::RollBack() {
+  auto snapshot = store_->LoadSnapshot(id_);
+  if (!snapshot.ok()) return snapshot.status();
+  const DomainConfig& d = domain_config_;
+  auto search = snapshot->has_value()
+                    ? os::SearchSession::Restore(d.workspace, d.options, row_.seed, **snapshot)
+                    : os::SearchSession::Create(d.workspace, d.options, row_.seed);
+  if (!search.ok()) return search.status();
+  domain_ = *std::move(search);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
+                                                  const v1::Observation& observation,
+                                                  const v1::PlanningBudget& budget,
+                                                  const StepContext& ctx) {
+  std::lock_guard step_lock(step_mu_);
+  StoredSession row;
+  v1::Action pending_override;
+  {
+    std::lock_guard lock(mu_);
+    if (row_.state == v1::SESSION_STATE_CLOSED) {
+      return absl::FailedPreconditionError(fmt::format("session {} is closed", id_));
+    }
+    if (last_reply_ && sequence + 1 == row_.next_sequence) {
+      v1::StepReply replay = *last_reply_;
+      replay.set_replayed(true);
+      return replay;
+    }
+    if (sequence != row_.next_sequence) {
+      return absl::AbortedError(fmt::format("sequence {} out of order: session {} expects {}",
+                                            sequence, id_, row_.next_sequence));
+    }
+    if (row_.state == v1::SESSION_STATE_PAUSED) {
+      return absl::FailedPreconditionError(fmt::format(
+          "session {} is paused by an operator; steps resume after ResumeSession", id_));
+    }
+    if (row_.state == v1::SESSION_STATE_DONE) {
+      return absl::FailedPreconditionError(
+          fmt::format("session {} is done after {} steps", id_, row_.steps));
+    }
+    const std::uint64_t echoed = observation.robot().last_action_id();
+    if (echoed != 0 && echoed != last_action_.action_id()) {
+      return absl::InvalidArgumentError(
+          fmt::format("robot.last_action_id = {}, but the last action sent was {}", echoed,
+                      last_action_.action_id()));
+    }
+    row = row_;
+    if (!row_.pending_override.empty()) pending_override.ParseFromString(row_.pending_override);
+  }
+
+  // Validate and convert before touching anything.
+  auto measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
+  if (!measurement.ok()) return measurement.status();
+  double seconds = budget.seconds();
+  std::uint64_t simulations = budget.simulations();
+  if (!std::isfinite(seconds) || seconds < 0.0 || seconds > 600.0) {
+    return absl::InvalidArgumentError(
+        fmt::format("budget.seconds = {}, must be in [0, 600]", seconds));
+  }
+  if (simulations > 100'000'000) {
+    return absl::InvalidArgumentError(
+        fmt::format("budget.simulations = {}, at most 100,000,000", simulations));
+  }
+  if (seconds == 0.0 && simulations == 0) {
+    seconds = domain_config_.default_budget_seconds;
+    simulations = domain_config_.default_budget_simulations;
+  }
+  if (ctx.deadline) {
+    const double left =
+        std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now()).count() -
+        ctx.deadline_margin;
+    if (left <= 0.0) {
+      return absl::DeadlineExceededError("the call's deadline leaves no time to plan");
+    }
+  }
+
+  {
+    std::lock_guard lock(mu_);
+    planning_ = true;
+  }
+  std::atomic<bool> cancel{false};
+  absl::StatusOr<os::SessionStep> result = absl::InternalError("planning did not run");
+  double queue_seconds = 0.0;
+  const absl::Status ran = ctx.pool->Run(
+      [&] {
+        // The stop condition starts when a worker does: queue wait does not eat the budget,
+        // only the call's deadline.
+        planner::StopCondition stop;
+        if (simulations > 0) stop.SetMaxSimulations(simulations);
+        double limit = seconds > 0.0 ? seconds : std::numeric_limits<double>::infinity();
+        if (ctx.deadline) {
+          limit = std::min(
+              limit, std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now())
+                             .count() -
+                         ctx.deadline_margin);
+        }
+        if (std::isfinite(limit)) stop.SetDeadline(std::max(0.0, limit));
+        stop.SetCancelFlag(&cancel);
+        result = domain_->Step(*measurement, stop);
+      },
+      ctx.cancelled, &cancel, &queue_seconds);
+  auto stop_planning = [&] {
+    std::lock_guard lock(mu_);
+    planning_ = false;
+  };
+  if (!ran.ok()) {
+    stop_planning();
+    return ran;
+  }
+  if (!result.ok()) {
+    stop_planning();
+    return result.status();
+  }
+  if (ctx.metrics) {
+    ctx.metrics->Record("planning", result->plan.elapsed_seconds);
+    ctx.metrics->Record("queue_wait", queue_seconds);
+  }
+
+  os::ActionChoice choice = result->action;
+  bool overridden = false;
+  if (pending_override.kind_case() != v1::Action::KIND_NOT_SET) {
+    auto target = OverrideFromProto(pending_override, *domain_);
+    absl::StatusOr<os::ActionChoice> applied =
+        target.ok() ? domain_->OverrideLastAction(target->first, target->second)
+                    : absl::StatusOr<os::ActionChoice>(target.status());
+    if (applied.ok()) {
+      choice = *applied;
+      overridden = true;
+    } else {
+      spdlog::warn("session {}: override dropped: {}", id_,
+                   std::string(applied.status().message()));
+    }
+  }
+
+  v1::StepReply reply;
+  reply.set_session_id(id_);
+  reply.set_sequence(sequence);
+  *reply.mutable_action() = ToProto(choice, *domain_, row.next_action_id);
+  reply.mutable_action()->set_overridden(overridden);
+  *reply.mutable_stats() = ToProto(*result, queue_seconds, seconds, simulations);
+
+  row.next_sequence = sequence + 1;
+  row.next_action_id += 1;
+  row.steps = static_cast<std::uint32_t>(domain_->steps());
+  row.updated_at = UnixNow();
+  row.pending_override.clear();
+  if (choice.done) {
+    row.state = v1::SESSION_STATE_DONE;
+    row.outcome = choice.kind == os::ObjectSearchModel::Kind::kDeclare ||
+                          choice.kind == os::ObjectSearchModel::Kind::kDeclareGuess
+                      ? v1::SESSION_OUTCOME_DECLARED
+                      : v1::SESSION_OUTCOME_STEP_LIMIT;
+  }
+  StoredStep step;
+  step.sequence = sequence;
+  step.completed_at = row.updated_at;
+  step.observation = Summary(*measurement, *result, domain_config_.workspace);
+  step.action = domain_->ActionName(choice);
+  step.reward = domain_config_.options.model.reward_step;
+  step.planning_seconds = result->plan.elapsed_seconds;
+  step.queue_seconds = queue_seconds;
+  step.reply = reply.SerializeAsString();
+  const std::string snapshot = domain_->Snapshot();
+  if (absl::Status s = store_->CommitStep(row, step, snapshot); !s.ok()) {
+    spdlog::error("session {}: step {} not committed: {}", id_, sequence, std::string(s.message()));
+    absl::Status back = RollBack();
+    stop_planning();
+    if (!back.ok()) {
+      spdlog::error("session {}: rollback failed: {}", id_, std::string(back.message()));
+    }
+    return absl::UnavailableError(fmt::format(
+        "the step could not be stored ({}); nothing changed, resend it", std::string(s.message())));
+  }
+
+  std::lock_guard lock(mu_);
+  planning_ = false;
+  // An operator may have paused meanwhile: keep that unless the search ended.
+  if (row_.state == v1::SESSION_STATE_PAUSED && row.state != v1::SESSION_STATE_DONE) {
+    row.state = v1::SESSION_STATE_PAUSED;
+  }
+  row_ = row;
+  last_reply_ = reply;
+  last_action_ = reply.action();
+  RefreshBeliefLocked();
+  v1::SessionEvent event;
+  event.set_kind(v1::SessionEvent::KIND_STEP);
+  *event.mutable_session() = DescribeLocked();
+  *event.mutable_step() = reply;
+  event.set_detected_objects(static_cast<std::uint32_t>(measurement->objects.size()));
+  event.set_best_target_probability(result->best_target_probability);
+  PublishLocked(std::move(event));
+  return reply;
+}
+
+absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_log_odds) const {
+  v1::Belief b;
+  {
+    std::lock_guard lock(mu_);
+    if (belief_.grid().rows() == 0) {
+      return absl::FailedPreconditionError(
+          fmt::format("session {} is closed; its belief is gone (the step log is kept)", id_));
+    }
+    b = belief_;
+  }
+  if (!include_log_odds) b.mutable_grid()->clear_log_odds();
+  if (include_png) {
+    auto png = RenderBeliefPng(b);
+    if (!png.ok()) return png.status();
+    b.mutable_grid()->set_png(*std::move(png));
+  }
+  return b;
+}
+
+absl::Status ServerSession::SetState(v1::SessionState state, v1::SessionOutcome outcome) {
+  StoredSession row = row_;
+  row.state = state;
+  if (outcome != v1::SESSION_OUTCOME_UNSPECIFIED) row.outcome = outcome;
+  row.updated_at = UnixNow();
+  if (absl::Status s = store_->UpdateSession(row); !s.ok()) return s;
+  row_ = row;
+  v1::SessionEvent event;
+  event.set_kind(v1::SessionEvent::KIND_STATE_CHANGED);
+  *event.mutable_session() = DescribeLocked();
+  PublishLocked(std::move(event));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::Session> ServerSession::Pause() {
+  std::lock_guard lock(mu_);
+  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
+    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
+  }
+  if (row_.state != v1::SESSION_STATE_PAUSED) {
+    if (absl::Status s = SetState(v1::SESSION_STATE_PAUSED, v1::SESSION_OUTCOME_UNSPECIFIED);
+        !s.ok()) {
+      return s;
+    }
+  }
+  return DescribeLocked();
+}
+
+absl::StatusOr<v1::Session> ServerSession::Resume() {
+  std::lock_guard lock(mu_);
+  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
+    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
+  }
+  if (row_.state == v1::SESSION_STATE_PAUSED) {
+    if (absl::Status s = SetState(v1::SESSION_STATE_WAITING, v1::SESSION_OUTCOME_UNSPECIFIED);
+        !s.ok()) {
+      return s;
+    }
+  }
+  return DescribeLocked();
+}
+
+absl::StatusOr<v1::Session> ServerSession::Close() {
+  std::lock_guard step_lock(step_mu_);  // after any step in flight
+  {
+    std::lock_guard lock(mu_);
+    if (row_.state == v1::SESSION_STATE_CLOSED) return DescribeLocked();
+    const v1::SessionOutcome outcome = row_.state == v1::SESSION_STATE_DONE
+                                           ? v1::SESSION_OUTCOME_UNSPECIFIED
+                                           : v1::SESSION_OUTCOME_CLOSED;
+    if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
+    belief_.Clear();
+  }
+  domain_.reset();
+  if (absl::Status s = store_->DropSnapshot(id_); !s.ok()) {
+    spdlog::warn("session {}: snapshot not dropped: {}", id_, std::string(s.message()));
+  }
+  return Describe();
+}
+
+absl::StatusOr<v1::Session> ServerSession::Override(const v1::Action& action) {
+  std::lock_guard step_lock(step_mu_);
+  std::lock_guard lock(mu_);
+  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
+    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
+  }
+  auto target = OverrideFromProto(action, *domain_);
+  if (!target.ok()) return target.status();
+  v1::Action stored = action;
+  stored.clear_action_id();
+  stored.clear_done();
+  stored.clear_overridden();
+  StoredSession row = row_;
+  row.pending_override = stored.SerializeAsString();
+  if (absl::Status s = store_->UpdateSession(row); !s.ok()) return s;
+  row_ = row;
+  return DescribeLocked();
+}
+
+}  // namespace ferret::server

@@ -1,0 +1,131 @@
+// ServerSession: one session as ferretd holds it: the domain SearchSession plus what the wire
+// API adds around it: the life cycle (waiting, planning, paused, done, closed), sequence
+// numbers with replay of the last answer, the operator's override, the persisted rows, a
+// cached belief for readers, and the event feed of WatchSession.
+//
+// Every completed step is committed to the store (row, step log, snapshot) before its reply
+// is returned; when the commit fails the domain session is rolled back to the stored snapshot
+// and the step fails with UNAVAILABLE, so that memory never runs ahead of the store.
+//
+// Thread-safety: all public methods may be called concurrently. Steps (and overrides, which
+// read the domain) are serialised by a per-session mutex; readers (Describe, Belief, events)
+// only take a short state lock and never wait for planning.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "ferret/v1/service.pb.h"
+#include "planner/object_search/search_session.h"
+#include "server/convert/observation_convert.h"
+#include "server/convert/session_config_convert.h"
+#include "server/store/session_store.h"
+#include "server/work/latency_recorder.h"
+#include "server/work/planning_pool.h"
+
+namespace ferret::server {
+
+// What a step needs from the server around it. Borrowed pointers outlive the call.
+struct StepContext {
+  PlanningPool* pool = nullptr;
+  LatencyRecorder* metrics = nullptr;  // optional
+  // The call's deadline (system clock, as gRPC reports it); planning ends `deadline_margin`
+  // seconds before it.
+  std::optional<std::chrono::system_clock::time_point> deadline;
+  double deadline_margin = 0.05;
+  std::function<bool()> cancelled;  // the client went away
+  ObservationLimits observation_limits;
+};
+
+class ServerSession {
+ public:
+  // A new session from its row (config completed and serialized, seed drawn). The row is
+  // written to the store. INVALID_ARGUMENT for a config the domain refuses.
+  static absl::StatusOr<std::unique_ptr<ServerSession>> Create(StoredSession row,
+                                                               SessionStore* store);
+  // A session read back from the store: its last snapshot and its last reply. A closed
+  // session comes back without its domain (it can be described, not stepped).
+  static absl::StatusOr<std::unique_ptr<ServerSession>> Restore(StoredSession row,
+                                                                SessionStore* store);
+
+  const std::string& id() const { return id_; }
+  const std::string& owner() const { return owner_; }
+  const std::string& request_id() const { return request_id_; }
+  double created_at() const { return created_at_; }
+  const v1::SessionConfig& config() const { return config_; }
+
+  v1::Session Describe() const;
+  bool closed() const;
+  std::uint64_t next_sequence() const;
+
+  // One exchange (service.proto, "Idempotency"): the stored reply, marked replayed, for the
+  // last completed sequence; ABORTED for any other sequence but the next; FAILED_PRECONDITION
+  // when paused, done or closed; otherwise convert, plan on the pool, commit, reply.
+  absl::StatusOr<v1::StepReply> Step(std::uint64_t sequence, const v1::Observation& observation,
+                                     const v1::PlanningBudget& budget, const StepContext& ctx);
+
+  // The belief after the last step (before the first: the prior), PNG and log-odds on request.
+  absl::StatusOr<v1::Belief> Belief(bool include_png, bool include_log_odds) const;
+
+  absl::StatusOr<v1::Session> Pause();
+  absl::StatusOr<v1::Session> Resume();
+  // Idempotent; drops the domain session and its snapshot, keeps the step log.
+  absl::StatusOr<v1::Session> Close();
+  // The next reply carries `action` instead of the planner's (service.proto). INVALID_ARGUMENT
+  // for an action the session cannot take now (unknown object id, index out of range);
+  // FAILED_PRECONDITION when done or closed. Checked again when applied: an override that has
+  // become impossible (its object was removed meanwhile) is dropped and the planner's action
+  // returned.
+  absl::StatusOr<v1::Session> Override(const v1::Action& action);
+
+  // Waits up to `timeout` for events numbered above `after` (events count from 1) and appends
+  // them to `out` (when not null); returns the number of the last event. Events older than the last
+  // 256 are gone: a watcher that falls that far behind skips them.
+  std::uint64_t WaitEvents(std::uint64_t after, std::chrono::milliseconds timeout,
+                           std::vector<v1::SessionEvent>* out) const;
+  // The first event of a watch: the session as it is.
+  v1::SessionEvent SnapshotEvent() const;
+  // Wakes every WaitEvents (server shutdown).
+  void WakeWatchers() const;
+
+ private:
+  ServerSession(StoredSession row, v1::SessionConfig config, DomainConfig domain,
+                SessionStore* store);
+  v1::Session DescribeLocked() const;
+  void PublishLocked(v1::SessionEvent event);
+  absl::Status SetState(v1::SessionState state, v1::SessionOutcome outcome);
+  absl::Status RollBack();
+  void RefreshBeliefLocked();
+
+  const std::string id_;
+  const std::string owner_;
+  const std::string request_id_;
+  const double created_at_;
+  const v1::SessionConfig config_;
+  const DomainConfig domain_config_;
+  SessionStore* const store_;
+
+  std::mutex step_mu_;  // serialises Step and Override; guards domain_
+  std::unique_ptr<planner::object_search::SearchSession> domain_;
+
+  mutable std::mutex mu_;  // guards everything below
+  mutable std::condition_variable events_cv_;
+  StoredSession row_;
+  bool planning_ = false;
+  std::optional<v1::StepReply> last_reply_;
+  v1::Action last_action_;
+  v1::Belief belief_;
+  std::deque<v1::SessionEvent> events_;
+  std::uint64_t last_event_ = 0;
+};
+
+}  // namespace ferret::server

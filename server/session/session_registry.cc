@@ -1,0 +1,192 @@
+#include "server/session/session_registry.h"
+
+#include <algorithm>
+#include <chrono>
+#include <mutex>
+#include <random>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+namespace ferret::server {
+namespace {
+
+std::string NewSessionId() {
+  // 96 random bits: unguessable enough that ids need no other protection than the token
+  // checks, URL-safe and short enough for a terminal.
+  static thread_local std::random_device device;
+  const std::uint64_t a = (static_cast<std::uint64_t>(device()) << 32) ^ device();
+  return fmt::format("s-{:016x}{:08x}", a, device());
+}
+
+std::uint64_t NewSeed() {
+  static thread_local std::random_device device;
+  std::uint64_t seed = 0;
+  while (seed == 0) seed = (static_cast<std::uint64_t>(device()) << 32) ^ device();
+  return seed;
+}
+
+}  // namespace
+
+SessionRegistry::SessionRegistry(SessionStore* store, RegistryLimits limits)
+    : store_(store), limits_(limits) {}
+
+absl::StatusOr<int> SessionRegistry::RestoreAll() {
+  auto rows = store_->LoadSessions();
+  if (!rows.ok()) return rows.status();
+  int n = 0;
+  for (StoredSession& row : *rows) {
+    const std::string id = row.id;
+    auto session = ServerSession::Restore(std::move(row), store_);
+    if (!session.ok()) {
+      // One damaged session must not keep the others from serving; it stays in the store.
+      spdlog::error("session {} not restored: {}", id, std::string(session.status().message()));
+      continue;
+    }
+    std::shared_ptr<ServerSession> s = *std::move(session);
+    std::unique_lock lock(mu_);
+    if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
+    by_id_[s->id()] = s;
+    in_order_.push_back(std::move(s));
+    ++n;
+  }
+  return n;
+}
+
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
+    const Principal& who, const v1::CreateSessionRequest& request) {
+  if (request.request_id().size() > 128) {
+    return absl::InvalidArgumentError("request_id is longer than 128 bytes");
+  }
+  const v1::SessionConfig& given = request.config();
+  auto domain = FromProto(given);
+  if (!domain.ok()) return domain.status();
+  const v1::PlannerOptions& p = given.planner_options();
+  if (domain->options.pomcp.node_budget > limits_.max_node_budget) {
+    return absl::ResourceExhaustedError(
+        fmt::format("limit max_node_budget = {}: planner_options.node_budget = {} asks for more "
+                    "tree memory than a session may hold",
+                    limits_.max_node_budget, domain->options.pomcp.node_budget));
+  }
+  if (domain->options.pomcp.threads > limits_.max_threads_per_session) {
+    return absl::ResourceExhaustedError(
+        fmt::format("limit max_threads_per_session = {}: planner_options.threads = {}",
+                    limits_.max_threads_per_session, p.threads()));
+  }
+  if (static_cast<std::uint32_t>(domain->options.pomcp.particles) > limits_.max_particles) {
+    return absl::ResourceExhaustedError(
+        fmt::format("limit max_particles = {}: planner_options.particles = {}",
+                    limits_.max_particles, p.particles()));
+  }
+  const v1::SessionConfig completed = Complete(given, *domain);
+  std::string config_bytes;
+  completed.SerializeToString(&config_bytes);
+
+  std::unique_lock lock(mu_);
+  if (!request.request_id().empty()) {
+    auto it = by_request_.find({who.name, request.request_id()});
+    if (it != by_request_.end()) {
+      std::shared_ptr<ServerSession> existing = by_id_.at(it->second);
+      v1::SessionConfig a = existing->config(), b = completed;
+      a.clear_seed();
+      b.clear_seed();
+      if (given.seed() != 0 && given.seed() != existing->Describe().seed()) {
+        return absl::AlreadyExistsError(
+            fmt::format("request_id '{}' created session {} with another seed",
+                        request.request_id(), existing->id()));
+      }
+      if (a.SerializeAsString() != b.SerializeAsString()) {
+        return absl::AlreadyExistsError(
+            fmt::format("request_id '{}' created session {} with another config",
+                        request.request_id(), existing->id()));
+      }
+      return existing;
+    }
+  }
+  int open = 0;
+  for (const auto& s : in_order_) open += s->closed() ? 0 : 1;
+  if (open >= limits_.max_sessions) {
+    return absl::ResourceExhaustedError(
+        fmt::format("limit max_sessions = {} reached: close sessions or raise the limit",
+                    limits_.max_sessions));
+  }
+  StoredSession row;
+  row.id = NewSessionId();
+  row.owner = who.name;
+  row.request_id = request.request_id();
+  row.seed = given.seed() != 0 ? given.seed() : NewSeed();
+  row.config = std::move(config_bytes);
+  row.state = v1::SESSION_STATE_WAITING;
+  row.created_at =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  row.updated_at = row.created_at;
+  auto session = ServerSession::Create(std::move(row), store_);
+  if (!session.ok()) return session.status();
+  std::shared_ptr<ServerSession> s = *std::move(session);
+  if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
+  by_id_[s->id()] = s;
+  in_order_.push_back(s);
+  return s;
+}
+
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Principal& who,
+                                                                     const std::string& id) const {
+  std::shared_lock lock(mu_);
+  auto it = by_id_.find(id);
+  if (it == by_id_.end()) {
+    return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+  }
+  if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) return s;
+  return it->second;
+}
+
+absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
+    const Principal& who, const v1::ListSessionsRequest& request) const {
+  if (request.page_size() > 1000) {
+    return absl::InvalidArgumentError(
+        fmt::format("page_size = {}, at most 1000", request.page_size()));
+  }
+  const std::size_t page = request.page_size() == 0 ? 50 : request.page_size();
+  std::shared_lock lock(mu_);
+  std::size_t start = 0;
+  if (!request.page_token().empty()) {
+    // The token is the id of the last session of the previous page.
+    auto it = std::find_if(in_order_.begin(), in_order_.end(),
+                           [&](const auto& s) { return s->id() == request.page_token(); });
+    if (it == in_order_.end()) {
+      return absl::InvalidArgumentError("page_token does not come from ListSessions");
+    }
+    start = static_cast<std::size_t>(it - in_order_.begin()) + 1;
+  }
+  v1::ListSessionsResponse out;
+  std::size_t i = start;
+  for (; i < in_order_.size() && static_cast<std::size_t>(out.sessions_size()) < page; ++i) {
+    const auto& s = in_order_[i];
+    if (!Authenticator::CheckAccess(who, s->owner()).ok()) continue;
+    if (!request.include_closed() && s->closed()) continue;
+    *out.add_sessions() = s->Describe();
+  }
+  // More visible sessions after this page?
+  for (std::size_t j = i; j < in_order_.size(); ++j) {
+    const auto& s = in_order_[j];
+    if (!Authenticator::CheckAccess(who, s->owner()).ok()) continue;
+    if (!request.include_closed() && s->closed()) continue;
+    out.set_next_page_token(in_order_[i - 1]->id());
+    break;
+  }
+  return out;
+}
+
+std::vector<std::shared_ptr<ServerSession>> SessionRegistry::All() const {
+  std::shared_lock lock(mu_);
+  return in_order_;
+}
+
+int SessionRegistry::open_sessions() const {
+  std::shared_lock lock(mu_);
+  int n = 0;
+  for (const auto& s : in_order_) n += s->closed() ? 0 : 1;
+  return n;
+}
+
+}  // namespace ferret::server

@@ -1,0 +1,62 @@
+// SessionRegistry: every session of this server by id, creation (with request-id idempotency
+// and admission limits), lookup with access checks, listing with paging, and restoring all
+// sessions from the store at start-up.
+//
+// Thread-safety: all methods may be called concurrently; sessions are shared with the RPCs
+// using them (a closed session stays valid for a call that still holds it).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "ferret/v1/session.pb.h"
+#include "server/auth/authenticator.h"
+#include "server/session/server_session.h"
+#include "server/store/session_store.h"
+
+namespace ferret::server {
+
+struct RegistryLimits {
+  int max_sessions = 1024;                    // sessions not closed
+  std::uint64_t max_node_budget = 4'000'000;  // per session (PlannerOptions.node_budget)
+  int max_threads_per_session = 2;            // PlannerOptions.threads
+  std::uint32_t max_particles = 100'000;
+};
+
+class SessionRegistry {
+ public:
+  // `store` is borrowed.
+  SessionRegistry(SessionStore* store, RegistryLimits limits);
+
+  // Reads every session back (open ones with their last snapshot). Returns how many.
+  absl::StatusOr<int> RestoreAll();
+
+  // INVALID_ARGUMENT for a bad config or request id, RESOURCE_EXHAUSTED naming the limit,
+  // ALREADY_EXISTS for a reused request id with another config.
+  absl::StatusOr<std::shared_ptr<ServerSession>> Create(const Principal& who,
+                                                        const v1::CreateSessionRequest& request);
+  // NOT_FOUND, or PERMISSION_DENIED when `who` may not touch it.
+  absl::StatusOr<std::shared_ptr<ServerSession>> Find(const Principal& who,
+                                                      const std::string& id) const;
+  // The sessions `who` may see, oldest first, one page.
+  absl::StatusOr<v1::ListSessionsResponse> List(const Principal& who,
+                                                const v1::ListSessionsRequest& request) const;
+
+  std::vector<std::shared_ptr<ServerSession>> All() const;
+  int open_sessions() const;
+
+ private:
+  SessionStore* const store_;
+  const RegistryLimits limits_;
+  mutable std::shared_mutex mu_;
+  std::map<std::string, std::shared_ptr<ServerSession>> by_id_;
+  std::vector<std::shared_ptr<ServerSession>> in_order_;                   // creation order
+  std::map<std::pair<std::string, std::string>, std::string> by_request_;  // (owner, rid) -> id
+};
+
+}  // namespace ferret::server

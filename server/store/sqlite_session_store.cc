@@ -1,0 +1,295 @@
+#include "server/store/sqlite_session_store.h"
+
+#include <sqlite3.h>
+
+#include <fmt/format.h>
+
+namespace ferret::server {
+namespace {
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS sessions (
+  id TEXT PRIMARY KEY,
+  owner TEXT NOT NULL,
+  request_id TEXT NOT NULL,
+  config BLOB NOT NULL,
+  seed INTEGER NOT NULL,
+  state INTEGER NOT NULL,
+  outcome INTEGER NOT NULL,
+  created_at REAL NOT NULL,
+  updated_at REAL NOT NULL,
+  next_sequence INTEGER NOT NULL,
+  steps INTEGER NOT NULL,
+  next_action_id INTEGER NOT NULL,
+  pending_override BLOB NOT NULL
+);
+CREATE TABLE IF NOT EXISTS steps (
+  session_id TEXT NOT NULL,
+  sequence INTEGER NOT NULL,
+  completed_at REAL NOT NULL,
+  observation TEXT NOT NULL,
+  action TEXT NOT NULL,
+  reward REAL NOT NULL,
+  planning_seconds REAL NOT NULL,
+  queue_seconds REAL NOT NULL,
+  reply BLOB NOT NULL,
+  PRIMARY KEY (session_id, sequence)
+);
+CREATE TABLE IF NOT EXISTS snapshots (
+  session_id TEXT PRIMARY KEY,
+  bytes BLOB NOT NULL
+);
+)sql";
+
+// A prepared statement that finalizes itself.
+class Statement {
+ public:
+  Statement(sqlite3* db, const char* sql) : db_(db) {
+    rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr);
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  absl::Status status() const {
+    if (rc_ == SQLITE_OK) return absl::OkStatus();
+    return absl::UnavailableError(fmt::format("store: {}", sqlite3_errmsg(db_)));
+  }
+  void Bind(int i, const std::string& text) {
+    sqlite3_bind_text(stmt_, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
+  }
+  void BindBlob(int i, std::string_view bytes) {
+    sqlite3_bind_blob64(stmt_, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
+  }
+  void Bind(int i, std::int64_t v) { sqlite3_bind_int64(stmt_, i, v); }
+  void Bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); }
+  // SQLITE_ROW, SQLITE_DONE or an error code.
+  int Step() { return sqlite3_step(stmt_); }
+  std::string Text(int i) const {
+    const auto* p = static_cast<const char*>(sqlite3_column_blob(stmt_, i));
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, i)))
+             : std::string();
+  }
+  std::int64_t Int(int i) const { return sqlite3_column_int64(stmt_, i); }
+  double Real(int i) const { return sqlite3_column_double(stmt_, i); }
+  absl::Status Error() const {
+    return absl::UnavailableError(fmt::format("store: {}", sqlite3_errmsg(db_)));
+  }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+  int rc_ = SQLITE_OK;
+};
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<SqliteSessionStore>> SqliteSessionStore::Open(
+    const std::string& path) {
+  sqlite3* db = nullptr;
+  const int rc = sqlite3_open_v2(
+      path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+  if (rc != SQLITE_OK) {
+    std::string message = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+    sqlite3_close(db);
+    return absl::UnavailableError(fmt::format("cannot open store '{}': {}", path, message));
+  }
+  std::unique_ptr<SqliteSessionStore> store(new SqliteSessionStore(db));
+  sqlite3_busy_timeout(db, 5000);
+  for (const char* sql : {"PRAGMA journal_mode=WAL;", "PRAGMA synchronous=FULL;", kSchema}) {
+    if (absl::Status s = store->Exec(sql); !s.ok()) {
+      return absl::UnavailableError(
+          fmt::format("cannot open store '{}': {}", path, std::string(s.message())));
+    }
+  }
+  return store;
+}
+
+SqliteSessionStore::~SqliteSessionStore() { sqlite3_close(db_); }
+
+absl::Status SqliteSessionStore::Exec(const char* sql) {
+  char* error = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &error) != SQLITE_OK) {
+    std::string message = error ? error : sqlite3_errmsg(db_);
+    sqlite3_free(error);
+    return absl::UnavailableError(fmt::format("store: {}", message));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool insert) {
+  const char* sql =
+      insert ? "INSERT INTO sessions (owner, request_id, config, seed, state, outcome, "
+               "created_at, updated_at, next_sequence, steps, next_action_id, pending_override, "
+               "id) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)"
+             : "UPDATE sessions SET owner = ?1, request_id = ?2, config = ?3, seed = ?4, "
+               "state = ?5, outcome = ?6, created_at = ?7, updated_at = ?8, next_sequence = ?9, "
+               "steps = ?10, next_action_id = ?11, pending_override = ?12 WHERE id = ?13";
+  Statement st(db_, sql);
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, s.owner);
+  st.Bind(2, s.request_id);
+  st.BindBlob(3, s.config);
+  st.Bind(4, static_cast<std::int64_t>(s.seed));
+  st.Bind(5, static_cast<std::int64_t>(s.state));
+  st.Bind(6, static_cast<std::int64_t>(s.outcome));
+  st.Bind(7, s.created_at);
+  st.Bind(8, s.updated_at);
+  st.Bind(9, static_cast<std::int64_t>(s.next_sequence));
+  st.Bind(10, static_cast<std::int64_t>(s.steps));
+  st.Bind(11, static_cast<std::int64_t>(s.next_action_id));
+  st.BindBlob(12, s.pending_override);
+  st.Bind(13, s.id);
+  const int rc = st.Step();
+  if (rc == SQLITE_CONSTRAINT) {
+    return absl::AlreadyExistsError(fmt::format("session '{}' exists", s.id));
+  }
+  if (rc != SQLITE_DONE) return st.Error();
+  if (!insert && sqlite3_changes(db_) == 0) {
+    return absl::NotFoundError(fmt::format("session '{}' is not in the store", s.id));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SqliteSessionStore::CreateSession(const StoredSession& session) {
+  std::lock_guard lock(mu_);
+  return WriteSession(session, true);
+}
+
+absl::Status SqliteSessionStore::UpdateSession(const StoredSession& session) {
+  std::lock_guard lock(mu_);
+  return WriteSession(session, false);
+}
+
+absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const StoredStep& step,
+                                            std::string_view snapshot) {
+  std::lock_guard lock(mu_);
+  if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
+  auto body = [&]() -> absl::Status {
+    if (absl::Status s = WriteSession(session, false); !s.ok()) return s;
+    Statement st(db_,
+                 "INSERT OR REPLACE INTO steps (session_id, sequence, completed_at, observation, "
+                 "action, reward, planning_seconds, queue_seconds, reply) VALUES "
+                 "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)");
+    if (absl::Status e = st.status(); !e.ok()) return e;
+    st.Bind(1, session.id);
+    st.Bind(2, static_cast<std::int64_t>(step.sequence));
+    st.Bind(3, step.completed_at);
+    st.Bind(4, step.observation);
+    st.Bind(5, step.action);
+    st.Bind(6, step.reward);
+    st.Bind(7, step.planning_seconds);
+    st.Bind(8, step.queue_seconds);
+    st.BindBlob(9, step.reply);
+    if (st.Step() != SQLITE_DONE) return st.Error();
+    Statement snap(db_, "INSERT OR REPLACE INTO snapshots (session_id, bytes) VALUES (?1, ?2)");
+    if (absl::Status e = snap.status(); !e.ok()) return e;
+    snap.Bind(1, session.id);
+    snap.BindBlob(2, snapshot);
+    if (snap.Step() != SQLITE_DONE) return snap.Error();
+    return absl::OkStatus();
+  };
+  absl::Status s = body();
+  if (!s.ok()) {
+    (void)Exec("ROLLBACK;");
+    return s;
+  }
+  return Exec("COMMIT;");
+}
+
+absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
+  std::lock_guard lock(mu_);
+  Statement st(db_,
+               "SELECT id, owner, request_id, config, seed, state, outcome, created_at, "
+               "updated_at, next_sequence, steps, next_action_id, pending_override FROM sessions "
+               "ORDER BY created_at, id");
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  std::vector<StoredSession> out;
+  int rc = 0;
+  while ((rc = st.Step()) == SQLITE_ROW) {
+    StoredSession s;
+    s.id = st.Text(0);
+    s.owner = st.Text(1);
+    s.request_id = st.Text(2);
+    s.config = st.Text(3);
+    s.seed = static_cast<std::uint64_t>(st.Int(4));
+    s.state = static_cast<int>(st.Int(5));
+    s.outcome = static_cast<int>(st.Int(6));
+    s.created_at = st.Real(7);
+    s.updated_at = st.Real(8);
+    s.next_sequence = static_cast<std::uint64_t>(st.Int(9));
+    s.steps = static_cast<std::uint32_t>(st.Int(10));
+    s.next_action_id = static_cast<std::uint64_t>(st.Int(11));
+    s.pending_override = st.Text(12);
+    out.push_back(std::move(s));
+  }
+  if (rc != SQLITE_DONE) return st.Error();
+  return out;
+}
+
+absl::StatusOr<std::optional<std::string>> SqliteSessionStore::LoadSnapshot(const std::string& id) {
+  std::lock_guard lock(mu_);
+  Statement st(db_, "SELECT bytes FROM snapshots WHERE session_id = ?1");
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, id);
+  const int rc = st.Step();
+  if (rc == SQLITE_ROW) return std::optional<std::string>(st.Text(0));
+  if (rc != SQLITE_DONE) return st.Error();
+  return std::optional<std::string>();
+}
+
+absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::QuerySteps(const std::string& id,
+                                                                       std::uint64_t after,
+                                                                       bool last_only) {
+  Statement st(db_, last_only
+                        ? "SELECT sequence, completed_at, observation, action, reward, "
+                          "planning_seconds, queue_seconds, reply FROM steps WHERE session_id = ?1 "
+                          "ORDER BY sequence DESC LIMIT 1"
+                        : "SELECT sequence, completed_at, observation, action, reward, "
+                          "planning_seconds, queue_seconds, reply FROM steps WHERE session_id = ?1 "
+                          "AND sequence > ?2 ORDER BY sequence");
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, id);
+  if (!last_only) st.Bind(2, static_cast<std::int64_t>(after));
+  std::vector<StoredStep> out;
+  int rc = 0;
+  while ((rc = st.Step()) == SQLITE_ROW) {
+    StoredStep s;
+    s.sequence = static_cast<std::uint64_t>(st.Int(0));
+    s.completed_at = st.Real(1);
+    s.observation = st.Text(2);
+    s.action = st.Text(3);
+    s.reward = st.Real(4);
+    s.planning_seconds = st.Real(5);
+    s.queue_seconds = st.Real(6);
+    s.reply = st.Text(7);
+    out.push_back(std::move(s));
+  }
+  if (rc != SQLITE_DONE) return st.Error();
+  return out;
+}
+
+absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadSteps(const std::string& id,
+                                                                      std::uint64_t after) {
+  std::lock_guard lock(mu_);
+  return QuerySteps(id, after, false);
+}
+
+absl::StatusOr<std::optional<StoredStep>> SqliteSessionStore::LoadLastStep(const std::string& id) {
+  std::lock_guard lock(mu_);
+  auto steps = QuerySteps(id, 0, true);
+  if (!steps.ok()) return steps.status();
+  if (steps->empty()) return std::optional<StoredStep>();
+  return std::optional<StoredStep>(std::move(steps->front()));
+}
+
+absl::Status SqliteSessionStore::DropSnapshot(const std::string& id) {
+  std::lock_guard lock(mu_);
+  Statement st(db_, "DELETE FROM snapshots WHERE session_id = ?1");
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, id);
+  if (st.Step() != SQLITE_DONE) return st.Error();
+  return absl::OkStatus();
+}
+
+}  // namespace ferret::server
