@@ -1,8 +1,20 @@
-# ferret_client: the robot-side client library (and, later, ferret, ferret-sim, ferret-bench).
+# ferret_client: the robot-side client library (connection, the Connect-stream session, sensor
+# frame packing, scene conversion) and the simulated robot that ferret-sim, ferret-bench and
+# the tests drive.
 add_library(ferret_client STATIC
+  connection.cc
+  robot_session.cc
   sensor_frame_packing.cc
+  convert/scene_convert.cc
+  sim/remote_episode.cc
 )
 add_library(ferret::client ALIAS ferret_client)
 ferret_target_defaults(ferret_client)
 target_include_directories(ferret_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(ferret_client PUBLIC ferret_proto Eigen3::Eigen gRPC::grpc++)
+target_link_libraries(ferret_client
+  PUBLIC ferret_proto ferret_planner Eigen3::Eigen gRPC::grpc++ absl::status absl::statusor
+  PRIVATE fmt::fmt)
+
+add_executable(ferret-sim sim/ferret_sim_main.cc)
+ferret_target_defaults(ferret-sim)
+target_link_libraries(ferret-sim PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -231,7 +231,12 @@ grpc::Status FerretService::GetBelief(grpc::ServerContext* ctx, const v1::GetBel
   return Handle("GetBelief", ctx, [&](const Principal& who) {
     auto s = registry_->Find(who, request->session_id());
     if (!s.ok()) return s.status();
-    auto b = (*s)->Belief(request->include_png(), request->include_log_odds());
+    if (request->png_scale() > 16) {
+      return absl::InvalidArgumentError(
+          fmt::format("png_scale = {}, at most 16", request->png_scale()));
+    }
+    auto b = (*s)->Belief(request->include_png(), request->include_log_odds(),
+                          static_cast<int>(std::max(1u, request->png_scale())));
     if (!b.ok()) return b.status();
     *response = *std::move(b);
     return absl::OkStatus();

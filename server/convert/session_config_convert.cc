@@ -104,10 +104,10 @@ absl::Status RobotFromProto(const v1::RobotModel& r, os::RobotModel* out) {
   }
   if (r.has_camera_mount()) {
     if (!Finite(r.camera_mount().position())) return Bad("robot.camera_mount must be finite");
-    // The model's camera looks along the head's x axis; the mount's position is the optical
-    // centre at zero pan/tilt, so the head centre sits at it with no offset.
-    out->head_position = ToEigen(r.camera_mount().position());
-    out->camera_offset = 0.0;
+    // The mount's position is the optical centre at zero pan/tilt; the camera looks along the
+    // head's x axis and sits the named model's camera_offset ahead of the pan/tilt centre.
+    out->head_position =
+        ToEigen(r.camera_mount().position()) - Eigen::Vector3d(out->camera_offset, 0.0, 0.0);
   }
   if (!std::isfinite(r.gripper_max_opening()) || r.gripper_max_opening() < 0.0) {
     return Bad("robot.gripper_max_opening must be finite and >= 0");

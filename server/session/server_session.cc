@@ -338,6 +338,17 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   *reply.mutable_action() = ToProto(choice, *domain_, row.next_action_id);
   reply.mutable_action()->set_overridden(overridden);
   *reply.mutable_stats() = ToProto(*result, queue_seconds, seconds, simulations);
+  {
+    v1::BeliefSummary* summary = reply.mutable_belief();
+    summary->set_objects(static_cast<std::uint32_t>(domain_->objects().size()));
+    const std::vector<double> p = domain_->TargetProbabilities();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p[i] > summary->best_target_probability()) {
+        summary->set_best_target_probability(p[i]);
+        summary->set_best_object_id(domain_->objects()[i].id);
+      }
+    }
+  }
 
   row.next_sequence = sequence + 1;
   row.next_action_id += 1;
@@ -392,7 +403,8 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   return reply;
 }
 
-absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_log_odds) const {
+absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_log_odds,
+                                                 int png_scale) const {
   v1::Belief b;
   {
     std::lock_guard lock(mu_);
@@ -404,7 +416,7 @@ absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_
   }
   if (!include_log_odds) b.mutable_grid()->clear_log_odds();
   if (include_png) {
-    auto png = RenderBeliefPng(b);
+    auto png = RenderBeliefPng(b, png_scale);
     if (!png.ok()) return png.status();
     b.mutable_grid()->set_png(*std::move(png));
   }

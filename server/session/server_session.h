@@ -74,7 +74,9 @@ class ServerSession {
                                      const v1::PlanningBudget& budget, const StepContext& ctx);
 
   // The belief after the last step (before the first: the prior), PNG and log-odds on request.
-  absl::StatusOr<v1::Belief> Belief(bool include_png, bool include_log_odds) const;
+  // `png_scale` pixels per cell side.
+  absl::StatusOr<v1::Belief> Belief(bool include_png, bool include_log_odds,
+                                    int png_scale = 1) const;
 
   absl::StatusOr<v1::Session> Pause();
   absl::StatusOr<v1::Session> Resume();

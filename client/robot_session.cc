@@ -1,0 +1,179 @@
+#include "client/robot_session.h"
+
+#include <algorithm>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+
+namespace ferret::client {
+namespace {
+
+absl::Status FromGrpc(const grpc::Status& s) {
+  return {static_cast<absl::StatusCode>(s.error_code()), s.error_message()};
+}
+
+// Cancels a call when a step outlives its timeout.
+class Watchdog {
+ public:
+  Watchdog(grpc::ClientContext* context, double seconds)
+      : thread_([this, context, seconds] {
+          std::unique_lock lock(mu_);
+          if (!cv_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return done_; })) {
+            fired_ = true;
+            context->TryCancel();
+          }
+        }) {}
+  ~Watchdog() {
+    {
+      std::lock_guard lock(mu_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  bool fired() {
+    std::lock_guard lock(mu_);
+    return fired_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  bool fired_ = false;
+  std::thread thread_;
+};
+
+}  // namespace
+
+absl::Status FromStepError(const v1::StepError& error) {
+  std::string message = error.message();
+  if (error.expected_sequence() != 0) {
+    message += fmt::format(" (expected sequence {})", error.expected_sequence());
+  }
+  return {static_cast<absl::StatusCode>(error.code()), message};
+}
+
+absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Create(
+    v1::Ferret::StubInterface* stub, const v1::SessionConfig& config,
+    const RobotSessionOptions& options, const std::string& request_id) {
+  grpc::ClientContext context;
+  Authorize(options.connection, &context);
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  v1::CreateSessionRequest request;
+  *request.mutable_config() = config;
+  request.set_request_id(request_id);
+  v1::Session created;
+  if (grpc::Status s = stub->CreateSession(&context, request, &created); !s.ok()) {
+    return FromGrpc(s);
+  }
+  return Attach(stub, created.id(), options);
+}
+
+absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Attach(
+    v1::Ferret::StubInterface* stub, const std::string& session_id,
+    const RobotSessionOptions& options) {
+  std::unique_ptr<RobotSession> s(new RobotSession(stub, session_id, options));
+  if (absl::Status st = s->Open(); !st.ok()) return st;
+  s->next_sequence_ = s->session_.next_sequence();
+  return s;
+}
+
+RobotSession::~RobotSession() { Drop(); }
+
+void RobotSession::Drop() {
+  if (!stream_) return;
+  context_->TryCancel();
+  (void)stream_->Finish();
+  stream_.reset();
+  context_.reset();
+}
+
+absl::Status RobotSession::Open() {
+  Drop();
+  context_ = std::make_unique<grpc::ClientContext>();
+  Authorize(options_.connection, context_.get());
+  stream_ = stub_->Connect(context_.get());
+  v1::RobotMessage attach;
+  attach.mutable_attach()->set_session_id(id_);
+  v1::ServerMessage reply;
+  if (!stream_->Write(attach) || !stream_->Read(&reply)) {
+    grpc::Status s = stream_->Finish();
+    stream_.reset();
+    context_.reset();
+    if (s.ok()) return absl::UnavailableError("the server closed the stream on attach");
+    return FromGrpc(s);
+  }
+  if (!reply.has_attached()) return absl::InternalError("the server did not confirm the attach");
+  session_ = reply.attached().session();
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::StepReply> RobotSession::Exchange(const v1::RobotMessage& message,
+                                                     double timeout) {
+  if (!stream_) {
+    if (absl::Status s = Open(); !s.ok()) return s;
+  }
+  Watchdog watchdog(context_.get(), timeout);
+  v1::ServerMessage reply;
+  if (stream_->Write(message) && stream_->Read(&reply)) {
+    if (!reply.has_step()) return absl::InternalError("unexpected message on the stream");
+    if (reply.step().has_error()) return FromStepError(reply.step().error());
+    return reply.step();
+  }
+  const bool timed_out = watchdog.fired();
+  grpc::Status s = stream_->Finish();
+  stream_.reset();
+  context_.reset();
+  if (timed_out) {
+    return absl::UnavailableError(fmt::format("no answer within {:.1f} s", timeout));
+  }
+  if (s.ok()) return absl::UnavailableError("the server closed the stream");
+  return FromGrpc(s);
+}
+
+absl::StatusOr<v1::StepReply> RobotSession::Step(const v1::Observation& observation,
+                                                 const v1::PlanningBudget& budget) {
+  v1::RobotMessage message;
+  v1::ObservationMessage* m = message.mutable_observation();
+  m->set_sequence(next_sequence_);
+  *m->mutable_observation() = observation;
+  *m->mutable_budget() = budget;
+  double budget_seconds = budget.seconds() > 0.0 ? budget.seconds()
+                                                 : session_.config().default_budget().seconds();
+  const double timeout = options_.step_timeout_seconds > 0.0 ? options_.step_timeout_seconds
+                                                              : budget_seconds + 30.0;
+  double backoff = options_.reconnect_backoff;
+  for (int attempt = 0;; ++attempt) {
+    absl::StatusOr<v1::StepReply> reply = Exchange(message, timeout);
+    const bool transport = !reply.ok() && (reply.status().code() == absl::StatusCode::kUnavailable ||
+                                           reply.status().code() == absl::StatusCode::kCancelled);
+    if (!transport || attempt >= options_.max_reconnects) {
+      if (reply.ok()) next_sequence_ = reply->sequence() + 1;
+      return reply;
+    }
+    ++reconnects_;
+    std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
+    backoff = std::min(backoff * 2.0, 5.0);
+  }
+}
+
+absl::Status RobotSession::SendAndDrop(const v1::Observation& observation,
+                                       const v1::PlanningBudget& budget) {
+  if (!stream_) {
+    if (absl::Status s = Open(); !s.ok()) return s;
+  }
+  v1::RobotMessage message;
+  v1::ObservationMessage* m = message.mutable_observation();
+  m->set_sequence(next_sequence_);
+  *m->mutable_observation() = observation;
+  *m->mutable_budget() = budget;
+  v1::ServerMessage lost;
+  const bool answered = stream_->Write(message) && stream_->Read(&lost);
+  Drop();
+  return answered ? absl::OkStatus() : absl::UnavailableError("the stream broke before the answer");
+}
+
+}  // namespace ferret::client

@@ -1,0 +1,155 @@
+// ferret-sim: a simulated robot running one search episode of a scene against a ferretd.
+// Prints one line per step and the outcome; with --json the last line is one JSON object.
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "client/connection.h"
+#include "client/sim/remote_episode.h"
+#include "planner/object_search/scene_yaml.h"
+
+namespace {
+
+namespace os = ferret::planner::object_search;
+using ferret::v1::PlannerKind;
+
+int Fail(const std::string& message, int code = 1) {
+  std::fprintf(stderr, "ferret-sim: %s\n", message.c_str());
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ferret::client::ConnectionOptions connection = ferret::client::ConnectionOptions::FromEnvironment();
+  CLI::App app{"ferret-sim: a simulated robot searching a scene through ferretd"};
+  std::string scene_file, mode = "measurement", planner = "gpomcp", png_file;
+  double budget_seconds = 0.0;
+  std::uint64_t budget_sims = 0, seed = 1;
+  bool json = false, keep_open = false, quiet = false;
+  app.add_option("--server", connection.server, "ferretd HOST:PORT (env FERRET_SERVER)");
+  app.add_option("--token", connection.token, "bearer token (env FERRET_TOKEN)");
+  app.add_option("--tls-ca", connection.tls_ca, "CA of the server's certificate (PEM)");
+  app.add_option("--scene", scene_file, "scene YAML file")->required();
+  app.add_option("--mode", mode, "sensor | measurement")
+      ->check(CLI::IsMember({"sensor", "measurement"}));
+  app.add_option("--planner", planner, "gpomcp | gpomcp_ucb1 | pomcp_f | pomcp")
+      ->check(CLI::IsMember({"gpomcp", "gpomcp_ucb1", "pomcp_f", "pomcp"}));
+  app.add_option("--budget-seconds", budget_seconds, "planning seconds per step (default 1)");
+  app.add_option("--budget-sims", budget_sims, "simulations per step (instead of seconds)");
+  app.add_option("--seed", seed, "seed of the world and of the session");
+  app.add_option("--belief-png", png_file, "write the final grid-world belief as a PNG");
+  app.add_flag("--json", json, "end with one JSON line");
+  app.add_flag("--keep-open", keep_open, "leave the session open at the end (default: close)");
+  app.add_flag("--quiet", quiet, "no per-step lines");
+  CLI11_PARSE(app, argc, argv);
+
+  if (mode == "sensor") {
+    return Fail("--mode sensor needs the sensor-level simulator (rendered point clouds and "
+                "images), which this build does not include yet; use --mode measurement",
+                2);
+  }
+  auto scene = os::LoadSceneFile(scene_file);
+  if (!scene.ok()) return Fail(std::string(scene.status().message()), 2);
+  auto channel = ferret::client::MakeChannel(connection);
+  if (!channel.ok()) return Fail(std::string(channel.status().message()), 2);
+  auto stub = ferret::v1::Ferret::NewStub(*channel);
+
+  ferret::client::RemoteEpisodeOptions options;
+  ferret::v1::PlannerKind_Parse("PLANNER_KIND_" + [&] {
+    std::string upper = planner;
+    for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    return upper;
+  }(), &options.planner);
+  options.budget.set_seconds(budget_seconds);
+  options.budget.set_simulations(budget_sims);
+  if (budget_seconds == 0.0 && budget_sims == 0) options.budget.set_seconds(1.0);
+  options.session_seed = seed;
+  options.world_seed = seed;
+  options.session.connection = connection;
+
+  auto episode = ferret::client::RemoteEpisode::Start(stub.get(), *scene, options);
+  if (!episode.ok()) {
+    return Fail(fmt::format("cannot create a session on {}: {}", connection.server,
+                            std::string(episode.status().message())));
+  }
+  ferret::client::RemoteEpisode& e = **episode;
+  if (!quiet) {
+    std::printf("session %s on %s: scene %s, %zu objects, planner %s\n", e.result().session_id.c_str(),
+                connection.server.c_str(), scene->name.c_str(), scene->objects.size(),
+                planner.c_str());
+  }
+  absl::Status status;
+  while (true) {
+    absl::StatusOr<bool> more = e.Advance();
+    if (!more.ok()) {
+      status = more.status();
+      break;
+    }
+    if (!quiet) {
+      const auto& r = e.last_reply();
+      const auto& st = r.stats();
+      std::printf("step %2d  %-22s detections %2d  objects %2u  best p %.2f  sims %7llu"
+                  " (+%llu replayed)  plan %.2f s  queue %.3f s%s\n",
+                  e.result().steps, e.result().actions.back().c_str(), e.last_detections(),
+                  r.belief().objects(), r.belief().best_target_probability(),
+                  static_cast<unsigned long long>(st.simulations_fresh()),
+                  static_cast<unsigned long long>(st.simulations_replayed()),
+                  st.planning_seconds(), st.queue_seconds(),
+                  r.action().overridden() ? "  [override]" : "");
+      std::fflush(stdout);
+    }
+    if (!*more) break;
+  }
+  const auto& r = e.result();
+  std::string outcome = status.ok() ? std::string(os::ToString(r.outcome)) : "error";
+  if (!png_file.empty() && !r.session_id.empty()) {
+    grpc::ClientContext ctx;
+    ferret::client::Authorize(connection, &ctx);
+    ferret::v1::GetBeliefRequest request;
+    request.set_session_id(r.session_id);
+    request.set_include_png(true);
+    request.set_png_scale(8);
+    ferret::v1::Belief belief;
+    if (grpc::Status s = stub->GetBelief(&ctx, request, &belief); s.ok()) {
+      std::ofstream(png_file, std::ios::binary) << belief.grid().png();
+      if (!quiet) std::printf("belief written to %s\n", png_file.c_str());
+    } else {
+      std::fprintf(stderr, "ferret-sim: belief not written: %s\n", s.error_message().c_str());
+    }
+  }
+  if (!keep_open) {
+    grpc::ClientContext ctx;
+    ferret::client::Authorize(connection, &ctx);
+    ferret::v1::CloseSessionRequest request;
+    request.set_session_id(r.session_id);
+    ferret::v1::Session closed;
+    (void)stub->CloseSession(&ctx, request, &closed);
+  }
+  if (!quiet) {
+    std::printf("outcome: %s after %d steps, discounted reward %.1f, planning %.2f s%s\n",
+                outcome.c_str(), r.steps, r.discounted_reward, r.planning_seconds_total,
+                status.ok() ? "" : (" (" + std::string(status.message()) + ")").c_str());
+  }
+  if (json) {
+    nlohmann::json j = {{"session_id", r.session_id},
+                        {"scene", scene->name},
+                        {"planner", planner},
+                        {"outcome", outcome},
+                        {"steps", r.steps},
+                        {"discounted_reward", r.discounted_reward},
+                        {"planning_seconds_total", r.planning_seconds_total},
+                        {"queue_seconds_total", r.queue_seconds_total},
+                        {"fresh_simulations", r.fresh_simulations},
+                        {"replayed_histories", r.replayed_histories},
+                        {"reconnects", r.reconnects},
+                        {"actions", r.actions}};
+    if (!status.ok()) j["error"] = std::string(status.message());
+    std::printf("%s\n", j.dump().c_str());
+  }
+  return status.ok() ? 0 : 1;
+}

@@ -1,0 +1,88 @@
+// RemoteEpisode: a simulated robot running one search episode of a scene against a ferretd:
+// the measurement-level world senses, the server plans over the Connect stream, the world
+// executes the returned action. Used by ferret-sim, ferret-bench and the server tests.
+//
+// An observation is drawn once per step and kept until the server accepted it, so that a
+// retried or reconnected step sends exactly the same observation.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "client/robot_session.h"
+#include "ferret/v1/service.grpc.pb.h"
+#include "planner/object_search/scene.h"
+#include "planner/object_search/sim/measurement_world.h"
+
+namespace ferret::client {
+
+struct RemoteEpisodeOptions {
+  v1::PlannerKind planner = v1::PLANNER_KIND_GPOMCP;
+  v1::PlannerOptions planner_options;
+  v1::PlanningBudget budget;    // per step; zero: the session default (1 s)
+  std::uint64_t session_seed = 0;  // 0: the server draws one
+  std::uint64_t world_seed = 1;
+  planner::object_search::WorldOptions world;
+  std::map<std::string, std::string> labels;
+  RobotSessionOptions session;
+  std::string request_id;  // for an idempotent CreateSession
+};
+
+struct RemoteEpisodeResult {
+  std::string session_id;
+  planner::object_search::EpisodeOutcome outcome =
+      planner::object_search::EpisodeOutcome::kRunning;
+  int steps = 0;
+  double discounted_reward = 0.0;
+  double planning_seconds_total = 0.0;  // server-side, from the step statistics
+  double queue_seconds_total = 0.0;
+  double step_seconds_total = 0.0;  // client-side round trips
+  std::uint64_t fresh_simulations = 0;
+  std::uint64_t replayed_histories = 0;
+  int reconnects = 0;
+  std::vector<std::string> actions;  // ActionName of each step
+};
+
+class RemoteEpisode {
+ public:
+  // Creates the session on the server (its config from the scene) and the world.
+  static absl::StatusOr<std::unique_ptr<RemoteEpisode>> Start(
+      v1::Ferret::StubInterface* stub, const planner::object_search::Scene& scene,
+      const RemoteEpisodeOptions& options);
+
+  // One sense -> step -> execute. Returns true while the episode goes on. A failed step
+  // changes nothing here (the same observation is sent again by the next call).
+  absl::StatusOr<bool> Advance();
+  // Runs Advance until the episode ends.
+  absl::Status Run();
+  // Continues on `stub` (a restarted server): attaches to the same session.
+  absl::Status Reconnect(v1::Ferret::StubInterface* stub);
+
+  const RemoteEpisodeResult& result() const { return result_; }
+  const v1::StepReply& last_reply() const { return last_reply_; }
+  const v1::Observation* pending() const { return pending_ ? &*pending_ : nullptr; }
+  int last_detections() const { return last_detections_; }
+  RobotSession& session() { return *session_; }
+
+ private:
+  RemoteEpisode() = default;
+
+  planner::object_search::Scene scene_;
+  RemoteEpisodeOptions options_;
+  std::unique_ptr<planner::object_search::MeasurementWorld> world_;
+  std::unique_ptr<RobotSession> session_;
+  v1::PlannerOptions rewards_;  // the completed options: rewards and discount in force
+  std::optional<v1::Observation> pending_;
+  std::uint64_t last_action_id_ = 0;
+  double discount_ = 1.0;
+  int last_detections_ = 0;
+  v1::StepReply last_reply_;
+  RemoteEpisodeResult result_;
+};
+
+}  // namespace ferret::client
