@@ -141,15 +141,16 @@ absl::StatusOr<v1::StepReply> RobotSession::Step(const v1::Observation& observat
   m->set_sequence(next_sequence_);
   *m->mutable_observation() = observation;
   *m->mutable_budget() = budget;
-  double budget_seconds = budget.seconds() > 0.0 ? budget.seconds()
-                                                 : session_.config().default_budget().seconds();
-  const double timeout = options_.step_timeout_seconds > 0.0 ? options_.step_timeout_seconds
-                                                              : budget_seconds + 30.0;
+  double budget_seconds =
+      budget.seconds() > 0.0 ? budget.seconds() : session_.config().default_budget().seconds();
+  const double timeout =
+      options_.step_timeout_seconds > 0.0 ? options_.step_timeout_seconds : budget_seconds + 30.0;
   double backoff = options_.reconnect_backoff;
   for (int attempt = 0;; ++attempt) {
     absl::StatusOr<v1::StepReply> reply = Exchange(message, timeout);
-    const bool transport = !reply.ok() && (reply.status().code() == absl::StatusCode::kUnavailable ||
-                                           reply.status().code() == absl::StatusCode::kCancelled);
+    const bool transport =
+        !reply.ok() && (reply.status().code() == absl::StatusCode::kUnavailable ||
+                        reply.status().code() == absl::StatusCode::kCancelled);
     if (!transport || attempt >= options_.max_reconnects) {
       if (reply.ok()) next_sequence_ = reply->sequence() + 1;
       return reply;

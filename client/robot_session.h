@@ -33,8 +33,8 @@ struct RobotSessionOptions {
   // A step that takes longer than this (planning + transport) is cancelled and retried on a
   // new stream; 0 = the step's planning budget plus 30 s.
   double step_timeout_seconds = 0.0;
-  int max_reconnects = 8;           // per Step
-  double reconnect_backoff = 0.1;   // seconds, doubled per attempt, at most 5 s
+  int max_reconnects = 8;          // per Step
+  double reconnect_backoff = 0.1;  // seconds, doubled per attempt, at most 5 s
 };
 
 class RobotSession {

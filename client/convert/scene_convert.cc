@@ -142,8 +142,7 @@ v1::Observation ToObservation(const os::Measurement& m, const os::Workspace& w,
   return o;
 }
 
-os::ActionChoice FromProto(const v1::Action& action, const os::Scene& scene,
-                           std::uint64_t* track) {
+os::ActionChoice FromProto(const v1::Action& action, const os::Scene& scene, std::uint64_t* track) {
   os::ActionChoice c;
   c.done = action.done();
   *track = 0;

@@ -4,8 +4,8 @@
 #include <fstream>
 #include <string>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "client/connection.h"
@@ -25,7 +25,8 @@ int Fail(const std::string& message, int code = 1) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ferret::client::ConnectionOptions connection = ferret::client::ConnectionOptions::FromEnvironment();
+  ferret::client::ConnectionOptions connection =
+      ferret::client::ConnectionOptions::FromEnvironment();
   CLI::App app{"ferret-sim: a simulated robot searching a scene through ferretd"};
   std::string scene_file, mode = "measurement", planner = "gpomcp", png_file;
   double budget_seconds = 0.0;
@@ -49,9 +50,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   if (mode == "sensor") {
-    return Fail("--mode sensor needs the sensor-level simulator (rendered point clouds and "
-                "images), which this build does not include yet; use --mode measurement",
-                2);
+    return Fail(
+        "--mode sensor needs the sensor-level simulator (rendered point clouds and "
+        "images), which this build does not include yet; use --mode measurement",
+        2);
   }
   auto scene = os::LoadSceneFile(scene_file);
   if (!scene.ok()) return Fail(std::string(scene.status().message()), 2);
@@ -60,11 +62,15 @@ int main(int argc, char** argv) {
   auto stub = ferret::v1::Ferret::NewStub(*channel);
 
   ferret::client::RemoteEpisodeOptions options;
-  ferret::v1::PlannerKind_Parse("PLANNER_KIND_" + [&] {
-    std::string upper = planner;
-    for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-    return upper;
-  }(), &options.planner);
+  ferret::v1::PlannerKind_Parse(
+      "PLANNER_KIND_" +
+          [&] {
+            std::string upper = planner;
+            for (char& c : upper)
+              c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+            return upper;
+          }(),
+      &options.planner);
   options.budget.set_seconds(budget_seconds);
   options.budget.set_simulations(budget_sims);
   if (budget_seconds == 0.0 && budget_sims == 0) options.budget.set_seconds(1.0);
@@ -79,9 +85,9 @@ int main(int argc, char** argv) {
   }
   ferret::client::RemoteEpisode& e = **episode;
   if (!quiet) {
-    std::printf("session %s on %s: scene %s, %zu objects, planner %s\n", e.result().session_id.c_str(),
-                connection.server.c_str(), scene->name.c_str(), scene->objects.size(),
-                planner.c_str());
+    std::printf("session %s on %s: scene %s, %zu objects, planner %s\n",
+                e.result().session_id.c_str(), connection.server.c_str(), scene->name.c_str(),
+                scene->objects.size(), planner.c_str());
   }
   absl::Status status;
   while (true) {
@@ -93,14 +99,14 @@ int main(int argc, char** argv) {
     if (!quiet) {
       const auto& r = e.last_reply();
       const auto& st = r.stats();
-      std::printf("step %2d  %-22s detections %2d  objects %2u  best p %.2f  sims %7llu"
-                  " (+%llu replayed)  plan %.2f s  queue %.3f s%s\n",
-                  e.result().steps, e.result().actions.back().c_str(), e.last_detections(),
-                  r.belief().objects(), r.belief().best_target_probability(),
-                  static_cast<unsigned long long>(st.simulations_fresh()),
-                  static_cast<unsigned long long>(st.simulations_replayed()),
-                  st.planning_seconds(), st.queue_seconds(),
-                  r.action().overridden() ? "  [override]" : "");
+      std::printf(
+          "step %2d  %-22s detections %2d  objects %2u  best p %.2f  sims %7llu"
+          " (+%llu replayed)  plan %.2f s  queue %.3f s%s\n",
+          e.result().steps, e.result().actions.back().c_str(), e.last_detections(),
+          r.belief().objects(), r.belief().best_target_probability(),
+          static_cast<unsigned long long>(st.simulations_fresh()),
+          static_cast<unsigned long long>(st.simulations_replayed()), st.planning_seconds(),
+          st.queue_seconds(), r.action().overridden() ? "  [override]" : "");
       std::fflush(stdout);
     }
     if (!*more) break;

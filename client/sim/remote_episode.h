@@ -24,7 +24,7 @@ namespace ferret::client {
 struct RemoteEpisodeOptions {
   v1::PlannerKind planner = v1::PLANNER_KIND_GPOMCP;
   v1::PlannerOptions planner_options;
-  v1::PlanningBudget budget;    // per step; zero: the session default (1 s)
+  v1::PlanningBudget budget;       // per step; zero: the session default (1 s)
   std::uint64_t session_seed = 0;  // 0: the server draws one
   std::uint64_t world_seed = 1;
   planner::object_search::WorldOptions world;
@@ -35,8 +35,7 @@ struct RemoteEpisodeOptions {
 
 struct RemoteEpisodeResult {
   std::string session_id;
-  planner::object_search::EpisodeOutcome outcome =
-      planner::object_search::EpisodeOutcome::kRunning;
+  planner::object_search::EpisodeOutcome outcome = planner::object_search::EpisodeOutcome::kRunning;
   int steps = 0;
   double discounted_reward = 0.0;
   double planning_seconds_total = 0.0;  // server-side, from the step statistics
