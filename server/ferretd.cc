@@ -75,6 +75,9 @@ absl::Status Ferretd::Start() {
   builder.SetMaxSendMessageSize(options_.max_message_bytes);
   // Keepalive (documented in the README for clients): the server pings idle connections every
   // 60 s and accepts client pings every 10 s or more, also without calls in flight.
+  // gRPC sets SO_REUSEPORT by default, so a second ferretd on the same port would share it
+  // silently; a taken port must be an error.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60'000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20'000);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10'000);
@@ -98,7 +101,8 @@ absl::Status Ferretd::Start() {
 
 void Ferretd::Drain() {
   if (!server_) return;
-  server_->GetHealthCheckService()->SetServingStatus(false);
+  // NOT_SERVING for good: later status updates are ignored.
+  server_->GetHealthCheckService()->Shutdown();
   service_->StartDraining();
   const auto deadline = std::chrono::system_clock::now() +
                         std::chrono::milliseconds(static_cast<int>(options_.drain_seconds * 1000));

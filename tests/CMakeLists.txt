@@ -43,6 +43,15 @@ ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
   LIBS ferret_service ferret_client)
 
+# A real ferretd process on loopback with its SQLite store, driven through the client library.
+ferret_add_test(ferretd_test
+  SOURCES server/integration/ferretd_test.cc server/integration/ferretd_process.cc
+  LIBS ferret_client)
+target_include_directories(ferretd_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(ferretd_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                FERRETD_PATH="$<TARGET_FILE:ferretd>")
+add_dependencies(ferretd_test ferretd)
+
 ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc
   LIBS ferret_client)

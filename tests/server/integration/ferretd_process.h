@@ -1,0 +1,53 @@
+// FerretdProcess: a real ferretd started as a child process on loopback with its own SQLite
+// store in a temporary directory, for the integration tests. Port 0 and --port-file avoid
+// port clashes between tests running in parallel.
+#pragma once
+
+#include <sys/types.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <grpcpp/channel.h>
+
+#include "ferret/v1/service.grpc.pb.h"
+
+namespace ferret::testing {
+
+class FerretdProcess {
+ public:
+  // A fresh temporary directory holds the store; `extra` flags are passed on.
+  explicit FerretdProcess(std::vector<std::string> extra = {});
+  ~FerretdProcess();
+
+  // Starts ferretd and waits until it serves (port file written). False on failure; the log
+  // says why (see log()).
+  bool Start();
+  // kill -9: no drain, no goodbye.
+  void Kill();
+  // SIGTERM; returns the exit code.
+  int Terminate();
+
+  int port() const { return port_; }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  const std::string& store() const { return store_; }
+  const std::string& dir() const { return dir_; }
+  std::string log() const;
+  std::shared_ptr<grpc::Channel> Channel() const;
+  std::unique_ptr<v1::Ferret::Stub> Stub() const;
+
+  // Runs ferretd with `args` to completion; returns its exit code and fills *output
+  // (stdout + stderr).
+  static int RunToExit(const std::vector<std::string>& args, std::string* output);
+
+ private:
+  std::vector<std::string> extra_;
+  std::string dir_;
+  std::string store_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+  int starts_ = 0;
+};
+
+}  // namespace ferret::testing

@@ -1,0 +1,520 @@
+// End-to-end tests of ferretd: a real server process on loopback with its SQLite store, driven
+// through the client library as a robot would.
+#include <signal.h>
+
+#include <atomic>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <grpcpp/create_channel.h>
+
+#include "client/convert/scene_convert.h"
+#include "client/robot_session.h"
+#include "client/sim/remote_episode.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "planner/object_search/scene_yaml.h"
+#include "tests/server/integration/ferretd_process.h"
+
+namespace ferret::testing {
+namespace {
+
+namespace os = planner::object_search;
+using client::RemoteEpisode;
+using client::RemoteEpisodeOptions;
+
+os::Scene LoadScene(const std::string& name) {
+  auto scene = os::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+  EXPECT_TRUE(scene.ok()) << scene.status();
+  return *scene;
+}
+
+// Deterministic episodes: simulations, not seconds, and fixed seeds.
+RemoteEpisodeOptions Deterministic(std::uint64_t seed, std::uint64_t sims = 400) {
+  RemoteEpisodeOptions o;
+  o.budget.set_simulations(sims);
+  o.session_seed = seed;
+  o.world_seed = seed;
+  return o;
+}
+
+v1::Session GetSession(v1::Ferret::Stub& stub, const std::string& id) {
+  grpc::ClientContext ctx;
+  v1::GetSessionRequest request;
+  request.set_session_id(id);
+  v1::Session s;
+  EXPECT_TRUE(stub.GetSession(&ctx, request, &s).ok());
+  return s;
+}
+
+// The first observation a robot in `scene` would send.
+v1::Observation FirstObservation(const os::Scene& scene, std::uint64_t seed = 1) {
+  auto world = os::MeasurementWorld::Create(scene, {}, seed);
+  return client::ToObservation((*world)->Observe(), scene.workspace, 0);
+}
+
+v1::Session CreateSession(v1::Ferret::Stub& stub, const os::Scene& scene, std::uint64_t seed,
+                          const std::string& token = "") {
+  grpc::ClientContext ctx;
+  if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
+  v1::CreateSessionRequest request;
+  *request.mutable_config() = client::SessionConfigFor(scene);
+  request.mutable_config()->set_seed(seed);
+  request.mutable_config()->mutable_default_budget()->set_simulations(300);
+  v1::Session s;
+  const grpc::Status st = stub.CreateSession(&ctx, request, &s);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return s;
+}
+
+grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t sequence,
+                  const v1::Observation& observation, v1::StepReply* reply,
+                  const v1::PlanningBudget& budget = {}) {
+  grpc::ClientContext ctx;
+  v1::StepRequest request;
+  request.set_session_id(id);
+  request.set_sequence(sequence);
+  *request.mutable_observation() = observation;
+  *request.mutable_budget() = budget;
+  return stub.Step(&ctx, request, reply);
+}
+
+class FerretdTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_TRUE(server_.Start()) << server_.log(); }
+  FerretdProcess server_;
+};
+
+TEST_F(FerretdTest, SimulatedRobotFindsTheTarget) {
+  auto stub = server_.Stub();
+  auto episode = RemoteEpisode::Start(stub.get(), LoadScene("hidden_1"), Deterministic(3, 2000));
+  ASSERT_TRUE(episode.ok()) << episode.status();
+  ASSERT_TRUE((*episode)->Run().ok());
+  const auto& r = (*episode)->result();
+  EXPECT_EQ(r.outcome, os::EpisodeOutcome::kFound) << ::testing::PrintToString(r.actions);
+  EXPECT_GT(r.steps, 1);
+  const v1::Session s = GetSession(*stub, r.session_id);
+  EXPECT_EQ(s.state(), v1::SESSION_STATE_DONE);
+  EXPECT_EQ(s.outcome(), v1::SESSION_OUTCOME_DECLARED);
+  EXPECT_EQ(s.steps(), static_cast<std::uint32_t>(r.steps));
+  EXPECT_EQ(s.next_sequence(), static_cast<std::uint64_t>(r.steps) + 1);
+  // A done session refuses further observations but still answers a resend of its last one.
+  v1::StepReply reply;
+  EXPECT_EQ(Step(*stub, r.session_id, s.next_sequence(), FirstObservation(LoadScene("hidden_1")),
+                 &reply)
+                .error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+TEST_F(FerretdTest, ResentObservationGetsTheStoredAnswer) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 11);
+  const v1::Observation o = FirstObservation(scene);
+  v1::StepReply first, again;
+  ASSERT_TRUE(Step(*stub, s.id(), 1, o, &first).ok());
+  EXPECT_FALSE(first.replayed());
+  ASSERT_TRUE(Step(*stub, s.id(), 1, o, &again).ok());
+  EXPECT_TRUE(again.replayed());
+  EXPECT_EQ(again.action().SerializeAsString(), first.action().SerializeAsString());
+  EXPECT_EQ(GetSession(*stub, s.id()).steps(), 1u);
+
+  // Out of order: ABORTED with the expected sequence in the details.
+  v1::StepReply ignored;
+  const grpc::Status ahead = Step(*stub, s.id(), 5, o, &ignored);
+  ASSERT_EQ(ahead.error_code(), grpc::StatusCode::ABORTED);
+  v1::StepError details;
+  ASSERT_TRUE(details.ParseFromString(ahead.error_details()));
+  EXPECT_EQ(details.expected_sequence(), 2u);
+}
+
+TEST_F(FerretdTest, BadInputIsRefusedAndChangesNothing) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_4");
+  const v1::Session reference = CreateSession(*stub, scene, 21);
+  const v1::Session tested = CreateSession(*stub, scene, 21);
+  const v1::Observation good = FirstObservation(scene);
+
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  struct Case {
+    const char* name;
+    std::function<void(v1::Observation&)> spoil;
+    grpc::StatusCode code;
+  };
+  const Case cases[] = {
+      {"NaN base pose", [&](auto& o) { o.mutable_robot()->mutable_base_pose()->set_x(nan); },
+       grpc::INVALID_ARGUMENT},
+      {"infinite head pan",
+       [](auto& o) { o.mutable_robot()->set_head_pan(std::numeric_limits<double>::infinity()); },
+       grpc::INVALID_ARGUMENT},
+      {"base pose far from every stand-off pose",
+       [](auto& o) { o.mutable_robot()->mutable_base_pose()->set_x(40.0); },
+       grpc::INVALID_ARGUMENT},
+      {"NaN box", [&](auto& o) {
+         o.mutable_measurements()->mutable_objects(0)->mutable_box()->mutable_center()->set_z(nan);
+       }, grpc::INVALID_ARGUMENT},
+      {"zero extent", [](auto& o) {
+         o.mutable_measurements()->mutable_objects(0)->mutable_box()->mutable_extents()->set_x(0);
+       }, grpc::INVALID_ARGUMENT},
+      {"probability above 1",
+       [](auto& o) { o.mutable_measurements()->mutable_objects(0)->set_detection_probability(1.5); },
+       grpc::INVALID_ARGUMENT},
+      {"octant mask wider than 8 bits",
+       [](auto& o) { o.mutable_measurements()->mutable_objects(0)->set_visible_octants(0x1FF); },
+       grpc::INVALID_ARGUMENT},
+      {"too many objects", [](auto& o) {
+         for (int i = 0; i < 300; ++i) {
+           *o.mutable_measurements()->add_objects() = o.measurements().objects(0);
+         }
+       }, grpc::INVALID_ARGUMENT},
+      {"no camera pose",
+       [](auto& o) { o.mutable_measurements()->clear_camera_pose_in_map(); },
+       grpc::INVALID_ARGUMENT},
+      {"neither measurements nor a frame", [](auto& o) { o.clear_measurements(); },
+       grpc::INVALID_ARGUMENT},
+      {"a sensor frame (no perception in this build)",
+       [](auto& o) { o.mutable_sensor_frame()->mutable_cloud(); }, grpc::UNIMPLEMENTED},
+      {"unknown last action id", [](auto& o) { o.mutable_robot()->set_last_action_id(77); },
+       grpc::INVALID_ARGUMENT},
+  };
+  ASSERT_GT(good.measurements().objects_size(), 0);
+  for (const Case& c : cases) {
+    v1::Observation bad = good;
+    c.spoil(bad);
+    v1::StepReply reply;
+    EXPECT_EQ(Step(*stub, tested.id(), 1, bad, &reply).error_code(), c.code) << c.name;
+  }
+  v1::PlanningBudget negative;
+  negative.set_seconds(-1.0);
+  v1::PlanningBudget huge;
+  huge.set_simulations(1'000'000'000);
+  v1::StepReply reply;
+  EXPECT_EQ(Step(*stub, tested.id(), 1, good, &reply, negative).error_code(),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(Step(*stub, tested.id(), 1, good, &reply, huge).error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(Step(*stub, "s-unknown", 1, good, &reply).error_code(), grpc::NOT_FOUND);
+  EXPECT_EQ(GetSession(*stub, tested.id()).steps(), 0u);
+
+  // After all that, the session steps exactly like an untouched one with the same seed.
+  v1::StepReply expected, got;
+  ASSERT_TRUE(Step(*stub, reference.id(), 1, good, &expected).ok());
+  ASSERT_TRUE(Step(*stub, tested.id(), 1, good, &got).ok());
+  EXPECT_EQ(got.action().SerializeAsString(), expected.action().SerializeAsString());
+  EXPECT_EQ(got.stats().simulations_fresh(), expected.stats().simulations_fresh());
+}
+
+TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_2");
+  auto create = [&](const std::function<void(v1::SessionConfig&)>& spoil) {
+    grpc::ClientContext ctx;
+    v1::CreateSessionRequest request;
+    *request.mutable_config() = client::SessionConfigFor(scene);
+    spoil(*request.mutable_config());
+    v1::Session s;
+    return stub->CreateSession(&ctx, request, &s).error_code();
+  };
+  EXPECT_EQ(create([](auto& c) { c.clear_workspace(); }), grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) { c.mutable_robot()->set_name("hal9000"); }),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_discount(1.5); }),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) {
+              c.mutable_planner_options()->set_exploration(std::nan(""));
+            }),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) { c.mutable_workspace()->clear_base_poses(); }),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_node_budget(1ULL << 40); }),
+            grpc::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_threads(64); }),
+            grpc::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(FerretdTest, CreateWithARequestIdIsIdempotent) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_2");
+  auto create = [&](double discount, v1::Session* out) {
+    grpc::ClientContext ctx;
+    v1::CreateSessionRequest request;
+    *request.mutable_config() = client::SessionConfigFor(scene);
+    request.mutable_config()->mutable_planner_options()->set_discount(discount);
+    request.set_request_id("robot-7/episode-1");
+    return stub->CreateSession(&ctx, request, out);
+  };
+  v1::Session a, b, c;
+  ASSERT_TRUE(create(0.95, &a).ok());
+  ASSERT_TRUE(create(0.95, &b).ok());
+  EXPECT_EQ(a.id(), b.id());
+  EXPECT_EQ(create(0.9, &c).error_code(), grpc::ALREADY_EXISTS);
+}
+
+TEST_F(FerretdTest, KilledServerResumesTheEpisodeWhereItStood) {
+  const os::Scene scene = LoadScene("hidden_2");
+  // The reference: one uninterrupted episode.
+  std::vector<std::string> expected;
+  {
+    auto stub = server_.Stub();
+    auto e = RemoteEpisode::Start(stub.get(), scene, Deterministic(5));
+    ASSERT_TRUE(e.ok());
+    ASSERT_TRUE((*e)->Run().ok());
+    expected = (*e)->result().actions;
+  }
+  ASSERT_GE(expected.size(), 3u) << "the scene must take a few steps for the test to mean much";
+
+  // The same episode, with the server killed (no drain) after two steps and restarted.
+  auto stub = server_.Stub();
+  auto e = RemoteEpisode::Start(stub.get(), scene, Deterministic(5));
+  ASSERT_TRUE(e.ok());
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE((*e)->Advance().ok());
+  server_.Kill();
+  ASSERT_TRUE(server_.Start()) << server_.log();
+  EXPECT_NE(server_.log().find("sessions restored"), std::string::npos);
+  auto stub2 = server_.Stub();
+  ASSERT_TRUE((*e)->Reconnect(stub2.get()).ok());
+  ASSERT_TRUE((*e)->Run().ok());
+  EXPECT_EQ((*e)->result().actions, expected);
+  const v1::Session s = GetSession(*stub2, (*e)->result().session_id);
+  EXPECT_EQ(s.steps(), expected.size());
+  EXPECT_EQ(s.state(), v1::SESSION_STATE_DONE);
+}
+
+TEST_F(FerretdTest, AnswerLostOnACutStreamIsReplayed) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 31);
+  auto session = client::RobotSession::Attach(stub.get(), s.id());
+  ASSERT_TRUE(session.ok());
+  const v1::Observation o = FirstObservation(scene);
+  ASSERT_TRUE((*session)->SendAndDrop(o).ok());
+  EXPECT_EQ(GetSession(*stub, s.id()).steps(), 1u);  // the server did step
+  auto reply = (*session)->Step(o);                   // the robot resends the same sequence
+  ASSERT_TRUE(reply.ok()) << reply.status();
+  EXPECT_TRUE(reply->replayed());
+  EXPECT_EQ(reply->sequence(), 1u);
+  EXPECT_EQ(GetSession(*stub, s.id()).steps(), 1u);  // and did not step twice
+  EXPECT_EQ((*session)->next_sequence(), 2u);
+}
+
+TEST_F(FerretdTest, SixteenConcurrentSessionsFinish) {
+  const char* scenes[] = {"table_2", "table_4", "hidden_1", "hidden_2"};
+  std::atomic<int> finished{0};
+  std::vector<std::string> errors(16);
+  std::vector<std::thread> robots;
+  for (int i = 0; i < 16; ++i) {
+    robots.emplace_back([&, i] {
+      auto stub = server_.Stub();
+      RemoteEpisodeOptions o;
+      o.budget.set_seconds(0.1);
+      o.world_seed = static_cast<std::uint64_t>(i) + 1;
+      auto e = RemoteEpisode::Start(stub.get(), LoadScene(scenes[i % 4]), o);
+      if (!e.ok()) {
+        errors[static_cast<std::size_t>(i)] = std::string(e.status().message());
+        return;
+      }
+      if (absl::Status s = (*e)->Run(); !s.ok()) {
+        errors[static_cast<std::size_t>(i)] = std::string(s.message());
+        return;
+      }
+      if ((*e)->result().outcome != os::EpisodeOutcome::kRunning) ++finished;
+    });
+  }
+  for (auto& t : robots) t.join();
+  for (int i = 0; i < 16; ++i) EXPECT_EQ(errors[static_cast<std::size_t>(i)], "") << "robot " << i;
+  EXPECT_EQ(finished.load(), 16);
+}
+
+TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 41);
+
+  std::vector<v1::SessionEvent> events;
+  grpc::ClientContext watch_ctx;
+  v1::WatchSessionRequest watch;
+  watch.set_session_id(s.id());
+  auto reader = stub->WatchSession(&watch_ctx, watch);
+  std::thread watcher([&] {
+    v1::SessionEvent e;
+    while (reader->Read(&e)) {
+      events.push_back(e);
+      if (events.size() == 4) break;
+    }
+  });
+
+  auto call = [&](auto method, const std::string& id) {
+    grpc::ClientContext ctx;
+    typename std::remove_reference_t<decltype(*std::declval<v1::PauseSessionRequest*>())> r;
+    r.set_session_id(id);
+    v1::Session out;
+    return (stub.get()->*method)(&ctx, r, &out).error_code();
+  };
+  ASSERT_EQ(call(&v1::Ferret::Stub::PauseSession, s.id()), grpc::OK);
+  v1::StepReply reply;
+  const v1::Observation o = FirstObservation(scene);
+  EXPECT_EQ(Step(*stub, s.id(), 1, o, &reply).error_code(), grpc::FAILED_PRECONDITION);
+  grpc::ClientContext rctx;
+  v1::ResumeSessionRequest resume;
+  resume.set_session_id(s.id());
+  v1::Session out;
+  ASSERT_TRUE(stub->ResumeSession(&rctx, resume, &out).ok());
+
+  // Override: the next reply moves the lift to level 0, whatever the planner thought.
+  grpc::ClientContext octx;
+  v1::OverrideNextActionRequest override_request;
+  override_request.set_session_id(s.id());
+  override_request.mutable_action()->mutable_move_lift()->set_index(0);
+  ASSERT_TRUE(stub->OverrideNextAction(&octx, override_request, &out).ok());
+  grpc::ClientContext bad_ctx;
+  override_request.mutable_action()->mutable_remove_object()->set_object_id(999);
+  EXPECT_EQ(stub->OverrideNextAction(&bad_ctx, override_request, &out).error_code(),
+            grpc::INVALID_ARGUMENT);
+  ASSERT_TRUE(Step(*stub, s.id(), 1, o, &reply).ok());
+  EXPECT_TRUE(reply.action().overridden());
+  ASSERT_TRUE(reply.action().has_move_lift());
+  EXPECT_EQ(reply.action().move_lift().index(), 0u);
+
+  watcher.join();
+  ASSERT_EQ(events.size(), 4u);
+  EXPECT_EQ(events[0].kind(), v1::SessionEvent::KIND_SNAPSHOT);
+  EXPECT_EQ(events[1].kind(), v1::SessionEvent::KIND_STATE_CHANGED);
+  EXPECT_EQ(events[1].session().state(), v1::SESSION_STATE_PAUSED);
+  EXPECT_EQ(events[2].kind(), v1::SessionEvent::KIND_STATE_CHANGED);
+  EXPECT_EQ(events[3].kind(), v1::SessionEvent::KIND_STEP);
+  EXPECT_EQ(events[3].step().sequence(), 1u);
+  watch_ctx.TryCancel();
+
+  // The belief, with its heat map, and the stats that counted all this.
+  grpc::ClientContext bctx;
+  v1::GetBeliefRequest belief_request;
+  belief_request.set_session_id(s.id());
+  belief_request.set_include_png(true);
+  v1::Belief belief;
+  ASSERT_TRUE(stub->GetBelief(&bctx, belief_request, &belief).ok());
+  EXPECT_EQ(belief.sequence(), 1u);
+  EXPECT_GT(belief.objects_size(), 0);
+  EXPECT_EQ(belief.grid().probabilities().size(),
+            std::size_t{belief.grid().rows()} * belief.grid().cols() * 4);
+  EXPECT_EQ(belief.grid().png().substr(1, 3), "PNG");
+  grpc::ClientContext sctx;
+  v1::ServerStats stats;
+  ASSERT_TRUE(stub->GetServerStats(&sctx, {}, &stats).ok());
+  EXPECT_GE(stats.rpc().at("Step").count(), 2u);
+  EXPECT_EQ(stats.rpc().at("Step").errors(), 1u);
+  EXPECT_GE(stats.planning().count(), 1u);
+  EXPECT_GT(stats.resident_bytes(), 0u);
+}
+
+TEST_F(FerretdTest, ListsPageByPageAndCloses) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_2");
+  std::vector<std::string> ids;
+  for (int i = 0; i < 3; ++i) ids.push_back(CreateSession(*stub, scene, 50 + i).id());
+  grpc::ClientContext c1;
+  v1::ListSessionsRequest request;
+  request.set_page_size(2);
+  v1::ListSessionsResponse page1, page2;
+  ASSERT_TRUE(stub->ListSessions(&c1, request, &page1).ok());
+  ASSERT_EQ(page1.sessions_size(), 2);
+  EXPECT_EQ(page1.sessions(0).id(), ids[0]);
+  ASSERT_FALSE(page1.next_page_token().empty());
+  request.set_page_token(page1.next_page_token());
+  grpc::ClientContext c2;
+  ASSERT_TRUE(stub->ListSessions(&c2, request, &page2).ok());
+  ASSERT_EQ(page2.sessions_size(), 1);
+  EXPECT_EQ(page2.sessions(0).id(), ids[2]);
+  EXPECT_TRUE(page2.next_page_token().empty());
+
+  grpc::ClientContext c3;
+  v1::CloseSessionRequest close;
+  close.set_session_id(ids[1]);
+  v1::Session closed;
+  ASSERT_TRUE(stub->CloseSession(&c3, close, &closed).ok());
+  EXPECT_EQ(closed.state(), v1::SESSION_STATE_CLOSED);
+  v1::StepReply reply;
+  EXPECT_EQ(Step(*stub, ids[1], 1, FirstObservation(scene), &reply).error_code(),
+            grpc::FAILED_PRECONDITION);
+  grpc::ClientContext c4;
+  v1::ListSessionsRequest all;
+  v1::ListSessionsResponse open;
+  ASSERT_TRUE(stub->ListSessions(&c4, all, &open).ok());
+  EXPECT_EQ(open.sessions_size(), 2);  // closed ones only with include_closed
+}
+
+TEST_F(FerretdTest, HealthServiceServesAndSigtermDrains) {
+  auto health = grpc::health::v1::Health::NewStub(server_.Channel());
+  grpc::ClientContext ctx;
+  grpc::health::v1::HealthCheckResponse response;
+  ASSERT_TRUE(health->Check(&ctx, {}, &response).ok());
+  EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  EXPECT_EQ(server_.Terminate(), 0);
+  EXPECT_NE(server_.log().find("ferretd stopped"), std::string::npos) << server_.log();
+}
+
+TEST(FerretdAuthTest, TokensSeparateRobotsAndLetOperatorsSeeAll) {
+  const std::string dir = ::testing::TempDir();
+  const std::string tokens = dir + "/ferret-tokens.txt";
+  std::ofstream(tokens) << "# role name token\nrobot robot-a tok-a\nrobot robot-b tok-b\n"
+                           "operator alice tok-op\n";
+  FerretdProcess server({"--token-file", tokens});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const os::Scene scene = LoadScene("table_2");
+
+  grpc::ClientContext anonymous;
+  v1::CreateSessionRequest request;
+  *request.mutable_config() = client::SessionConfigFor(scene);
+  v1::Session s;
+  EXPECT_EQ(stub->CreateSession(&anonymous, request, &s).error_code(), grpc::UNAUTHENTICATED);
+  grpc::ClientContext wrong;
+  wrong.AddMetadata("authorization", "Bearer nope");
+  EXPECT_EQ(stub->CreateSession(&wrong, request, &s).error_code(), grpc::UNAUTHENTICATED);
+
+  const v1::Session mine = CreateSession(*stub, scene, 1, "tok-a");
+  EXPECT_EQ(mine.owner(), "robot-a");
+  auto get = [&](const std::string& token) {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", "Bearer " + token);
+    v1::GetSessionRequest r;
+    r.set_session_id(mine.id());
+    v1::Session out;
+    return stub->GetSession(&ctx, r, &out).error_code();
+  };
+  EXPECT_EQ(get("tok-a"), grpc::OK);
+  EXPECT_EQ(get("tok-b"), grpc::PERMISSION_DENIED);
+  EXPECT_EQ(get("tok-op"), grpc::OK);
+  grpc::ClientContext list_ctx;
+  list_ctx.AddMetadata("authorization", "Bearer tok-b");
+  v1::ListSessionsResponse list;
+  ASSERT_TRUE(stub->ListSessions(&list_ctx, {}, &list).ok());
+  EXPECT_EQ(list.sessions_size(), 0);
+}
+
+TEST(FerretdCommandLineTest, ClearErrorsAndExitCodes) {
+  std::string out;
+  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", "0.0.0.0:0", "--store", "/tmp/x.db"}, &out),
+            2);
+  EXPECT_NE(out.find("not loopback"), std::string::npos) << out;
+  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", "127.0.0.1:0", "--store",
+                                       "/nonexistent-dir/ferret.db"},
+                                      &out),
+            1);
+  EXPECT_NE(out.find("cannot open store"), std::string::npos) << out;
+  const std::string config = ::testing::TempDir() + "/ferretd-bad.yaml";
+  std::ofstream(config) << "listen: 127.0.0.1:0\nworkerz: 3\n";
+  EXPECT_EQ(FerretdProcess::RunToExit({"--config", config}, &out), 2);
+  EXPECT_NE(out.find("unknown key 'workerz'"), std::string::npos) << out;
+
+  FerretdProcess first;
+  ASSERT_TRUE(first.Start());
+  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", first.address(), "--store",
+                                       first.dir() + "/other.db"},
+                                      &out),
+            1);
+  EXPECT_NE(out.find("cannot listen"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace ferret::testing
