@@ -18,3 +18,9 @@ target_link_libraries(ferret_client
 add_executable(ferret-sim sim/ferret_sim_main.cc)
 ferret_target_defaults(ferret-sim)
 target_link_libraries(ferret-sim PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+add_executable(ferret-loadbench bench/ferret_loadbench_main.cc)
+ferret_target_defaults(ferret-loadbench)
+target_compile_definitions(ferret-loadbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(ferret-loadbench
+  PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)

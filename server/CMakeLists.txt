@@ -8,6 +8,7 @@ add_library(ferret_service STATIC
   convert/action_convert.cc
   convert/belief_convert.cc
   store/sqlite_session_store.cc
+  store/snapshot_codec.cc
   work/latency_recorder.cc
   work/planning_pool.cc
   auth/authenticator.cc
@@ -24,7 +25,7 @@ target_include_directories(ferret_service PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(ferret_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_service
   PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor gRPC::grpc++
-  PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 yaml-cpp gRPC::grpc++_reflection
+  PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 zstd::libzstd_shared yaml-cpp gRPC::grpc++_reflection
           opencv_core opencv_imgproc opencv_imgcodecs)
 
 add_executable(ferretd ferretd_main.cc)

@@ -23,6 +23,8 @@ class ByteWriter {
     Put<std::uint64_t>(bytes.size());
     out_.append(bytes.data(), bytes.size());
   }
+  // Room for `bytes` more, so that a large snapshot is written without regrowing.
+  void Reserve(std::size_t bytes) { out_.reserve(out_.size() + bytes); }
   std::string Take() { return std::move(out_); }
 
  private:

@@ -633,6 +633,14 @@ std::string SearchSession::Snapshot() const {
   const std::vector<Rng::StateWords> rngs = planner_->GeneratorStates();
   w.Put(static_cast<std::uint64_t>(rngs.size()));
   for (const Rng::StateWords& r : rngs) w.Put(r);
+  std::size_t history_bytes = 0;
+  for (int t = 0; t < planner_->threads(); ++t) {
+    const auto& store = planner_->trajectories(t);
+    for (std::size_t i = 0; i < store.size(); ++i) {
+      history_bytes += sizeof(SearchState) + 4 + store.trajectory(i).num_steps * 45;
+    }
+  }
+  w.Reserve(history_bytes + 8 * static_cast<std::size_t>(planner_->threads()));
   for (int t = 0; t < planner_->threads(); ++t) {
     const auto& store = planner_->trajectories(t);
     w.Put(static_cast<std::uint64_t>(store.size()));

@@ -9,6 +9,7 @@
 
 #include "server/convert/action_convert.h"
 #include "server/convert/belief_convert.h"
+#include "server/store/snapshot_codec.h"
 
 namespace ferret::server {
 namespace {
@@ -52,6 +53,20 @@ v1::PlanStats ToProto(const os::SessionStep& st, double queue_seconds, double bu
   p.set_termination(std::string(planner::ToString(st.plan.termination)));
   p.set_new_objects(static_cast<std::uint32_t>(st.new_objects));
   return p;
+}
+
+// The domain session as the store has it: restored from the last snapshot, or new before the
+// first step.
+absl::StatusOr<std::unique_ptr<os::SearchSession>> LoadDomain(SessionStore& store,
+                                                              const std::string& id,
+                                                              const DomainConfig& d,
+                                                              std::uint64_t seed) {
+  auto stored = store.LoadSnapshot(id);
+  if (!stored.ok()) return stored.status();
+  if (!stored->has_value()) return os::SearchSession::Create(d.workspace, d.options, seed);
+  auto bytes = DecompressSnapshot(**stored);
+  if (!bytes.ok()) return bytes.status();
+  return os::SearchSession::Restore(d.workspace, d.options, seed, *bytes);
 }
 
 }  // namespace
@@ -107,12 +122,7 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(StoredSess
     session->last_reply_ = std::move(reply);
   }
   if (row.state != v1::SESSION_STATE_CLOSED) {
-    auto snapshot = store->LoadSnapshot(row.id);
-    if (!snapshot.ok()) return snapshot.status();
-    absl::StatusOr<std::unique_ptr<os::SearchSession>> search =
-        snapshot->has_value()
-            ? os::SearchSession::Restore(domain->workspace, domain->options, row.seed, **snapshot)
-            : os::SearchSession::Create(domain->workspace, domain->options, row.seed);
+    auto search = LoadDomain(*store, row.id, *domain, row.seed);
     if (!search.ok()) return search.status();
     if (static_cast<std::uint32_t>((*search)->steps()) != row.steps) {
       return absl::DataLossError(fmt::format("session {}: snapshot after {} steps, row says {}",
@@ -198,12 +208,7 @@ v1::SessionEvent ServerSession::SnapshotEvent() const {
 }
 
 absl::Status ServerSession::RollBack() {
-  auto snapshot = store_->LoadSnapshot(id_);
-  if (!snapshot.ok()) return snapshot.status();
-  const DomainConfig& d = domain_config_;
-  auto search = snapshot->has_value()
-                    ? os::SearchSession::Restore(d.workspace, d.options, row_.seed, **snapshot)
-                    : os::SearchSession::Create(d.workspace, d.options, row_.seed);
+  auto search = LoadDomain(*store_, id_, domain_config_, row_.seed);
   if (!search.ok()) return search.status();
   domain_ = *std::move(search);
   return absl::OkStatus();
@@ -371,7 +376,7 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   step.planning_seconds = result->plan.elapsed_seconds;
   step.queue_seconds = queue_seconds;
   step.reply = reply.SerializeAsString();
-  const std::string snapshot = domain_->Snapshot();
+  const std::string snapshot = CompressSnapshot(domain_->Snapshot());
   if (absl::Status s = store_->CommitStep(row, step, snapshot); !s.ok()) {
     spdlog::error("session {}: step {} not committed: {}", id_, sequence, std::string(s.message()));
     absl::Status back = RollBack();

@@ -1,8 +1,8 @@
 #include "tests/server/integration/ferretd_process.h"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -61,8 +61,8 @@ std::string FerretdProcess::log() const { return ReadAll(dir_ + "/ferretd.log");
 bool FerretdProcess::Start() {
   const std::string port_file = dir_ + "/port";
   std::filesystem::remove(port_file);
-  std::vector<std::string> args = {"--listen", "127.0.0.1:0", "--store", store_,
-                                   "--port-file", port_file, "--workers", "2"};
+  std::vector<std::string> args = {"--listen",    "127.0.0.1:0", "--store",   store_,
+                                   "--port-file", port_file,     "--workers", "2"};
   args.insert(args.end(), extra_.begin(), extra_.end());
   pid_ = Spawn(args, dir_ + "/ferretd.log");
   ++starts_;

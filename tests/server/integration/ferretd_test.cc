@@ -8,8 +8,8 @@
 #include <limits>
 #include <thread>
 
-#include <gtest/gtest.h>
 #include <grpcpp/create_channel.h>
+#include <gtest/gtest.h>
 
 #include "client/convert/scene_convert.h"
 #include "client/robot_session.h"
@@ -102,10 +102,10 @@ TEST_F(FerretdTest, SimulatedRobotFindsTheTarget) {
   EXPECT_EQ(s.next_sequence(), static_cast<std::uint64_t>(r.steps) + 1);
   // A done session refuses further observations but still answers a resend of its last one.
   v1::StepReply reply;
-  EXPECT_EQ(Step(*stub, r.session_id, s.next_sequence(), FirstObservation(LoadScene("hidden_1")),
-                 &reply)
-                .error_code(),
-            grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(
+      Step(*stub, r.session_id, s.next_sequence(), FirstObservation(LoadScene("hidden_1")), &reply)
+          .error_code(),
+      grpc::StatusCode::FAILED_PRECONDITION);
 }
 
 TEST_F(FerretdTest, ResentObservationGetsTheStoredAnswer) {
@@ -152,25 +152,32 @@ TEST_F(FerretdTest, BadInputIsRefusedAndChangesNothing) {
       {"base pose far from every stand-off pose",
        [](auto& o) { o.mutable_robot()->mutable_base_pose()->set_x(40.0); },
        grpc::INVALID_ARGUMENT},
-      {"NaN box", [&](auto& o) {
+      {"NaN box",
+       [&](auto& o) {
          o.mutable_measurements()->mutable_objects(0)->mutable_box()->mutable_center()->set_z(nan);
-       }, grpc::INVALID_ARGUMENT},
-      {"zero extent", [](auto& o) {
+       },
+       grpc::INVALID_ARGUMENT},
+      {"zero extent",
+       [](auto& o) {
          o.mutable_measurements()->mutable_objects(0)->mutable_box()->mutable_extents()->set_x(0);
-       }, grpc::INVALID_ARGUMENT},
+       },
+       grpc::INVALID_ARGUMENT},
       {"probability above 1",
-       [](auto& o) { o.mutable_measurements()->mutable_objects(0)->set_detection_probability(1.5); },
+       [](auto& o) {
+         o.mutable_measurements()->mutable_objects(0)->set_detection_probability(1.5);
+       },
        grpc::INVALID_ARGUMENT},
       {"octant mask wider than 8 bits",
        [](auto& o) { o.mutable_measurements()->mutable_objects(0)->set_visible_octants(0x1FF); },
        grpc::INVALID_ARGUMENT},
-      {"too many objects", [](auto& o) {
+      {"too many objects",
+       [](auto& o) {
          for (int i = 0; i < 300; ++i) {
            *o.mutable_measurements()->add_objects() = o.measurements().objects(0);
          }
-       }, grpc::INVALID_ARGUMENT},
-      {"no camera pose",
-       [](auto& o) { o.mutable_measurements()->clear_camera_pose_in_map(); },
+       },
+       grpc::INVALID_ARGUMENT},
+      {"no camera pose", [](auto& o) { o.mutable_measurements()->clear_camera_pose_in_map(); },
        grpc::INVALID_ARGUMENT},
       {"neither measurements nor a frame", [](auto& o) { o.clear_measurements(); },
        grpc::INVALID_ARGUMENT},
@@ -221,9 +228,7 @@ TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
             grpc::INVALID_ARGUMENT);
   EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_discount(1.5); }),
             grpc::INVALID_ARGUMENT);
-  EXPECT_EQ(create([](auto& c) {
-              c.mutable_planner_options()->set_exploration(std::nan(""));
-            }),
+  EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_exploration(std::nan("")); }),
             grpc::INVALID_ARGUMENT);
   EXPECT_EQ(create([](auto& c) { c.mutable_workspace()->clear_base_poses(); }),
             grpc::INVALID_ARGUMENT);
@@ -290,7 +295,7 @@ TEST_F(FerretdTest, AnswerLostOnACutStreamIsReplayed) {
   const v1::Observation o = FirstObservation(scene);
   ASSERT_TRUE((*session)->SendAndDrop(o).ok());
   EXPECT_EQ(GetSession(*stub, s.id()).steps(), 1u);  // the server did step
-  auto reply = (*session)->Step(o);                   // the robot resends the same sequence
+  auto reply = (*session)->Step(o);                  // the robot resends the same sequence
   ASSERT_TRUE(reply.ok()) << reply.status();
   EXPECT_TRUE(reply->replayed());
   EXPECT_EQ(reply->sequence(), 1u);
@@ -494,12 +499,10 @@ TEST(FerretdAuthTest, TokensSeparateRobotsAndLetOperatorsSeeAll) {
 
 TEST(FerretdCommandLineTest, ClearErrorsAndExitCodes) {
   std::string out;
-  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", "0.0.0.0:0", "--store", "/tmp/x.db"}, &out),
-            2);
+  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", "0.0.0.0:0", "--store", "/tmp/x.db"}, &out), 2);
   EXPECT_NE(out.find("not loopback"), std::string::npos) << out;
-  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", "127.0.0.1:0", "--store",
-                                       "/nonexistent-dir/ferret.db"},
-                                      &out),
+  EXPECT_EQ(FerretdProcess::RunToExit(
+                {"--listen", "127.0.0.1:0", "--store", "/nonexistent-dir/ferret.db"}, &out),
             1);
   EXPECT_NE(out.find("cannot open store"), std::string::npos) << out;
   const std::string config = ::testing::TempDir() + "/ferretd-bad.yaml";
@@ -509,9 +512,8 @@ TEST(FerretdCommandLineTest, ClearErrorsAndExitCodes) {
 
   FerretdProcess first;
   ASSERT_TRUE(first.Start());
-  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", first.address(), "--store",
-                                       first.dir() + "/other.db"},
-                                      &out),
+  EXPECT_EQ(FerretdProcess::RunToExit(
+                {"--listen", first.address(), "--store", first.dir() + "/other.db"}, &out),
             1);
   EXPECT_NE(out.find("cannot listen"), std::string::npos) << out;
 }

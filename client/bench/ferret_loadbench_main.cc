@@ -1,0 +1,187 @@
+// ferret-loadbench: many simulated robots stepping concurrently against one ferretd, for the
+// server's own figures: steps per second, step latency (queue wait included), server overhead
+// per step excluding planning (round trip minus planning minus queue wait: conversion, belief
+// update, tree reuse, snapshot, store commit, transport), and resident memory per session.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "client/connection.h"
+#include "client/sim/remote_episode.h"
+#include "planner/object_search/scene_yaml.h"
+
+namespace {
+
+namespace os = ferret::planner::object_search;
+using Clock = std::chrono::steady_clock;
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+  return v[std::min(i, v.size() - 1)];
+}
+
+struct Sample {
+  double latency = 0.0;
+  double overhead = 0.0;
+  double queue = 0.0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ferret::client::ConnectionOptions connection =
+      ferret::client::ConnectionOptions::FromEnvironment();
+  CLI::App app{"ferret-loadbench: concurrent simulated robots against one ferretd"};
+  std::string scene_file = std::string(FERRET_SOURCE_DIR) + "/scenes/table_4.yaml";
+  int sessions = 64;
+  double budget_seconds = 0.05, duration = 30.0;
+  bool json = false, quick = false;
+  app.add_option("--server", connection.server, "ferretd HOST:PORT (env FERRET_SERVER)");
+  app.add_option("--token", connection.token, "bearer token (env FERRET_TOKEN)");
+  app.add_option("--scene", scene_file, "scene every robot searches (episodes repeat)");
+  app.add_option("--sessions", sessions, "concurrent sessions")->check(CLI::Range(1, 4096));
+  app.add_option("--budget-seconds", budget_seconds, "planning seconds per step");
+  app.add_option("--duration", duration, "seconds to run");
+  app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("--quick", quick, "4 sessions for 3 s (a smoke run)");
+  CLI11_PARSE(app, argc, argv);
+  if (quick) {
+    sessions = std::min(sessions, 4);
+    duration = 3.0;
+  }
+  auto scene = os::LoadSceneFile(scene_file);
+  if (!scene.ok()) {
+    std::fprintf(stderr, "ferret-loadbench: %s\n", std::string(scene.status().message()).c_str());
+    return 2;
+  }
+  auto channel = ferret::client::MakeChannel(connection);
+  if (!channel.ok()) return 2;
+  auto stats_stub = ferret::v1::Ferret::NewStub(*channel);
+  auto server_rss = [&]() -> std::uint64_t {
+    grpc::ClientContext ctx;
+    ferret::client::Authorize(connection, &ctx);
+    ferret::v1::ServerStats stats;
+    return stats_stub->GetServerStats(&ctx, {}, &stats).ok() ? stats.resident_bytes() : 0;
+  };
+  const std::uint64_t rss_before = server_rss();
+  if (rss_before == 0) {
+    std::fprintf(stderr, "ferret-loadbench: no ferretd at %s\n", connection.server.c_str());
+    return 1;
+  }
+
+  std::mutex mu;
+  std::vector<Sample> samples;
+  std::atomic<int> errors{0}, episodes{0};
+  std::string first_error;
+  const auto start = Clock::now();
+  const auto end = start + std::chrono::duration<double>(duration);
+  std::vector<std::thread> robots;
+  for (int i = 0; i < sessions; ++i) {
+    robots.emplace_back([&, i] {
+      // One channel per robot, as separate robots would have.
+      auto ch = ferret::client::MakeChannel(connection);
+      auto stub = ferret::v1::Ferret::NewStub(*ch);
+      std::uint64_t seed = static_cast<std::uint64_t>(i) * 1000 + 1;
+      while (Clock::now() < end) {
+        ferret::client::RemoteEpisodeOptions o;
+        o.budget.set_seconds(budget_seconds);
+        o.world_seed = seed++;
+        o.session.connection = connection;
+        auto e = ferret::client::RemoteEpisode::Start(stub.get(), *scene, o);
+        if (!e.ok()) {
+          std::lock_guard lock(mu);
+          if (first_error.empty()) first_error = std::string(e.status().message());
+          ++errors;
+          return;
+        }
+        while (Clock::now() < end) {
+          const auto t0 = Clock::now();
+          absl::StatusOr<bool> more = (*e)->Advance();
+          const double latency = std::chrono::duration<double>(Clock::now() - t0).count();
+          if (!more.ok()) {
+            std::lock_guard lock(mu);
+            if (first_error.empty()) first_error = std::string(more.status().message());
+            ++errors;
+            break;
+          }
+          const auto& st = (*e)->last_reply().stats();
+          {
+            std::lock_guard lock(mu);
+            samples.push_back({latency, latency - st.planning_seconds() - st.queue_seconds(),
+                               st.queue_seconds()});
+          }
+          if (!*more) {
+            ++episodes;
+            break;
+          }
+        }
+        grpc::ClientContext ctx;
+        ferret::client::Authorize(connection, &ctx);
+        ferret::v1::CloseSessionRequest close;
+        close.set_session_id((*e)->result().session_id);
+        ferret::v1::Session closed;
+        (void)stub->CloseSession(&ctx, close, &closed);
+      }
+    });
+  }
+  std::uint64_t rss_peak = rss_before;
+  while (Clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    rss_peak = std::max(rss_peak, server_rss());
+  }
+  for (auto& t : robots) t.join();
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+
+  std::vector<double> latency, overhead, queue;
+  for (const Sample& s : samples) {
+    latency.push_back(s.latency);
+    overhead.push_back(s.overhead);
+    queue.push_back(s.queue);
+  }
+  const double per_session_mb =
+      static_cast<double>(rss_peak - rss_before) / sessions / (1024.0 * 1024.0);
+  nlohmann::json j = {{"sessions", sessions},
+                      {"budget_seconds", budget_seconds},
+                      {"seconds", elapsed},
+                      {"steps", samples.size()},
+                      {"episodes", episodes.load()},
+                      {"errors", errors.load()},
+                      {"steps_per_second", static_cast<double>(samples.size()) / elapsed},
+                      {"latency_p50_ms", 1e3 * Quantile(latency, 0.5)},
+                      {"latency_p99_ms", 1e3 * Quantile(latency, 0.99)},
+                      {"queue_p50_ms", 1e3 * Quantile(queue, 0.5)},
+                      {"queue_p99_ms", 1e3 * Quantile(queue, 0.99)},
+                      {"overhead_p50_ms", 1e3 * Quantile(overhead, 0.5)},
+                      {"overhead_p99_ms", 1e3 * Quantile(overhead, 0.99)},
+                      {"server_rss_before_mb", static_cast<double>(rss_before) / 1048576.0},
+                      {"server_rss_peak_mb", static_cast<double>(rss_peak) / 1048576.0},
+                      {"rss_per_session_mb", per_session_mb}};
+  if (!first_error.empty()) j["first_error"] = first_error;
+  if (json) {
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf(
+        "%d sessions, %.3f s budget, %.1f s: %zu steps (%.1f steps/s), %d episodes, %d errors\n"
+        "step latency p50 %.1f ms  p99 %.1f ms (queue wait p50 %.1f ms, p99 %.1f ms)\n"
+        "server overhead excluding planning and queue: p50 %.2f ms  p99 %.2f ms\n"
+        "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session\n",
+        sessions, budget_seconds, elapsed, samples.size(),
+        static_cast<double>(samples.size()) / elapsed, episodes.load(), errors.load(),
+        1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5),
+        1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5),
+        1e3 * Quantile(overhead, 0.99), static_cast<double>(rss_before) / 1048576.0,
+        static_cast<double>(rss_peak) / 1048576.0, per_session_mb);
+    if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
+  }
+  return errors.load() == 0 ? 0 : 1;
+}
