@@ -24,3 +24,12 @@ ferret_target_defaults(ferret-loadbench)
 target_compile_definitions(ferret-loadbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(ferret-loadbench
   PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# ferret: the operator CLI.
+add_library(ferret_cli_render STATIC cli/render.cc)
+ferret_target_defaults(ferret_cli_render)
+target_link_libraries(ferret_cli_render PUBLIC ferret_proto PRIVATE fmt::fmt)
+target_include_directories(ferret_cli_render PUBLIC ${PROJECT_SOURCE_DIR})
+add_executable(ferret cli/ferret_main.cc)
+ferret_target_defaults(ferret)
+target_link_libraries(ferret PRIVATE ferret_client ferret_cli_render fmt::fmt CLI11::CLI11)

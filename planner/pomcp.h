@@ -575,17 +575,27 @@ class Pomcp {
     double discount_abs = std::pow(gamma_, depth);  // gamma^j, j counted from the root
     double discount_rel = 1.0;
     double total = 0.0;
+    Observation last_observation{};
+    Action last_action = kNoAction;
+    int steps = 0;
     for (int j = depth; j <= last; ++j) {
       if (discount_abs < options_.rollout_min_discount) break;
       const Action a = model_->RolloutAction(s, w.rng, preferred);
       const auto out = model_->Step(s, a, w.rng);
-      if (recording) {
+      if (recording && !options_.compact_rollouts) {
         w.trajectories.Add({out.observation, out.reward, a, false, out.terminal}, s);
       }
       total += discount_rel * out.reward;
+      last_observation = out.observation;
+      last_action = a;
+      ++steps;
       if (out.terminal) break;
       discount_rel *= gamma_;
       discount_abs *= gamma_;
+    }
+    if (recording && options_.compact_rollouts && steps > 0) {
+      // Terminal, so that a replay sums it once with weight 1: the same double as `total`.
+      w.trajectories.Add({last_observation, total, last_action, false, true}, s);
     }
     return total;
   }

@@ -63,6 +63,10 @@ struct PomcpOptions {
   bool record_trajectories = false;
   // Also record the state after every step (needed to extend histories with new objects).
   bool record_states = false;
+  // Record each rollout as one step carrying its discounted return (terminal), instead of
+  // every rollout step: replay (Algorithm 5) only needs the return, bit for bit the same, and
+  // histories shrink about tenfold. Off keeps the full rollout for inspection.
+  bool compact_rollouts = false;
   // Memory cap of the recorded trajectories, per search thread; recording stops when reached.
   std::size_t trajectory_budget_bytes = std::size_t{256} << 20;
 

@@ -10,8 +10,8 @@
 #include <thread>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "client/connection.h"
@@ -178,9 +178,9 @@ int main(int argc, char** argv) {
         sessions, budget_seconds, elapsed, samples.size(),
         static_cast<double>(samples.size()) / elapsed, episodes.load(), errors.load(),
         1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5),
-        1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5),
-        1e3 * Quantile(overhead, 0.99), static_cast<double>(rss_before) / 1048576.0,
-        static_cast<double>(rss_peak) / 1048576.0, per_session_mb);
+        1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99),
+        static_cast<double>(rss_before) / 1048576.0, static_cast<double>(rss_peak) / 1048576.0,
+        per_session_mb);
     if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
   }
   return errors.load() == 0 ? 0 : 1;

@@ -96,6 +96,7 @@ SearchSession::SearchSession(const Workspace& workspace, const SessionOptions& o
   // Every planner records its simulations: gpomcp replays them when objects appear, and all
   // of them rebuild their trees from them when a session is restored from a snapshot.
   p.record_trajectories = true;
+  p.compact_rollouts = true;
   p.record_states = false;  // histories are rebuilt with the model's ReplayStep
   replays_on_growth_ = gpomcp;
   options_.model.use_guess = options_.planner != PlannerKind::kPomcp;

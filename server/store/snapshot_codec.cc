@@ -32,8 +32,7 @@ absl::StatusOr<std::string> DecompressSnapshot(std::string_view stored) {
   std::string out(static_cast<std::size_t>(size), '\0');
   const std::size_t n = ZSTD_decompress(out.data(), out.size(), stored.data(), stored.size());
   if (ZSTD_isError(n) || n != out.size()) {
-    return absl::DataLossError(
-        fmt::format("stored snapshot is damaged: {}", ZSTD_getErrorName(n)));
+    return absl::DataLossError(fmt::format("stored snapshot is damaged: {}", ZSTD_getErrorName(n)));
   }
   return out;
 }

@@ -1,0 +1,29 @@
+// What the operator CLI prints: session tables, a session's details, the live watch screen and
+// the grid-world heat map. Pure functions from protos to text, so that they are testable
+// without a server.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "ferret/v1/service.pb.h"
+
+namespace ferret::client::cli {
+
+// Columns ID, STATE, PLANNER, STEPS, OBJECTS, OWNER, AGE, LAST ACTION (wide: + SEED, NEXT SEQ,
+// LABELS). `now` in Unix seconds, for the age.
+std::string SessionTable(const std::vector<v1::Session>& sessions, bool wide, double now);
+// Several lines: identity, state, planner and budget, progress, labels.
+std::string SessionDetails(const v1::Session& s, double now);
+// "move_base 2 (-0.80, 0.00)", "remove object 3", "declare object 4 (p 0.97)", ...
+std::string DescribeAction(const v1::Action& a);
+// The watch screen: the session's header and its last steps, newest last.
+std::string WatchScreen(const v1::Session& s, const std::vector<v1::SessionEvent>& steps,
+                        double now);
+// The grid world as rows of characters, at most `max_cols` wide (cells are pooled), ANSI
+// 256-colour backgrounds when `colour`, else a character ramp; objects listed below.
+std::string BeliefHeatMap(const v1::Belief& belief, int max_cols, bool colour);
+std::string StateName(v1::SessionState s);
+std::string PlannerName(v1::PlannerKind k);
+
+}  // namespace ferret::client::cli
