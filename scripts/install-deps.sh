@@ -22,6 +22,8 @@ packages=(
   libpcl-dev libopencv-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the operator CLI test drives a terminal
+  tmux
   # formatting and static checks
   clang-format clang-tidy
 )

@@ -16,9 +16,9 @@
 #include <functional>
 #include <string>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <google/protobuf/util/json_util.h>
+#include <CLI/CLI.hpp>
 
 #include "client/cli/render.h"
 #include "client/connection.h"
@@ -30,8 +30,7 @@ namespace {
 using namespace ferret;  // NOLINT(google-build-using-namespace): a main file
 
 double Now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 std::string Json(const google::protobuf::Message& m) {
@@ -205,8 +204,7 @@ int Control(Context& c, const std::string& id, Method method, const char* verb) 
   if (grpc::Status st = ((*c.stub).*method)(&ctx, request, &s); !st.ok()) {
     return Report(st, c.connection.server);
   }
-  std::printf("session %s %s: %s\n", id.c_str(), verb,
-              client::cli::StateName(s.state()).c_str());
+  std::printf("session %s %s: %s\n", id.c_str(), verb, client::cli::StateName(s.state()).c_str());
   return 0;
 }
 
@@ -225,8 +223,9 @@ int Override(Context& c, const std::string& id, const std::string& kind, std::ui
   } else if (kind == "declare") {
     a->mutable_declare_target()->set_object_id(arg);
   } else {
-    std::fprintf(stderr, "ferret: unknown action '%s': use move_base N, move_head N, move_lift "
-                         "N, remove OBJECT or declare OBJECT (0 = the unseen guess)\n",
+    std::fprintf(stderr,
+                 "ferret: unknown action '%s': use move_base N, move_head N, move_lift "
+                 "N, remove OBJECT or declare OBJECT (0 = the unseen guess)\n",
                  kind.c_str());
     return 2;
   }
@@ -305,7 +304,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.add_option("--server", c.connection.server, "ferretd HOST:PORT (env FERRET_SERVER)");
   app.add_option("--token", c.connection.token, "bearer token (env FERRET_TOKEN)");
-  app.add_option("--tls-ca", c.connection.tls_ca, "CA of the server certificate (env FERRET_TLS_CA)");
+  app.add_option("--tls-ca", c.connection.tls_ca,
+                 "CA of the server certificate (env FERRET_TLS_CA)");
   app.add_option("--timeout", c.timeout, "seconds per call (not for watch)");
 
   std::string id, output = "table", png, kind;
@@ -355,11 +355,13 @@ int main(int argc, char** argv) {
   if (*show) return Show(c, id, output);
   if (*watch) return Watch(c, id);
   if (*belief) return Belief(c, id, png, width);
-  if (*pause) return Control<v1::PauseSessionRequest>(c, id, &v1::Ferret::Stub::PauseSession, "paused");
+  if (*pause)
+    return Control<v1::PauseSessionRequest>(c, id, &v1::Ferret::Stub::PauseSession, "paused");
   if (*resume) {
     return Control<v1::ResumeSessionRequest>(c, id, &v1::Ferret::Stub::ResumeSession, "resumed");
   }
-  if (*close) return Control<v1::CloseSessionRequest>(c, id, &v1::Ferret::Stub::CloseSession, "closed");
+  if (*close)
+    return Control<v1::CloseSessionRequest>(c, id, &v1::Ferret::Stub::CloseSession, "closed");
   if (*override_cmd) return Override(c, id, kind, arg);
   if (*health) return Health(c);
   if (*stats) return Stats(c, output);

@@ -94,18 +94,17 @@ std::string SessionTable(const std::vector<v1::Session>& sessions, bool wide, do
   std::string out;
   if (wide) {
     out += fmt::format("{:<28} {:<9} {:<11} {:>5} {:>7} {:<10} {:>5} {:<28} {:>20} {:>8} {}\n",
-                       "ID", "STATE", "PLANNER", "STEPS", "OBJECTS", "OWNER", "AGE",
-                       "LAST ACTION", "SEED", "NEXT SEQ", "LABELS");
+                       "ID", "STATE", "PLANNER", "STEPS", "OBJECTS", "OWNER", "AGE", "LAST ACTION",
+                       "SEED", "NEXT SEQ", "LABELS");
   } else {
     out += fmt::format("{:<28} {:<9} {:<11} {:>5} {:>7} {:<10} {:>5} {}\n", "ID", "STATE",
                        "PLANNER", "STEPS", "OBJECTS", "OWNER", "AGE", "LAST ACTION");
   }
   for (const v1::Session& s : sessions) {
     const std::string owner = s.owner().empty() ? "-" : s.owner();
-    const std::string base =
-        fmt::format("{:<28} {:<9} {:<11} {:>5} {:>7} {:<10} {:>5} ", s.id(), StateName(s.state()),
-                    PlannerName(s.config().planner()), s.steps(), s.objects(), owner,
-                    Age(now - s.created_at()));
+    const std::string base = fmt::format("{:<28} {:<9} {:<11} {:>5} {:>7} {:<10} {:>5} ", s.id(),
+                                         StateName(s.state()), PlannerName(s.config().planner()),
+                                         s.steps(), s.objects(), owner, Age(now - s.created_at()));
     if (wide) {
       out += base + fmt::format("{:<28} {:>20} {:>8} {}\n", DescribeAction(s.last_action()),
                                 s.seed(), s.next_sequence(), Labels(s.config()));
@@ -144,18 +143,17 @@ std::string SessionDetails(const v1::Session& s, double now) {
 
 std::string WatchScreen(const v1::Session& s, const std::vector<v1::SessionEvent>& steps,
                         double now) {
-  std::string out = fmt::format("ferret watch {}   {}   step {}   objects {}   ({} ago)\n\n",
-                                s.id(), StateName(s.state()), s.steps(), s.objects(),
-                                Age(now - s.updated_at()));
+  std::string out =
+      fmt::format("ferret watch {}   {}   step {}   objects {}   ({} ago)\n\n", s.id(),
+                  StateName(s.state()), s.steps(), s.objects(), Age(now - s.updated_at()));
   out += fmt::format("{:>4}  {:<34} {:>4} {:>6} {:>9} {:>9} {:>7} {:>7}\n", "STEP", "ACTION",
                      "SEEN", "BEST P", "FRESH", "REPLAYED", "PLAN S", "QUEUE S");
   for (const v1::SessionEvent& e : steps) {
     const v1::PlanStats& st = e.step().stats();
     out += fmt::format("{:>4}  {:<34} {:>4} {:>6.2f} {:>9} {:>9} {:>7.3f} {:>7.3f}\n",
-                       e.step().sequence(), DescribeAction(e.step().action()),
-                       e.detected_objects(), e.best_target_probability(),
-                       st.simulations_fresh(), st.simulations_replayed(), st.planning_seconds(),
-                       st.queue_seconds());
+                       e.step().sequence(), DescribeAction(e.step().action()), e.detected_objects(),
+                       e.best_target_probability(), st.simulations_fresh(),
+                       st.simulations_replayed(), st.planning_seconds(), st.queue_seconds());
   }
   if (s.state() == v1::SESSION_STATE_DONE || s.state() == v1::SESSION_STATE_CLOSED) {
     out += fmt::format("\nsession {}.\n", StateName(s.state()));
@@ -199,15 +197,15 @@ std::string BeliefHeatMap(const v1::Belief& belief, int max_cols, bool colour) {
     }
     out += colour ? "\033[0m\n" : "\n";
   }
-  out += fmt::format("grid {} x {} cells of {:.0f} mm, one character = {} x {} cells\n", cols,
-                     rows, g.resolution() * 1000, k, 2 * k);
+  out += fmt::format("grid {} x {} cells of {:.0f} mm, one character = {} x {} cells\n", cols, rows,
+                     g.resolution() * 1000, k, 2 * k);
   out += fmt::format("{:>6} {:>9} {:>8} {:>8}  {}\n", "OBJECT", "P(TARGET)", "R_MOVE", "SEEN",
                      "CENTRE");
   for (const v1::ObjectBelief& o : belief.objects()) {
-    out += fmt::format("{:>6} {:>9.3f} {:>8.2f} {:>8} ({:.2f}, {:.2f}, {:.2f}){}\n", o.object_id(),
-                       o.target_probability(), o.moveability(), o.times_seen(),
-                       o.box().center().x(), o.box().center().y(), o.box().center().z(),
-                       o.removed() ? "  removed" : "");
+    out +=
+        fmt::format("{:>6} {:>9.3f} {:>8.2f} {:>8} ({:.2f}, {:.2f}, {:.2f}){}\n", o.object_id(),
+                    o.target_probability(), o.moveability(), o.times_seen(), o.box().center().x(),
+                    o.box().center().y(), o.box().center().z(), o.removed() ? "  removed" : "");
   }
   return out;
 }
