@@ -7,13 +7,18 @@
 // Storage is three flat vectors (trajectory headers, steps, states), so a store with millions
 // of steps costs three allocations. Memory is accounted in bytes (sizeof-based: a State that
 // owns heap memory is undercounted by that memory) and capped: once the budget is reached,
-// Begin() refuses new trajectories and budget_reached() says so.
+// Begin() refuses new trajectories and budget_reached() says so. Without per-step states, equal
+// start states are stored once (most simulations start from one of the root particles).
 //
 // Thread-safety: none; each search thread owns its store.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <functional>
+#include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "planner/model.h"
@@ -54,8 +59,7 @@ class TrajectoryStore {
     }
     Trajectory& t = trajectories_.emplace_back();
     t.first_step = steps_.size();
-    t.first_state = states_.size();
-    states_.push_back(start);
+    t.first_state = record_states_ ? AppendState(start) : InternState(start);
     open_ = true;
     return true;
   }
@@ -107,6 +111,7 @@ class TrajectoryStore {
     trajectories_.clear();
     steps_.clear();
     states_.clear();
+    state_index_.clear();
     budget_reached_ = false;
     open_ = false;
   }
@@ -120,16 +125,41 @@ class TrajectoryStore {
     return states_[t.first_state + 1 + i];
   }
   std::size_t num_steps() const { return steps_.size(); }
+  // Without recorded states, trajectories that start from the same state share one copy (most
+  // start from one of a few hundred root particles): the distinct start states, and which one
+  // a trajectory starts from.
+  std::size_t num_states() const { return states_.size(); }
+  const State& state(std::size_t i) const { return states_[i]; }
+  std::size_t start_index(const Trajectory& t) const { return t.first_state; }
   bool budget_reached() const { return budget_reached_; }
   std::size_t MemoryBytes() const {
     return trajectories_.size() * sizeof(Trajectory) + steps_.size() * sizeof(Step) +
-           states_.size() * sizeof(State);
+           states_.size() * sizeof(State) + state_index_.size() * 2 * sizeof(std::size_t);
   }
 
  private:
+  std::size_t AppendState(const State& s) {
+    states_.push_back(s);
+    return states_.size() - 1;
+  }
+  // The index of a stored state with the same bytes, else a new one. States are trivially
+  // copyable; equal bytes mean equal states (unequal padding only costs a duplicate).
+  std::size_t InternState(const State& s) {
+    const std::string_view bytes(reinterpret_cast<const char*>(&s), sizeof(State));
+    const std::size_t h = std::hash<std::string_view>{}(bytes);
+    auto [first, last] = state_index_.equal_range(h);
+    for (auto it = first; it != last; ++it) {
+      if (std::memcmp(&states_[it->second], &s, sizeof(State)) == 0) return it->second;
+    }
+    const std::size_t i = AppendState(s);
+    state_index_.emplace(h, i);
+    return i;
+  }
+
   std::vector<Trajectory> trajectories_;
   std::vector<Step> steps_;
   std::vector<State> states_;
+  std::unordered_multimap<std::size_t, std::size_t> state_index_;  // byte hash -> states_ index
   std::size_t budget_bytes_ = std::size_t{256} << 20;
   bool record_states_ = false;
   bool budget_reached_ = false;

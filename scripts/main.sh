@@ -1,21 +1,46 @@
 #!/usr/bin/env bash
 # The main job from a fresh Debian 12 machine: installs what is missing, builds the release
-# preset and runs the most complete end-to-end run that exists today.
+# preset, starts ferretd on loopback with its SQLite store, and lets a simulated robot find the
+# target of scenes/hidden_1.yaml (a cup behind a U of boxes) through it, step by step. Writes
+# the final grid-world belief as a PNG and leaves the store for `ferret` to inspect.
 #
-# Today that is a simulated robot searching the hidden_1 scene (a cup behind a U of boxes) with
-# GPOMCP on the measurement-level world, step by step, then a short table over three scenes.
-# It becomes "a simulated robot finds the target through a real ferretd" when the server and
-# the sensor-level simulator land.
+# The robot is measurement-level (it reports what a perception stack would: boxes, visible
+# octants, detection scores); the sensor-level robot (rendered clouds and images) needs the
+# perception pipeline, which is not built yet.
+#
+# Extra arguments go to ferret-sim, e.g. `--planner pomcp_f --budget-seconds 2`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 cmake --preset release
-cmake --build --preset release --target ferret-searchbench
-bench=./build/release/planner/bench/ferret-searchbench
-echo "== one search, step by step (scenes/hidden_1.yaml, GPOMCP, 2000 simulations per step)"
-"$bench" --scenes scenes/hidden_1.yaml --planners gpomcp --trials 1 --budget-sims 2000 \
-  --jobs 1 --trace 2>&1
+cmake --build --preset release --target ferretd ferret-sim ferret
+bin=./build/release
+out=${FERRET_MAIN_DIR:-./ferret-main}
+mkdir -p "$out"
+rm -f "$out/port"
+
+"$bin/server/ferretd" --listen 127.0.0.1:0 --store "$out/ferret.db" --port-file "$out/port" \
+  >"$out/ferretd.log" 2>&1 &
+server=$!
+trap 'kill -TERM $server 2>/dev/null; wait $server 2>/dev/null || true' EXIT
+for _ in $(seq 100); do [[ -s "$out/port" ]] && break; sleep 0.1; done
+if [[ ! -s "$out/port" ]]; then
+  echo "ferretd did not start:" >&2
+  cat "$out/ferretd.log" >&2
+  exit 1
+fi
+export FERRET_SERVER="127.0.0.1:$(cat "$out/port")"
+echo "== ferretd on $FERRET_SERVER, store $out/ferret.db"
+"$bin/client/ferret" health
+
 echo
-echo "== GPOMCP and POMCP_f over three scenes, 5 trials each"
-"$bench" --scenes scenes/table_4.yaml scenes/table_10.yaml scenes/hidden_2.yaml \
-  --planners gpomcp,pomcp_f --trials 5 --budget-sims 2000 --jobs "$(nproc)" "$@"
+echo "== a simulated robot searches scenes/hidden_1.yaml (GPOMCP, 1 s per step)"
+"$bin/client/ferret-sim" --scene scenes/hidden_1.yaml --mode measurement --seed 1 \
+  --budget-seconds 1 --belief-png "$out/belief.png" --keep-open "$@"
+
+echo
+echo "== what an operator sees (ferret sessions, ferret stats)"
+"$bin/client/ferret" sessions -o wide
+"$bin/client/ferret" stats
+echo
+echo "The final belief is in $out/belief.png; the session stays in $out/ferret.db."

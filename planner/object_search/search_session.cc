@@ -581,7 +581,8 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
 namespace {
 
 constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
-constexpr std::uint32_t kSnapshotVersion = 1;
+// Version 2: start states of the histories stored once per distinct state.
+constexpr std::uint32_t kSnapshotVersion = 2;
 
 static_assert(std::is_trivially_copyable_v<SearchState>);
 static_assert(std::is_trivially_copyable_v<SearchObservation>);
@@ -637,17 +638,18 @@ std::string SearchSession::Snapshot() const {
   std::size_t history_bytes = 0;
   for (int t = 0; t < planner_->threads(); ++t) {
     const auto& store = planner_->trajectories(t);
-    for (std::size_t i = 0; i < store.size(); ++i) {
-      history_bytes += sizeof(SearchState) + 4 + store.trajectory(i).num_steps * 45;
-    }
+    history_bytes +=
+        16 + store.num_states() * sizeof(SearchState) + store.size() * 12 + store.num_steps() * 45;
   }
-  w.Reserve(history_bytes + 8 * static_cast<std::size_t>(planner_->threads()));
+  w.Reserve(history_bytes);
   for (int t = 0; t < planner_->threads(); ++t) {
     const auto& store = planner_->trajectories(t);
+    w.Put(static_cast<std::uint64_t>(store.num_states()));
+    for (std::size_t i = 0; i < store.num_states(); ++i) w.Put(store.state(i));
     w.Put(static_cast<std::uint64_t>(store.size()));
     for (std::size_t i = 0; i < store.size(); ++i) {
       const auto& traj = store.trajectory(i);
-      w.Put(store.start_state(traj));
+      w.Put(static_cast<std::uint64_t>(store.start_index(traj)));
       w.Put(traj.num_steps);
       for (std::uint32_t k = 0; k < traj.num_steps; ++k) {
         const auto& st = store.step(traj, k);
@@ -725,12 +727,19 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
   std::vector<std::vector<Planner::Replay>> replays(
       static_cast<std::size_t>(s->planner_->threads()));
   for (auto& list : replays) {
+    std::uint64_t distinct = 0;
+    if (!r.GetCount(&distinct, sizeof(SearchState))) return corrupt("history state count");
+    std::vector<SearchState> starts(distinct);
+    for (SearchState& st : starts) r.Get(&st);
     std::uint64_t count = 0;
-    if (!r.GetCount(&count, sizeof(SearchState))) return corrupt("history count");
+    if (!r.GetCount(&count, 12)) return corrupt("history count");
     list.resize(count);
     for (Planner::Replay& h : list) {
+      std::uint64_t start = 0;
       std::uint32_t steps_n = 0;
-      if (!r.Get(&h.start) || !r.Get(&steps_n)) return corrupt("truncated history");
+      if (!r.Get(&start) || !r.Get(&steps_n)) return corrupt("truncated history");
+      if (start >= starts.size()) return corrupt("history start state out of range");
+      h.start = starts[start];
       h.steps.resize(steps_n);
       for (Planner::ReplayStepRecord& st : h.steps) {
         std::int32_t action = 0;

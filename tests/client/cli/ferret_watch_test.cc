@@ -58,7 +58,7 @@ TEST(FerretWatchTest, ScreenFollowsTheSessionLive) {
   const std::string pane = "ferret-watch-" + std::to_string(getpid());
   Shell("tmux kill-session -t " + pane + " 2>/dev/null");
   Shell("tmux new-session -d -s " + pane + " -x 160 -y 45 'FERRET_SERVER=" + server.address() +
-      " " + FERRET_CLI_PATH + " watch " + id + "; sleep 30'");
+        " " + FERRET_CLI_PATH + " watch " + id + "; sleep 30'");
   std::string screen = WaitForScreen(pane, "ferret watch " + id);
   EXPECT_NE(screen.find("waiting"), std::string::npos) << screen;
 
