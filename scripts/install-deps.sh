@@ -22,6 +22,8 @@ packages=(
   libpcl-dev libopencv-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # ferret-bench plots
+  python3-matplotlib
   # the operator CLI test drives a terminal
   tmux
   # formatting and static checks

@@ -52,15 +52,17 @@ target_compile_definitions(ferretd_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOU
                                                 FERRETD_PATH="$<TARGET_FILE:ferretd>")
 add_dependencies(ferretd_test ferretd)
 
-# The operator CLI, driven in tmux against a real ferretd.
+# The operator CLI (driven in tmux) and ferret-bench, against a real ferretd.
 ferret_add_test(ferret_cli_test
-  SOURCES client/cli/ferret_watch_test.cc server/integration/ferretd_process.cc
-  LIBS ferret_client ferret_cli_render)
+  SOURCES client/cli/ferret_watch_test.cc client/bench/ferret_bench_test.cc
+          server/integration/ferretd_process.cc
+  LIBS ferret_client ferret_cli_render nlohmann_json::nlohmann_json)
 target_include_directories(ferret_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ferret_cli_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                    FERRETD_PATH="$<TARGET_FILE:ferretd>"
-                                                   FERRET_CLI_PATH="$<TARGET_FILE:ferret>")
-add_dependencies(ferret_cli_test ferretd ferret)
+                                                   FERRET_CLI_PATH="$<TARGET_FILE:ferret>"
+                                                   FERRET_BENCH_PATH="$<TARGET_FILE:ferret-bench>")
+add_dependencies(ferret_cli_test ferretd ferret ferret-bench)
 
 ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc
