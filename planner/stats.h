@@ -30,8 +30,8 @@ inline MeanCi MeanWithCi95(const std::vector<double>& v) {
     double ss = 0.0;
     for (double x : v) ss += (x - s.mean) * (x - s.mean);
     const double sd = std::sqrt(ss / static_cast<double>(v.size() - 1));
-    s.ci95 = StudentT975(static_cast<int>(v.size()) - 1) * sd /
-             std::sqrt(static_cast<double>(v.size()));
+    s.ci95 =
+        StudentT975(static_cast<int>(v.size()) - 1) * sd / std::sqrt(static_cast<double>(v.size()));
   }
   return s;
 }

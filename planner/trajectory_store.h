@@ -149,6 +149,9 @@ class TrajectoryStore {
     const std::size_t h = std::hash<std::string_view>{}(bytes);
     auto [first, last] = state_index_.equal_range(h);
     for (auto it = first; it != last; ++it) {
+      // Equal bytes imply equal states; states equal by value but not by bytes (0.0 and -0.0)
+      // only cost a duplicate copy.
+      // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
       if (std::memcmp(&states_[it->second], &s, sizeof(State)) == 0) return it->second;
     }
     const std::size_t i = AppendState(s);

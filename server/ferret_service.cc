@@ -142,7 +142,7 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.metrics = metrics_;
   step.deadline = Deadline(ctx);
   step.deadline_margin = options_.deadline_margin;
-  step.cancelled = [ctx, this] { return ctx->IsCancelled(); };
+  step.cancelled = [ctx] { return ctx->IsCancelled(); };
   step.observation_limits = options_.observation_limits;
   return session.Step(message.sequence(), message.observation(), message.budget(), step);
 }
@@ -214,7 +214,7 @@ grpc::Status FerretService::Connect(
       metrics_->Record(
           "Connect.step",
           std::chrono::duration<double>(std::chrono::steady_clock::now() - step_start).count(),
-          !r.ok());
+          reply->has_error());
     } else {
       v1::StepReply* reply = out.mutable_step();
       *reply->mutable_error() = ToStepError(absl::InvalidArgumentError("empty RobotMessage"), 0);

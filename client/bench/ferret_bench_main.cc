@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -17,8 +18,8 @@
 #include <thread>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "client/connection.h"
@@ -39,7 +40,7 @@ struct Job {
 };
 
 std::string Duration(double s) {
-  const int t = static_cast<int>(s + 0.5);
+  const auto t = static_cast<int>(std::lround(s));
   return t >= 3600 ? fmt::format("{}h{:02}m", t / 3600, t / 60 % 60)
                    : fmt::format("{}m{:02}s", t / 60, t % 60);
 }
@@ -82,8 +83,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (servers.empty()) servers.push_back(connection.server);
   if (budget_seconds <= 0.0 && budget_sims == 0) budget_seconds = 1.0;
-  const std::string budget_tag = budget_sims > 0 ? fmt::format("{}sims", budget_sims)
-                                                 : fmt::format("{}s", budget_seconds);
+  const std::string budget_tag =
+      budget_sims > 0 ? fmt::format("{}sims", budget_sims) : fmt::format("{}s", budget_seconds);
 
   std::vector<os::Scene> scenes;
   for (const std::string& f : scene_files) {
@@ -146,10 +147,13 @@ int main(int argc, char** argv) {
       o.session_seed = o.world_seed;
       o.labels = {{"bench", "ferret-bench"}, {"trial", std::to_string(job.trial)}};
       o.session.connection = c;
-      nlohmann::json r = {{"key", job.key},           {"scene", scenes[job.scene].name},
+      nlohmann::json r = {{"key", job.key},
+                          {"scene", scenes[job.scene].name},
                           {"objects", scenes[job.scene].objects.size()},
-                          {"planner", job.planner},   {"trial", job.trial},
-                          {"budget", budget_tag},     {"server", c.server}};
+                          {"planner", job.planner},
+                          {"trial", job.trial},
+                          {"budget", budget_tag},
+                          {"server", c.server}};
       auto e = ferret::client::RemoteEpisode::Start(stub.get(), scenes[job.scene], o);
       absl::Status status = e.ok() ? (*e)->Run() : e.status();
       if (status.ok()) {
@@ -179,9 +183,9 @@ int main(int argc, char** argv) {
       if (status.ok()) {
         results << r.dump() << "\n" << std::flush;
         done[job.key] = r;
-        std::fprintf(stderr, "[%zu/%zu] %s %s #%d: %s in %d steps, reward %.0f  (%s, ETA %s)\n",
-                     n, todo.size(), scenes[job.scene].name.c_str(), job.planner.c_str(),
-                     job.trial, r["outcome"].get<std::string>().c_str(), r["steps"].get<int>(),
+        std::fprintf(stderr, "[%zu/%zu] %s %s #%d: %s in %d steps, reward %.0f  (%s, ETA %s)\n", n,
+                     todo.size(), scenes[job.scene].name.c_str(), job.planner.c_str(), job.trial,
+                     r["outcome"].get<std::string>().c_str(), r["steps"].get<int>(),
                      r["discounted_reward"].get<double>(), Duration(elapsed).c_str(),
                      Duration(eta).c_str());
       } else {
@@ -192,6 +196,7 @@ int main(int argc, char** argv) {
     }
   };
   std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(concurrency));
   for (int w = 0; w < concurrency; ++w) pool.emplace_back(worker, w);
   for (auto& t : pool) t.join();
 
@@ -199,7 +204,8 @@ int main(int argc, char** argv) {
   std::string md = fmt::format(
       "per-step budget: {}, {} trials per cell\n\n"
       "| scene | objects | planner | discounted reward (95% CI) | steps (95% CI) | success | "
-      "planning s/step | queue s/step | overhead ms/step |\n|---|---|---|---|---|---|---|---|---|\n",
+      "planning s/step | queue s/step | overhead ms/step "
+      "|\n|---|---|---|---|---|---|---|---|---|\n",
       budget_tag, trials);
   nlohmann::json report = nlohmann::json::array();
   for (const os::Scene& scene : scenes) {
@@ -255,10 +261,10 @@ int main(int argc, char** argv) {
   if (!markdown_file.empty()) std::ofstream(markdown_file) << md;
   if (!json_file.empty()) std::ofstream(json_file) << report.dump(2) << "\n";
   if (!plots_dir.empty()) {
-    const std::string command =
-        fmt::format("/usr/bin/python3 '{}/scripts/plot-bench.py' --results '{}' --budget '{}' "
-                    "--out '{}'",
-                    FERRET_SOURCE_DIR, results_file, budget_tag, plots_dir);
+    const std::string command = fmt::format(
+        "/usr/bin/python3 '{}/scripts/plot-bench.py' --results '{}' --budget '{}' "
+        "--out '{}'",
+        FERRET_SOURCE_DIR, results_file, budget_tag, plots_dir);
     if (std::system(command.c_str()) != 0) {
       std::fprintf(stderr, "ferret-bench: plotting failed (python3-matplotlib installed?)\n");
       return 1;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <thread>
@@ -26,7 +27,7 @@ using Clock = std::chrono::steady_clock;
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
+  const auto i = static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)));
   return v[std::min(i, v.size() - 1)];
 }
 
@@ -86,6 +87,7 @@ int main(int argc, char** argv) {
   const auto start = Clock::now();
   const auto end = start + std::chrono::duration<double>(duration);
   std::vector<std::thread> robots;
+  robots.reserve(static_cast<std::size_t>(sessions));
   for (int i = 0; i < sessions; ++i) {
     robots.emplace_back([&, i] {
       // One channel per robot, as separate robots would have.

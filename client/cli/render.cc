@@ -19,7 +19,7 @@ std::string Age(double seconds) {
 
 std::string Labels(const v1::SessionConfig& c) {
   std::vector<std::string> parts;
-  for (const auto& [k, v] : c.labels()) parts.push_back(k + "=" + v);
+  for (const auto& [k, v] : c.labels()) parts.push_back(fmt::format("{}={}", k, v));
   std::sort(parts.begin(), parts.end());
   return parts.empty() ? "-" : fmt::format("{}", fmt::join(parts, ","));
 }

@@ -35,7 +35,8 @@ TEST(FerretBenchTest, ReportsAndResumes) {
   const std::string base = std::string(FERRET_BENCH_PATH) + " --servers " + server.address() +
                            " --scenes " + scenes + "table_2.yaml " + scenes +
                            "hidden_1.yaml --planners gpomcp,pomcp_f --budget-sims 300 "
-                           "--concurrency 2 --results " + results;
+                           "--concurrency 2 --results " +
+                           results;
   int code = 0;
   // A first run of 1 trial per cell stands for an interrupted run of 2.
   std::string out = Capture(base + " --trials 1", &code);
@@ -53,9 +54,9 @@ TEST(FerretBenchTest, ReportsAndResumes) {
   ASSERT_EQ(report.size(), 4u);
   for (const auto& cell : report) {
     EXPECT_EQ(cell["trials"], 2);
-    for (const char* key : {"scene", "planner", "success_rate", "mean_discounted_reward",
-                            "ci95_discounted_reward", "mean_steps", "ci95_steps",
-                            "mean_planning_seconds", "replayed_simulation_share"}) {
+    for (const char* key :
+         {"scene", "planner", "success_rate", "mean_discounted_reward", "ci95_discounted_reward",
+          "mean_steps", "ci95_steps", "mean_planning_seconds", "replayed_simulation_share"}) {
       EXPECT_TRUE(cell.contains(key)) << key;
     }
   }

@@ -308,6 +308,7 @@ TEST_F(FerretdTest, SixteenConcurrentSessionsFinish) {
   std::atomic<int> finished{0};
   std::vector<std::string> errors(16);
   std::vector<std::thread> robots;
+  robots.reserve(16);
   for (int i = 0; i < 16; ++i) {
     robots.emplace_back([&, i] {
       auto stub = server_.Stub();
@@ -416,6 +417,7 @@ TEST_F(FerretdTest, ListsPageByPageAndCloses) {
   auto stub = server_.Stub();
   const os::Scene scene = LoadScene("table_2");
   std::vector<std::string> ids;
+  ids.reserve(3);
   for (int i = 0; i < 3; ++i) ids.push_back(CreateSession(*stub, scene, 50 + i).id());
   grpc::ClientContext c1;
   v1::ListSessionsRequest request;
