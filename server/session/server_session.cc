@@ -393,6 +393,10 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   // An operator may have paused meanwhile: keep that unless the search ended.
   if (row_.state == v1::SESSION_STATE_PAUSED && row.state != v1::SESSION_STATE_DONE) {
     row.state = v1::SESSION_STATE_PAUSED;
+    // The committed row said waiting; the pause must survive a restart too.
+    if (absl::Status st = store_->UpdateSession(row); !st.ok()) {
+      spdlog::warn("session {}: pause not stored: {}", id_, std::string(st.message()));
+    }
   }
   row_ = row;
   last_reply_ = reply;
