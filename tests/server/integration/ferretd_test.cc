@@ -3,8 +3,10 @@
 #include <signal.h>
 
 #include <atomic>
+#include <chrono>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <limits>
 #include <thread>
 
@@ -339,16 +341,24 @@ TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
 
   std::vector<v1::SessionEvent> events;
   grpc::ClientContext watch_ctx;
+  // A missing event fails the test instead of hanging it.
+  watch_ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
   v1::WatchSessionRequest watch;
   watch.set_session_id(s.id());
   auto reader = stub->WatchSession(&watch_ctx, watch);
+  std::promise<void> subscribed;
   std::thread watcher([&] {
     v1::SessionEvent e;
     while (reader->Read(&e)) {
       events.push_back(e);
+      if (events.size() == 1) subscribed.set_value();
       if (events.size() == 4) break;
     }
+    if (events.empty()) subscribed.set_value();
   });
+  // Changes made before the server has taken the watch are in its first (snapshot) event, not
+  // events of their own: wait for it.
+  subscribed.get_future().wait();
 
   auto call = [&](auto method, const std::string& id) {
     grpc::ClientContext ctx;
