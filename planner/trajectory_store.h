@@ -131,6 +131,10 @@ class TrajectoryStore {
   std::size_t num_states() const { return states_.size(); }
   const State& state(std::size_t i) const { return states_[i]; }
   std::size_t start_index(const Trajectory& t) const { return t.first_state; }
+  // The flat storage, for snapshots that copy it as blocks.
+  const std::vector<Trajectory>& raw_trajectories() const { return trajectories_; }
+  const std::vector<Step>& raw_steps() const { return steps_; }
+  const std::vector<State>& raw_states() const { return states_; }
   bool budget_reached() const { return budget_reached_; }
   std::size_t MemoryBytes() const {
     return trajectories_.size() * sizeof(Trajectory) + steps_.size() * sizeof(Step) +

@@ -41,6 +41,7 @@ target_link_libraries(perception_test PRIVATE ${PCL_LIBRARIES})
 
 ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
+          server/store/snapshot_codec_test.cc
   LIBS ferret_service ferret_client)
 
 # A real ferretd process on loopback with its SQLite store, driven through the client library.

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -13,21 +14,53 @@ namespace ferret::planner::internal {
 
 class ByteWriter {
  public:
+  // Collects everything in memory (Take() returns it).
+  ByteWriter() = default;
+  // Hands the bytes to `sink` in pieces instead (about 1 MiB, large arrays as they are), so
+  // that a large snapshot can be compressed as it is written without a copy of it in memory.
+  // Flush() hands over the rest.
+  explicit ByteWriter(std::function<void(std::string_view)> sink) : sink_(std::move(sink)) {}
+
   template <typename T>
   void Put(const T& v) {
     static_assert(std::is_trivially_copyable_v<T>);
     const char* p = reinterpret_cast<const char*>(&v);
     out_.append(p, sizeof(T));
+    if (sink_ && out_.size() >= kChunk) Flush();
+  }
+  // `n` values as one block (their object representation, padding included).
+  template <typename T>
+  void PutArray(const T* values, std::size_t n) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const std::string_view bytes(reinterpret_cast<const char*>(values), n * sizeof(T));
+    if (sink_ && bytes.size() >= kChunk) {
+      Flush();
+      sink_(bytes);
+      return;
+    }
+    out_.append(bytes);
+    if (sink_ && out_.size() >= kChunk) Flush();
+  }
+  void Flush() {
+    if (sink_ && !out_.empty()) {
+      sink_(out_);
+      out_.clear();
+    }
   }
   void PutBytes(std::string_view bytes) {
     Put<std::uint64_t>(bytes.size());
     out_.append(bytes.data(), bytes.size());
   }
-  // Room for `bytes` more, so that a large snapshot is written without regrowing.
-  void Reserve(std::size_t bytes) { out_.reserve(out_.size() + bytes); }
+  // Room for `bytes` more, so that a large snapshot is written without regrowing (no-op with
+  // a sink).
+  void Reserve(std::size_t bytes) {
+    if (!sink_) out_.reserve(out_.size() + bytes);
+  }
   std::string Take() { return std::move(out_); }
 
  private:
+  static constexpr std::size_t kChunk = std::size_t{1} << 20;
+  std::function<void(std::string_view)> sink_;
   std::string out_;
 };
 
@@ -41,6 +74,15 @@ class ByteReader {
     if (in_.size() - pos_ < sizeof(T)) return false;
     std::memcpy(v, in_.data() + pos_, sizeof(T));
     pos_ += sizeof(T);
+    return true;
+  }
+  // `n` values written by PutArray; false (nothing read) when fewer bytes are left.
+  template <typename T>
+  bool GetArray(T* values, std::size_t n) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    if (n > (in_.size() - pos_) / sizeof(T)) return false;
+    std::memcpy(static_cast<void*>(values), in_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
     return true;
   }
   // A count that must fit in what is left at `min_bytes_each` bytes per item.

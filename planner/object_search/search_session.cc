@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -581,8 +582,9 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
 namespace {
 
 constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
-// Version 2: start states of the histories stored once per distinct state.
-constexpr std::uint32_t kSnapshotVersion = 2;
+// Version 3: the histories as the trajectory stores' flat arrays, copied as blocks (the layout
+// sizes are in the snapshot and checked), start states once per distinct state.
+constexpr std::uint32_t kSnapshotVersion = 3;
 
 static_assert(std::is_trivially_copyable_v<SearchState>);
 static_assert(std::is_trivially_copyable_v<SearchObservation>);
@@ -604,7 +606,13 @@ bool GetBox(internal::ByteReader& r, Box* b) {
 }  // namespace
 
 std::string SearchSession::Snapshot() const {
-  internal::ByteWriter w;
+  std::string out;
+  Snapshot([&out](std::string_view piece) { out.append(piece); });
+  return out;
+}
+
+void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) const {
+  internal::ByteWriter w(sink);
   w.Put(kSnapshotMagic);
   w.Put(kSnapshotVersion);
   w.Put(static_cast<std::int32_t>(steps_));
@@ -635,33 +643,27 @@ std::string SearchSession::Snapshot() const {
   const std::vector<Rng::StateWords> rngs = planner_->GeneratorStates();
   w.Put(static_cast<std::uint64_t>(rngs.size()));
   for (const Rng::StateWords& r : rngs) w.Put(r);
+  using Store = std::remove_cvref_t<decltype(planner_->trajectories(0))>;
   std::size_t history_bytes = 0;
   for (int t = 0; t < planner_->threads(); ++t) {
-    const auto& store = planner_->trajectories(t);
-    history_bytes +=
-        16 + store.num_states() * sizeof(SearchState) + store.size() * 12 + store.num_steps() * 45;
+    const Store& store = planner_->trajectories(t);
+    history_bytes += 48 + store.num_states() * sizeof(SearchState) +
+                     store.size() * sizeof(Store::Trajectory) +
+                     store.num_steps() * sizeof(Store::Step);
   }
   w.Reserve(history_bytes);
+  w.Put(static_cast<std::uint32_t>(sizeof(Store::Trajectory)));
+  w.Put(static_cast<std::uint32_t>(sizeof(Store::Step)));
   for (int t = 0; t < planner_->threads(); ++t) {
-    const auto& store = planner_->trajectories(t);
+    const Store& store = planner_->trajectories(t);
     w.Put(static_cast<std::uint64_t>(store.num_states()));
-    for (std::size_t i = 0; i < store.num_states(); ++i) w.Put(store.state(i));
+    w.PutArray(store.raw_states().data(), store.num_states());
     w.Put(static_cast<std::uint64_t>(store.size()));
-    for (std::size_t i = 0; i < store.size(); ++i) {
-      const auto& traj = store.trajectory(i);
-      w.Put(static_cast<std::uint64_t>(store.start_index(traj)));
-      w.Put(traj.num_steps);
-      for (std::uint32_t k = 0; k < traj.num_steps; ++k) {
-        const auto& st = store.step(traj, k);
-        w.Put(st.observation);
-        w.Put(st.reward);
-        w.Put(static_cast<std::int32_t>(st.action));
-        w.Put(static_cast<std::uint8_t>((st.in_tree ? 1 : 0) | (st.terminal ? 2 : 0) |
-                                        (st.approximate ? 4 : 0)));
-      }
-    }
+    w.PutArray(store.raw_trajectories().data(), store.size());
+    w.Put(static_cast<std::uint64_t>(store.num_steps()));
+    w.PutArray(store.raw_steps().data(), store.num_steps());
   }
-  return w.Take();
+  w.Flush();
 }
 
 absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Workspace& workspace,
@@ -726,31 +728,38 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
   for (Rng::StateWords& g : rngs) r.Get(&g);
   std::vector<std::vector<Planner::Replay>> replays(
       static_cast<std::size_t>(s->planner_->threads()));
+  using Store = std::remove_cvref_t<decltype(s->planner_->trajectories(0))>;
+  std::uint32_t trajectory_size = 0, step_size = 0;
+  if (!r.Get(&trajectory_size) || !r.Get(&step_size) ||
+      trajectory_size != sizeof(Store::Trajectory) || step_size != sizeof(Store::Step)) {
+    return corrupt("histories written by a build with another memory layout");
+  }
   for (auto& list : replays) {
-    std::uint64_t distinct = 0;
-    if (!r.GetCount(&distinct, sizeof(SearchState))) return corrupt("history state count");
-    std::vector<SearchState> starts(distinct);
-    for (SearchState& st : starts) r.Get(&st);
-    std::uint64_t count = 0;
-    if (!r.GetCount(&count, 12)) return corrupt("history count");
-    list.resize(count);
-    for (Planner::Replay& h : list) {
-      std::uint64_t start = 0;
-      std::uint32_t steps_n = 0;
-      if (!r.Get(&start) || !r.Get(&steps_n)) return corrupt("truncated history");
-      if (start >= starts.size()) return corrupt("history start state out of range");
-      h.start = starts[start];
-      h.steps.resize(steps_n);
-      for (Planner::ReplayStepRecord& st : h.steps) {
-        std::int32_t action = 0;
-        std::uint8_t flags = 0;
-        if (!r.Get(&st.observation) || !r.Get(&st.reward) || !r.Get(&action) || !r.Get(&flags)) {
-          return corrupt("truncated history step");
-        }
-        st.action = action;
-        st.in_tree = (flags & 1) != 0;
-        st.terminal = (flags & 2) != 0;
-        st.approximate = (flags & 4) != 0;
+    std::uint64_t n_states = 0, n_trajectories = 0, n_steps = 0;
+    if (!r.GetCount(&n_states, sizeof(SearchState))) return corrupt("history state count");
+    std::vector<SearchState> starts(n_states);
+    if (!r.GetArray(starts.data(), starts.size())) return corrupt("truncated history states");
+    if (!r.GetCount(&n_trajectories, sizeof(Store::Trajectory))) return corrupt("history count");
+    std::vector<Store::Trajectory> trajectories(n_trajectories);
+    if (!r.GetArray(trajectories.data(), trajectories.size()))
+      return corrupt("truncated histories");
+    if (!r.GetCount(&n_steps, sizeof(Store::Step))) return corrupt("history step count");
+    std::vector<Store::Step> records(n_steps);
+    if (!r.GetArray(records.data(), records.size())) return corrupt("truncated history steps");
+    list.resize(n_trajectories);
+    for (std::size_t i = 0; i < trajectories.size(); ++i) {
+      const Store::Trajectory& t = trajectories[i];
+      if (t.first_state >= starts.size() || t.first_step > records.size() ||
+          t.num_steps > records.size() - t.first_step) {
+        return corrupt("history out of range");
+      }
+      Planner::Replay& h = list[i];
+      h.start = starts[t.first_state];
+      h.steps.resize(t.num_steps);
+      for (std::uint32_t k = 0; k < t.num_steps; ++k) {
+        const Store::Step& st = records[t.first_step + k];
+        h.steps[k] = {st.observation, st.reward,   st.action,
+                      st.in_tree,     st.terminal, st.approximate};
       }
     }
   }

@@ -36,6 +36,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -142,6 +143,9 @@ class SearchSession {
   // The whole session as bytes: objects, grid world, shared knowledge, particles, generator
   // states and the recorded histories from which Restore rebuilds the search trees exactly.
   std::string Snapshot() const;
+  // The same bytes, handed to `sink` in pieces as they are written (for compressing a large
+  // snapshot without holding it in memory).
+  void Snapshot(const std::function<void(std::string_view)>& sink) const;
   // The session Snapshot() saw: for the same next measurement and budget in simulations it
   // returns the same action with the same statistics. `workspace`, `options` and `seed` must be
   // those the session was created with. INVALID_ARGUMENT for bytes that are not a snapshot of

@@ -376,7 +376,9 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   step.planning_seconds = result->plan.elapsed_seconds;
   step.queue_seconds = queue_seconds;
   step.reply = reply.SerializeAsString();
-  const std::string snapshot = CompressSnapshot(domain_->Snapshot());
+  SnapshotCompressor compressor;
+  domain_->Snapshot([&compressor](std::string_view piece) { compressor.Add(piece); });
+  const std::string snapshot = compressor.Finish();
   if (absl::Status s = store_->CommitStep(row, step, snapshot); !s.ok()) {
     spdlog::error("session {}: step {} not committed: {}", id_, sequence, std::string(s.message()));
     absl::Status back = RollBack();

@@ -7,17 +7,49 @@
 namespace ferret::server {
 namespace {
 constexpr std::string_view kTag("FZ1\0", 4);
-constexpr std::size_t kMaxSnapshot = std::size_t{4} << 30;  // refuse absurd frame sizes
+constexpr std::size_t kMaxSnapshot = std::size_t{16} << 30;  // refuse absurd outputs
 }  // namespace
 
+struct SnapshotCompressor::Impl {
+  ZSTD_CCtx* ctx = ZSTD_createCCtx();
+  std::string out{kTag};
+  ~Impl() { ZSTD_freeCCtx(ctx); }
+
+  void Run(std::string_view in, ZSTD_EndDirective mode) {
+    ZSTD_inBuffer input{in.data(), in.size(), 0};
+    while (true) {
+      const std::size_t used = out.size();
+      out.resize(used + ZSTD_CStreamOutSize());
+      ZSTD_outBuffer output{out.data() + used, out.size() - used, 0};
+      const std::size_t left = ZSTD_compressStream2(ctx, &output, &input, mode);
+      out.resize(used + output.pos);
+      // Errors cannot happen with a valid context and level; they would show as a damaged
+      // snapshot on restore, which DecompressSnapshot reports.
+      if (ZSTD_isError(left)) return;
+      const bool done = mode == ZSTD_e_end ? left == 0 : input.pos == input.size;
+      if (done) return;
+    }
+  }
+};
+
+SnapshotCompressor::SnapshotCompressor() : impl_(std::make_unique<Impl>()) {
+  ZSTD_CCtx_setParameter(impl_->ctx, ZSTD_c_compressionLevel, 1);
+  // A content checksum, so that a damaged snapshot is DATA_LOSS rather than a wrong belief.
+  ZSTD_CCtx_setParameter(impl_->ctx, ZSTD_c_checksumFlag, 1);
+}
+SnapshotCompressor::~SnapshotCompressor() = default;
+
+void SnapshotCompressor::Add(std::string_view piece) { impl_->Run(piece, ZSTD_e_continue); }
+
+std::string SnapshotCompressor::Finish() {
+  impl_->Run({}, ZSTD_e_end);
+  return std::move(impl_->out);
+}
+
 std::string CompressSnapshot(std::string_view snapshot) {
-  std::string out(kTag);
-  out.resize(kTag.size() + ZSTD_compressBound(snapshot.size()));
-  const std::size_t n = ZSTD_compress(out.data() + kTag.size(), out.size() - kTag.size(),
-                                      snapshot.data(), snapshot.size(), 1);
-  // Compressing into a buffer of ZSTD_compressBound bytes cannot fail.
-  out.resize(kTag.size() + n);
-  return out;
+  SnapshotCompressor c;
+  c.Add(snapshot);
+  return c.Finish();
 }
 
 absl::StatusOr<std::string> DecompressSnapshot(std::string_view stored) {
@@ -25,14 +57,24 @@ absl::StatusOr<std::string> DecompressSnapshot(std::string_view stored) {
     return absl::DataLossError("stored snapshot has an unknown encoding");
   }
   stored.remove_prefix(kTag.size());
-  const unsigned long long size = ZSTD_getFrameContentSize(stored.data(), stored.size());
-  if (size == ZSTD_CONTENTSIZE_ERROR || size == ZSTD_CONTENTSIZE_UNKNOWN || size > kMaxSnapshot) {
-    return absl::DataLossError("stored snapshot is damaged (bad zstd frame header)");
-  }
-  std::string out(static_cast<std::size_t>(size), '\0');
-  const std::size_t n = ZSTD_decompress(out.data(), out.size(), stored.data(), stored.size());
-  if (ZSTD_isError(n) || n != out.size()) {
-    return absl::DataLossError(fmt::format("stored snapshot is damaged: {}", ZSTD_getErrorName(n)));
+  std::unique_ptr<ZSTD_DCtx, decltype(&ZSTD_freeDCtx)> ctx(ZSTD_createDCtx(), ZSTD_freeDCtx);
+  std::string out;
+  ZSTD_inBuffer input{stored.data(), stored.size(), 0};
+  std::size_t left = 1;
+  while (input.pos < input.size || left != 0) {
+    const std::size_t used = out.size();
+    if (used > kMaxSnapshot) return absl::DataLossError("stored snapshot is implausibly large");
+    out.resize(used + std::max(ZSTD_DStreamOutSize(), used));  // grow geometrically
+    ZSTD_outBuffer output{out.data() + used, out.size() - used, 0};
+    left = ZSTD_decompressStream(ctx.get(), &output, &input);
+    out.resize(used + output.pos);
+    if (ZSTD_isError(left)) {
+      return absl::DataLossError(
+          fmt::format("stored snapshot is damaged: {}", ZSTD_getErrorName(left)));
+    }
+    if (input.pos == input.size && left != 0 && output.pos == 0) {
+      return absl::DataLossError("stored snapshot is truncated");
+    }
   }
   return out;
 }

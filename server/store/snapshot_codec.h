@@ -1,9 +1,12 @@
 // Snapshot bytes as stored: a domain session's snapshot holds the recorded simulation
-// histories from which the tree is rebuilt exactly, megabytes of highly repetitive states
-// (15 MB after five 0.1 s steps on an 8-object scene), so the store keeps them
-// zstd-compressed (about 30x smaller, a few milliseconds per step).
+// histories from which the tree is rebuilt exactly, tens of megabytes of highly repetitive
+// states after a 1 s step, so the store keeps them zstd-compressed (about 30x smaller).
+// SnapshotCompressor compresses while the snapshot is written, so that the raw snapshot never
+// sits in memory as one block (allocating and first touching that block cost more than the
+// compression).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -11,7 +14,24 @@
 
 namespace ferret::server {
 
-// zstd level 1, behind a 4-byte tag ("FZ1\0") so that other encodings can follow.
+// zstd level 1 with a content checksum, behind a 4-byte tag ("FZ1\0") so that other
+// encodings can follow.
+class SnapshotCompressor {
+ public:
+  SnapshotCompressor();
+  ~SnapshotCompressor();
+  SnapshotCompressor(const SnapshotCompressor&) = delete;
+  SnapshotCompressor& operator=(const SnapshotCompressor&) = delete;
+
+  void Add(std::string_view piece);
+  // The stored form of everything added. The compressor is spent afterwards.
+  std::string Finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 std::string CompressSnapshot(std::string_view snapshot);
 // DATA_LOSS for bytes that are not a compressed snapshot or are damaged.
 absl::StatusOr<std::string> DecompressSnapshot(std::string_view stored);
