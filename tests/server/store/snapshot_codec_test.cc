@@ -19,7 +19,8 @@ std::string Repetitive(std::size_t n) {
 TEST(SnapshotCodecTest, PiecesCompressToTheSameBytesBack) {
   const std::string raw = Repetitive(5'000'000);
   SnapshotCompressor c;
-  for (std::size_t i = 0; i < raw.size(); i += 300'001) c.Add(std::string_view(raw).substr(i, 300'001));
+  for (std::size_t i = 0; i < raw.size(); i += 300'001)
+    c.Add(std::string_view(raw).substr(i, 300'001));
   const std::string stored = c.Finish();
   EXPECT_LT(stored.size(), raw.size() / 4);
   auto back = DecompressSnapshot(stored);
