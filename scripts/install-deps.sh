@@ -26,6 +26,8 @@ packages=(
   python3-matplotlib
   # the operator CLI test drives a terminal
   tmux
+  # the TLS test makes its certificate
+  openssl
   # formatting and static checks
   clang-format clang-tidy
 )

@@ -1,9 +1,11 @@
 // End-to-end tests of ferretd: a real server process on loopback with its SQLite store, driven
 // through the client library as a robot would.
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <future>
@@ -13,6 +15,7 @@
 #include <grpcpp/create_channel.h>
 #include <gtest/gtest.h>
 
+#include "client/connection.h"
 #include "client/convert/scene_convert.h"
 #include "client/robot_session.h"
 #include "client/sim/remote_episode.h"
@@ -507,6 +510,40 @@ TEST(FerretdAuthTest, TokensSeparateRobotsAndLetOperatorsSeeAll) {
   v1::ListSessionsResponse list;
   ASSERT_TRUE(stub->ListSessions(&list_ctx, {}, &list).ok());
   EXPECT_EQ(list.sessions_size(), 0);
+}
+
+TEST(FerretdTlsTest, ServesOnlyOverTls) {
+  const std::string dir = ::testing::TempDir() + "/ferretd-tls-" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  // A self-signed certificate for 127.0.0.1, made at test time (scripts/install-deps.sh
+  // installs openssl).
+  const std::string make =
+      "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=ferretd "
+      "-addext subjectAltName=IP:127.0.0.1 -keyout " +
+      dir + "/key.pem -out " + dir + "/cert.pem >/dev/null 2>&1";
+  ASSERT_EQ(std::system(make.c_str()), 0) << "openssl could not make a test certificate";
+  FerretdProcess server({"--tls-cert", dir + "/cert.pem", "--tls-key", dir + "/key.pem"});
+  ASSERT_TRUE(server.Start()) << server.log();
+  EXPECT_NE(server.log().find("(TLS;"), std::string::npos) << server.log();
+
+  client::ConnectionOptions tls;
+  tls.server = server.address();
+  tls.tls_ca = dir + "/cert.pem";
+  auto channel = client::MakeChannel(tls);
+  ASSERT_TRUE(channel.ok());
+  auto health = grpc::health::v1::Health::NewStub(*channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  grpc::health::v1::HealthCheckResponse response;
+  const grpc::Status ok = health->Check(&ctx, {}, &response);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+
+  auto plain = grpc::health::v1::Health::NewStub(server.Channel());  // no TLS
+  grpc::ClientContext plain_ctx;
+  plain_ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(3));
+  EXPECT_FALSE(plain->Check(&plain_ctx, {}, &response).ok());
+  std::filesystem::remove_all(dir);
 }
 
 TEST(FerretdCommandLineTest, ClearErrorsAndExitCodes) {
