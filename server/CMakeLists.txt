@@ -3,6 +3,7 @@
 add_library(ferret_service STATIC
   grpc_status.cc
   convert/point_cloud_convert.cc
+  convert/geometry_convert.cc
   convert/session_config_convert.cc
   convert/observation_convert.cc
   convert/action_convert.cc

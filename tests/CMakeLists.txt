@@ -41,7 +41,7 @@ target_link_libraries(perception_test PRIVATE ${PCL_LIBRARIES})
 
 ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
-          server/store/snapshot_codec_test.cc
+          server/store/snapshot_codec_test.cc server/store/sqlite_session_store_test.cc
   LIBS ferret_service ferret_client)
 
 # A real ferretd process on loopback with its SQLite store, driven through the client library.
@@ -66,7 +66,7 @@ target_compile_definitions(ferret_cli_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_
 add_dependencies(ferret_cli_test ferretd ferret ferret-bench)
 
 ferret_add_test(client_test
-  SOURCES client/sensor_frame_packing_test.cc
+  SOURCES client/sensor_frame_packing_test.cc client/convert/scene_convert_test.cc
   LIBS ferret_client)
 
 # Links only the two gRPC-free libraries and checks at run time that no gRPC library was

@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/connection.h"
+#include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
 #include "planner/object_search/scene_yaml.h"
 #include "planner/stats.h"
@@ -43,13 +44,6 @@ std::string Duration(double s) {
   const auto t = static_cast<int>(std::lround(s));
   return t >= 3600 ? fmt::format("{}h{:02}m", t / 3600, t / 60 % 60)
                    : fmt::format("{}m{:02}s", t / 60, t % 60);
-}
-
-ferret::v1::PlannerKind Kind(const std::string& name) {
-  if (name == "gpomcp_ucb1") return ferret::v1::PLANNER_KIND_GPOMCP_UCB1;
-  if (name == "pomcp_f") return ferret::v1::PLANNER_KIND_POMCP_F;
-  if (name == "pomcp") return ferret::v1::PLANNER_KIND_POMCP;
-  return ferret::v1::PLANNER_KIND_GPOMCP;
 }
 
 }  // namespace
@@ -140,7 +134,7 @@ int main(int argc, char** argv) {
     for (std::size_t i = next++; i < todo.size(); i = next++) {
       const Job& job = todo[i];
       ferret::client::RemoteEpisodeOptions o;
-      o.planner = Kind(job.planner);
+      ferret::client::PlannerKindFromName(job.planner, &o.planner);  // checked by --planners
       o.budget.set_seconds(budget_sims > 0 ? 0.0 : budget_seconds);
       o.budget.set_simulations(budget_sims);
       o.world_seed = seed + static_cast<std::uint64_t>(job.trial);

@@ -1,5 +1,6 @@
 #include "client/convert/scene_convert.h"
 
+#include <cctype>
 #include <limits>
 
 #include <fmt/format.h>
@@ -194,6 +195,16 @@ os::ActionChoice FromProto(const v1::Action& action, const os::Scene& scene, std
 }  // namespace ferret::client
 
 namespace ferret::client {
+
+bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out) {
+  if (name.empty()) return false;
+  std::string upper = "PLANNER_KIND_";
+  for (char c : name) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  v1::PlannerKind kind = v1::PLANNER_KIND_UNSPECIFIED;
+  if (!v1::PlannerKind_Parse(upper, &kind) || kind == v1::PLANNER_KIND_UNSPECIFIED) return false;
+  *out = kind;
+  return true;
+}
 
 std::string ActionName(const v1::Action& a, const planner::object_search::Workspace& w) {
   auto name = [](const auto& list, std::uint32_t i) -> std::string {

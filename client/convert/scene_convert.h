@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "ferret/v1/action.pb.h"
 #include "ferret/v1/observation.pb.h"
@@ -34,6 +35,10 @@ planner::object_search::ActionChoice FromProto(const v1::Action& action,
 }  // namespace ferret::client
 
 namespace ferret::client {
+
+// "gpomcp", "gpomcp_ucb1", "pomcp_f" or "pomcp" (the names of GPOMCP.md and the tools); false
+// for anything else.
+bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out);
 
 // "move_base front", "move_head left", "move_lift high", "remove object 3", "declare object 4",
 // "declare guess", or "none".

@@ -9,13 +9,13 @@
 #include <nlohmann/json.hpp>
 
 #include "client/connection.h"
+#include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
 #include "planner/object_search/scene_yaml.h"
 
 namespace {
 
 namespace os = ferret::planner::object_search;
-using ferret::v1::PlannerKind;
 
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "ferret-sim: %s\n", message.c_str());
@@ -62,15 +62,7 @@ int main(int argc, char** argv) {
   auto stub = ferret::v1::Ferret::NewStub(*channel);
 
   ferret::client::RemoteEpisodeOptions options;
-  ferret::v1::PlannerKind_Parse(
-      "PLANNER_KIND_" +
-          [&] {
-            std::string upper = planner;
-            for (char& c : upper)
-              c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-            return upper;
-          }(),
-      &options.planner);
+  ferret::client::PlannerKindFromName(planner, &options.planner);  // checked by --planner
   options.budget.set_seconds(budget_seconds);
   options.budget.set_simulations(budget_sims);
   if (budget_seconds == 0.0 && budget_sims == 0) options.budget.set_seconds(1.0);

@@ -4,21 +4,13 @@
 
 #include <fmt/format.h>
 
+#include "server/convert/geometry_convert.h"
+
 namespace ferret::server {
 namespace {
 
 namespace os = planner::object_search;
 using Kind = os::ObjectSearchModel::Kind;
-
-void SetBox(const os::Box& b, v1::OrientedBox* out) {
-  out->mutable_center()->set_x(b.center.x());
-  out->mutable_center()->set_y(b.center.y());
-  out->mutable_center()->set_z(b.center.z());
-  out->set_yaw(b.yaw);
-  out->mutable_extents()->set_x(b.extents.x());
-  out->mutable_extents()->set_y(b.extents.y());
-  out->mutable_extents()->set_z(b.extents.z());
-}
 
 void SetPose(double x, double y, double z, double yaw, double pitch, v1::Pose* out) {
   out->mutable_position()->set_x(x);
@@ -91,7 +83,7 @@ v1::Action ToProto(const os::ActionChoice& choice, const os::SearchSession& sess
       const os::TrackedObject& o = session.objects()[i];
       v1::RemoveObject* m = a.mutable_remove_object();
       m->set_object_id(o.id);
-      SetBox(o.box, m->mutable_box());
+      BoxToProto(o.box, m->mutable_box());
       SetPose(o.box.center.x(), o.box.center.y(), o.box.center.z() + o.box.extents.z() / 2,
               o.box.yaw, M_PI / 2, m->mutable_grasp_pose());
       SetPose(w.bounds_max.x() + 0.3, o.box.center.y(), o.box.center.z(), o.box.yaw, 0.0,
@@ -102,14 +94,14 @@ v1::Action ToProto(const os::ActionChoice& choice, const os::SearchSession& sess
       const os::TrackedObject& o = session.objects()[i];
       v1::DeclareTarget* m = a.mutable_declare_target();
       m->set_object_id(o.id);
-      SetBox(o.box, m->mutable_box());
+      BoxToProto(o.box, m->mutable_box());
       m->set_probability(session.TargetProbabilities()[i]);
       break;
     }
     case Kind::kDeclareGuess: {
       v1::DeclareTarget* m = a.mutable_declare_target();
       m->set_object_id(0);
-      SetBox(MostLikelyGuess(session), m->mutable_box());
+      BoxToProto(MostLikelyGuess(session), m->mutable_box());
       double seen = 0.0;
       for (double p : session.TargetProbabilities()) seen += p;
       m->set_probability(std::max(0.0, 1.0 - seen));

@@ -8,6 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "server/convert/geometry_convert.h"
+
 namespace ferret::server {
 namespace {
 
@@ -38,14 +40,7 @@ v1::Belief ToProto(const os::SearchSession& session) {
     v1::ObjectBelief* ob = b.add_objects();
     ob->set_object_id(o.id);
     ob->set_track_id(o.track_id);
-    v1::OrientedBox* box = ob->mutable_box();
-    box->mutable_center()->set_x(o.box.center.x());
-    box->mutable_center()->set_y(o.box.center.y());
-    box->mutable_center()->set_z(o.box.center.z());
-    box->set_yaw(o.box.yaw);
-    box->mutable_extents()->set_x(o.box.extents.x());
-    box->mutable_extents()->set_y(o.box.extents.y());
-    box->mutable_extents()->set_z(o.box.extents.z());
+    BoxToProto(o.box, ob->mutable_box());
     ob->set_target_probability(i < p.size() ? p[i] : 0.0);
     ob->set_moveability(o.moveability);
     ob->set_removed(o.removed);

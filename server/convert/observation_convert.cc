@@ -7,22 +7,14 @@
 
 #include <fmt/format.h>
 
+#include "server/convert/geometry_convert.h"
+
 namespace ferret::server {
 namespace {
 
 namespace os = planner::object_search;
 
 absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError(message); }
-
-bool Finite(const v1::Vector3& v) {
-  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
-}
-
-bool FinitePose(const v1::Pose& p) {
-  const v1::Quaternion& q = p.orientation();
-  return Finite(p.position()) && std::isfinite(q.w()) && std::isfinite(q.x()) &&
-         std::isfinite(q.y()) && std::isfinite(q.z());
-}
 
 double AngleDiff(double a, double b) {
   double d = std::remainder(a - b, 2.0 * std::numbers::pi);
@@ -131,7 +123,7 @@ absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
                              static_cast<int>(observation.robot().last_action_outcome())));
   }
   const v1::ObjectMeasurements& ms = observation.measurements();
-  if (!ms.has_camera_pose_in_map() || !FinitePose(ms.camera_pose_in_map())) {
+  if (!ms.has_camera_pose_in_map() || !IsFinite(ms.camera_pose_in_map())) {
     return Bad("measurements.camera_pose_in_map is required and must be finite");
   }
   if (ms.objects_size() > limits.max_objects) {
@@ -140,13 +132,9 @@ absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
   }
   for (int i = 0; i < ms.objects_size(); ++i) {
     const v1::ObjectMeasurement& o = ms.objects(i);
-    const v1::OrientedBox& b = o.box();
-    if (!o.has_box() || !Finite(b.center()) || !std::isfinite(b.yaw()) || !Finite(b.extents())) {
-      return Bad(fmt::format("measurements.objects[{}].box is required and must be finite", i));
-    }
-    if (b.extents().x() <= 0.0 || b.extents().y() <= 0.0 || b.extents().z() <= 0.0) {
-      return Bad(fmt::format("measurements.objects[{}].box.extents must all be > 0", i));
-    }
+    if (!o.has_box()) return Bad(fmt::format("measurements.objects[{}].box is required", i));
+    auto box = BoxFromProto(o.box(), fmt::format("measurements.objects[{}].box", i));
+    if (!box.ok()) return box.status();
     if (o.visible_octants() > 0xFFu) {
       return Bad(fmt::format("measurements.objects[{}].visible_octants = {:#x}, 8 bits at most", i,
                              o.visible_octants()));
@@ -171,9 +159,7 @@ absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
     }
     os::MeasuredObject mo;
     mo.track_id = o.track_id();
-    mo.box.center = {b.center().x(), b.center().y(), b.center().z()};
-    mo.box.yaw = b.yaw();
-    mo.box.extents = {b.extents().x(), b.extents().y(), b.extents().z()};
+    mo.box = *box;
     mo.visible_octants = o.visible_octants();
     mo.detection_probability = o.detection_probability();
     mo.moveability = o.moveability();

@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "server/convert/geometry_convert.h"
+
 namespace ferret::server {
 namespace {
 
@@ -12,27 +14,10 @@ namespace os = planner::object_search;
 
 absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError(message); }
 
-bool Finite(const v1::Vector3& v) {
-  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
-}
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
 
-absl::StatusOr<os::Box> BoxFromProto(const v1::OrientedBox& b, const std::string& field) {
-  if (!Finite(b.center()) || !std::isfinite(b.yaw()) || !Finite(b.extents())) {
-    return Bad(fmt::format("{} must be finite", field));
-  }
-  os::Box box;
-  box.center = ToEigen(b.center());
-  box.yaw = b.yaw();
-  box.extents = ToEigen(b.extents());
-  if ((box.extents.array() <= 0.0).any()) {
-    return Bad(fmt::format("{}.extents must all be > 0", field));
-  }
-  return box;
-}
-
 absl::Status WorkspaceFromProto(const v1::Workspace& w, os::Workspace* out) {
-  if (!w.has_bounds() || !Finite(w.bounds().min()) || !Finite(w.bounds().max())) {
+  if (!w.has_bounds() || !IsFinite(w.bounds().min()) || !IsFinite(w.bounds().max())) {
     return Bad("workspace.bounds is required and must be finite");
   }
   out->bounds_min = ToEigen(w.bounds().min());
@@ -103,7 +88,7 @@ absl::Status RobotFromProto(const v1::RobotModel& r, os::RobotModel* out) {
                            out->camera.max_range, out->camera.min_range));
   }
   if (r.has_camera_mount()) {
-    if (!Finite(r.camera_mount().position())) return Bad("robot.camera_mount must be finite");
+    if (!IsFinite(r.camera_mount().position())) return Bad("robot.camera_mount must be finite");
     // The mount's position is the optical centre at zero pan/tilt; the camera looks along the
     // head's x axis and sits the named model's camera_offset ahead of the pan/tilt centre.
     out->head_position =
@@ -178,7 +163,7 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
   }
   os::SessionOptions& o = d.options;
   if (t.has_expected_size()) {
-    if (!Finite(t.expected_size())) return Bad("target.expected_size must be finite");
+    if (!IsFinite(t.expected_size())) return Bad("target.expected_size must be finite");
     const Eigen::Vector3d given = ToEigen(t.expected_size());
     for (int i = 0; i < 3; ++i) {
       if (given[i] < 0.0) return Bad("target.expected_size components must be >= 0");

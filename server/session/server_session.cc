@@ -275,7 +275,9 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
         std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now()).count() -
         ctx.deadline_margin;
     if (left <= 0.0) {
-      return absl::DeadlineExceededError("the call's deadline leaves no time to plan");
+      return absl::DeadlineExceededError(
+          "the call's deadline leaves no time to plan; give the call at least the step's "
+          "planning budget plus a margin");
     }
   }
 

@@ -63,11 +63,10 @@ class SessionStore {
 
   // Every session, oldest first.
   virtual absl::StatusOr<std::vector<StoredSession>> LoadSessions() = 0;
-  // The latest snapshot and the sequence it follows; nullopt before the first step.
+  // The latest snapshot (as stored, see snapshot_codec.h); nullopt before the first step.
   virtual absl::StatusOr<std::optional<std::string>> LoadSnapshot(const std::string& id) = 0;
-  // The step log, in order; `after` skips steps with sequence <= after.
-  virtual absl::StatusOr<std::vector<StoredStep>> LoadSteps(const std::string& id,
-                                                            std::uint64_t after = 0) = 0;
+  // The last completed step (its reply is what a resent observation gets); nullopt before the
+  // first. The whole step log is in the store for people and tools to read (table `steps`).
   virtual absl::StatusOr<std::optional<StoredStep>> LoadLastStep(const std::string& id) = 0;
   // Drops the snapshot of a closed session (its rows and step log stay).
   virtual absl::Status DropSnapshot(const std::string& id) = 0;

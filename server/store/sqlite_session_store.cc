@@ -238,49 +238,27 @@ absl::StatusOr<std::optional<std::string>> SqliteSessionStore::LoadSnapshot(cons
   return std::optional<std::string>();
 }
 
-absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::QuerySteps(const std::string& id,
-                                                                       std::uint64_t after,
-                                                                       bool last_only) {
-  Statement st(db_, last_only
-                        ? "SELECT sequence, completed_at, observation, action, reward, "
-                          "planning_seconds, queue_seconds, reply FROM steps WHERE session_id = ?1 "
-                          "ORDER BY sequence DESC LIMIT 1"
-                        : "SELECT sequence, completed_at, observation, action, reward, "
-                          "planning_seconds, queue_seconds, reply FROM steps WHERE session_id = ?1 "
-                          "AND sequence > ?2 ORDER BY sequence");
-  if (absl::Status e = st.status(); !e.ok()) return e;
-  st.Bind(1, id);
-  if (!last_only) st.Bind(2, static_cast<std::int64_t>(after));
-  std::vector<StoredStep> out;
-  int rc = 0;
-  while ((rc = st.Step()) == SQLITE_ROW) {
-    StoredStep s;
-    s.sequence = static_cast<std::uint64_t>(st.Int(0));
-    s.completed_at = st.Real(1);
-    s.observation = st.Text(2);
-    s.action = st.Text(3);
-    s.reward = st.Real(4);
-    s.planning_seconds = st.Real(5);
-    s.queue_seconds = st.Real(6);
-    s.reply = st.Text(7);
-    out.push_back(std::move(s));
-  }
-  if (rc != SQLITE_DONE) return st.Error();
-  return out;
-}
-
-absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadSteps(const std::string& id,
-                                                                      std::uint64_t after) {
-  std::lock_guard lock(mu_);
-  return QuerySteps(id, after, false);
-}
-
 absl::StatusOr<std::optional<StoredStep>> SqliteSessionStore::LoadLastStep(const std::string& id) {
   std::lock_guard lock(mu_);
-  auto steps = QuerySteps(id, 0, true);
-  if (!steps.ok()) return steps.status();
-  if (steps->empty()) return std::optional<StoredStep>();
-  return std::optional<StoredStep>(std::move(steps->front()));
+  Statement st(db_,
+               "SELECT sequence, completed_at, observation, action, reward, planning_seconds, "
+               "queue_seconds, reply FROM steps WHERE session_id = ?1 ORDER BY sequence DESC "
+               "LIMIT 1");
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, id);
+  const int rc = st.Step();
+  if (rc == SQLITE_DONE) return std::optional<StoredStep>();
+  if (rc != SQLITE_ROW) return st.Error();
+  StoredStep s;
+  s.sequence = static_cast<std::uint64_t>(st.Int(0));
+  s.completed_at = st.Real(1);
+  s.observation = st.Text(2);
+  s.action = st.Text(3);
+  s.reward = st.Real(4);
+  s.planning_seconds = st.Real(5);
+  s.queue_seconds = st.Real(6);
+  s.reply = st.Text(7);
+  return std::optional<StoredStep>(std::move(s));
 }
 
 absl::Status SqliteSessionStore::DropSnapshot(const std::string& id) {

@@ -28,8 +28,6 @@ class SqliteSessionStore final : public SessionStore {
   absl::Status UpdateSession(const StoredSession& session) override;
   absl::StatusOr<std::vector<StoredSession>> LoadSessions() override;
   absl::StatusOr<std::optional<std::string>> LoadSnapshot(const std::string& id) override;
-  absl::StatusOr<std::vector<StoredStep>> LoadSteps(const std::string& id,
-                                                    std::uint64_t after) override;
   absl::StatusOr<std::optional<StoredStep>> LoadLastStep(const std::string& id) override;
   absl::Status DropSnapshot(const std::string& id) override;
 
@@ -37,8 +35,6 @@ class SqliteSessionStore final : public SessionStore {
   explicit SqliteSessionStore(sqlite3* db) : db_(db) {}
   absl::Status Exec(const char* sql);
   absl::Status WriteSession(const StoredSession& s, bool insert);
-  absl::StatusOr<std::vector<StoredStep>> QuerySteps(const std::string& id, std::uint64_t after,
-                                                     bool last_only);
 
   std::mutex mu_;
   sqlite3* db_;

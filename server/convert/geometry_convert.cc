@@ -1,0 +1,44 @@
+#include "server/convert/geometry_convert.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+namespace ferret::server {
+
+bool IsFinite(const v1::Vector3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+
+bool IsFinite(const v1::Pose& p) {
+  const v1::Quaternion& q = p.orientation();
+  return IsFinite(p.position()) && std::isfinite(q.w()) && std::isfinite(q.x()) &&
+         std::isfinite(q.y()) && std::isfinite(q.z());
+}
+
+absl::StatusOr<planner::object_search::Box> BoxFromProto(const v1::OrientedBox& b,
+                                                         std::string_view field) {
+  if (!IsFinite(b.center()) || !std::isfinite(b.yaw()) || !IsFinite(b.extents())) {
+    return absl::InvalidArgumentError(fmt::format("{} must be finite", field));
+  }
+  planner::object_search::Box box;
+  box.center = {b.center().x(), b.center().y(), b.center().z()};
+  box.yaw = b.yaw();
+  box.extents = {b.extents().x(), b.extents().y(), b.extents().z()};
+  if ((box.extents.array() <= 0.0).any()) {
+    return absl::InvalidArgumentError(fmt::format("{}.extents must all be > 0", field));
+  }
+  return box;
+}
+
+void BoxToProto(const planner::object_search::Box& b, v1::OrientedBox* out) {
+  out->mutable_center()->set_x(b.center.x());
+  out->mutable_center()->set_y(b.center.y());
+  out->mutable_center()->set_z(b.center.z());
+  out->set_yaw(b.yaw);
+  out->mutable_extents()->set_x(b.extents.x());
+  out->mutable_extents()->set_y(b.extents.y());
+  out->mutable_extents()->set_z(b.extents.z());
+}
+
+}  // namespace ferret::server
