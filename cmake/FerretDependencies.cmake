@@ -35,7 +35,7 @@ ferret_require(nlohmann_json nlohmann-json3-dev CONFIG)
 ferret_require(OpenCV libopencv-dev COMPONENTS core imgproc imgcodecs features2d calib3d dnn)
 # Only the PCL components perception uses; each pulls fewer headers than the whole of PCL.
 ferret_require(PCL libpcl-dev 1.13 COMPONENTS common kdtree search filters sample_consensus
-               segmentation features registration)
+               segmentation features registration io)
 
 if(FERRET_BUILD_TESTS)
   ferret_require(GTest "libgtest-dev and libgmock-dev")

@@ -1,8 +1,20 @@
 # ferret_perception: point clouds and images to object measurements (Algorithm 7 of the GPOMCP
 # appendix). Depends on PCL, OpenCV and Eigen; never on gRPC or protobuf.
 add_library(ferret_perception STATIC
-  point_cloud.cc
+  association.cc
+  frame.cc
+  fusion.cc
+  image.cc
+  moveability.cc
+  object_box.cc
+  pcd_io.cc
   pcl_bridge.cc
+  pipeline.cc
+  point_cloud.cc
+  real_scene.cc
+  registration.cc
+  segmentation.cc
+  sift_detector.cc
 )
 add_library(ferret::perception ALIAS ferret_perception)
 ferret_target_defaults(ferret_perception)
@@ -12,6 +24,16 @@ target_include_directories(ferret_perception PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(ferret_perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
                            ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_perception
-  PUBLIC Eigen3::Eigen absl::status absl::statusor
+  PUBLIC ferret_planner Eigen3::Eigen absl::status absl::statusor
   PRIVATE fmt::fmt ${PCL_LIBRARIES} ${OpenCV_LIBS})
 target_compile_definitions(ferret_perception PRIVATE ${PCL_DEFINITIONS})
+
+# ferret-perfbench: latency and accuracy on rendered frames (the simulator's renderer) and on
+# the real milk scene.
+if(FERRET_BUILD_BENCHMARKS)
+  add_executable(ferret-perfbench bench/perfbench_main.cc)
+  ferret_target_defaults(ferret-perfbench)
+  target_compile_definitions(ferret-perfbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(ferret-perfbench PRIVATE ferret_perception ferret_sim_render CLI11::CLI11
+                        nlohmann_json::nlohmann_json)
+endif()

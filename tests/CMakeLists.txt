@@ -69,6 +69,11 @@ ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc client/convert/scene_convert_test.cc
   LIBS ferret_client)
 
+ferret_add_test(sim_test
+  SOURCES client/sim/scene_renderer_test.cc
+  LIBS ferret_sim_render)
+target_compile_definitions(sim_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 # Links only the two gRPC-free libraries and checks at run time that no gRPC library was
 # loaded: the configure-time graph check (ferret_forbid_links) seen from the other side.
 ferret_add_test(layering_test

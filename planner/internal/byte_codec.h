@@ -1,6 +1,7 @@
 // Little helpers to write and read snapshots as flat bytes: trivially copyable values appended
-// in order, read back with bounds checks. Internal to planner/ (the server stores the bytes
-// opaquely); the format carries its own magic and version where it is used.
+// in order, read back with bounds checks. Internal to the domain libraries, planner/ and
+// perception/ (the server stores the bytes opaquely); the format carries its own magic and
+// version where it is used.
 #pragma once
 
 #include <cstdint>

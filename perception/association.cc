@@ -1,0 +1,35 @@
+#include "perception/association.h"
+
+#include <algorithm>
+#include <tuple>
+
+namespace ferret::perception {
+
+std::vector<std::uint64_t> Tracker::Associate(
+    const std::vector<planner::object_search::Box>& boxes) {
+  std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;  // distance, box, track
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    for (std::size_t t = 0; t < tracks_.size(); ++t) {
+      const double d = (boxes[b].center - tracks_[t].box.center).head<2>().norm();
+      if (d <= max_distance_) pairs.emplace_back(d, b, t);
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<std::uint64_t> ids(boxes.size(), 0);
+  std::vector<bool> track_used(tracks_.size(), false);
+  for (const auto& [d, b, t] : pairs) {
+    if (ids[b] != 0 || track_used[t]) continue;
+    ids[b] = tracks_[t].id;
+    track_used[t] = true;
+    tracks_[t].box = boxes[b];
+    ++tracks_[t].frames_seen;
+  }
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    if (ids[b] != 0) continue;
+    ids[b] = next_id_++;
+    tracks_.push_back(Track{ids[b], boxes[b], 1});
+  }
+  return ids;
+}
+
+}  // namespace ferret::perception

@@ -1,0 +1,42 @@
+// Data association (appendix C): clusters of successive frames are matched to tracks with
+// stable ids, greedily by the distance between box centres (closest pairs first), within
+// `max_distance`; an unmatched cluster starts a new track. Ids start at `first_id` and are
+// never reused.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "planner/object_search/geometry.h"
+
+namespace ferret::perception {
+
+struct Track {
+  std::uint64_t id = 0;
+  planner::object_search::Box box;  // the latest estimate
+  int frames_seen = 0;
+};
+
+class Tracker {
+ public:
+  explicit Tracker(double max_distance = 0.06, std::uint64_t first_id = 1)
+      : max_distance_(max_distance), next_id_(first_id) {}
+
+  // The track id of each box, in order.
+  std::vector<std::uint64_t> Associate(const std::vector<planner::object_search::Box>& boxes);
+
+  const std::vector<Track>& tracks() const { return tracks_; }
+  std::uint64_t next_id() const { return next_id_; }
+  // For restoring a saved state.
+  void Restore(std::vector<Track> tracks, std::uint64_t next_id) {
+    tracks_ = std::move(tracks);
+    next_id_ = next_id;
+  }
+
+ private:
+  double max_distance_;
+  std::uint64_t next_id_;
+  std::vector<Track> tracks_;
+};
+
+}  // namespace ferret::perception

@@ -1,0 +1,144 @@
+#include "perception/fusion.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "planner/internal/byte_codec.h"
+
+namespace ferret::perception {
+
+absl::Status FusionOptions::Validate() const {
+  if (!(voxel_size > 0.0) || max_voxels == 0 || !(carve_margin >= 0.0)) {
+    return absl::InvalidArgumentError(fmt::format(
+        "FusionOptions: voxel_size = {} (> 0), max_voxels = {} (>= 1), carve_margin = {} (>= 0)",
+        voxel_size, max_voxels, carve_margin));
+  }
+  return absl::OkStatus();
+}
+
+std::int64_t VoxelMap::Key(const Eigen::Vector3d& p) const {
+  // 21 bits per axis, offset so that +-5 km at 5 mm fits.
+  constexpr std::int64_t kOffset = 1 << 20;
+  const auto ix = static_cast<std::int64_t>(std::floor(p.x() / options_.voxel_size)) + kOffset;
+  const auto iy = static_cast<std::int64_t>(std::floor(p.y() / options_.voxel_size)) + kOffset;
+  const auto iz = static_cast<std::int64_t>(std::floor(p.z() / options_.voxel_size)) + kOffset;
+  return (ix << 42) | (iy << 21) | iz;
+}
+
+std::size_t VoxelMap::Insert(const std::vector<Eigen::Vector3d>& points,
+                             const std::vector<std::uint32_t>& rgb) {
+  std::size_t dropped = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const std::int64_t key = Key(points[i]);
+    auto it = voxels_.find(key);
+    if (it == voxels_.end()) {
+      if (voxels_.size() >= options_.max_voxels) {
+        saturated_ = true;
+        ++dropped;
+        continue;
+      }
+      it = voxels_.emplace(key, Voxel{}).first;
+    }
+    Voxel& v = it->second;
+    if (v.count >= 64) continue;  // enough samples: keeps the sums in float precision
+    v.sx += static_cast<float>(points[i].x());
+    v.sy += static_cast<float>(points[i].y());
+    v.sz += static_cast<float>(points[i].z());
+    ++v.count;
+    if (!rgb.empty()) {
+      v.r += (rgb[i] >> 16) & 0xFF;
+      v.g += (rgb[i] >> 8) & 0xFF;
+      v.b += rgb[i] & 0xFF;
+    }
+  }
+  return dropped;
+}
+
+std::size_t VoxelMap::Carve(const planner::object_search::Camera& camera, const PointCloud& cloud) {
+  if (!cloud.organized()) return 0;
+  std::size_t removed = 0;
+  const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height);
+  for (auto it = voxels_.begin(); it != voxels_.end();) {
+    const Voxel& vx = it->second;
+    const Eigen::Vector3d p = Eigen::Vector3d(vx.sx, vx.sy, vx.sz) / vx.count;
+    double u = 0, v = 0, depth = 0;
+    bool free = false;
+    if (camera.Project(p, &u, &v, &depth)) {
+      const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+      if (iu >= 0 && iv >= 0 && iu < w && iv < h) {
+        const float measured = cloud.points[static_cast<std::size_t>(iv) * w + iu].z();
+        free = std::isfinite(measured) && measured > depth + options_.carve_margin;
+      }
+    }
+    if (free) {
+      it = voxels_.erase(it);
+      ++removed;
+    } else {
+      ++it;
+    }
+  }
+  if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
+  return removed;
+}
+
+std::vector<Eigen::Vector3d> VoxelMap::Points() const {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(voxels_.size());
+  for (const auto& [key, v] : voxels_) {
+    out.push_back(Eigen::Vector3d(v.sx, v.sy, v.sz) / v.count);
+  }
+  return out;
+}
+
+std::vector<std::uint32_t> VoxelMap::Colours() const {
+  std::vector<std::uint32_t> out;
+  out.reserve(voxels_.size());
+  for (const auto& [key, v] : voxels_) {
+    const std::uint32_t c = v.count;
+    out.push_back(((v.r / c) << 16) | ((v.g / c) << 8) | (v.b / c));
+  }
+  return out;
+}
+
+std::size_t VoxelMap::memory_bytes() const {
+  // Node (key, value, next pointer, cached hash) plus the bucket array.
+  return voxels_.size() * (sizeof(std::int64_t) + sizeof(Voxel) + 2 * sizeof(void*)) +
+         voxels_.bucket_count() * sizeof(void*);
+}
+
+std::string VoxelMap::Serialize() const {
+  planner::internal::ByteWriter w;
+  w.Put<std::uint64_t>(voxels_.size());
+  w.Put<std::uint8_t>(saturated_ ? 1 : 0);
+  for (const auto& [key, v] : voxels_) {
+    w.Put(key);
+    w.Put(v);
+  }
+  return w.Take();
+}
+
+absl::Status VoxelMap::Deserialize(std::string_view bytes) {
+  planner::internal::ByteReader r(bytes);
+  std::uint64_t n = 0;
+  std::uint8_t saturated = 0;
+  if (!r.GetCount(&n, sizeof(std::int64_t) + sizeof(Voxel)) || !r.Get(&saturated)) {
+    return absl::InvalidArgumentError("voxel map bytes are truncated");
+  }
+  std::unordered_map<std::int64_t, Voxel> voxels;
+  voxels.reserve(n);
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::int64_t key = 0;
+    Voxel v;
+    if (!r.Get(&key) || !r.Get(&v) || v.count == 0) {
+      return absl::InvalidArgumentError("voxel map bytes are truncated or damaged");
+    }
+    voxels.emplace(key, v);
+  }
+  if (!r.done()) return absl::InvalidArgumentError("voxel map bytes have trailing data");
+  voxels_ = std::move(voxels);
+  saturated_ = saturated != 0;
+  return absl::OkStatus();
+}
+
+}  // namespace ferret::perception

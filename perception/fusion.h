@@ -1,0 +1,66 @@
+// Map fusion (appendix C): frames are fused into one voxelized cloud of the workspace in the map
+// frame, so that objects seen from several poses are segmented from all their views. Space the
+// current frame sees through is carved out, which is how a removed object leaves the map.
+// Memory is bounded by `max_voxels`: beyond it new voxels are dropped and saturated() says so.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "perception/point_cloud.h"
+#include "planner/object_search/geometry.h"
+
+namespace ferret::perception {
+
+struct FusionOptions {
+  double voxel_size = 0.005;       // metres
+  std::size_t max_voxels = 300'000;  // about 12 MB
+  double carve_margin = 0.02;      // a voxel is free when seen through by more than this
+
+  absl::Status Validate() const;
+};
+
+class VoxelMap {
+ public:
+  explicit VoxelMap(const FusionOptions& options) : options_(options) {}
+
+  // Adds map-frame points (colours 0x00RRGGBB, or empty). Returns how many were dropped
+  // because the map is full.
+  std::size_t Insert(const std::vector<Eigen::Vector3d>& points,
+                     const std::vector<std::uint32_t>& rgb);
+  // Removes the voxels the organized camera-frame `cloud`, taken by `camera`, sees through.
+  // Returns how many were removed.
+  std::size_t Carve(const planner::object_search::Camera& camera, const PointCloud& cloud);
+  void Clear() { voxels_.clear(); }
+
+  // The voxels' centroids and mean colours.
+  std::vector<Eigen::Vector3d> Points() const;
+  std::vector<std::uint32_t> Colours() const;
+  std::size_t size() const { return voxels_.size(); }
+  bool saturated() const { return saturated_; }
+  std::size_t memory_bytes() const;
+
+  // The voxels as bytes, and back (INVALID_ARGUMENT for bytes that are not such a map).
+  std::string Serialize() const;
+  absl::Status Deserialize(std::string_view bytes);
+
+ private:
+  struct Voxel {
+    float sx = 0, sy = 0, sz = 0;  // sums of the coordinates
+    std::uint32_t count = 0;
+    std::uint32_t r = 0, g = 0, b = 0;
+  };
+  std::int64_t Key(const Eigen::Vector3d& p) const;
+
+  FusionOptions options_;
+  std::unordered_map<std::int64_t, Voxel> voxels_;
+  bool saturated_ = false;
+};
+
+}  // namespace ferret::perception

@@ -1,0 +1,111 @@
+// Pipeline: Algorithm 7 of the GPOMCP appendix for one search session: a sensor frame in, the
+// object measurements the planner's SearchSession takes out.
+//
+// Process(frame) runs, each stage a function of its own file with its own options:
+//  1. checks (registration.h needs an organized cloud within the limits; an image must have
+//     the cloud's size);
+//  2. scan matching of the frame to the furniture and the floor from the reported base pose;
+//  3. fusion into the session's voxel map (carving what the frame sees through);
+//  4. segmentation of the fused map on the workspace's supports;
+//  5. an upright box per cluster and the octants the current frame shows;
+//  6. association of the boxes to stable track ids;
+//  7. the detector's score on each visible object's masked image crop (0 without an image or
+//     target images: the planner then never sees a detection);
+//  8. move-ability from the base poses visited so far.
+// Only objects with at least one visible octant are reported. Errors are statuses: PCL and
+// OpenCV exceptions never escape.
+//
+// Thread-safety: none (one Process at a time per session).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "perception/association.h"
+#include "perception/fusion.h"
+#include "perception/moveability.h"
+#include "perception/object_box.h"
+#include "perception/registration.h"
+#include "perception/segmentation.h"
+#include "perception/sift_detector.h"
+#include "planner/object_search/search_session.h"
+#include "planner/object_search/workspace.h"
+
+namespace ferret::perception {
+
+struct PipelineOptions {
+  CloudLimits limits;
+  ImageLimits image_limits;
+  RegistrationOptions registration;
+  FusionOptions fusion;
+  SegmentationOptions segmentation;
+  VisibilityOptions visibility;
+  SiftOptions sift;
+  MoveabilityOptions moveability;
+  double association_distance = 0.05;  // metres between box centres
+  double min_object_size = 0.02;       // metres: thinner boxes are deepened away from the camera
+  double fusion_crop_margin = 0.05;    // metres around the workspace bounds that are fused
+  int target_image_count = 0;          // informational
+  // A YOLOv5 ONNX model for the optional semantic detector. Not supported by this build:
+  // Create refuses a non-empty path (UNIMPLEMENTED) rather than ignoring it.
+  std::string semantic_model_path;
+
+  absl::Status Validate() const;
+};
+
+struct StageTimings {
+  double registration_ms = 0, fusion_ms = 0, segmentation_ms = 0, boxes_ms = 0,
+         association_ms = 0, detection_ms = 0, moveability_ms = 0, total_ms = 0;
+};
+
+struct PerceivedObject {
+  planner::object_search::MeasuredObject measurement;  // track_id, box, octants, scores
+  DetectionScore detection;
+  MoveabilityResult moveability;
+  int points = 0;  // in the fused cluster
+};
+
+struct PipelineResult {
+  RegistrationResult registration;
+  Eigen::Isometry3d camera_to_map = Eigen::Isometry3d::Identity();
+  std::vector<PerceivedObject> objects;
+  int clusters = 0;  // in the fused map, visible or not
+  std::size_t map_voxels = 0;
+  bool map_saturated = false;
+  StageTimings timings;
+
+  std::vector<planner::object_search::MeasuredObject> Measurements() const;
+};
+
+class Pipeline {
+ public:
+  // `targets`: the target's reference images (may be empty: no detector). INVALID_ARGUMENT for
+  // bad options or unusable target images.
+  static absl::StatusOr<std::unique_ptr<Pipeline>> Create(
+      const planner::object_search::Workspace& workspace, const PipelineOptions& options,
+      const std::vector<Image>& targets);
+  ~Pipeline();
+
+  // See the file comment. INVALID_ARGUMENT (or RESOURCE_EXHAUSTED for a cloud beyond the
+  // limit) leaves the pipeline's state untouched.
+  absl::StatusOr<PipelineResult> Process(const Frame& frame);
+
+  // The state that persists between frames (tracks, visited poses, the fused map) as bytes,
+  // and back into a pipeline created with the same workspace and options.
+  std::string SaveState() const;
+  absl::Status RestoreState(std::string_view bytes);
+
+  const VoxelMap& map() const;
+  const Tracker& tracker() const;
+
+ private:
+  struct Impl;
+  explicit Pipeline(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ferret::perception

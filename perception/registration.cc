@@ -1,0 +1,184 @@
+#include "perception/registration.h"
+
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+namespace ferret::perception {
+
+namespace os = planner::object_search;
+
+absl::Status RegistrationOptions::Validate() const {
+  if (!(voxel_size > 0.0)) {
+    return absl::InvalidArgumentError(
+        fmt::format("RegistrationOptions::voxel_size = {}, must be > 0", voxel_size));
+  }
+  if (max_distances.empty()) {
+    return absl::InvalidArgumentError("RegistrationOptions::max_distances is empty");
+  }
+  for (double d : max_distances) {
+    if (!(d > 0.0)) {
+      return absl::InvalidArgumentError(
+          fmt::format("RegistrationOptions::max_distances holds {}, must be > 0", d));
+    }
+  }
+  if (iterations_per_stage < 1 || min_correspondences < 3 || !(max_correction > 0.0)) {
+    return absl::InvalidArgumentError(fmt::format(
+        "RegistrationOptions: iterations_per_stage = {} (>= 1), min_correspondences = {} (>= 3), "
+        "max_correction = {} (> 0)",
+        iterations_per_stage, min_correspondences, max_correction));
+  }
+  return absl::OkStatus();
+}
+
+std::vector<Eigen::Vector3d> Downsample(const std::vector<Eigen::Vector3d>& points, double leaf) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
+  in->reserve(points.size());
+  for (const auto& p : points) {
+    in->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                static_cast<float>(p.z())));
+  }
+  pcl::PointCloud<pcl::PointXYZ> out;
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setInputCloud(in);
+  const auto l = static_cast<float>(leaf);
+  grid.setLeafSize(l, l, l);
+  grid.filter(out);
+  std::vector<Eigen::Vector3d> result;
+  result.reserve(out.size());
+  for (const auto& p : out) result.emplace_back(p.x, p.y, p.z);
+  return result;
+}
+
+namespace {
+
+// The closest point on the surface of `box` to `p`, and the face's outward normal.
+void ClosestOnBox(const os::Box& box, const Eigen::Vector3d& p, Eigen::Vector3d* q,
+                  Eigen::Vector3d* normal_map) {
+  const Eigen::Vector3d local = box.ToBox(p);
+  const Eigen::Vector3d h = box.extents / 2.0;
+  Eigen::Vector3d c = local.cwiseMax(-h).cwiseMin(h);
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  const bool inside = (local.cwiseAbs() - h).maxCoeff() <= 0.0;
+  if (inside) {
+    int axis = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+      const double d = h[a] - std::abs(local[a]);
+      if (d < best) {
+        best = d;
+        axis = a;
+      }
+    }
+    const double sign = local[axis] >= 0.0 ? 1.0 : -1.0;
+    c[axis] = sign * h[axis];
+    n[axis] = sign;
+  } else {
+    // Outside: the normal of the face the clamped point lies on (the largest excess).
+    const Eigen::Vector3d excess = local.cwiseAbs() - h;
+    int axis = 0;
+    excess.maxCoeff(&axis);
+    n[axis] = local[axis] >= 0.0 ? 1.0 : -1.0;
+  }
+  *q = box.ToMap(c);
+  *normal_map = Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()) * n;
+}
+
+}  // namespace
+
+RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
+                                 const std::vector<os::Box>& furniture, bool floor,
+                                 const Pose2D& initial, const RegistrationOptions& options) {
+  RegistrationResult result;
+  result.pose = initial;
+  if (!options.enabled || furniture.empty() || points_in_base.empty()) return result;
+  Pose2D pose = initial;
+  int correspondences = 0;
+  Eigen::Matrix3d last_jtj = Eigen::Matrix3d::Zero();
+  for (const double max_d : options.max_distances) {
+    for (int it = 0; it < options.iterations_per_stage; ++it) {
+      ++result.iterations;
+      const Eigen::Isometry3d t = pose.ToIsometry();
+      const Eigen::Vector2d origin(pose.x, pose.y);
+      Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
+      correspondences = 0;
+      for (const Eigen::Vector3d& pb : points_in_base) {
+        const Eigen::Vector3d p = t * pb;
+        double best = floor ? std::abs(p.z()) : std::numeric_limits<double>::infinity();
+        Eigen::Vector3d q_best = Eigen::Vector3d(p.x(), p.y(), 0.0);
+        Eigen::Vector3d n_best = Eigen::Vector3d::UnitZ();
+        for (const os::Box& box : furniture) {
+          Eigen::Vector3d q, n;
+          ClosestOnBox(box, p, &q, &n);
+          const double d = (p - q).norm();
+          if (d < best) {
+            best = d;
+            q_best = q;
+            n_best = n;
+          }
+        }
+        if (best > max_d || std::abs(n_best.z()) > 0.5) continue;  // far, or a horizontal face
+        const Eigen::Vector2d n2 = n_best.head<2>();
+        const double r = n2.dot(p.head<2>() - q_best.head<2>());
+        // d r / d(dx, dy, dyaw) with the rotation about the base origin.
+        const Eigen::Vector2d arm = p.head<2>() - origin;
+        const Eigen::Vector3d j(n2.x(), n2.y(), n2.dot(Eigen::Vector2d(-arm.y(), arm.x())));
+        jtj += j * j.transpose();
+        jtr += j * r;
+        ++correspondences;
+      }
+      if (correspondences < options.min_correspondences) {
+        result.pose = initial;
+        return result;
+      }
+      last_jtj = jtj;
+      // Damped: directions the faces do not constrain stay where they are.
+      const double lambda = 1e-3 * jtj.trace() / 3.0 + 1e-9;
+      const Eigen::Vector3d delta = -(jtj + lambda * Eigen::Matrix3d::Identity()).ldlt().solve(jtr);
+      pose.x += delta.x();
+      pose.y += delta.y();
+      pose.yaw += delta.z();
+      if (delta.head<2>().norm() < 1e-5 && std::abs(delta.z()) < 1e-5) break;
+    }
+  }
+  if (std::hypot(pose.x - initial.x, pose.y - initial.y) > options.max_correction) {
+    result.pose = initial;
+    return result;
+  }
+  // Fitness over all points with the final pose.
+  const Eigen::Isometry3d t = pose.ToIsometry();
+  const double max_d = options.max_distances.back();
+  int inliers = 0;
+  double sq = 0.0;
+  for (const Eigen::Vector3d& pb : points_in_base) {
+    const Eigen::Vector3d p = t * pb;
+    double best = floor ? std::abs(p.z()) : std::numeric_limits<double>::infinity();
+    for (const os::Box& box : furniture) {
+      Eigen::Vector3d q, n;
+      ClosestOnBox(box, p, &q, &n);
+      best = std::min(best, (p - q).norm());
+    }
+    if (best <= max_d) {
+      ++inliers;
+      sq += best * best;
+    }
+  }
+  // Yaw in radians is scaled by a 1 m lever so that the eigenvalues compare with x and y.
+  Eigen::Matrix3d scaled = last_jtj / std::max(correspondences, 1);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scaled);
+  result.information = eig.eigenvalues().minCoeff();
+  result.pose = pose;
+  result.converged = result.information >= options.min_information;
+  result.correspondences = correspondences;
+  result.fitness = static_cast<double>(inliers) / static_cast<double>(points_in_base.size());
+  result.rmse = inliers > 0 ? std::sqrt(sq / inliers) : 0.0;
+  return result;
+}
+
+}  // namespace ferret::perception

@@ -1,0 +1,58 @@
+// Scan matching (appendix B): aligns a frame to the known static map (the furniture and the
+// floor) starting from the robot's reported base pose, and reports the corrected pose.
+//
+// The robot moves in the plane, so only (x, y, yaw) are estimated; height, roll and pitch come
+// from its kinematics. The method is point-to-plane ICP on a voxel-downsampled cloud (PCL's
+// VoxelGrid) against the map's exact surfaces: each point's correspondence is the closest point
+// on the closest furniture box, and only correspondences on vertical faces (the ones that say
+// anything about x, y and yaw) enter the Gauss-Newton step; the correspondence distance shrinks
+// over `max_distances`. A direction the view cannot observe (for example along a single wall)
+// keeps the reported value: the step is damped, never guessed.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+#include "perception/frame.h"
+#include "planner/object_search/geometry.h"
+
+namespace ferret::perception {
+
+struct RegistrationOptions {
+  bool enabled = true;
+  double voxel_size = 0.02;                        // metres, the downsampling leaf
+  std::vector<double> max_distances = {0.15, 0.08, 0.04, 0.02};  // per stage, metres
+  int iterations_per_stage = 8;
+  int min_correspondences = 50;  // fewer: the reported pose is kept, `converged` is false
+  double max_correction = 0.5;   // metres; a larger jump is refused (kept the reported pose)
+  // The view must constrain every direction: the smallest eigenvalue of the normal equations
+  // per correspondence (a dimensionless share for x and y) at least this, else `converged` is
+  // false (for example only the front face of a table is in view: y is not observable).
+  double min_information = 0.001;
+
+  absl::Status Validate() const;
+};
+
+struct RegistrationResult {
+  Pose2D pose;             // corrected base pose (the reported one when not converged)
+  bool converged = false;
+  double fitness = 0.0;    // fraction of points within the last stage's distance of the map
+  double rmse = 0.0;       // metres, over those points
+  int correspondences = 0; // on vertical faces, in the last iteration
+  double information = 0.0;  // the smallest eigenvalue per correspondence, see the options
+  int iterations = 0;
+};
+
+// `points_in_base`: the frame's valid points in the base frame. `furniture`: the static map's
+// boxes; the floor is the plane z = 0 when `floor` is true.
+RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
+                                 const std::vector<planner::object_search::Box>& furniture,
+                                 bool floor, const Pose2D& initial,
+                                 const RegistrationOptions& options);
+
+// Downsamples `points` with a voxel grid of `leaf` metres (one centroid per voxel).
+std::vector<Eigen::Vector3d> Downsample(const std::vector<Eigen::Vector3d>& points, double leaf);
+
+}  // namespace ferret::perception

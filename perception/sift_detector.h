@@ -1,0 +1,61 @@
+// The target detector (appendix D): SIFT keypoints of an object's image crop matched against
+// the target's reference images, with Lowe's ratio test, one-to-one matches (the best match per
+// reference keypoint) and a RANSAC homography check; the score grows with the homography's
+// inliers, inliers / (inliers + half_score_inliers), and is 0 below min_inliers. The plain
+// matched/all ratio is not used: texture-poor crops have few keypoints, and a few chance matches
+// would give them a high ratio.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "perception/image.h"
+
+namespace ferret::perception {
+
+struct SiftOptions {
+  double ratio = 0.75;  // Lowe's ratio test
+  int min_inliers = 6;
+  double half_score_inliers = 6.0;  // inliers that give a score of 0.5
+  double ransac_reprojection = 5.0;  // pixels
+  int min_crop_side = 96;  // smaller crops are upscaled to this before detection
+  int max_features = 1500;
+
+  absl::Status Validate() const;
+};
+
+struct DetectionScore {
+  double score = 0.0;  // in [0, 1]
+  int matches = 0;     // after the ratio test and one-to-one
+  int inliers = 0;     // of the best reference image's homography
+};
+
+class SiftDetector {
+ public:
+  // INVALID_ARGUMENT for bad options, no images, or an image without any keypoint.
+  static absl::StatusOr<std::unique_ptr<SiftDetector>> Create(const std::vector<Image>& targets,
+                                                              const SiftOptions& options);
+  ~SiftDetector();
+
+  // Scores the part of `image` inside the rectangle (x, y, w, h), restricted to `mask` (one
+  // byte per rectangle pixel, non-zero = the object's pixel) when it is not empty.
+  // INVALID_ARGUMENT for a rectangle outside the image or a mask of the wrong size.
+  absl::StatusOr<DetectionScore> Score(const Image& image, int x, int y, int w, int h,
+                                       const std::vector<std::uint8_t>& mask) const;
+  // The whole image.
+  absl::StatusOr<DetectionScore> Score(const Image& image) const;
+
+ private:
+  struct Impl;
+  explicit SiftDetector(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Scores an object seen at image `pixels` (indices v * width + u): the crop is their bounding
+// rectangle grown by `pad`, the mask their pixels grown by `pad` (the points of a fused map are
+// sparser than the image's pixels). INVALID_ARGUMENT for no pixels or pixels outside the image.
+absl::StatusOr<DetectionScore> ScorePixels(const SiftDetector& detector, const Image& image,
+                                           const std::vector<int>& pixels, int pad);
+
+}  // namespace ferret::perception
