@@ -25,7 +25,8 @@ add_library(ferret::client ALIAS ferret_client)
 ferret_target_defaults(ferret_client)
 target_include_directories(ferret_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ferret_client
-  PUBLIC ferret_proto ferret_planner Eigen3::Eigen gRPC::grpc++ absl::status absl::statusor
+  PUBLIC ferret_proto ferret_planner ferret_sim_render Eigen3::Eigen gRPC::grpc++ absl::status
+         absl::statusor
   PRIVATE fmt::fmt)
 
 add_executable(ferret-sim sim/ferret_sim_main.cc)

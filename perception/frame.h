@@ -21,11 +21,11 @@ struct Pose2D {
 };
 
 struct Frame {
-  PointCloud cloud;                        // camera optical frame, metres
-  std::optional<Image> image;              // BGR; when set, the size of an organized cloud
+  PointCloud cloud;            // camera optical frame, metres
+  std::optional<Image> image;  // BGR; when set, the size of an organized cloud
   planner::object_search::Intrinsics intrinsics;
   Eigen::Isometry3d camera_in_base = Eigen::Isometry3d::Identity();
-  Pose2D base_estimate;                    // the robot's localization, map frame
+  Pose2D base_estimate;  // the robot's localization, map frame
 };
 
 }  // namespace ferret::perception

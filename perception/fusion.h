@@ -19,9 +19,9 @@
 namespace ferret::perception {
 
 struct FusionOptions {
-  double voxel_size = 0.005;       // metres
+  double voxel_size = 0.005;         // metres
   std::size_t max_voxels = 300'000;  // about 12 MB
-  double carve_margin = 0.02;      // a voxel is free when seen through by more than this
+  double carve_margin = 0.02;        // a voxel is free when seen through by more than this
 
   absl::Status Validate() const;
 };

@@ -11,9 +11,9 @@ namespace {
 
 absl::Status CheckSize(int width, int height, const ImageLimits& limits) {
   if (width <= 0 || height <= 0 || width > limits.max_width || height > limits.max_height) {
-    return absl::InvalidArgumentError(fmt::format(
-        "image is {}x{}, must be between 1x1 and {}x{}", width, height, limits.max_width,
-        limits.max_height));
+    return absl::InvalidArgumentError(fmt::format("image is {}x{}, must be between 1x1 and {}x{}",
+                                                  width, height, limits.max_width,
+                                                  limits.max_height));
   }
   return absl::OkStatus();
 }
@@ -45,8 +45,8 @@ absl::StatusOr<Image> DecodeImage(std::string_view data, ImageEncoding encoding,
       }
       if (absl::Status s = CheckSize(decoded.cols, decoded.rows, limits); !s.ok()) return s;
       if ((width != 0 && width != decoded.cols) || (height != 0 && height != decoded.rows)) {
-        return absl::InvalidArgumentError(fmt::format(
-            "image says {}x{} but decodes to {}x{}", width, height, decoded.cols, decoded.rows));
+        return absl::InvalidArgumentError(fmt::format("image says {}x{} but decodes to {}x{}",
+                                                      width, height, decoded.cols, decoded.rows));
       }
       return FromMat(decoded);
     }
@@ -55,17 +55,23 @@ absl::StatusOr<Image> DecodeImage(std::string_view data, ImageEncoding encoding,
     const std::size_t expected =
         static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * channels;
     if (data.size() != expected) {
-      return absl::InvalidArgumentError(fmt::format(
-          "raw image of {}x{} with {} channel(s) needs {} bytes, got {}", width, height, channels,
-          expected, data.size()));
+      return absl::InvalidArgumentError(
+          fmt::format("raw image of {}x{} with {} channel(s) needs {} bytes, got {}", width, height,
+                      channels, expected, data.size()));
     }
     const cv::Mat raw(height, width, channels == 1 ? CV_8UC1 : CV_8UC3,
                       const_cast<char*>(data.data()));
     cv::Mat bgr;
     switch (encoding) {
-      case ImageEncoding::kMono8: cv::cvtColor(raw, bgr, cv::COLOR_GRAY2BGR); break;
-      case ImageEncoding::kRgb8: cv::cvtColor(raw, bgr, cv::COLOR_RGB2BGR); break;
-      default: bgr = raw; break;
+      case ImageEncoding::kMono8:
+        cv::cvtColor(raw, bgr, cv::COLOR_GRAY2BGR);
+        break;
+      case ImageEncoding::kRgb8:
+        cv::cvtColor(raw, bgr, cv::COLOR_RGB2BGR);
+        break;
+      default:
+        bgr = raw;
+        break;
     }
     return FromMat(bgr);
   } catch (const cv::Exception& e) {

@@ -26,9 +26,9 @@ ReachModel ReachModel::For(const os::RobotModel& robot) {
 
 absl::Status MoveabilityOptions::Validate() const {
   if (samples < 1 || representatives < 1) {
-    return absl::InvalidArgumentError(fmt::format(
-        "MoveabilityOptions: samples = {} and representatives = {} must be >= 1", samples,
-        representatives));
+    return absl::InvalidArgumentError(
+        fmt::format("MoveabilityOptions: samples = {} and representatives = {} must be >= 1",
+                    samples, representatives));
   }
   return absl::OkStatus();
 }
@@ -44,8 +44,7 @@ MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points
   planner::Rng rng(options.seed);
   std::vector<cv::Point3f> centres;
   for (int s = 0; s < options.samples; ++s) {
-    const Eigen::Vector3d& p =
-        points[rng.UniformInt(static_cast<std::uint32_t>(points.size()))];
+    const Eigen::Vector3d& p = points[rng.UniformInt(static_cast<std::uint32_t>(points.size()))];
     const Eigen::Vector3d local = box.ToBox(p);
     // The face the point lies on: the axis where it is closest to the surface.
     int axis = 0;

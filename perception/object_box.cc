@@ -36,7 +36,8 @@ os::Box FitBox(const std::vector<Eigen::Vector3d>& points, double support_height
   }
   box.center = Eigen::Vector3d(r.center.x, r.center.y, (top + bottom) / 2.0);
   box.yaw = yaw;
-  box.extents = Eigen::Vector3d(std::max(ex, 1e-3), std::max(ey, 1e-3), std::max(top - bottom, 1e-3));
+  box.extents =
+      Eigen::Vector3d(std::max(ex, 1e-3), std::max(ey, 1e-3), std::max(top - bottom, 1e-3));
   return box;
 }
 
@@ -70,7 +71,8 @@ std::uint32_t VisibleOctants(const os::Box& box, const std::vector<Eigen::Vector
     const float measured = cloud.points[static_cast<std::size_t>(pixel)].z();
     if (!std::isfinite(measured) || std::abs(measured - depth) > options.depth_tolerance) continue;
     const Eigen::Vector3d local = box.ToBox(p);
-    const int octant = (local.x() >= 0 ? 1 : 0) + (local.y() >= 0 ? 2 : 0) + (local.z() >= 0 ? 4 : 0);
+    const int octant =
+        (local.x() >= 0 ? 1 : 0) + (local.y() >= 0 ? 2 : 0) + (local.z() >= 0 ? 4 : 0);
     ++counts[static_cast<std::size_t>(octant)];
     if (seen_pixels != nullptr) seen_pixels->push_back(pixel);
   }

@@ -29,6 +29,7 @@ absl::StatusOr<PointCloud> LoadPcd(const std::string& path) {
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(fmt::format("{}: {}", path, e.what()));
   }
+  if (cloud.empty()) return absl::InvalidArgumentError(fmt::format("{} holds no points", path));
   return FromPcl(cloud);
 }
 

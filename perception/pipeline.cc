@@ -79,9 +79,9 @@ absl::Status Pipeline::Impl::Check(const Frame& frame) const {
   }
   if (in.width != static_cast<int>(frame.cloud.width) ||
       in.height != static_cast<int>(frame.cloud.height)) {
-    return absl::InvalidArgumentError(
-        fmt::format("intrinsics are {}x{} but the cloud is {}x{}", in.width, in.height,
-                    frame.cloud.width, frame.cloud.height));
+    return absl::InvalidArgumentError(fmt::format("intrinsics are {}x{} but the cloud is {}x{}",
+                                                  in.width, in.height, frame.cloud.width,
+                                                  frame.cloud.height));
   }
   if (frame.image) {
     if (frame.image->width != static_cast<int>(frame.cloud.width) ||
@@ -301,9 +301,11 @@ absl::Status Pipeline::RestoreState(std::string_view bytes) {
     return absl::InvalidArgumentError("perception state is truncated (poses)");
   }
   std::vector<Pose2D> visited(n);
-  if (!r.GetArray(visited.data(), n)) return absl::InvalidArgumentError("perception state is truncated");
+  if (!r.GetArray(visited.data(), n))
+    return absl::InvalidArgumentError("perception state is truncated");
   std::uint64_t map_bytes = 0;
-  if (!r.GetCount(&map_bytes, 1)) return absl::InvalidArgumentError("perception state is truncated (map)");
+  if (!r.GetCount(&map_bytes, 1))
+    return absl::InvalidArgumentError("perception state is truncated (map)");
   std::string map(map_bytes, '\0');
   if (!r.GetArray(map.data(), map_bytes) || !r.done()) {
     return absl::InvalidArgumentError("perception state is truncated or has trailing data");

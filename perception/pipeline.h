@@ -58,8 +58,8 @@ struct PipelineOptions {
 };
 
 struct StageTimings {
-  double registration_ms = 0, fusion_ms = 0, segmentation_ms = 0, boxes_ms = 0,
-         association_ms = 0, detection_ms = 0, moveability_ms = 0, total_ms = 0;
+  double registration_ms = 0, fusion_ms = 0, segmentation_ms = 0, boxes_ms = 0, association_ms = 0,
+         detection_ms = 0, moveability_ms = 0, total_ms = 0;
 };
 
 struct PerceivedObject {

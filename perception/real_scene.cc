@@ -64,8 +64,8 @@ RealSceneResult SegmentRealScene(const PointCloud& cloud, const SegmentationOpti
     r.status = absl::InvalidArgumentError("the cloud has no valid point");
     return r;
   }
-  auto clusters = SegmentOnDominantPlane(points, std::nullopt, Eigen::Vector3d::Zero(), options,
-                                         &r.plane);
+  auto clusters =
+      SegmentOnDominantPlane(points, std::nullopt, Eigen::Vector3d::Zero(), options, &r.plane);
   if (!clusters.ok()) {
     r.status = clusters.status();
     return r;
@@ -77,7 +77,8 @@ RealSceneResult SegmentRealScene(const PointCloud& cloud, const SegmentationOpti
     for (const auto& p : c.points) local.push_back(to_plane * p);
     const os::Box box = FitBox(local, 0.0);
     if (std::hypot(box.extents.x(), box.extents.y()) > options.max_object_size ||
-        box.extents.z() > options.max_object_size || static_cast<int>(c.points.size()) < min_points ||
+        box.extents.z() > options.max_object_size ||
+        static_cast<int>(c.points.size()) < min_points ||
         std::min(box.extents.x(), box.extents.y()) < 0.02 || box.extents.z() < 0.03) {
       continue;
     }
@@ -173,9 +174,9 @@ Image ProjectToImage(const PointCloud& cloud, const os::Intrinsics& in, const Im
       canvas.at<cv::Vec3b>(v, u) = cv::Vec3b(px[0], px[1], px[2]);
     } else {
       const std::uint32_t c = cloud.rgb.empty() ? 0x808080u : cloud.rgb[i];
-      canvas.at<cv::Vec3b>(v, u) = cv::Vec3b(static_cast<std::uint8_t>(c & 0xFF),
-                                             static_cast<std::uint8_t>((c >> 8) & 0xFF),
-                                             static_cast<std::uint8_t>((c >> 16) & 0xFF));
+      canvas.at<cv::Vec3b>(v, u) =
+          cv::Vec3b(static_cast<std::uint8_t>(c & 0xFF), static_cast<std::uint8_t>((c >> 8) & 0xFF),
+                    static_cast<std::uint8_t>((c >> 16) & 0xFF));
     }
     filled.at<std::uint8_t>(v, u) = 255;
     u0 = std::min(u0, u);

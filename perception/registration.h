@@ -22,7 +22,7 @@ namespace ferret::perception {
 
 struct RegistrationOptions {
   bool enabled = true;
-  double voxel_size = 0.02;                        // metres, the downsampling leaf
+  double voxel_size = 0.02;                                      // metres, the downsampling leaf
   std::vector<double> max_distances = {0.15, 0.08, 0.04, 0.02};  // per stage, metres
   int iterations_per_stage = 8;
   int min_correspondences = 50;  // fewer: the reported pose is kept, `converged` is false
@@ -36,11 +36,11 @@ struct RegistrationOptions {
 };
 
 struct RegistrationResult {
-  Pose2D pose;             // corrected base pose (the reported one when not converged)
+  Pose2D pose;  // corrected base pose (the reported one when not converged)
   bool converged = false;
-  double fitness = 0.0;    // fraction of points within the last stage's distance of the map
-  double rmse = 0.0;       // metres, over those points
-  int correspondences = 0; // on vertical faces, in the last iteration
+  double fitness = 0.0;      // fraction of points within the last stage's distance of the map
+  double rmse = 0.0;         // metres, over those points
+  int correspondences = 0;   // on vertical faces, in the last iteration
   double information = 0.0;  // the smallest eigenvalue per correspondence, see the options
   int iterations = 0;
 };

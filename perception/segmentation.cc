@@ -75,8 +75,8 @@ std::optional<Plane> FitPlane(const std::vector<Eigen::Vector3d>& points,
   sac.segment(inliers, coefficients);
   if (inliers.indices.size() < 3 || coefficients.values.size() != 4) return std::nullopt;
   Plane plane;
-  plane.normal = Eigen::Vector3d(coefficients.values[0], coefficients.values[1],
-                                 coefficients.values[2]);
+  plane.normal =
+      Eigen::Vector3d(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
   const double norm = plane.normal.norm();
   if (!(norm > 0)) return std::nullopt;
   plane.normal /= norm;
@@ -148,8 +148,8 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
     // Inside this furniture's footprint, each point belongs to the highest support below it.
     for (std::size_t level = 0; level < heights.size(); ++level) {
       const double h = heights[level];
-      const double next = level + 1 < heights.size() ? heights[level + 1]
-                                                     : std::numeric_limits<double>::infinity();
+      const double next =
+          level + 1 < heights.size() ? heights[level + 1] : std::numeric_limits<double>::infinity();
       std::vector<int> near;
       for (std::size_t i = 0; i < map_points.size(); ++i) {
         const Eigen::Vector3d& p = map_points[i];
@@ -162,8 +162,8 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
       if (auto plane = FitPlane(map_points, near, up, options); plane && plane->normal.z() != 0) {
         // z of the plane at the footprint's centre.
         const Eigen::Vector3d& c = f.box.center;
-        plane_z = -(plane->d + plane->normal.x() * c.x() + plane->normal.y() * c.y()) /
-                  plane->normal.z();
+        plane_z =
+            -(plane->d + plane->normal.x() * c.x() + plane->normal.y() * c.y()) / plane->normal.z();
         if (std::abs(plane_z - h) > options.plane_search) plane_z = h;
       }
       for (std::size_t i = 0; i < map_points.size(); ++i) {
@@ -191,7 +191,8 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
     if (keep[i] && !std::isnan(support[i])) candidates.push_back(static_cast<int>(i));
   }
   std::vector<Cluster> out;
-  for (auto& members : ClusterSubset(map_points, candidates, options.cluster_tolerance, options, 0)) {
+  for (auto& members :
+       ClusterSubset(map_points, candidates, options.cluster_tolerance, options, 0)) {
     Cluster c;
     c.indices = std::move(members);
     double s = std::numeric_limits<double>::infinity();

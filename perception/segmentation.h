@@ -36,8 +36,8 @@ struct SegmentationOptions {
 
 struct Cluster {
   std::vector<Eigen::Vector3d> points;
-  std::vector<int> indices;       // into the input
-  double support_height = 0.0;    // the plane it stands on (map z), NaN when unknown
+  std::vector<int> indices;     // into the input
+  double support_height = 0.0;  // the plane it stands on (map z), NaN when unknown
 };
 
 struct Plane {

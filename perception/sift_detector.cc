@@ -17,8 +17,7 @@ absl::Status SiftOptions::Validate() const {
         "SiftOptions: ratio = {} (in (0, 1)), min_inliers = {} (>= 4), half_score_inliers = {} "
         "(> 0), ransac_reprojection = {} (> 0), min_crop_side = {} (>= 8), max_features = {} "
         "(>= 10)",
-        ratio, min_inliers, half_score_inliers, ransac_reprojection, min_crop_side,
-        max_features));
+        ratio, min_inliers, half_score_inliers, ransac_reprojection, min_crop_side, max_features));
   }
   return absl::OkStatus();
 }
@@ -94,8 +93,8 @@ struct SiftDetector::Impl {
 SiftDetector::SiftDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SiftDetector::~SiftDetector() = default;
 
-absl::StatusOr<std::unique_ptr<SiftDetector>> SiftDetector::Create(const std::vector<Image>& targets,
-                                                                   const SiftOptions& options) {
+absl::StatusOr<std::unique_ptr<SiftDetector>> SiftDetector::Create(
+    const std::vector<Image>& targets, const SiftOptions& options) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   if (targets.empty()) return absl::InvalidArgumentError("the detector needs a target image");
   auto impl = std::make_unique<Impl>();
@@ -125,13 +124,14 @@ absl::StatusOr<std::unique_ptr<SiftDetector>> SiftDetector::Create(const std::ve
 
 absl::StatusOr<DetectionScore> SiftDetector::Score(const Image& image, int x, int y, int w, int h,
                                                    const std::vector<std::uint8_t>& mask) const {
-  if (image.empty() || image.bgr.size() != static_cast<std::size_t>(image.width) * image.height * 3) {
+  if (image.empty() ||
+      image.bgr.size() != static_cast<std::size_t>(image.width) * image.height * 3) {
     return absl::InvalidArgumentError("image is empty or malformed");
   }
   if (x < 0 || y < 0 || w <= 0 || h <= 0 || x + w > image.width || y + h > image.height) {
-    return absl::InvalidArgumentError(fmt::format(
-        "crop ({}, {}, {}x{}) is not inside the {}x{} image", x, y, w, h, image.width,
-        image.height));
+    return absl::InvalidArgumentError(
+        fmt::format("crop ({}, {}, {}x{}) is not inside the {}x{} image", x, y, w, h, image.width,
+                    image.height));
   }
   if (!mask.empty() && mask.size() != static_cast<std::size_t>(w) * h) {
     return absl::InvalidArgumentError(
@@ -166,7 +166,8 @@ absl::StatusOr<DetectionScore> ScorePixels(const SiftDetector& detector, const I
   int u0 = w, v0 = h, u1 = -1, v1 = -1;
   for (int p : pixels) {
     if (p < 0 || p >= w * h) {
-      return absl::InvalidArgumentError(fmt::format("pixel {} is outside the {}x{} image", p, w, h));
+      return absl::InvalidArgumentError(
+          fmt::format("pixel {} is outside the {}x{} image", p, w, h));
     }
     u0 = std::min(u0, p % w);
     u1 = std::max(u1, p % w);

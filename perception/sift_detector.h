@@ -17,9 +17,9 @@ namespace ferret::perception {
 struct SiftOptions {
   double ratio = 0.75;  // Lowe's ratio test
   int min_inliers = 6;
-  double half_score_inliers = 6.0;  // inliers that give a score of 0.5
+  double half_score_inliers = 6.0;   // inliers that give a score of 0.5
   double ransac_reprojection = 5.0;  // pixels
-  int min_crop_side = 96;  // smaller crops are upscaled to this before detection
+  int min_crop_side = 96;            // smaller crops are upscaled to this before detection
   int max_features = 1500;
 
   absl::Status Validate() const;

@@ -6,6 +6,7 @@ add_library(ferret_service STATIC
   convert/geometry_convert.cc
   convert/session_config_convert.cc
   convert/observation_convert.cc
+  convert/sensor_frame_convert.cc
   convert/action_convert.cc
   convert/belief_convert.cc
   store/sqlite_session_store.cc

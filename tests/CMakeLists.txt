@@ -3,13 +3,19 @@
 
 # ferret_add_test(NAME SOURCES src... LIBS lib...)
 function(ferret_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;FIXTURES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   ferret_target_defaults(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "FERRET_TEST_DATA=${CMAKE_BINARY_DIR}/test-data")
+                       PROPERTIES ENVIRONMENT "FERRET_TEST_DATA=${CMAKE_BINARY_DIR}/test-data"
+                                  FIXTURES_REQUIRED "${ARG_FIXTURES}")
 endfunction()
+
+# Real data from Debian packages, fetched before the tests that need it (ctest fixture).
+add_test(NAME fetch_test_data
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/fetch-test-data.sh ${CMAKE_BINARY_DIR}/test-data)
+set_tests_properties(fetch_test_data PROPERTIES FIXTURES_SETUP test_data)
 
 ferret_add_test(proto_test
   SOURCES proto/round_trip_test.cc
@@ -33,8 +39,10 @@ target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(planner_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 ferret_add_test(perception_test
-  SOURCES perception/point_cloud_test.cc
-  LIBS ferret_perception)
+  SOURCES perception/point_cloud_test.cc perception/pipeline_test.cc perception/real_data_test.cc
+  LIBS ferret_perception ferret_sim_render
+  FIXTURES test_data)
+target_compile_definitions(perception_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # pcl_bridge.h is meant for perception's own translation units; its test needs PCL's headers.
 target_include_directories(perception_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(perception_test PRIVATE ${PCL_LIBRARIES})

@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
       ferret::client::ConnectionOptions::FromEnvironment();
   CLI::App app{"ferret-sim: a simulated robot searching a scene through ferretd"};
   std::string scene_file, mode = "measurement", planner = "gpomcp", png_file;
-  double budget_seconds = 0.0;
+  double budget_seconds = 0.0, localization_sd = 0.02, localization_yaw_sd = 0.02;
   std::uint64_t budget_sims = 0, seed = 1;
   bool json = false, keep_open = false, quiet = false;
   app.add_option("--server", connection.server, "ferretd HOST:PORT (env FERRET_SERVER)");
@@ -43,18 +43,16 @@ int main(int argc, char** argv) {
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step (default 1)");
   app.add_option("--budget-sims", budget_sims, "simulations per step (instead of seconds)");
   app.add_option("--seed", seed, "seed of the world and of the session");
+  app.add_option("--localization-sd", localization_sd,
+                 "sensor mode: error (m, per axis) on the reported base pose (default 0.02)");
+  app.add_option("--localization-yaw-sd", localization_yaw_sd,
+                 "sensor mode: yaw error (rad) on the reported base pose (default 0.02)");
   app.add_option("--belief-png", png_file, "write the final grid-world belief as a PNG");
   app.add_flag("--json", json, "end with one JSON line");
   app.add_flag("--keep-open", keep_open, "leave the session open at the end (default: close)");
   app.add_flag("--quiet", quiet, "no per-step lines");
   CLI11_PARSE(app, argc, argv);
 
-  if (mode == "sensor") {
-    return Fail(
-        "--mode sensor needs the sensor-level simulator (rendered point clouds and "
-        "images), which this build does not include yet; use --mode measurement",
-        2);
-  }
   auto scene = os::LoadSceneFile(scene_file);
   if (!scene.ok()) return Fail(std::string(scene.status().message()), 2);
   auto channel = ferret::client::MakeChannel(connection);
@@ -69,6 +67,9 @@ int main(int argc, char** argv) {
   options.session_seed = seed;
   options.world_seed = seed;
   options.session.connection = connection;
+  options.sensor_frames = mode == "sensor";
+  options.localization_sd = localization_sd;
+  options.localization_yaw_sd = localization_yaw_sd;
 
   auto episode = ferret::client::RemoteEpisode::Start(stub.get(), *scene, options);
   if (!episode.ok()) {

@@ -1,8 +1,11 @@
 #include "client/sim/remote_episode.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "client/convert/scene_convert.h"
+#include "client/sensor_frame_packing.h"
 
 namespace ferret::client {
 
@@ -17,6 +20,15 @@ absl::StatusOr<std::unique_ptr<RemoteEpisode>> RemoteEpisode::Start(
   if (!world.ok()) return world.status();
   e->world_ = *std::move(world);
   v1::SessionConfig config = SessionConfigFor(scene);
+  if (options.sensor_frames) {
+    auto renderer = sim::SceneRenderer::Create(scene, options.render);
+    if (!renderer.ok()) return renderer.status();
+    e->renderer_ = *std::move(renderer);
+    e->sensor_rng_ = planner::Rng(options.world_seed ^ 0x5EB5EB5EULL);
+    for (const perception::Image& im : e->renderer_->TargetImages(options.target_images, 0.45)) {
+      config.mutable_target()->add_images(perception::EncodePng(im));
+    }
+  }
   config.set_planner(options.planner);
   *config.mutable_planner_options() = options.planner_options;
   config.set_seed(options.session_seed);
@@ -30,12 +42,61 @@ absl::StatusOr<std::unique_ptr<RemoteEpisode>> RemoteEpisode::Start(
   return e;
 }
 
+v1::Observation RemoteEpisode::SensorObservation(const v1::Observation& measured) {
+  const os::Configuration c = world_->config();
+  const os::Camera camera = scene_.workspace.CameraAt(c);
+  std::vector<bool> present(scene_.objects.size());
+  for (std::size_t i = 0; i < present.size(); ++i)
+    present[i] = !world_->removed(static_cast<int>(i));
+  sim::RenderedFrame frame = renderer_->Render(camera, present, &sensor_rng_);
+  v1::Observation o;
+  *o.mutable_robot() = measured.robot();
+  const os::BasePose& b = scene_.workspace.base_poses[static_cast<std::size_t>(c.base)];
+  const Eigen::Isometry3d base =
+      Eigen::Translation3d(b.x, b.y, 0.0) * Eigen::AngleAxisd(b.yaw, Eigen::Vector3d::UnitZ());
+  auto normal = [this] {
+    const double u1 = std::max(sensor_rng_.Uniform01(), 1e-300), u2 = sensor_rng_.Uniform01();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+  };
+  v1::Pose2D* reported = o.mutable_robot()->mutable_base_pose();
+  reported->set_x(b.x + options_.localization_sd * normal());
+  reported->set_y(b.y + options_.localization_sd * normal());
+  reported->set_yaw(b.yaw + options_.localization_yaw_sd * normal());
+  v1::SensorFrame* f = o.mutable_sensor_frame();
+  *f->mutable_cloud() = PackXyzOrganized(frame.cloud.points, frame.cloud.width, frame.cloud.height);
+  v1::Image* image = f->mutable_image();
+  image->set_encoding(v1::Image::ENCODING_BGR8);
+  image->set_width(static_cast<std::uint32_t>(frame.image.width));
+  image->set_height(static_cast<std::uint32_t>(frame.image.height));
+  image->set_data(std::string(frame.image.bgr.begin(), frame.image.bgr.end()));
+  const os::Intrinsics& in = camera.intrinsics();
+  v1::CameraIntrinsics* ci = f->mutable_intrinsics();
+  ci->set_width(static_cast<std::uint32_t>(in.width));
+  ci->set_height(static_cast<std::uint32_t>(in.height));
+  ci->set_fx(in.fx);
+  ci->set_fy(in.fy);
+  ci->set_cx(in.cx);
+  ci->set_cy(in.cy);
+  const Eigen::Isometry3d in_base = base.inverse() * camera.camera_to_map();
+  const Eigen::Quaterniond q(in_base.linear());
+  v1::Pose* pose = f->mutable_camera_pose();
+  pose->mutable_position()->set_x(in_base.translation().x());
+  pose->mutable_position()->set_y(in_base.translation().y());
+  pose->mutable_position()->set_z(in_base.translation().z());
+  pose->mutable_orientation()->set_w(q.w());
+  pose->mutable_orientation()->set_x(q.x());
+  pose->mutable_orientation()->set_y(q.y());
+  pose->mutable_orientation()->set_z(q.z());
+  return o;
+}
+
 absl::StatusOr<bool> RemoteEpisode::Advance() {
   if (result_.outcome != os::EpisodeOutcome::kRunning) return false;
   if (!pending_) {
     const os::Measurement m = world_->Observe();
     last_detections_ = static_cast<int>(m.objects.size());
     pending_ = ToObservation(m, scene_.workspace, last_action_id_);
+    if (renderer_) pending_ = SensorObservation(*pending_);
   }
   const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<v1::StepReply> reply = session_->Step(*pending_, options_.budget);

@@ -1,6 +1,8 @@
 // RemoteEpisode: a simulated robot running one search episode of a scene against a ferretd:
-// the measurement-level world senses, the server plans over the Connect stream, the world
-// executes the returned action. Used by ferret-sim, ferret-bench and the server tests.
+// the world senses (measurement level: object measurements; sensor level: rendered RGB-D
+// frames the server's perception turns into measurements), the server plans over the Connect
+// stream, the world executes the returned action. Used by ferret-sim, ferret-bench and the server
+// tests.
 //
 // An observation is drawn once per step and kept until the server accepted it, so that a
 // retried or reconnected step sends exactly the same observation.
@@ -15,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "client/robot_session.h"
+#include "client/sim/render/scene_renderer.h"
 #include "ferret/v1/service.grpc.pb.h"
 #include "planner/object_search/scene.h"
 #include "planner/object_search/sim/measurement_world.h"
@@ -31,6 +34,14 @@ struct RemoteEpisodeOptions {
   std::map<std::string, std::string> labels;
   RobotSessionOptions session;
   std::string request_id;  // for an idempotent CreateSession
+  // Sensor level: frames rendered by the scene renderer, the target's reference images in the
+  // session config, and localization error on the reported base pose (metres / radians, the
+  // standard deviation of each component).
+  bool sensor_frames = false;
+  client::sim::RenderOptions render;
+  int target_images = 4;
+  double localization_sd = 0.0;
+  double localization_yaw_sd = 0.0;
 };
 
 struct RemoteEpisodeResult {
@@ -70,10 +81,14 @@ class RemoteEpisode {
 
  private:
   RemoteEpisode() = default;
+  // The measured observation's robot state with a rendered frame instead of the measurements.
+  v1::Observation SensorObservation(const v1::Observation& measured);
 
   planner::object_search::Scene scene_;
   RemoteEpisodeOptions options_;
   std::unique_ptr<planner::object_search::MeasurementWorld> world_;
+  std::unique_ptr<client::sim::SceneRenderer> renderer_;  // sensor level only
+  planner::Rng sensor_rng_{1};
   std::unique_ptr<RobotSession> session_;
   v1::PlannerOptions rewards_;  // the completed options: rewards and discount in force
   std::optional<v1::Observation> pending_;

@@ -79,12 +79,14 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
   }
   auto renderer = sim::SceneRenderer::Create(*scene, {});
   if (!renderer.ok()) {
-    std::fprintf(stderr, "ferret-perfbench: %s\n", std::string(renderer.status().message()).c_str());
+    std::fprintf(stderr, "ferret-perfbench: %s\n",
+                 std::string(renderer.status().message()).c_str());
     return 2;
   }
   auto pipeline = pc::Pipeline::Create(scene->workspace, {}, (*renderer)->TargetImages(4, 0.45));
   if (!pipeline.ok()) {
-    std::fprintf(stderr, "ferret-perfbench: %s\n", std::string(pipeline.status().message()).c_str());
+    std::fprintf(stderr, "ferret-perfbench: %s\n",
+                 std::string(pipeline.status().message()).c_str());
     return 1;
   }
   ferret::planner::Rng rng(seed);
@@ -102,15 +104,17 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         const auto r0 = std::chrono::steady_clock::now();
         sim::RenderedFrame rendered = (*renderer)->Render(camera, {}, &rng);
         f->render.push_back(
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0).count());
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0)
+                .count());
         const double dir = 2 * std::numbers::pi * rng.Uniform01();
         pc::Frame frame;
         frame.cloud = std::move(rendered.cloud);
         frame.image = std::move(rendered.image);
         frame.intrinsics = w.robot.camera;
         frame.camera_in_base = truth.ToIsometry().inverse() * camera.camera_to_map();
-        frame.base_estimate = {truth.x + 0.05 * std::cos(dir), truth.y + 0.05 * std::sin(dir),
-                               truth.yaw + (rng.Bernoulli(0.5) ? 1 : -1) * 5.0 * std::numbers::pi / 180};
+        frame.base_estimate = {
+            truth.x + 0.05 * std::cos(dir), truth.y + 0.05 * std::sin(dir),
+            truth.yaw + (rng.Bernoulli(0.5) ? 1 : -1) * 5.0 * std::numbers::pi / 180};
         auto result = (*pipeline)->Process(frame);
         if (!result.ok()) {
           std::fprintf(stderr, "ferret-perfbench: %s frame %d: %s\n", scene->name.c_str(), frames,
@@ -129,14 +133,17 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         const pc::Pose2D& p = result->registration.pose;
         if (result->registration.converged) ++f->registration_converged;
         if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
-          std::fprintf(stderr, "%s c%d%d%d registration %d info %.5f corr %d fit %.2f err %.4f m %.3f deg\n",
-                       scene->name.c_str(), b, h, l, result->registration.converged, result->registration.information,
-                       result->registration.correspondences, result->registration.fitness,
-                       std::hypot(p.x - truth.x, p.y - truth.y), (p.yaw - truth.yaw) * 57.3);
+          std::fprintf(
+              stderr, "%s c%d%d%d registration %d info %.5f corr %d fit %.2f err %.4f m %.3f deg\n",
+              scene->name.c_str(), b, h, l, result->registration.converged,
+              result->registration.information, result->registration.correspondences,
+              result->registration.fitness, std::hypot(p.x - truth.x, p.y - truth.y),
+              (p.yaw - truth.yaw) * 57.3);
         }
         f->reg_error_m.push_back(std::hypot(p.x - truth.x, p.y - truth.y));
-        f->reg_error_deg.push_back(std::abs(std::remainder(p.yaw - truth.yaw, 2 * std::numbers::pi)) *
-                                   180 / std::numbers::pi);
+        f->reg_error_deg.push_back(
+            std::abs(std::remainder(p.yaw - truth.yaw, 2 * std::numbers::pi)) * 180 /
+            std::numbers::pi);
         // Ground truth: objects >= 4 cm showing at least 30 % of their unoccluded pixels.
         const std::vector<int> alone = (*renderer)->UnoccludedPixels(camera);
         std::vector<bool> used(result->objects.size(), false);
@@ -157,9 +164,11 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
           const bool expected = std::min(o.box.extents.x(), o.box.extents.y()) >= 0.04 &&
                                 alone[i] > 0 && seen >= 0.3 * alone[i];
           if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
-            std::fprintf(stderr, "%s c%d%d%d %-8s seen %5d/%5d expected %d found %d (%zu objects, %d clusters)\n",
-                         scene->name.c_str(), b, h, l, o.name.c_str(), seen, alone[i], expected, best >= 0,
-                         result->objects.size(), result->clusters);
+            std::fprintf(
+                stderr,
+                "%s c%d%d%d %-8s seen %5d/%5d expected %d found %d (%zu objects, %d clusters)\n",
+                scene->name.c_str(), b, h, l, o.name.c_str(), seen, alone[i], expected, best >= 0,
+                result->objects.size(), result->clusters);
           }
           if (best < 0) {
             if (expected) ++f->expected;
@@ -253,7 +262,8 @@ int RunReal(const std::string& dir, nlohmann::json* out) {
   const int carton = pc::MatchClusterByShape(r, *milk);
   const pc::Image target = pc::ClusterCrop(r, carton, 0.8, 10.0);
   if (const char* dump = std::getenv("FERRET_PERFBENCH_DUMP")) {
-    std::ofstream(std::string(dump) + "/milk_target.png", std::ios::binary) << pc::EncodePng(target);
+    std::ofstream(std::string(dump) + "/milk_target.png", std::ios::binary)
+        << pc::EncodePng(target);
   }
   auto detector = pc::SiftDetector::Create({target}, {});
   if (!detector.ok()) {
@@ -300,8 +310,8 @@ int main(int argc, char** argv) {
   bool quick = false, json = false;
   std::string real_dir;
   std::uint64_t seed = 1;
-  std::vector<std::string> scenes = {"table_2", "table_4", "table_6", "table_8", "table_10",
-                                     "hidden_1", "hidden_2"};
+  std::vector<std::string> scenes = {"table_2",  "table_4",  "table_6", "table_8",
+                                     "table_10", "hidden_1", "hidden_2"};
   app.add_flag("--quick", quick, "two scenes, six frames each (CI smoke run)");
   app.add_flag("--json", json, "print one JSON object instead of a table");
   app.add_option("--real", real_dir, "also run on the real milk scene found under this directory");

@@ -88,17 +88,9 @@ absl::Status MatchConfiguration(const v1::RobotState& r, const os::Workspace& w,
 
 }  // namespace
 
-absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
-                                          const os::Workspace& workspace,
-                                          const ObservationLimits& limits) {
-  if (observation.has_sensor_frame()) {
-    return absl::UnimplementedError(
-        "sensor-frame observations need the perception pipeline, which this ferretd build does "
-        "not include yet; send ObjectMeasurements");
-  }
-  if (!observation.has_measurements()) {
-    return Bad("observation needs `measurements` (or a sensor frame)");
-  }
+absl::StatusOr<os::Measurement> RobotFromProto(const v1::Observation& observation,
+                                               const os::Workspace& workspace,
+                                               const ObservationLimits& limits) {
   if (!observation.has_robot()) return Bad("observation.robot is required");
   os::Measurement m;
   if (absl::Status s = MatchConfiguration(observation.robot(), workspace, limits, &m.config);
@@ -122,6 +114,23 @@ absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
       return Bad(fmt::format("robot.last_action_outcome = {}, unknown",
                              static_cast<int>(observation.robot().last_action_outcome())));
   }
+  return m;
+}
+
+absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
+                                          const os::Workspace& workspace,
+                                          const ObservationLimits& limits) {
+  if (observation.has_sensor_frame()) {
+    return absl::InvalidArgumentError(
+        "a sensor frame goes through the session's perception pipeline, not this conversion "
+        "(SensorFrameFromProto)");
+  }
+  if (!observation.has_measurements()) {
+    return Bad("observation needs `measurements` (or a sensor frame)");
+  }
+  auto robot = RobotFromProto(observation, workspace, limits);
+  if (!robot.ok()) return robot.status();
+  os::Measurement m = *std::move(robot);
   const v1::ObjectMeasurements& ms = observation.measurements();
   if (!ms.has_camera_pose_in_map() || !IsFinite(ms.camera_pose_in_map())) {
     return Bad("measurements.camera_pose_in_map is required and must be finite");

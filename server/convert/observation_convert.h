@@ -22,9 +22,15 @@ struct ObservationLimits {
 
 // INVALID_ARGUMENT for a NaN or infinite number anywhere, probabilities outside [0, 1],
 // octant masks above 8 bits, non-positive box extents, too many objects, a missing camera pose
-// or a robot state far from every configuration; UNIMPLEMENTED for sensor frames (the
-// perception pipeline is not part of this build).
+// or a robot state far from every configuration. Sensor frames are refused here: they go
+// through SensorFrameFromProto and the session's perception pipeline.
 absl::StatusOr<planner::object_search::Measurement> FromProto(
+    const v1::Observation& observation, const planner::object_search::Workspace& workspace,
+    const ObservationLimits& limits = {});
+
+// The robot part alone (configuration matched as above, the last action's outcome), with no
+// objects: what a sensor frame's measurement starts from.
+absl::StatusOr<planner::object_search::Measurement> RobotFromProto(
     const v1::Observation& observation, const planner::object_search::Workspace& workspace,
     const ObservationLimits& limits = {});
 

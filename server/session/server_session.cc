@@ -3,12 +3,17 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "absl/cleanup/cleanup.h"
+
 #include "server/convert/action_convert.h"
 #include "server/convert/belief_convert.h"
+#include "server/convert/sensor_frame_convert.h"
 #include "server/store/snapshot_codec.h"
 
 namespace ferret::server {
@@ -55,18 +60,60 @@ v1::PlanStats ToProto(const os::SessionStep& st, double queue_seconds, double bu
   return p;
 }
 
+// A stored snapshot holds the domain session's bytes, preceded (for sessions that took sensor
+// frames) by the perception state: kPerceptionTag, its length (u64, little-endian), its bytes.
+constexpr std::string_view kPerceptionTag = "FPS1";
+
 // The domain session as the store has it: restored from the last snapshot, or new before the
-// first step.
+// first step; `perception_state` receives the perception part (empty when there is none).
 absl::StatusOr<std::unique_ptr<os::SearchSession>> LoadDomain(SessionStore& store,
                                                               const std::string& id,
                                                               const DomainConfig& d,
-                                                              std::uint64_t seed) {
+                                                              std::uint64_t seed,
+                                                              std::string* perception_state) {
+  perception_state->clear();
   auto stored = store.LoadSnapshot(id);
   if (!stored.ok()) return stored.status();
   if (!stored->has_value()) return os::SearchSession::Create(d.workspace, d.options, seed);
   auto bytes = DecompressSnapshot(**stored);
   if (!bytes.ok()) return bytes.status();
-  return os::SearchSession::Restore(d.workspace, d.options, seed, *bytes);
+  std::string_view domain = *bytes;
+  if (domain.substr(0, kPerceptionTag.size()) == kPerceptionTag) {
+    std::uint64_t n = 0;
+    if (domain.size() < kPerceptionTag.size() + sizeof(n)) {
+      return absl::DataLossError(fmt::format("session {}: truncated perception state", id));
+    }
+    std::memcpy(&n, domain.data() + kPerceptionTag.size(), sizeof(n));
+    domain.remove_prefix(kPerceptionTag.size() + sizeof(n));
+    if (n > domain.size()) {
+      return absl::DataLossError(fmt::format("session {}: truncated perception state", id));
+    }
+    perception_state->assign(domain.substr(0, n));
+    domain.remove_prefix(n);
+  }
+  return os::SearchSession::Restore(d.workspace, d.options, seed, domain);
+}
+
+// The perception pipeline of a session: the target images of its config are the detector's
+// templates. INVALID_ARGUMENT for an image that does not decode or has no texture to match.
+absl::StatusOr<std::unique_ptr<perception::Pipeline>> MakePerception(
+    const v1::SessionConfig& config, const DomainConfig& d) {
+  std::vector<perception::Image> targets;
+  for (int i = 0; i < config.target().images_size(); ++i) {
+    auto image =
+        perception::DecodeImage(config.target().images(i), perception::ImageEncoding::kPng, 0, 0);
+    if (!image.ok()) {
+      return absl::InvalidArgumentError(
+          fmt::format("target.images[{}]: {}", i, std::string(image.status().message())));
+    }
+    targets.push_back(*std::move(image));
+  }
+  auto pipeline = perception::Pipeline::Create(d.workspace, {}, targets);
+  if (!pipeline.ok()) {
+    return absl::Status(pipeline.status().code(),
+                        fmt::format("perception: {}", std::string(pipeline.status().message())));
+  }
+  return pipeline;
 }
 
 }  // namespace
@@ -90,10 +137,13 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Create(StoredSessi
   if (!domain.ok()) return domain.status();
   auto search = os::SearchSession::Create(domain->workspace, domain->options, row.seed);
   if (!search.ok()) return search.status();
+  auto perception = MakePerception(config, *domain);
+  if (!perception.ok()) return perception.status();
   if (absl::Status s = store->CreateSession(row); !s.ok()) return s;
   std::unique_ptr<ServerSession> session(
       new ServerSession(std::move(row), std::move(config), *std::move(domain), store));
   session->domain_ = *std::move(search);
+  session->perception_ = *std::move(perception);
   std::lock_guard lock(session->mu_);
   session->RefreshBeliefLocked();
   return session;
@@ -122,8 +172,18 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(StoredSess
     session->last_reply_ = std::move(reply);
   }
   if (row.state != v1::SESSION_STATE_CLOSED) {
-    auto search = LoadDomain(*store, row.id, *domain, row.seed);
+    std::string perception_state;
+    auto search = LoadDomain(*store, row.id, *domain, row.seed, &perception_state);
     if (!search.ok()) return search.status();
+    auto perception = MakePerception(config, *domain);
+    if (!perception.ok()) return perception.status();
+    if (!perception_state.empty()) {
+      if (absl::Status s = (*perception)->RestoreState(perception_state); !s.ok()) {
+        return absl::DataLossError(
+            fmt::format("session {}: perception state: {}", row.id, std::string(s.message())));
+      }
+    }
+    session->perception_ = *std::move(perception);
     if (static_cast<std::uint32_t>((*search)->steps()) != row.steps) {
       return absl::DataLossError(fmt::format("session {}: snapshot after {} steps, row says {}",
                                              row.id, (*search)->steps(), row.steps));
@@ -208,7 +268,8 @@ v1::SessionEvent ServerSession::SnapshotEvent() const {
 }
 
 absl::Status ServerSession::RollBack() {
-  auto search = LoadDomain(*store_, id_, domain_config_, row_.seed);
+  std::string perception_state;
+  auto search = LoadDomain(*store_, id_, domain_config_, row_.seed, &perception_state);
   if (!search.ok()) return search.status();
   domain_ = *std::move(search);
   return absl::OkStatus();
@@ -253,8 +314,32 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
     if (!row_.pending_override.empty()) pending_override.ParseFromString(row_.pending_override);
   }
 
-  // Validate and convert before touching anything.
-  auto measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
+  // Validate and convert before touching anything. A sensor frame then goes through
+  // perception, whose state is put back unless the step is committed.
+  absl::StatusOr<os::Measurement> measurement = absl::InternalError("no observation converted");
+  std::string perception_before;
+  double perception_seconds = 0.0;
+  bool committed = false;
+  const absl::Cleanup restore_perception = [&] {
+    if (committed || perception_before.empty()) return;
+    if (absl::Status s = perception_->RestoreState(perception_before); !s.ok()) {
+      spdlog::error("session {}: perception state not restored: {}", id_, std::string(s.message()));
+    }
+  };
+  if (observation.has_sensor_frame()) {
+    auto sensor = SensorFrameFromProto(observation, domain_config_.workspace,
+                                       ctx.observation_limits, ctx.cloud_limits, ctx.image_limits);
+    if (!sensor.ok()) return sensor.status();
+    perception_before = perception_->SaveState();
+    auto perceived = perception_->Process(sensor->frame);
+    if (!perceived.ok()) return perceived.status();
+    sensor->measurement.objects = perceived->Measurements();
+    perception_seconds = perceived->timings.total_ms / 1000.0;
+    if (ctx.metrics) ctx.metrics->Record("perception", perception_seconds);
+    measurement = std::move(sensor->measurement);
+  } else {
+    measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
+  }
   if (!measurement.ok()) return measurement.status();
   double seconds = budget.seconds();
   std::uint64_t simulations = budget.simulations();
@@ -345,6 +430,7 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   *reply.mutable_action() = ToProto(choice, *domain_, row.next_action_id);
   reply.mutable_action()->set_overridden(overridden);
   *reply.mutable_stats() = ToProto(*result, queue_seconds, seconds, simulations);
+  reply.mutable_stats()->set_perception_seconds(perception_seconds);
   {
     v1::BeliefSummary* summary = reply.mutable_belief();
     summary->set_objects(static_cast<std::uint32_t>(domain_->objects().size()));
@@ -379,6 +465,14 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   step.queue_seconds = queue_seconds;
   step.reply = reply.SerializeAsString();
   SnapshotCompressor compressor;
+  if (!perception_before.empty() || perception_->tracker().next_id() > 1 ||
+      perception_->map().size() > 0) {
+    const std::string state = perception_->SaveState();
+    const std::uint64_t n = state.size();
+    compressor.Add(kPerceptionTag);
+    compressor.Add(std::string_view(reinterpret_cast<const char*>(&n), sizeof(n)));
+    compressor.Add(state);
+  }
   domain_->Snapshot([&compressor](std::string_view piece) { compressor.Add(piece); });
   const std::string snapshot = compressor.Finish();
   if (absl::Status s = store_->CommitStep(row, step, snapshot); !s.ok()) {
@@ -392,6 +486,7 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
         "the step could not be stored ({}); nothing changed, resend it", std::string(s.message())));
   }
 
+  committed = true;
   std::lock_guard lock(mu_);
   planning_ = false;
   // An operator may have paused meanwhile: keep that unless the search ended.

@@ -25,6 +25,7 @@
 
 #include "absl/status/statusor.h"
 #include "ferret/v1/service.pb.h"
+#include "perception/pipeline.h"
 #include "planner/object_search/search_session.h"
 #include "server/convert/observation_convert.h"
 #include "server/convert/session_config_convert.h"
@@ -44,6 +45,8 @@ struct StepContext {
   double deadline_margin = 0.05;
   std::function<bool()> cancelled;  // the client went away
   ObservationLimits observation_limits;
+  perception::CloudLimits cloud_limits;
+  perception::ImageLimits image_limits;
 };
 
 class ServerSession {
@@ -118,6 +121,8 @@ class ServerSession {
 
   std::mutex step_mu_;  // serialises Step and Override; guards domain_
   std::unique_ptr<planner::object_search::SearchSession> domain_;
+  // Sensor frames: the session's perception (fused map, tracks), persisted with the snapshot.
+  std::unique_ptr<perception::Pipeline> perception_;
 
   mutable std::mutex mu_;  // guards everything below
   mutable std::condition_variable events_cv_;

@@ -17,9 +17,8 @@ namespace os = planner::object_search;
 
 absl::Status RenderOptions::Validate() const {
   if (!(depth_noise_base >= 0.0) || !(depth_noise_quadratic >= 0.0)) {
-    return absl::InvalidArgumentError(fmt::format(
-        "RenderOptions depth noise ({}, {}) must be >= 0", depth_noise_base,
-        depth_noise_quadratic));
+    return absl::InvalidArgumentError(fmt::format("RenderOptions depth noise ({}, {}) must be >= 0",
+                                                  depth_noise_base, depth_noise_quadratic));
   }
   if (texture_size < 16 || texture_size > 4096) {
     return absl::InvalidArgumentError(
@@ -87,8 +86,8 @@ bool IntersectBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eige
   return true;
 }
 
-bool IntersectCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                       const Eigen::Vector3d& e, Hit* hit) {
+bool IntersectCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& e,
+                       Hit* hit) {
   const double r = e.x() / 2.0, h = e.z() / 2.0;
   bool found = false;
   const double a = d.x() * d.x() + d.y() * d.y();
@@ -274,8 +273,8 @@ RenderedFrame SceneRenderer::Impl::Render(const os::Camera& camera,
     double z = h.t * rays[i].z();
     if (z < in.min_range || z > in.max_range) continue;
     if (rng != nullptr) {
-      const double sigma = options.depth_noise_base +
-                           options.depth_noise_quadratic * (z - 0.4) * (z - 0.4);
+      const double sigma =
+          options.depth_noise_base + options.depth_noise_quadratic * (z - 0.4) * (z - 0.4);
       z += sigma * NormalDraw(*rng);
     }
     out.cloud.points[i] = (rays[i] * (z / rays[i].z())).cast<float>();
@@ -301,8 +300,8 @@ absl::StatusOr<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const os::S
     p.label = label;
     p.to_map = Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     for (std::size_t f = 0; f < p.faces.size(); ++f) {
-      p.faces[f] = MakeTexture(NameSeed(name, options.texture_seed) + f, style,
-                               options.texture_size);
+      p.faces[f] =
+          MakeTexture(NameSeed(name, options.texture_seed) + f, style, options.texture_size);
     }
     return p;
   };
@@ -371,7 +370,8 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
     crop.height = v1 - v0 + 1;
     crop.bgr.reserve(static_cast<std::size_t>(crop.width) * crop.height * 3);
     for (int v = v0; v <= v1; ++v) {
-      const auto* row = &frame.image.bgr[(static_cast<std::size_t>(v) * frame.image.width + u0) * 3];
+      const auto* row =
+          &frame.image.bgr[(static_cast<std::size_t>(v) * frame.image.width + u0) * 3];
       crop.bgr.insert(crop.bgr.end(), row, row + static_cast<std::size_t>(crop.width) * 3);
     }
     out.push_back(std::move(crop));

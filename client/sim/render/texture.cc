@@ -12,7 +12,9 @@ namespace ferret::client::sim {
 namespace {
 
 cv::Scalar RandomColour(planner::Rng& rng, int lo, int hi) {
-  auto c = [&] { return lo + static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(hi - lo))); };
+  auto c = [&] {
+    return lo + static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(hi - lo)));
+  };
   return {static_cast<double>(c()), static_cast<double>(c()), static_cast<double>(c())};
 }
 
@@ -21,9 +23,9 @@ cv::Point RandomPoint(planner::Rng& rng, int size) {
           static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(size)))};
 }
 
-constexpr std::array<const char*, 12> kWords = {"FERRET", "Oats",  "CEREAL", "tea",
-                                                "42g",    "ZX-9",  "Milk",   "KOALA",
-                                                "sugar",  "ORGANIC", "B12", "Quartz"};
+constexpr std::array<const char*, 12> kWords = {"FERRET", "Oats",    "CEREAL", "tea",
+                                                "42g",    "ZX-9",    "Milk",   "KOALA",
+                                                "sugar",  "ORGANIC", "B12",    "Quartz"};
 
 }  // namespace
 
@@ -43,9 +45,12 @@ perception::Image MakeTexture(std::uint64_t seed, TextureStyle style, int size) 
     const int shapes = 18;
     for (int i = 0; i < shapes; ++i) {
       const cv::Scalar colour = RandomColour(rng, 0, 256);
-      const int r = size / 24 + static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(size / 8)));
+      const int r =
+          size / 24 + static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(size / 8)));
       switch (rng.UniformInt(4)) {
-        case 0: cv::circle(tex, RandomPoint(rng, size), r, colour, cv::FILLED, cv::LINE_AA); break;
+        case 0:
+          cv::circle(tex, RandomPoint(rng, size), r, colour, cv::FILLED, cv::LINE_AA);
+          break;
         case 1: {
           const cv::Point p = RandomPoint(rng, size);
           cv::rectangle(tex, p, p + cv::Point(r, 2 * r / 3), colour, cv::FILLED);

@@ -186,8 +186,17 @@ TEST_F(FerretdTest, BadInputIsRefusedAndChangesNothing) {
        grpc::INVALID_ARGUMENT},
       {"neither measurements nor a frame", [](auto& o) { o.clear_measurements(); },
        grpc::INVALID_ARGUMENT},
-      {"a sensor frame (no perception in this build)",
-       [](auto& o) { o.mutable_sensor_frame()->mutable_cloud(); }, grpc::UNIMPLEMENTED},
+      {"a sensor frame with an empty cloud",
+       [](auto& o) { o.mutable_sensor_frame()->mutable_cloud(); }, grpc::INVALID_ARGUMENT},
+      {"a sensor frame whose cloud disagrees with its encoding",
+       [](auto& o) {
+         auto* c = o.mutable_sensor_frame()->mutable_cloud();
+         c->set_encoding(v1::PointCloud::ENCODING_XYZ_F32);
+         c->set_width(4);
+         c->set_height(2);
+         c->set_data(std::string(12 * 7, '\0'));
+       },
+       grpc::INVALID_ARGUMENT},
       {"unknown last action id", [](auto& o) { o.mutable_robot()->set_last_action_id(77); },
        grpc::INVALID_ARGUMENT},
   };

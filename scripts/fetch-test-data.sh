@@ -1,0 +1,21 @@
+#!/bin/sh
+# Fetches the real data the perception tests run on, from Debian's own packages (never
+# committed): python3-pcl's example clouds and opencv-doc's SIFT test images. Usage: fetch-test-data.sh DIR. Idempotent: a filled DIR is kept.
+set -eu
+dir=$1
+stamp="$dir/.fetched"
+[ -f "$stamp" ] && exit 0
+mkdir -p "$dir/debs"
+cd "$dir/debs"
+# apt-get download writes into the working directory; as root it warns about the _apt sandbox.
+apt-get download python3-pcl opencv-doc 2>&1 | grep -v "^W: Download is performed unsandboxed" || true
+for deb in ./*.deb; do
+  dpkg-deb -x "$deb" "$dir/extracted"
+done
+rm -f ./*.deb
+found=$(find "$dir/extracted" -name milk_cartoon_all_small_clorox.pcd | head -n 1)
+if [ -z "$found" ]; then
+  echo "fetch-test-data: milk_cartoon_all_small_clorox.pcd not in python3-pcl" >&2
+  exit 1
+fi
+touch "$stamp"

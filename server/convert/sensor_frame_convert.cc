@@ -1,0 +1,125 @@
+#include "server/convert/sensor_frame_convert.h"
+
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "server/convert/geometry_convert.h"
+#include "server/convert/point_cloud_convert.h"
+
+namespace ferret::server {
+
+namespace os = planner::object_search;
+
+absl::StatusOr<perception::Image> ImageFromProto(const v1::Image& image,
+                                                 const perception::ImageLimits& limits) {
+  perception::ImageEncoding encoding = perception::ImageEncoding::kPng;
+  switch (image.encoding()) {
+    case v1::Image::ENCODING_PNG:
+      encoding = perception::ImageEncoding::kPng;
+      break;
+    case v1::Image::ENCODING_JPEG:
+      encoding = perception::ImageEncoding::kJpeg;
+      break;
+    case v1::Image::ENCODING_RGB8:
+      encoding = perception::ImageEncoding::kRgb8;
+      break;
+    case v1::Image::ENCODING_BGR8:
+      encoding = perception::ImageEncoding::kBgr8;
+      break;
+    case v1::Image::ENCODING_MONO8:
+      encoding = perception::ImageEncoding::kMono8;
+      break;
+    default:
+      return absl::InvalidArgumentError(fmt::format("image.encoding = {}, unknown or unspecified",
+                                                    static_cast<int>(image.encoding())));
+  }
+  auto decoded = perception::DecodeImage(image.data(), encoding, static_cast<int>(image.width()),
+                                         static_cast<int>(image.height()), limits);
+  if (!decoded.ok()) {
+    return absl::InvalidArgumentError(
+        fmt::format("image: {}", std::string(decoded.status().message())));
+  }
+  return decoded;
+}
+
+absl::StatusOr<SensorObservation> SensorFrameFromProto(
+    const v1::Observation& observation, const os::Workspace& workspace,
+    const ObservationLimits& limits, const perception::CloudLimits& cloud_limits,
+    const perception::ImageLimits& image_limits) {
+  if (!observation.has_sensor_frame()) {
+    return absl::InvalidArgumentError("observation has no sensor_frame");
+  }
+  auto robot = RobotFromProto(observation, workspace, limits);
+  if (!robot.ok()) return robot.status();
+  const v1::SensorFrame& f = observation.sensor_frame();
+  SensorObservation out;
+  out.measurement = *std::move(robot);
+  auto cloud = FromProto(f.cloud(), cloud_limits);
+  if (!cloud.ok()) return cloud.status();
+  out.frame.cloud = *std::move(cloud);
+  if (!out.frame.cloud.organized()) {
+    return absl::InvalidArgumentError(
+        "sensor_frame.cloud must be organized (width x height on the camera's image grid)");
+  }
+  if (f.has_image()) {
+    auto image = ImageFromProto(f.image(), image_limits);
+    if (!image.ok()) {
+      return absl::InvalidArgumentError(
+          fmt::format("sensor_frame.{}", std::string(image.status().message())));
+    }
+    if (image->width != static_cast<int>(out.frame.cloud.width) ||
+        image->height != static_cast<int>(out.frame.cloud.height)) {
+      return absl::InvalidArgumentError(
+          fmt::format("sensor_frame.image is {}x{} but the organized cloud is {}x{}", image->width,
+                      image->height, out.frame.cloud.width, out.frame.cloud.height));
+    }
+    out.frame.image = *std::move(image);
+  }
+  os::Intrinsics in = workspace.robot.camera;
+  if (f.has_intrinsics()) {
+    const v1::CameraIntrinsics& ci = f.intrinsics();
+    for (const double v : {ci.fx(), ci.fy(), ci.cx(), ci.cy(), ci.min_range(), ci.max_range()}) {
+      if (!std::isfinite(v))
+        return absl::InvalidArgumentError("sensor_frame.intrinsics must be finite");
+    }
+    if (ci.fx() < 0 || ci.fy() < 0 || ci.min_range() < 0 || ci.max_range() < 0) {
+      return absl::InvalidArgumentError("sensor_frame.intrinsics fx, fy and ranges must be >= 0");
+    }
+    if (ci.width() != 0) in.width = static_cast<int>(ci.width());
+    if (ci.height() != 0) in.height = static_cast<int>(ci.height());
+    if (ci.fx() > 0) in.fx = ci.fx();
+    if (ci.fy() > 0) in.fy = ci.fy();
+    if (ci.fx() > 0 || ci.cx() != 0) in.cx = ci.cx();
+    if (ci.fy() > 0 || ci.cy() != 0) in.cy = ci.cy();
+    if (ci.min_range() > 0) in.min_range = ci.min_range();
+    if (ci.max_range() > 0) in.max_range = ci.max_range();
+  }
+  if (in.width != static_cast<int>(out.frame.cloud.width) ||
+      in.height != static_cast<int>(out.frame.cloud.height)) {
+    return absl::InvalidArgumentError(
+        fmt::format("sensor_frame.intrinsics are {}x{} but the cloud is {}x{}", in.width, in.height,
+                    out.frame.cloud.width, out.frame.cloud.height));
+  }
+  out.frame.intrinsics = in;
+  if (!f.has_camera_pose() || !IsFinite(f.camera_pose())) {
+    return absl::InvalidArgumentError("sensor_frame.camera_pose is required and must be finite");
+  }
+  const v1::Quaternion& q = f.camera_pose().orientation();
+  const Eigen::Quaterniond rotation(q.w(), q.x(), q.y(), q.z());
+  if (std::abs(rotation.norm() - 1.0) > 1e-3) {
+    return absl::InvalidArgumentError(fmt::format(
+        "sensor_frame.camera_pose.orientation has norm {:.4f}, must be a unit quaternion",
+        rotation.norm()));
+  }
+  const v1::Vector3& t = f.camera_pose().position();
+  out.frame.camera_in_base = Eigen::Isometry3d::Identity();
+  out.frame.camera_in_base.translate(Eigen::Vector3d(t.x(), t.y(), t.z()));
+  out.frame.camera_in_base.rotate(rotation.normalized());
+  const v1::Pose2D& b = observation.robot().base_pose();
+  out.frame.base_estimate = {b.x(), b.y(), b.yaw()};
+  return out;
+}
+
+}  // namespace ferret::server

@@ -1,0 +1,272 @@
+// The perception stages on rendered frames with known truth, and the pipeline's bad-input
+// behaviour.
+#include "perception/pipeline.h"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "client/sim/render/scene_renderer.h"
+#include "perception/fusion.h"
+#include "perception/image.h"
+#include "perception/object_box.h"
+#include "perception/registration.h"
+#include "perception/segmentation.h"
+#include "perception/sift_detector.h"
+#include "planner/object_search/scene_yaml.h"
+
+namespace ferret::perception {
+namespace {
+
+namespace os = planner::object_search;
+
+os::Scene Suite(const std::string& name) {
+  auto scene = os::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+  EXPECT_TRUE(scene.ok()) << scene.status();
+  return *scene;
+}
+
+struct Rendered {
+  os::Scene scene;
+  std::unique_ptr<client::sim::SceneRenderer> renderer;
+  os::Camera camera;
+  Frame frame;
+  Pose2D truth;
+};
+
+Rendered RenderAt(const std::string& name, os::Configuration c, std::uint64_t seed = 1) {
+  Rendered r;
+  r.scene = Suite(name);
+  r.renderer = *client::sim::SceneRenderer::Create(r.scene, {});
+  r.camera = r.scene.workspace.CameraAt(c);
+  planner::Rng rng(seed);
+  client::sim::RenderedFrame f = r.renderer->Render(r.camera, {}, &rng);
+  const os::BasePose& b = r.scene.workspace.base_poses[static_cast<std::size_t>(c.base)];
+  r.truth = {b.x, b.y, b.yaw};
+  r.frame.cloud = std::move(f.cloud);
+  r.frame.image = std::move(f.image);
+  r.frame.intrinsics = r.scene.workspace.robot.camera;
+  r.frame.camera_in_base = r.truth.ToIsometry().inverse() * r.camera.camera_to_map();
+  r.frame.base_estimate = r.truth;
+  return r;
+}
+
+std::vector<Eigen::Vector3d> MapPoints(const Rendered& r) {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : r.frame.cloud.points) {
+    if (p.allFinite()) out.push_back(r.camera.camera_to_map() * p.cast<double>());
+  }
+  return out;
+}
+
+TEST(RegistrationTest, RemovesAnInjectedBaseError) {
+  Rendered r = RenderAt("table_4", {1, 0, 0});  // front_left: table front and side in view
+  std::vector<Eigen::Vector3d> in_base;
+  for (const auto& p : r.frame.cloud.points) {
+    if (p.allFinite()) in_base.push_back(r.frame.camera_in_base * p.cast<double>());
+  }
+  std::vector<os::Box> furniture;
+  for (const auto& f : r.scene.workspace.furniture) {
+    for (const auto& b : f.OccluderBoxes()) furniture.push_back(b);
+  }
+  const Pose2D wrong{r.truth.x + 0.035, r.truth.y - 0.035,
+                     r.truth.yaw + 5.0 * std::numbers::pi / 180};
+  const RegistrationResult result =
+      RegisterToMap(Downsample(in_base, 0.02), furniture, true, wrong, {});
+  ASSERT_TRUE(result.converged);
+  EXPECT_LT(std::hypot(result.pose.x - r.truth.x, result.pose.y - r.truth.y), 0.01);
+  EXPECT_LT(std::abs(result.pose.yaw - r.truth.yaw) * 180 / std::numbers::pi, 1.0);
+  EXPECT_GT(result.fitness, 0.8);
+}
+
+TEST(RegistrationTest, ReportsAViewThatCannotFixThePose) {
+  // Looking at an empty floor from far above nothing constrains x, y or yaw.
+  std::vector<Eigen::Vector3d> floor;
+  for (int i = 0; i < 40; ++i) {
+    for (int j = 0; j < 40; ++j) floor.emplace_back(0.05 * i, 0.05 * j, 0.0);
+  }
+  const os::Box table{Eigen::Vector3d(10, 10, 0.35), 0.0, Eigen::Vector3d(0.8, 1.2, 0.7)};
+  const Pose2D start{0.1, 0.2, 0.3};
+  const RegistrationResult result = RegisterToMap(floor, {table}, true, start, {});
+  EXPECT_FALSE(result.converged);
+  EXPECT_DOUBLE_EQ(result.pose.x, start.x);
+  EXPECT_DOUBLE_EQ(result.pose.yaw, start.yaw);
+}
+
+TEST(FusionTest, CarvesWhatTheViewSeesThroughAndStaysWithinItsBudget) {
+  Rendered r = RenderAt("table_2", {0, 0, 0});
+  FusionOptions options;
+  VoxelMap map(options);
+  // A phantom object in front of the table, where the camera sees the table top behind it.
+  std::vector<Eigen::Vector3d> phantom;
+  for (int i = 0; i < 10; ++i) phantom.emplace_back(0.9 + 0.005 * i, 0.0, 0.9);
+  map.Insert(phantom, {});
+  ASSERT_EQ(map.size(), 10u);
+  EXPECT_EQ(map.Carve(r.camera, r.frame.cloud), 10u);
+  options.max_voxels = 100;
+  VoxelMap small(options);
+  EXPECT_GT(small.Insert(MapPoints(r), {}), 0u);
+  EXPECT_EQ(small.size(), 100u);
+  EXPECT_TRUE(small.saturated());
+  VoxelMap copy(options);
+  ASSERT_TRUE(copy.Deserialize(small.Serialize()).ok());
+  EXPECT_EQ(copy.size(), small.size());
+  EXPECT_FALSE(copy.Deserialize("garbage").ok());
+}
+
+TEST(SegmentationTest, FindsEachObjectOnTheTableWithAnAccurateBox) {
+  // From the left pose with the lift up every object of table_4 is in view.
+  Rendered r = RenderAt("table_4", {3, 0, 1});
+  auto clusters = SegmentObjects(MapPoints(r), r.scene.workspace, {});
+  ASSERT_TRUE(clusters.ok()) << clusters.status();
+  int matched = 0;
+  for (const os::SceneObject& o : r.scene.objects) {
+    for (const Cluster& c : *clusters) {
+      const os::Box box = FitBox(c.points, c.support_height);
+      if ((box.center - o.box.center).head<2>().norm() > 0.04) continue;
+      ++matched;
+      EXPECT_NEAR(box.extents.z(), o.box.extents.z(), 0.015) << o.name;
+      EXPECT_NEAR(c.support_height, 0.7, 0.005) << o.name;
+    }
+  }
+  EXPECT_GE(matched, 3);
+  EXPECT_LE(clusters->size(), r.scene.objects.size());
+}
+
+TEST(SegmentationTest, SplitsAClusterWiderThanAnObjectInsteadOfDroppingIt) {
+  // Two 10 cm cubes 6 mm apart: one cluster at 1.2 cm tolerance, split at half of it.
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < 2; ++k) {
+    for (int i = 0; i < 20; ++i) {
+      for (int j = 0; j < 20; ++j) points.emplace_back(k * 0.106 + 0.005 * i, 0.005 * j, 0.05);
+    }
+  }
+  SegmentationOptions options;
+  options.max_object_size = 0.15;
+  EXPECT_EQ(EuclideanClusters(points, options).size(), 2u);
+  options.max_object_size = 0.5;
+  EXPECT_EQ(EuclideanClusters(points, options).size(), 1u);
+}
+
+TEST(BoxTest, MinimumAreaRectangleRecoversYaw) {
+  const os::Box truth{Eigen::Vector3d(1, 2, 0.1), 0.3, Eigen::Vector3d(0.2, 0.1, 0.2)};
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i <= 20; ++i) {
+    for (int j = 0; j <= 10; ++j) {
+      points.push_back(truth.ToMap(Eigen::Vector3d(-0.1 + 0.01 * i, -0.05 + 0.01 * j, 0.1)));
+    }
+  }
+  const os::Box box = FitBox(points, 0.0);
+  EXPECT_NEAR(box.center.x(), 1.0, 1e-3);
+  EXPECT_NEAR(box.center.y(), 2.0, 1e-3);
+  EXPECT_NEAR(box.extents.z(), 0.2, 1e-6);
+  EXPECT_NEAR(std::remainder(box.yaw - 0.3, std::numbers::pi / 2), 0.0, 0.01);
+}
+
+TEST(VisibilityTest, OccludedObjectShowsNoOctant) {
+  // table_4 from the front: the cereal box hides the cup.
+  Rendered r = RenderAt("table_4", {0, 0, 0});
+  const os::SceneObject& cup = r.scene.objects[0];
+  std::vector<Eigen::Vector3d> cup_surface;
+  for (int i = 0; i < 36; ++i) {
+    const double a = i * std::numbers::pi / 18;
+    for (double z : {-0.05, 0.0, 0.05}) {
+      cup_surface.push_back(
+          cup.box.ToMap(Eigen::Vector3d(0.035 * std::cos(a), 0.035 * std::sin(a), z)));
+    }
+  }
+  EXPECT_EQ(VisibleOctants(cup.box, cup_surface, r.camera, r.frame.cloud, {}), 0u);
+  const os::SceneObject& mug = r.scene.objects[2];
+  std::vector<Eigen::Vector3d> mug_front;
+  for (double z : {-0.04, -0.02, 0.02, 0.04}) {
+    for (double y : {-0.02, -0.01, 0.0, 0.01, 0.02}) {
+      mug_front.push_back(mug.box.center + Eigen::Vector3d(-0.04 + 0.5 * y * y / 0.04, y, z));
+    }
+  }
+  EXPECT_NE(VisibleOctants(mug.box, mug_front, r.camera, r.frame.cloud, {}), 0u);
+}
+
+TEST(PipelineTest, ReportsStableTracksAcrossFrames) {
+  Rendered r = RenderAt("table_4", {3, 0, 1});
+  auto pipeline = Pipeline::Create(r.scene.workspace, {}, r.renderer->TargetImages(4, 0.45));
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status();
+  auto first = (*pipeline)->Process(r.frame);
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_GE(first->objects.size(), 3u);
+  const std::string state = (*pipeline)->SaveState();
+  const std::size_t tracks_at_save = (*pipeline)->tracker().tracks().size();
+  Rendered again = RenderAt("table_4", {3, 0, 1}, 2);
+  auto second = (*pipeline)->Process(again.frame);
+  ASSERT_TRUE(second.ok());
+  for (const PerceivedObject& o : second->objects) {
+    bool known = false;
+    for (const PerceivedObject& p : first->objects) {
+      known = known || p.measurement.track_id == o.measurement.track_id;
+    }
+    EXPECT_TRUE(known) << "track " << o.measurement.track_id << " is new in the same view";
+  }
+  // A restored pipeline continues with the same tracks.
+  auto restored = Pipeline::Create(r.scene.workspace, {}, {});
+  ASSERT_TRUE(restored.ok());
+  ASSERT_TRUE((*restored)->RestoreState(state).ok());
+  EXPECT_EQ((*restored)->tracker().tracks().size(), tracks_at_save);
+  EXPECT_FALSE((*restored)->RestoreState("not a state").ok());
+}
+
+TEST(PipelineTest, BadInputIsRefusedAndChangesNothing) {
+  Rendered r = RenderAt("table_2", {0, 0, 0});
+  auto pipeline = Pipeline::Create(r.scene.workspace, {}, {});
+  ASSERT_TRUE(pipeline.ok());
+  auto expect_refused = [&](Frame f, absl::StatusCode code) {
+    auto result = (*pipeline)->Process(f);
+    EXPECT_EQ(result.status().code(), code) << result.status();
+    EXPECT_EQ((*pipeline)->map().size(), 0u);
+  };
+  Frame empty = r.frame;
+  empty.cloud = PointCloud{};
+  expect_refused(empty, absl::StatusCode::kInvalidArgument);
+  Frame all_nan = r.frame;
+  for (auto& p : all_nan.cloud.points)
+    p = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  expect_refused(all_nan, absl::StatusCode::kInvalidArgument);
+  Frame mismatched = r.frame;
+  mismatched.image->width = 320;
+  mismatched.image->bgr.resize(320u * 480u * 3u);
+  expect_refused(mismatched, absl::StatusCode::kInvalidArgument);
+  Frame nan_pose = r.frame;
+  nan_pose.base_estimate.x = std::numeric_limits<double>::quiet_NaN();
+  expect_refused(nan_pose, absl::StatusCode::kInvalidArgument);
+  PipelineOptions tight;
+  tight.limits.max_points = 1000;
+  auto small = Pipeline::Create(r.scene.workspace, tight, {});
+  ASSERT_TRUE(small.ok());
+  EXPECT_EQ((*small)->Process(r.frame).status().code(), absl::StatusCode::kResourceExhausted);
+  PipelineOptions yolo;
+  yolo.semantic_model_path = "/nonexistent/yolov5s.onnx";
+  EXPECT_EQ(Pipeline::Create(r.scene.workspace, yolo, {}).status().code(),
+            absl::StatusCode::kUnimplemented);
+}
+
+TEST(ImageTest, CorruptOrMisSizedImagesAreRefused) {
+  EXPECT_EQ(DecodeImage("not a png", ImageEncoding::kPng, 0, 0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(DecodeImage(std::string(10, 'x'), ImageEncoding::kBgr8, 2, 2).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  Image im;
+  im.width = 4;
+  im.height = 3;
+  im.bgr.assign(36, 128);
+  const std::string png = EncodePng(im);
+  auto back = DecodeImage(png, ImageEncoding::kPng, 4, 3);
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->bgr, im.bgr);
+  EXPECT_EQ(DecodeImage(png, ImageEncoding::kPng, 5, 3).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(DecodeImage(png.substr(0, png.size() / 2), ImageEncoding::kPng, 0, 0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace ferret::perception
