@@ -150,8 +150,10 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
   result.map_saturated = map.saturated();
   const Clock::time_point t2 = Clock::now();
 
-  // 4. Segmentation of the fused map.
-  const std::vector<Eigen::Vector3d> fused = map.Points();
+  // 4. Segmentation of the fused map; a frame that was not fused is segmented on its own (its
+  // objects are where this frame, with the reported pose, sees them).
+  const std::vector<Eigen::Vector3d> fused =
+      fuse ? map.Points() : Downsample(in_map, options.fusion.voxel_size);
   auto clusters = SegmentObjects(fused, workspace, options.segmentation);
   if (!clusters.ok()) return clusters.status();
   result.clusters = static_cast<int>(clusters->size());

@@ -5,8 +5,10 @@
 //  1. checks (registration.h needs an organized cloud within the limits; an image must have
 //     the cloud's size);
 //  2. scan matching of the frame to the furniture and the floor from the reported base pose;
-//  3. fusion into the session's voxel map (carving what the frame sees through);
-//  4. segmentation of the fused map on the workspace's supports;
+//  3. fusion into the session's voxel map (carving what the frame sees through), unless scan
+//     matching could not pin the pose down: such a frame is not fused;
+//  4. segmentation of the fused map (of the frame alone when it was not fused) on the
+//     workspace's supports;
 //  5. an upright box per cluster and the octants the current frame shows;
 //  6. association of the boxes to stable track ids;
 //  7. the detector's score on each visible object's masked image crop (0 without an image or

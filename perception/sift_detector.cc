@@ -11,6 +11,11 @@
 namespace ferret::perception {
 
 absl::Status SiftOptions::Validate() const {
+  if (!(colour_weight >= 0 && colour_weight <= 1) || !(colour_span > 0)) {
+    return absl::InvalidArgumentError(
+        fmt::format("SiftOptions: colour_weight = {} (in [0, 1]), colour_span = {} (> 0)",
+                    colour_weight, colour_span));
+  }
   if (!(ratio > 0 && ratio < 1) || min_inliers < 4 || !(half_score_inliers > 0) ||
       !(ransac_reprojection > 0) || min_crop_side < 8 || max_features < 10) {
     return absl::InvalidArgumentError(fmt::format(
@@ -27,6 +32,7 @@ struct SiftDetector::Impl {
   struct Reference {
     std::vector<cv::KeyPoint> keypoints;
     cv::Mat descriptors;
+    cv::Mat histogram;
   };
   std::vector<Reference> references;
   cv::Ptr<cv::SIFT> sift;
@@ -40,6 +46,41 @@ struct SiftDetector::Impl {
     return gray;
   }
 
+  // Hue-saturation histogram of the pixels of `bgr` under `mask` (all non-black pixels when
+  // the mask is empty), normalised to sum 1.
+  static cv::Mat Histogram(const cv::Mat& bgr, const cv::Mat& mask) {
+    cv::Mat hsv;
+    cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+    cv::Mat m = mask;
+    if (m.empty()) {
+      cv::Mat gray;
+      cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+      m = gray > 8;
+    }
+    const int channels[] = {0, 1};
+    const int bins[] = {30, 16};
+    const float hue[] = {0, 180}, sat[] = {0, 256};
+    const float* ranges[] = {hue, sat};
+    cv::Mat hist;
+    cv::calcHist(&hsv, 1, channels, m, hist, 2, bins, ranges);
+    const double total = cv::sum(hist)[0];
+    if (total > 0) hist /= total;
+    return hist;
+  }
+
+  void ScoreColour(const cv::Mat& bgr, const cv::Mat& mask, DetectionScore* best) const {
+    if (options.colour_weight <= 0 || best->keypoints >= options.colour_max_keypoints) return;
+    const cv::Mat h = Histogram(bgr, mask);
+    if (cv::sum(h)[0] <= 0) return;
+    for (const Reference& ref : references) {
+      const double d = cv::compareHist(h, ref.histogram, cv::HISTCMP_BHATTACHARYYA);
+      best->colour_distance = std::min(best->colour_distance, d);
+    }
+    best->colour = std::clamp(
+        0.5 - 0.5 * (best->colour_distance - options.colour_mid) / options.colour_span, 0.0, 1.0);
+    best->score = std::max(best->sift, best->colour * options.colour_weight);
+  }
+
   DetectionScore Match(const cv::Mat& gray, const cv::Mat& mask) const {
     std::vector<cv::KeyPoint> keypoints;
     cv::Mat descriptors;
@@ -48,6 +89,7 @@ struct SiftDetector::Impl {
       sift->detectAndCompute(gray, mask, keypoints, descriptors);
     }
     DetectionScore best;
+    best.keypoints = static_cast<int>(keypoints.size());
     if (keypoints.size() < 4) return best;
     cv::BFMatcher matcher(cv::NORM_L2);
     for (const Reference& ref : references) {
@@ -86,6 +128,8 @@ struct SiftDetector::Impl {
       }
       if (s.score > best.score || (s.score == best.score && s.matches > best.matches)) best = s;
     }
+    best.sift = best.score;
+    best.keypoints = static_cast<int>(keypoints.size());
     return best;
   }
 };
@@ -108,6 +152,8 @@ absl::StatusOr<std::unique_ptr<SiftDetector>> SiftDetector::Create(
       }
       Impl::Reference ref;
       impl->sift->detectAndCompute(Impl::Gray(t), cv::noArray(), ref.keypoints, ref.descriptors);
+      ref.histogram = Impl::Histogram(
+          cv::Mat(t.height, t.width, CV_8UC3, const_cast<std::uint8_t*>(t.bgr.data())), cv::Mat());
       if (ref.keypoints.size() < static_cast<std::size_t>(options.min_inliers)) {
         return absl::InvalidArgumentError(fmt::format(
             "target image {} ({}x{}) has {} SIFT keypoints, needs at least {}: it is too small "
@@ -138,18 +184,24 @@ absl::StatusOr<DetectionScore> SiftDetector::Score(const Image& image, int x, in
         fmt::format("crop mask has {} bytes for a {}x{} crop", mask.size(), w, h));
   }
   try {
-    cv::Mat gray = Impl::Gray(image)(cv::Rect(x, y, w, h)).clone();
+    const cv::Rect rect(x, y, w, h);
+    const cv::Mat colour = cv::Mat(image.height, image.width, CV_8UC3,
+                                   const_cast<std::uint8_t*>(image.bgr.data()))(rect);
+    cv::Mat gray = Impl::Gray(image)(rect).clone();
     cv::Mat m;
     if (!mask.empty()) {
       m = cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(mask.data())).clone();
     }
+    const cv::Mat colour_mask = m.empty() ? cv::Mat(h, w, CV_8UC1, cv::Scalar(255)) : m;
     const int side = std::min(w, h);
     if (side < impl_->options.min_crop_side) {
       const double f = static_cast<double>(impl_->options.min_crop_side) / side;
       cv::resize(gray, gray, cv::Size(), f, f, cv::INTER_LINEAR);
       if (!m.empty()) cv::resize(m, m, gray.size(), 0, 0, cv::INTER_NEAREST);
     }
-    return impl_->Match(gray, m);
+    DetectionScore score = impl_->Match(gray, m);
+    impl_->ScoreColour(colour, colour_mask, &score);
+    return score;
   } catch (const cv::Exception& e) {
     return absl::InternalError(fmt::format("detector: OpenCV: {}", e.what()));
   }

@@ -4,6 +4,15 @@
 // inliers, inliers / (inliers + half_score_inliers), and is 0 below min_inliers. The plain
 // matched/all ratio is not used: texture-poor crops have few keypoints, and a few chance matches
 // would give them a high ratio.
+//
+// A small crop (an object 30 px wide at 1.5 m) has too few keypoints for a homography, so a
+// second cue scores its colours: the Bhattacharyya distance d between the hue-saturation
+// histogram of the masked crop and of each reference image (their black background left out);
+// colour = clamp(1 - (d - colour_low) / (colour_high - colour_low) , 0, 1) with the range
+// mapped so that d = colour_mid gives 0.5. The colour cue is used only for crops with fewer
+// than `colour_max_keypoints` SIFT keypoints; the score is then max(SIFT, colour *
+// colour_weight). A crop with enough keypoints is scored by SIFT alone: colours are far less
+// specific than a verified homography (white cartons and white bottles look alike).
 #pragma once
 
 #include <memory>
@@ -21,14 +30,23 @@ struct SiftOptions {
   double ransac_reprojection = 5.0;  // pixels
   int min_crop_side = 96;            // smaller crops are upscaled to this before detection
   int max_features = 1500;
+  // The colour cue; colour_weight 0 turns it off.
+  double colour_weight = 1.0;
+  double colour_mid = 0.45;   // Bhattacharyya distance scored 0.5
+  double colour_span = 0.25;  // distance from colour_mid to a score of 0 or 1
+  int colour_max_keypoints = 40;
 
   absl::Status Validate() const;
 };
 
 struct DetectionScore {
-  double score = 0.0;  // in [0, 1]
-  int matches = 0;     // after the ratio test and one-to-one
-  int inliers = 0;     // of the best reference image's homography
+  double score = 0.0;            // in [0, 1]
+  int keypoints = 0;             // in the crop
+  int matches = 0;               // after the ratio test and one-to-one
+  int inliers = 0;               // of the best reference image's homography
+  double sift = 0.0;             // the SIFT part of the score
+  double colour = 0.0;           // the colour part, before colour_weight
+  double colour_distance = 1.0;  // the smallest Bhattacharyya distance to a reference
 };
 
 class SiftDetector {

@@ -20,6 +20,6 @@ workspace:
 objects:
   - {name: cup, shape: cylinder, center: [1.250, 0.050, 0.760], size: [0.07, 0.07, 0.12], class: cup, movable: true, heavy: false}
   - {name: cereal, shape: box, center: [1.080, 0.050, 0.870], size: [0.06, 0.44, 0.34], class: box, movable: true, heavy: false}
-  - {name: flakes, shape: box, center: [1.240, -0.140, 0.870], size: [0.3, 0.06, 0.34], class: box, movable: true, heavy: false}
-  - {name: oats, shape: box, center: [1.240, 0.240, 0.870], size: [0.3, 0.06, 0.34], class: box, movable: true, heavy: true}
+  - {name: flakes, shape: box, center: [1.260, -0.140, 0.870], size: [0.26, 0.06, 0.34], class: box, movable: true, heavy: false}
+  - {name: oats, shape: box, center: [1.260, 0.240, 0.870], size: [0.26, 0.06, 0.34], class: box, movable: true, heavy: true}
 target: cup

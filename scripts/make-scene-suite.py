@@ -65,8 +65,9 @@ def main():
     # Hidden: a wall of boxes in front of the cup on every side the robot can look from.
     wall = [
         obj("cereal", "box", 1.08, 0.05, 0.06, 0.44, 0.34, "box"),
-        obj("flakes", "box", 1.24, -0.14, 0.30, 0.06, 0.34, "box"),
-        obj("oats", "box", 1.24, 0.24, 0.30, 0.06, 0.34, "box", heavy=True),
+        # 2 cm behind the front box, so that the three are separate objects.
+        obj("flakes", "box", 1.26, -0.14, 0.26, 0.06, 0.34, "box"),
+        obj("oats", "box", 1.26, 0.24, 0.26, 0.06, 0.34, "box", heavy=True),
     ]
     write("hidden_1", [cup] + wall, "cup")
     write("hidden_2", [cup] + wall + others[1:4], "cup")

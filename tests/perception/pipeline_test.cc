@@ -188,6 +188,28 @@ TEST(VisibilityTest, OccludedObjectShowsNoOctant) {
   EXPECT_NE(VisibleOctants(mug.box, mug_front, r.camera, r.frame.cloud, {}), 0u);
 }
 
+TEST(DetectorTest, TheTargetScoresAboveTheOtherObjectsFromAStandOffPose) {
+  // From the left pose with the lift up, about 1.4 m away, the cup covers some 1500 pixels:
+  // too few SIFT keypoints for a homography, so the colour cue decides.
+  Rendered r = RenderAt("table_4", {3, 0, 1});
+  auto detector = SiftDetector::Create(r.renderer->TargetImages(4, 0.45), {});
+  ASSERT_TRUE(detector.ok()) << detector.status();
+  const client::sim::RenderedFrame f = r.renderer->Render(r.camera, {}, nullptr);
+  auto score_of = [&](int label) {
+    std::vector<int> pixels;
+    for (std::size_t i = 0; i < f.labels.size(); ++i) {
+      if (f.labels[i] == label) pixels.push_back(static_cast<int>(i));
+    }
+    auto s = ScorePixels(**detector, f.image, pixels, 1);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? s->score : -1.0;
+  };
+  EXPECT_GE(score_of(0), 0.5);
+  for (int k = 1; k < 4; ++k) {
+    EXPECT_LT(score_of(k), 0.5) << r.scene.objects[static_cast<std::size_t>(k)].name;
+  }
+}
+
 TEST(PipelineTest, ReportsStableTracksAcrossFrames) {
   Rendered r = RenderAt("table_4", {3, 0, 1});
   auto pipeline = Pipeline::Create(r.scene.workspace, {}, r.renderer->TargetImages(4, 0.45));

@@ -20,6 +20,10 @@ absl::Status RenderOptions::Validate() const {
     return absl::InvalidArgumentError(fmt::format("RenderOptions depth noise ({}, {}) must be >= 0",
                                                   depth_noise_base, depth_noise_quadratic));
   }
+  if (!(texture_tile > 0.0)) {
+    return absl::InvalidArgumentError(
+        fmt::format("RenderOptions::texture_tile = {}, must be > 0", texture_tile));
+  }
   if (texture_size < 16 || texture_size > 4096) {
     return absl::InvalidArgumentError(
         fmt::format("RenderOptions::texture_size = {}, must be in [16, 4096]", texture_size));
@@ -80,9 +84,9 @@ bool IntersectBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eige
   // Texture axes: the first and second of the other two axes, v upwards for side faces.
   const int a1 = axis == 0 ? 1 : 0;
   const int a2 = axis == 2 ? 1 : 2;
-  hit->u = p[a1] / e[a1] + 0.5;
-  hit->v = p[a2] / e[a2] + 0.5;
-  if (!positive && axis != 2) hit->u = 1.0 - hit->u;  // not mirrored from outside
+  hit->u = p[a1] + e[a1] / 2.0;  // metres along the face
+  hit->v = p[a2] + e[a2] / 2.0;
+  if (!positive && axis != 2) hit->u = e[a1] - hit->u;  // not mirrored from outside
   return true;
 }
 
@@ -103,8 +107,8 @@ bool IntersectCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const
         hit->t = t;
         hit->face = 0;
         hit->normal_local = Eigen::Vector3d(p.x() / r, p.y() / r, 0.0);
-        hit->u = std::atan2(p.y(), p.x()) / (2.0 * std::numbers::pi) + 0.5;
-        hit->v = z / e.z() + 0.5;
+        hit->u = (std::atan2(p.y(), p.x()) + std::numbers::pi) * r;  // arc length
+        hit->v = z + h;
         found = true;
       }
     }
@@ -118,8 +122,8 @@ bool IntersectCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const
       hit->t = t;
       hit->face = cap > 0.0 ? 4 : 5;
       hit->normal_local = Eigen::Vector3d(0.0, 0.0, cap > 0.0 ? 1.0 : -1.0);
-      hit->u = p.x() / e.x() + 0.5;
-      hit->v = p.y() / e.y() + 0.5;
+      hit->u = p.x() + r;
+      hit->v = p.y() + r;
       found = true;
     }
   }
@@ -250,8 +254,9 @@ RenderedFrame SceneRenderer::Impl::Render(const os::Camera& camera,
       tex = &p.faces[static_cast<std::size_t>(h.face)];
       const Eigen::Vector3d normal = p.to_map * h.normal_local;
       shade = 0.45 + 0.55 * std::abs(normal.dot(cam_rot * rays[i]));
-      tu = h.u;
-      tv = h.v;
+      // Textures have a physical size: one tile per texture_tile metres, repeated.
+      tu = h.u / options.texture_tile;
+      tv = h.v / options.texture_tile;
       out.labels[i] = p.label;
     } else if (floor_hit[i]) {
       const Eigen::Vector3d q = origin + h.t * (cam_rot * rays[i]);
@@ -263,6 +268,8 @@ RenderedFrame SceneRenderer::Impl::Render(const os::Camera& camera,
     }
     if (tex != nullptr) {
       const int s = tex->width;
+      tu -= std::floor(tu);
+      tv -= std::floor(tv);
       const int col = std::clamp(static_cast<int>(tu * s), 0, s - 1);
       const int row = std::clamp(static_cast<int>((1.0 - tv) * s), 0, s - 1);
       const std::uint8_t* texel = &tex->bgr[(static_cast<std::size_t>(row) * s + col) * 3];

@@ -25,6 +25,7 @@ struct RenderOptions {
   double depth_noise_quadratic = 0.0019;  // b, 1/metre
   bool floor = true;                      // a floor at z = 0
   int texture_size = 256;
+  double texture_tile = 0.16;      // metres one texture covers on a face (then it repeats)
   std::uint64_t texture_seed = 1;  // textures per object name and this seed
 
   absl::Status Validate() const;

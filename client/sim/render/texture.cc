@@ -68,11 +68,11 @@ perception::Image MakeTexture(std::uint64_t seed, TextureStyle style, int size) 
         }
       }
     }
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < 2; ++i) {
       const std::string word = kWords[rng.UniformInt(static_cast<std::uint32_t>(kWords.size()))];
-      const double scale = size / 160.0 * (0.8 + rng.Uniform01());
+      const double scale = size / 110.0 * (0.8 + 0.6 * rng.Uniform01());
       cv::putText(tex, word, RandomPoint(rng, size), cv::FONT_HERSHEY_DUPLEX, scale,
-                  RandomColour(rng, 0, 256), 2, cv::LINE_AA);
+                  RandomColour(rng, 0, 256), 1 + size / 64, cv::LINE_AA);
     }
   }
   perception::Image out;
