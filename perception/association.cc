@@ -10,8 +10,12 @@ std::vector<std::uint64_t> Tracker::Associate(
   std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;  // distance, box, track
   for (std::size_t b = 0; b < boxes.size(); ++b) {
     for (std::size_t t = 0; t < tracks_.size(); ++t) {
-      const double d = (boxes[b].center - tracks_[t].box.center).head<2>().norm();
-      if (d <= max_distance_) pairs.emplace_back(d, b, t);
+      const auto& a = boxes[b];
+      const auto& k = tracks_[t].box;
+      const double d = (a.center - k.center).head<2>().norm();
+      const bool overlap = a.FootprintContains(k.center.x(), k.center.y()) ||
+                           k.FootprintContains(a.center.x(), a.center.y());
+      if (d <= max_distance_ || overlap) pairs.emplace_back(d, b, t);
     }
   }
   std::sort(pairs.begin(), pairs.end());

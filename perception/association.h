@@ -1,6 +1,8 @@
 // Data association (appendix C): clusters of successive frames are matched to tracks with
-// stable ids, greedily by the distance between box centres (closest pairs first), within
-// `max_distance`; an unmatched cluster starts a new track. Ids start at `first_id` and are
+// stable ids, greedily by the distance between box centres (closest pairs first). A pair is a
+// candidate when the centres are within `max_distance`, or when either box's footprint holds
+// the other's centre (an object seen more fully grows its box and moves its centre); an
+// unmatched cluster starts a new track. Ids start at `first_id` and are
 // never reused.
 #pragma once
 

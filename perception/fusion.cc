@@ -86,7 +86,7 @@ std::vector<Eigen::Vector3d> VoxelMap::Points() const {
   std::vector<Eigen::Vector3d> out;
   out.reserve(voxels_.size());
   for (const auto& [key, v] : voxels_) {
-    out.push_back(Eigen::Vector3d(v.sx, v.sy, v.sz) / v.count);
+    out.emplace_back(Eigen::Vector3d(v.sx, v.sy, v.sz) / v.count);
   }
   return out;
 }

@@ -17,6 +17,7 @@ ReachModel ReachModel::For(const os::RobotModel& robot) {
   if (robot.name == "stretch") {
     r.shoulder_in_base = Eigen::Vector3d(0.0, -0.1, 0.6);
     r.arm_reach = 0.6;
+    r.approach = 0.3;
   } else {
     r.arm_reach = robot.arm_reach;
   }
@@ -84,9 +85,15 @@ MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points
     const Eigen::Vector3d g(reps.at<float>(i, 0), reps.at<float>(i, 1), reps.at<float>(i, 2));
     for (const Pose2D& b : visited) {
       for (const double lift : lifts) {
-        const Eigen::Vector3d shoulder =
-            b.ToIsometry() * (reach.shoulder_in_base + Eigen::Vector3d(0.0, 0.0, lift));
-        if ((g - shoulder).norm() <= reach.arm_reach) reachable[static_cast<std::size_t>(i)] = true;
+        // The closest shoulder position on the approach segment.
+        const Eigen::Isometry3d base = b.ToIsometry();
+        const Eigen::Vector3d start =
+            base * (reach.shoulder_in_base + Eigen::Vector3d(0.0, 0.0, lift));
+        const Eigen::Vector3d ahead = base.linear() * Eigen::Vector3d::UnitX();
+        const double s = std::clamp((g - start).dot(ahead), 0.0, reach.approach);
+        if ((g - (start + s * ahead)).norm() <= reach.arm_reach) {
+          reachable[static_cast<std::size_t>(i)] = true;
+        }
       }
     }
     if (reachable[static_cast<std::size_t>(i)]) ++result.reachable_representatives;

@@ -10,7 +10,9 @@
 // axis has no grasp and gets 0.
 //
 // Reach model: the shoulder sits at `shoulder_in_base` (x forward, z up; raised by the lift
-// level) and reaches every point within `arm_reach` of it, above the support plus clearance.
+// level) and reaches every point within `arm_reach` of it. For a pick the robot may drive up
+// to `approach` metres straight ahead from a visited stand-off pose (towards the furniture, as
+// a pick behaviour does), so the shoulder positions along that segment all count.
 // Fetch-like: shoulder (0.12, 0, 0.73) m, reach 0.9 m (the robot model's arm_reach);
 // Stretch-like: mast shoulder (0.0, -0.1, 0.6) m, reach 0.6 m.
 #pragma once
@@ -31,6 +33,7 @@ struct ReachModel {
   double arm_reach = 0.9;
   double gripper_max_opening = 0.10;
   double grasp_margin = 0.01;  // opening left over on an antipodal grasp
+  double approach = 0.4;       // metres driven ahead of a stand-off pose for a pick
 
   static ReachModel For(const planner::object_search::RobotModel& robot);
 };

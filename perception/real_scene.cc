@@ -32,7 +32,9 @@ os::Intrinsics FitIntrinsics(const PointCloud& cloud) {
   for (std::size_t i = 0; i < cloud.points.size(); i += 7) {
     const Eigen::Vector3f& p = cloud.points[i];
     if (!p.allFinite() || p.z() == 0.0f) continue;
-    const double u = static_cast<double>(i % cloud.width), v = static_cast<double>(i / cloud.width);
+    const double u = static_cast<double>(i % cloud.width),
+                 v = static_cast<double>(
+                     i / cloud.width);  // NOLINT(bugprone-integer-division): the row
     const Eigen::Vector2d xu(p.x() / p.z(), 1.0), xv(p.y() / p.z(), 1.0);
     au += xu * xu.transpose();
     bu += xu * u;
@@ -57,7 +59,7 @@ RealSceneResult SegmentRealScene(const PointCloud& cloud, const SegmentationOpti
   std::vector<Eigen::Vector3d> points;
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
     if (!cloud.points[i].allFinite()) continue;
-    points.push_back(cloud.points[i].cast<double>());
+    points.emplace_back(cloud.points[i].cast<double>());
     r.pixel_of.push_back(static_cast<int>(i));
   }
   if (points.empty()) {
@@ -116,7 +118,7 @@ Eigen::Vector3d SortedExtents(const std::vector<Eigen::Vector3d>& points) {
 int MatchClusterByShape(const RealSceneResult& scene, const PointCloud& model) {
   std::vector<Eigen::Vector3d> pts;
   for (const auto& p : model.points) {
-    if (p.allFinite()) pts.push_back(p.cast<double>());
+    if (p.allFinite()) pts.emplace_back(p.cast<double>());
   }
   const Eigen::Vector3d target = SortedExtents(pts);
   int best = -1;

@@ -101,6 +101,7 @@ TEST(FusionTest, CarvesWhatTheViewSeesThroughAndStaysWithinItsBudget) {
   VoxelMap map(options);
   // A phantom object in front of the table, where the camera sees the table top behind it.
   std::vector<Eigen::Vector3d> phantom;
+  phantom.reserve(10);
   for (int i = 0; i < 10; ++i) phantom.emplace_back(0.9 + 0.005 * i, 0.0, 0.9);
   map.Insert(phantom, {});
   ASSERT_EQ(map.size(), 10u);
@@ -182,7 +183,7 @@ TEST(VisibilityTest, OccludedObjectShowsNoOctant) {
   std::vector<Eigen::Vector3d> mug_front;
   for (double z : {-0.04, -0.02, 0.02, 0.04}) {
     for (double y : {-0.02, -0.01, 0.0, 0.01, 0.02}) {
-      mug_front.push_back(mug.box.center + Eigen::Vector3d(-0.04 + 0.5 * y * y / 0.04, y, z));
+      mug_front.emplace_back(mug.box.center + Eigen::Vector3d(-0.04 + 0.5 * y * y / 0.04, y, z));
     }
   }
   EXPECT_NE(VisibleOctants(mug.box, mug_front, r.camera, r.frame.cloud, {}), 0u);
@@ -241,7 +242,7 @@ TEST(PipelineTest, BadInputIsRefusedAndChangesNothing) {
   Rendered r = RenderAt("table_2", {0, 0, 0});
   auto pipeline = Pipeline::Create(r.scene.workspace, {}, {});
   ASSERT_TRUE(pipeline.ok());
-  auto expect_refused = [&](Frame f, absl::StatusCode code) {
+  auto expect_refused = [&](const Frame& f, absl::StatusCode code) {
     auto result = (*pipeline)->Process(f);
     EXPECT_EQ(result.status().code(), code) << result.status();
     EXPECT_EQ((*pipeline)->map().size(), 0u);
@@ -254,8 +255,11 @@ TEST(PipelineTest, BadInputIsRefusedAndChangesNothing) {
     p = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
   expect_refused(all_nan, absl::StatusCode::kInvalidArgument);
   Frame mismatched = r.frame;
-  mismatched.image->width = 320;
-  mismatched.image->bgr.resize(320u * 480u * 3u);
+  Image half;
+  half.width = 320;
+  half.height = 480;
+  half.bgr.assign(std::size_t{320} * 480 * 3, 0);
+  mismatched.image = std::move(half);
   expect_refused(mismatched, absl::StatusCode::kInvalidArgument);
   Frame nan_pose = r.frame;
   nan_pose.base_estimate.x = std::numeric_limits<double>::quiet_NaN();

@@ -36,7 +36,7 @@ std::string Read(const std::string& path) {
 
 // Missing data is a failure, not a skip: the build fetches it (see tests/CMakeLists.txt).
 std::string Require(const std::string& name) {
-  const std::string path = Find(name);
+  std::string path = Find(name);
   EXPECT_FALSE(path.empty()) << name
                              << " not found under $FERRET_TEST_DATA; the test-data "
                                 "target fetches it with apt-get download";

@@ -18,6 +18,7 @@
 #include "client/connection.h"
 #include "client/convert/scene_convert.h"
 #include "client/robot_session.h"
+#include "client/sensor_frame_packing.h"
 #include "client/sim/remote_episode.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "planner/object_search/scene_yaml.h"
@@ -84,6 +85,23 @@ grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t s
   *request.mutable_observation() = observation;
   *request.mutable_budget() = budget;
   return stub.Step(&ctx, request, reply);
+}
+
+// Replaces the observation's data with a well-formed 4x2 sensor frame (camera pose in the base
+// frame, intrinsics of its size) for a test to spoil one part of.
+v1::SensorFrame* SmallFrame(v1::Observation& o) {
+  v1::SensorFrame* f = o.mutable_sensor_frame();
+  std::vector<Eigen::Vector3f> points(8, Eigen::Vector3f(0.1f, 0.0f, 1.0f));
+  *f->mutable_cloud() = client::PackXyzOrganized(points, 4, 2);
+  f->mutable_intrinsics()->set_width(4);
+  f->mutable_intrinsics()->set_height(2);
+  f->mutable_intrinsics()->set_fx(4.0);
+  f->mutable_intrinsics()->set_fy(4.0);
+  f->mutable_intrinsics()->set_cx(1.5);
+  f->mutable_intrinsics()->set_cy(0.5);
+  f->mutable_camera_pose()->mutable_position()->set_z(1.1);
+  f->mutable_camera_pose()->mutable_orientation()->set_w(1.0);
+  return f;
 }
 
 class FerretdTest : public ::testing::Test {
@@ -194,8 +212,26 @@ TEST_F(FerretdTest, BadInputIsRefusedAndChangesNothing) {
          c->set_encoding(v1::PointCloud::ENCODING_XYZ_F32);
          c->set_width(4);
          c->set_height(2);
-         c->set_data(std::string(12 * 7, '\0'));
+         c->set_data(std::string(std::size_t{12} * 7, '\0'));
        },
+       grpc::INVALID_ARGUMENT},
+      {"a sensor frame with an undecodable image",
+       [](auto& o) {
+         SmallFrame(o)->mutable_image()->set_encoding(v1::Image::ENCODING_PNG);
+         o.mutable_sensor_frame()->mutable_image()->set_data("not a png");
+       },
+       grpc::INVALID_ARGUMENT},
+      {"a sensor frame whose image is not the cloud's size",
+       [](auto& o) {
+         v1::Image* im = SmallFrame(o)->mutable_image();
+         im->set_encoding(v1::Image::ENCODING_MONO8);
+         im->set_width(3);
+         im->set_height(2);
+         im->set_data(std::string(6, '\x40'));
+       },
+       grpc::INVALID_ARGUMENT},
+      {"a sensor frame with a camera pose that is no rotation",
+       [](auto& o) { SmallFrame(o)->mutable_camera_pose()->mutable_orientation()->set_w(3.0); },
        grpc::INVALID_ARGUMENT},
       {"unknown last action id", [](auto& o) { o.mutable_robot()->set_last_action_id(77); },
        grpc::INVALID_ARGUMENT},
@@ -298,6 +334,40 @@ TEST_F(FerretdTest, KilledServerResumesTheEpisodeWhereItStood) {
   const v1::Session s = GetSession(*stub2, (*e)->result().session_id);
   EXPECT_EQ(s.steps(), expected.size());
   EXPECT_EQ(s.state(), v1::SESSION_STATE_DONE);
+}
+
+// The sensor-level robot: rendered RGB-D frames, perception in the server. The server is
+// killed after two steps; the restarted one continues with the stored perception state (fused
+// map, tracks), so the episode takes the same actions as an uninterrupted one.
+TEST_F(FerretdTest, SensorLevelRobotFindsTheTargetAcrossARestart) {
+  const os::Scene scene = LoadScene("hidden_1");
+  RemoteEpisodeOptions options = Deterministic(1, 2000);
+  options.sensor_frames = true;
+  options.localization_sd = 0.01;
+  options.localization_yaw_sd = 0.01;
+  std::vector<std::string> expected;
+  {
+    auto stub = server_.Stub();
+    auto e = RemoteEpisode::Start(stub.get(), scene, options);
+    ASSERT_TRUE(e.ok()) << e.status();
+    ASSERT_TRUE((*e)->Run().ok());
+    EXPECT_EQ((*e)->result().outcome, os::EpisodeOutcome::kFound)
+        << ::testing::PrintToString((*e)->result().actions);
+    EXPECT_GT((*e)->last_reply().stats().perception_seconds(), 0.0);
+    EXPECT_GE((*e)->last_reply().belief().objects(), 4u);  // the cup and the three boxes
+    expected = (*e)->result().actions;
+  }
+  ASSERT_GE(expected.size(), 3u);
+  auto stub = server_.Stub();
+  auto e = RemoteEpisode::Start(stub.get(), scene, options);
+  ASSERT_TRUE(e.ok());
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE((*e)->Advance().ok());
+  server_.Kill();
+  ASSERT_TRUE(server_.Start()) << server_.log();
+  auto stub2 = server_.Stub();
+  ASSERT_TRUE((*e)->Reconnect(stub2.get()).ok());
+  ASSERT_TRUE((*e)->Run().ok());
+  EXPECT_EQ((*e)->result().actions, expected);
 }
 
 TEST_F(FerretdTest, AnswerLostOnACutStreamIsReplayed) {
