@@ -9,10 +9,11 @@
 // second cue scores its colours: the Bhattacharyya distance d between the hue-saturation
 // histogram of the masked crop and of each reference image (their black background left out);
 // colour = clamp(1 - (d - colour_low) / (colour_high - colour_low) , 0, 1) with the range
-// mapped so that d = colour_mid gives 0.5. The colour cue is used only for crops with fewer
-// than `colour_max_keypoints` SIFT keypoints; the score is then max(SIFT, colour *
-// colour_weight). A crop with enough keypoints is scored by SIFT alone: colours are far less
-// specific than a verified homography (white cartons and white bottles look alike).
+// mapped so that d = colour_mid gives 0.5. The colour cue counts only when SIFT found no
+// homography with min_inliers, and then at most colour_weight (0.8): colours are far less
+// specific than a verified homography (on the real milk scene a white bottle cap comes within
+// d = 0.41 of the carton), so colour alone never outweighs a SIFT match, and needs a close
+// histogram to reach 0.5.
 #pragma once
 
 #include <memory>
@@ -31,10 +32,9 @@ struct SiftOptions {
   int min_crop_side = 96;            // smaller crops are upscaled to this before detection
   int max_features = 1500;
   // The colour cue; colour_weight 0 turns it off.
-  double colour_weight = 1.0;
+  double colour_weight = 0.8;
   double colour_mid = 0.45;   // Bhattacharyya distance scored 0.5
   double colour_span = 0.25;  // distance from colour_mid to a score of 0 or 1
-  int colour_max_keypoints = 40;
 
   absl::Status Validate() const;
 };

@@ -4,9 +4,9 @@
 # target of scenes/hidden_1.yaml (a cup behind a U of boxes) through it, step by step. Writes
 # the final grid-world belief as a PNG and leaves the store for `ferret` to inspect.
 #
-# The robot is measurement-level (it reports what a perception stack would: boxes, visible
-# octants, detection scores); the sensor-level robot (rendered clouds and images) needs the
-# perception pipeline, which is not built yet.
+# The robot is sensor-level: it streams rendered RGB-D frames (640x480 cloud and image, with
+# depth noise and localization error) and ferretd's perception turns them into objects.
+# `--mode measurement` skips the rendering and perception (what benchmarks use).
 #
 # Extra arguments go to ferret-sim, e.g. `--planner pomcp_f --budget-seconds 2`.
 set -euo pipefail
@@ -34,8 +34,8 @@ echo "== ferretd on $FERRET_SERVER, store $out/ferret.db"
 "$bin/client/ferret" health
 
 echo
-echo "== a simulated robot searches scenes/hidden_1.yaml (GPOMCP, 1 s per step)"
-"$bin/client/ferret-sim" --scene scenes/hidden_1.yaml --mode measurement --seed 1 \
+echo "== a simulated robot searches scenes/hidden_1.yaml (sensor frames, GPOMCP, 1 s per step)"
+"$bin/client/ferret-sim" --scene scenes/hidden_1.yaml --mode sensor --seed 1 \
   --budget-seconds 1 --belief-png "$out/belief.png" --keep-open "$@"
 
 echo
