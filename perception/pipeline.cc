@@ -56,6 +56,7 @@ struct Pipeline::Impl {
   Tracker tracker;
   std::vector<Pose2D> visited;
   std::unique_ptr<SiftDetector> detector;
+  std::unique_ptr<Landmarks> landmarks;  // the fused objects after the last fused frame
   ReachModel reach;
   std::vector<double> lift_heights;
 
@@ -118,8 +119,9 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
     if (!p.allFinite()) continue;
     in_base.push_back(frame.camera_in_base * p.cast<double>());
   }
-  result.registration = RegisterToMap(Downsample(in_base, options.registration.voxel_size),
-                                      static_map, true, frame.base_estimate, options.registration);
+  result.registration =
+      RegisterToMap(Downsample(in_base, options.registration.voxel_size), static_map, true,
+                    frame.base_estimate, options.registration, landmarks.get());
   result.camera_to_map = result.registration.pose.ToIsometry() * frame.camera_in_base;
   const os::Camera camera(result.camera_to_map, frame.intrinsics);
   const Clock::time_point t1 = Clock::now();
@@ -157,6 +159,14 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
   auto clusters = SegmentObjects(fused, workspace, options.segmentation);
   if (!clusters.ok()) return clusters.status();
   result.clusters = static_cast<int>(clusters->size());
+  if (fuse) {
+    // The fused objects are the next frame's landmarks, should the furniture not suffice.
+    std::vector<Eigen::Vector3d> object_points;
+    for (const Cluster& c : *clusters) {
+      object_points.insert(object_points.end(), c.points.begin(), c.points.end());
+    }
+    landmarks = std::make_unique<Landmarks>(Downsample(object_points, 0.01));
+  }
   const Clock::time_point t3 = Clock::now();
 
   // 5. Boxes.

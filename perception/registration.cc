@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <pcl/filters/voxel_grid.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <Eigen/Eigenvalues>
@@ -55,6 +56,37 @@ std::vector<Eigen::Vector3d> Downsample(const std::vector<Eigen::Vector3d>& poin
   return result;
 }
 
+struct Landmarks::Impl {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+};
+
+Landmarks::Landmarks(const std::vector<Eigen::Vector3d>& points)
+    : impl_(std::make_unique<Impl>()), size_(points.size()) {
+  if (points.empty()) return;
+  impl_->cloud->reserve(points.size());
+  for (const auto& p : points) {
+    impl_->cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                          static_cast<float>(p.z())));
+  }
+  impl_->tree.setInputCloud(impl_->cloud);
+}
+
+Landmarks::~Landmarks() = default;
+
+bool Landmarks::Nearest(const Eigen::Vector3d& p, double max_distance, Eigen::Vector3d* q) const {
+  if (size_ == 0) return false;
+  std::vector<int> index(1);
+  std::vector<float> sq(1);
+  const pcl::PointXYZ query(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                            static_cast<float>(p.z()));
+  if (impl_->tree.nearestKSearch(query, 1, index, sq) < 1) return false;
+  if (sq[0] > max_distance * max_distance) return false;
+  const pcl::PointXYZ& r = (*impl_->cloud)[static_cast<std::size_t>(index[0])];
+  *q = Eigen::Vector3d(r.x, r.y, r.z);
+  return true;
+}
+
 namespace {
 
 // The closest point on the surface of `box` to `p`, and the face's outward normal.
@@ -91,12 +123,16 @@ void ClosestOnBox(const os::Box& box, const Eigen::Vector3d& p, Eigen::Vector3d*
 
 }  // namespace
 
-RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
-                                 const std::vector<os::Box>& furniture, bool floor,
-                                 const Pose2D& initial, const RegistrationOptions& options) {
+namespace {
+
+RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
+                         const std::vector<os::Box>& furniture, bool floor, const Pose2D& initial,
+                         const RegistrationOptions& options, const Landmarks* landmarks) {
   RegistrationResult result;
   result.pose = initial;
   if (!options.enabled || furniture.empty() || points_in_base.empty()) return result;
+  const bool use_landmarks = landmarks != nullptr && !landmarks->empty();
+  result.used_landmarks = use_landmarks;
   Pose2D pose = initial;
   int correspondences = 0;
   Eigen::Matrix3d last_jtj = Eigen::Matrix3d::Zero();
@@ -123,11 +159,20 @@ RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_b
             n_best = n;
           }
         }
+        const Eigen::Vector2d arm = p.head<2>() - origin;
+        Eigen::Vector3d landmark;
+        if (use_landmarks && landmarks->Nearest(p, std::min(best, max_d), &landmark)) {
+          // Point to point in the plane: both directions at once.
+          const Eigen::Vector3d jx(1.0, 0.0, -arm.y()), jy(0.0, 1.0, arm.x());
+          jtj += jx * jx.transpose() + jy * jy.transpose();
+          jtr += jx * (p.x() - landmark.x()) + jy * (p.y() - landmark.y());
+          ++correspondences;
+          continue;
+        }
         if (best > max_d || std::abs(n_best.z()) > 0.5) continue;  // far, or a horizontal face
         const Eigen::Vector2d n2 = n_best.head<2>();
         const double r = n2.dot(p.head<2>() - q_best.head<2>());
         // d r / d(dx, dy, dyaw) with the rotation about the base origin.
-        const Eigen::Vector2d arm = p.head<2>() - origin;
         const Eigen::Vector3d j(n2.x(), n2.y(), n2.dot(Eigen::Vector2d(-arm.y(), arm.x())));
         jtj += j * j.transpose();
         jtr += j * r;
@@ -173,12 +218,25 @@ RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_b
   Eigen::Matrix3d scaled = last_jtj / std::max(correspondences, 1);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scaled);
   result.information = eig.eigenvalues().minCoeff();
-  result.pose = pose;
   result.converged = result.information >= options.min_information;
+  result.pose = result.converged ? pose : initial;
   result.correspondences = correspondences;
   result.fitness = static_cast<double>(inliers) / static_cast<double>(points_in_base.size());
   result.rmse = inliers > 0 ? std::sqrt(sq / inliers) : 0.0;
   return result;
+}
+
+}  // namespace
+
+RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
+                                 const std::vector<os::Box>& furniture, bool floor,
+                                 const Pose2D& initial, const RegistrationOptions& options,
+                                 const Landmarks* landmarks) {
+  RegistrationResult result = Align(points_in_base, furniture, floor, initial, options, nullptr);
+  if (result.converged || landmarks == nullptr || landmarks->empty()) return result;
+  RegistrationResult second = Align(points_in_base, furniture, floor, initial, options, landmarks);
+  second.iterations += result.iterations;
+  return second.converged ? second : result;
 }
 
 }  // namespace ferret::perception

@@ -8,8 +8,14 @@
 // anything about x, y and yaw) enter the Gauss-Newton step; the correspondence distance shrinks
 // over `max_distances`. A direction the view cannot observe (for example along a single wall)
 // keeps the reported value: the step is damped, never guessed.
+//
+// When the furniture alone cannot fix the pose, the objects already in the fused map serve as
+// landmarks (the paper's alignment of a frame to the fused map) in a second attempt: a point
+// closer to a landmark than to the furniture contributes its point-to-point residual in x and
+// y. Only then: landmarks carry the fused map's own errors, the furniture does not.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -26,11 +32,13 @@ struct RegistrationOptions {
   std::vector<double> max_distances = {0.15, 0.08, 0.04, 0.02};  // per stage, metres
   int iterations_per_stage = 8;
   int min_correspondences = 50;  // fewer: the reported pose is kept, `converged` is false
-  double max_correction = 0.5;   // metres; a larger jump is refused (kept the reported pose)
+  // Metres: a larger correction is refused (the reported pose is kept); about three standard
+  // deviations of a working localizer.
+  double max_correction = 0.15;
   // The view must constrain every direction: the smallest eigenvalue of the normal equations
   // per correspondence (a dimensionless share for x and y) at least this, else `converged` is
   // false (for example only the front face of a table is in view: y is not observable).
-  double min_information = 0.001;
+  double min_information = 0.003;
 
   absl::Status Validate() const;
 };
@@ -43,6 +51,24 @@ struct RegistrationResult {
   int correspondences = 0;   // on vertical faces, in the last iteration
   double information = 0.0;  // the smallest eigenvalue per correspondence, see the options
   int iterations = 0;
+  bool used_landmarks = false;
+};
+
+// Map-frame points with a nearest-neighbour index (PCL's kd-tree), built once per frame.
+class Landmarks {
+ public:
+  explicit Landmarks(const std::vector<Eigen::Vector3d>& points);
+  ~Landmarks();
+  Landmarks(const Landmarks&) = delete;
+  Landmarks& operator=(const Landmarks&) = delete;
+  bool empty() const { return size_ == 0; }
+  // The nearest landmark within `max_distance` of `p`.
+  bool Nearest(const Eigen::Vector3d& p, double max_distance, Eigen::Vector3d* q) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::size_t size_ = 0;
 };
 
 // `points_in_base`: the frame's valid points in the base frame. `furniture`: the static map's
@@ -50,7 +76,8 @@ struct RegistrationResult {
 RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
                                  const std::vector<planner::object_search::Box>& furniture,
                                  bool floor, const Pose2D& initial,
-                                 const RegistrationOptions& options);
+                                 const RegistrationOptions& options,
+                                 const Landmarks* landmarks = nullptr);
 
 // Downsamples `points` with a voxel grid of `leaf` metres (one centroid per voxel).
 std::vector<Eigen::Vector3d> Downsample(const std::vector<Eigen::Vector3d>& points, double leaf);

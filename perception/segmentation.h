@@ -5,9 +5,11 @@
 // near each known support height (a table top, every shelf board) within that furniture's
 // footprint, and removes the plane and everything under it there; without a workspace the
 // dominant plane of the cloud is removed instead (real data, unknown furniture).
-// Clustering is PCL's Euclidean cluster extraction with no upper size (PCL drops clusters above
-// its maximum instead of splitting them); a cluster wider than `max_object_size` is clustered
-// again with half the tolerance, so that touching objects are separated rather than lost.
+// Clustering is Euclidean cluster extraction (PCL's definition: connected components of
+// points within `cluster_tolerance`), computed on a hash grid, with no upper size (PCL drops
+// clusters above its maximum instead of splitting them); a cluster wider than
+// `max_object_size` is clustered again with half the tolerance, so that touching objects are
+// separated rather than lost.
 #pragma once
 
 #include <optional>

@@ -23,6 +23,6 @@ objects:
   - {name: flakes, shape: box, center: [1.260, -0.140, 0.870], size: [0.26, 0.06, 0.34], class: box, movable: true, heavy: false}
   - {name: oats, shape: box, center: [1.260, 0.240, 0.870], size: [0.26, 0.06, 0.34], class: box, movable: true, heavy: true}
   - {name: mug, shape: cylinder, center: [0.850, -0.300, 0.750], size: [0.08, 0.08, 0.1], class: mug, movable: true, heavy: false}
-  - {name: tea, shape: box, center: [1.100, 0.280, 0.810], size: [0.07, 0.12, 0.22], class: box, movable: true, heavy: false}
   - {name: bottle, shape: cylinder, center: [0.950, -0.100, 0.825], size: [0.07, 0.07, 0.25], class: bottle, movable: true, heavy: false}
+  - {name: can, shape: cylinder, center: [1.200, -0.350, 0.760], size: [0.066, 0.066, 0.12], class: can, movable: true, heavy: false}
 target: cup

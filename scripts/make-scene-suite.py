@@ -70,7 +70,8 @@ def main():
         obj("oats", "box", 1.26, 0.24, 0.26, 0.06, 0.34, "box", heavy=True),
     ]
     write("hidden_1", [cup] + wall, "cup")
-    write("hidden_2", [cup] + wall + others[1:4], "cup")
+    # The mug, the bottle and the can stand clear of the wall (the tea box would cut into it).
+    write("hidden_2", [cup] + wall + [others[1], others[3], others[4]], "cup")
 
 
 if __name__ == "__main__":

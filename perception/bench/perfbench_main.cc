@@ -144,8 +144,9 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         f->reg_error_deg.push_back(
             std::abs(std::remainder(p.yaw - truth.yaw, 2 * std::numbers::pi)) * 180 /
             std::numbers::pi);
-        // Ground truth: objects >= 4 cm showing at least 30 % of their unoccluded pixels.
-        const std::vector<int> alone = (*renderer)->UnoccludedPixels(camera);
+        // Ground truth: objects >= 4 cm showing at least 30 % of their area (their unoccluded
+        // projection, also where it falls outside the image).
+        const std::vector<int> alone = (*renderer)->UnoccludedPixels(camera, 320);
         std::vector<bool> used(result->objects.size(), false);
         for (std::size_t i = 0; i < scene->objects.size(); ++i) {
           const os::SceneObject& o = scene->objects[i];

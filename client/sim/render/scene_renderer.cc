@@ -386,12 +386,18 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
   return out;
 }
 
-std::vector<int> SceneRenderer::UnoccludedPixels(const os::Camera& camera) const {
+std::vector<int> SceneRenderer::UnoccludedPixels(const os::Camera& camera, int margin) const {
   std::vector<int> out(impl_->objects.size(), 0);
+  os::Intrinsics wide = camera.intrinsics();
+  wide.width += 2 * margin;
+  wide.height += 2 * margin;
+  wide.cx += margin;
+  wide.cy += margin;
+  const os::Camera grown(camera.camera_to_map(), wide);
   for (std::size_t k = 0; k < impl_->objects.size(); ++k) {
     std::vector<bool> only(impl_->objects.size(), false);
     only[k] = true;
-    const RenderedFrame f = impl_->Render(camera, only, nullptr, false, false);
+    const RenderedFrame f = impl_->Render(grown, only, nullptr, false, false);
     out[k] = static_cast<int>(std::count(f.labels.begin(), f.labels.end(), static_cast<int>(k)));
   }
   return out;

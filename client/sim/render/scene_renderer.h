@@ -54,8 +54,10 @@ class SceneRenderer {
                        const std::vector<bool>& present, planner::Rng* rng) const;
 
   // For each scene object, the pixels it would cover in `camera`'s image with nothing in front
-  // of it (to tell how much of it a frame shows).
-  std::vector<int> UnoccludedPixels(const planner::object_search::Camera& camera) const;
+  // of it (to tell how much of it a frame shows), counted on an image grown by `margin` pixels
+  // on every side, so that an object mostly outside the frame counts its whole area.
+  std::vector<int> UnoccludedPixels(const planner::object_search::Camera& camera,
+                                    int margin = 0) const;
 
   // Reference images of the target as a user would photograph it: the target alone, from
   // `count` directions around it at `distance` metres, slightly from above, cropped to it.

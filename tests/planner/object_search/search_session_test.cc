@@ -203,7 +203,7 @@ namespace {
 // A session restored from a snapshot takes the same next decision, with the same statistics,
 // as the one that kept running: the server's crash recovery rests on this.
 TEST(SearchSessionSnapshotTest, RestoredSessionTakesTheSameNextStep) {
-  auto scene = LoadSceneFile(kSuite + "hidden_2.yaml");
+  auto scene = LoadSceneFile(kSuite + "hidden_1.yaml");
   ASSERT_TRUE(scene.ok()) << scene.status();
   for (PlannerKind kind : {PlannerKind::kGpomcp, PlannerKind::kPomcpF}) {
     SessionOptions o;
