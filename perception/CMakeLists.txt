@@ -15,6 +15,7 @@ add_library(ferret_perception STATIC
   registration.cc
   segmentation.cc
   sift_detector.cc
+  yolo_detector.cc
 )
 add_library(ferret::perception ALIAS ferret_perception)
 ferret_target_defaults(ferret_perception)

@@ -20,6 +20,9 @@ absl::Status PipelineOptions::Validate() const {
   if (absl::Status s = segmentation.Validate(); !s.ok()) return s;
   if (absl::Status s = sift.Validate(); !s.ok()) return s;
   if (absl::Status s = moveability.Validate(); !s.ok()) return s;
+  if (!semantic.model_path.empty()) {
+    if (absl::Status s = semantic.Validate(); !s.ok()) return s;
+  }
   if (!(association_distance > 0) || !(min_object_size >= 0) || !(fusion_crop_margin >= 0)) {
     return absl::InvalidArgumentError(fmt::format(
         "PipelineOptions: association_distance = {} (> 0), min_object_size = {} (>= 0), "
@@ -56,6 +59,8 @@ struct Pipeline::Impl {
   Tracker tracker;
   std::vector<Pose2D> visited;
   std::unique_ptr<SiftDetector> detector;
+  std::unique_ptr<YoloDetector> semantic;
+  int target_class_id = -1;
   std::unique_ptr<Landmarks> landmarks;  // the fused objects after the last fused frame
   ReachModel reach;
   std::vector<double> lift_heights;
@@ -195,8 +200,16 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
   const std::vector<std::uint64_t> ids = tracker.Associate(boxes);
   const Clock::time_point t5 = Clock::now();
 
-  // 7. Visibility and detection.
+  // 7. Visibility and detection (the semantic detector once per frame).
   visited.push_back(result.registration.pose);
+  std::vector<SemanticDetection> semantic_hits;
+  if (semantic && frame.image) {
+    auto hits = semantic->Detect(*frame.image);
+    if (!hits.ok()) return hits.status();
+    for (const SemanticDetection& d : *hits) {
+      if (d.class_id == target_class_id) semantic_hits.push_back(d);
+    }
+  }
   double detection_ms = 0, moveability_ms = 0;
   for (std::size_t i = 0; i < boxes.size(); ++i) {
     std::vector<int> pixels;
@@ -214,6 +227,22 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
       if (score.ok()) o.detection = *score;
     }
     o.measurement.detection_probability = o.detection.score;
+    if (semantic && frame.image && !pixels.empty()) {
+      double cu = 0, cv = 0;
+      for (int p : pixels) {
+        cu += p % frame.image->width;
+        cv += static_cast<double>(p / frame.image->width);  // NOLINT(bugprone-integer-division)
+      }
+      cu /= static_cast<double>(pixels.size());
+      cv /= static_cast<double>(pixels.size());
+      o.semantic = 0.0;
+      for (const SemanticDetection& d : semantic_hits) {
+        if (cu >= d.x && cu <= d.x + d.w && cv >= d.y && cv <= d.y + d.h) {
+          o.semantic = std::max(o.semantic, d.score);
+        }
+      }
+      o.measurement.detection_probability = (o.detection.score + o.semantic) / 2.0;
+    }
     const Clock::time_point d1 = Clock::now();
     o.moveability = EstimateMoveability(kept[i]->points, boxes[i], visited, lift_heights, reach,
                                         options.moveability);
@@ -242,14 +271,21 @@ absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const os::Workspace& 
                                                            const PipelineOptions& options,
                                                            const std::vector<Image>& targets) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
-  if (!options.semantic_model_path.empty()) {
-    return absl::UnimplementedError(fmt::format(
-        "semantic_model_path '{}': the YOLO detector is not part of this build; leave it empty "
-        "(SIFT against the target images is used)",
-        options.semantic_model_path));
-  }
   if (absl::Status s = workspace.Validate(); !s.ok()) return s;
   auto impl = std::make_unique<Impl>(workspace, options);
+  if (!options.semantic.model_path.empty()) {
+    const auto& names = options.semantic.class_names;
+    const auto it = std::find(names.begin(), names.end(), options.target_class);
+    if (it == names.end()) {
+      return absl::InvalidArgumentError(
+          fmt::format("target_class '{}' is not among the semantic model's {} class names",
+                      options.target_class, names.size()));
+    }
+    auto yolo = YoloDetector::Create(options.semantic);
+    if (!yolo.ok()) return yolo.status();
+    impl->semantic = std::move(*yolo);
+    impl->target_class_id = static_cast<int>(it - names.begin());
+  }
   for (const os::Furniture& f : workspace.furniture) {
     for (const os::Box& b : f.OccluderBoxes()) impl->static_map.push_back(b);
   }

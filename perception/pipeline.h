@@ -12,7 +12,8 @@
 //  5. an upright box per cluster and the octants the current frame shows;
 //  6. association of the boxes to stable track ids;
 //  7. the detector's score on each visible object's masked image crop (0 without an image or
-//     target images: the planner then never sees a detection);
+//     target images: the planner then never sees a detection), averaged with the semantic
+//     detector's when one is configured;
 //  8. move-ability from the base poses visited so far.
 // Only objects with at least one visible octant are reported. Errors are statuses: PCL and
 // OpenCV exceptions never escape.
@@ -34,6 +35,7 @@
 #include "perception/registration.h"
 #include "perception/segmentation.h"
 #include "perception/sift_detector.h"
+#include "perception/yolo_detector.h"
 #include "planner/object_search/search_session.h"
 #include "planner/object_search/workspace.h"
 
@@ -52,9 +54,11 @@ struct PipelineOptions {
   double min_object_size = 0.02;       // metres: thinner boxes are deepened away from the camera
   double fusion_crop_margin = 0.05;    // metres around the workspace bounds that are fused
   int target_image_count = 0;          // informational
-  // A YOLOv5 ONNX model for the optional semantic detector. Not supported by this build:
-  // Create refuses a non-empty path (UNIMPLEMENTED) rather than ignoring it.
-  std::string semantic_model_path;
+  // The optional semantic detector (yolo_detector.h): with a model and the target's class, an
+  // object's detection score is the mean of its SIFT score and the best score of a detection
+  // of that class whose box holds the centre of the object's crop.
+  YoloOptions semantic;      // semantic.model_path empty: no semantic detector
+  std::string target_class;  // must be one of semantic.class_names when a model is set
 
   absl::Status Validate() const;
 };
@@ -67,6 +71,7 @@ struct StageTimings {
 struct PerceivedObject {
   planner::object_search::MeasuredObject measurement;  // track_id, box, octants, scores
   DetectionScore detection;
+  double semantic = -1.0;  // the semantic detector's score, -1 without one
   MoveabilityResult moveability;
   int points = 0;  // in the fused cluster
 };

@@ -1,14 +1,15 @@
 #!/bin/sh
 # Fetches the real data the perception tests run on, from Debian's own packages (never
-# committed): python3-pcl's example clouds and opencv-doc's SIFT test images. Usage: fetch-test-data.sh DIR. Idempotent: a filled DIR is kept.
+# committed): python3-pcl's example clouds, opencv-doc's SIFT test images and ONNX models of
+# libonnx-testdata (for the semantic detector's loading path). Usage: fetch-test-data.sh DIR. Idempotent: a filled DIR is kept.
 set -eu
 dir=$1
-stamp="$dir/.fetched"
+stamp="$dir/.fetched-2"  # bump when the package list changes
 [ -f "$stamp" ] && exit 0
 mkdir -p "$dir/debs"
 cd "$dir/debs"
 # apt-get download writes into the working directory; as root it warns about the _apt sandbox.
-apt-get download python3-pcl opencv-doc 2>&1 | grep -v "^W: Download is performed unsandboxed" || true
+apt-get download python3-pcl opencv-doc libonnx-testdata 2>&1 | grep -v "^W: Download is performed unsandboxed" || true
 for deb in ./*.deb; do
   dpkg-deb -x "$deb" "$dir/extracted"
 done

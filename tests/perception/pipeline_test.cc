@@ -270,9 +270,14 @@ TEST(PipelineTest, BadInputIsRefusedAndChangesNothing) {
   ASSERT_TRUE(small.ok());
   EXPECT_EQ((*small)->Process(r.frame).status().code(), absl::StatusCode::kResourceExhausted);
   PipelineOptions yolo;
-  yolo.semantic_model_path = "/nonexistent/yolov5s.onnx";
+  yolo.semantic.model_path = "/nonexistent/yolov5s.onnx";
+  yolo.semantic.class_names = {"cup", "box"};
+  yolo.target_class = "cup";
   EXPECT_EQ(Pipeline::Create(r.scene.workspace, yolo, {}).status().code(),
-            absl::StatusCode::kUnimplemented);
+            absl::StatusCode::kInvalidArgument);
+  yolo.target_class = "teapot";  // not a class of the model
+  EXPECT_EQ(Pipeline::Create(r.scene.workspace, yolo, {}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(ImageTest, CorruptOrMisSizedImagesAreRefused) {
