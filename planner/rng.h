@@ -10,7 +10,9 @@
 // independent streams (e.g. one per search thread) from one session seed.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 
@@ -62,6 +64,13 @@ class Rng {
 
   // True with probability p (p <= 0: never, p >= 1: always).
   bool Bernoulli(double p) { return Uniform01() < p; }
+
+  // A standard normal draw (Box-Muller, two uniform draws per call).
+  double Normal() {
+    const double u1 = std::max(Uniform01(), 0x1.0p-60);
+    const double u2 = Uniform01();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
 
   // The generator's whole state, to snapshot and restore it exactly.
   using StateWords = std::array<std::uint64_t, 4>;

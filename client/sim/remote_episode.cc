@@ -54,10 +54,7 @@ v1::Observation RemoteEpisode::SensorObservation(const v1::Observation& measured
   const os::BasePose& b = scene_.workspace.base_poses[static_cast<std::size_t>(c.base)];
   const Eigen::Isometry3d base =
       Eigen::Translation3d(b.x, b.y, 0.0) * Eigen::AngleAxisd(b.yaw, Eigen::Vector3d::UnitZ());
-  auto normal = [this] {
-    const double u1 = std::max(sensor_rng_.Uniform01(), 1e-300), u2 = sensor_rng_.Uniform01();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
-  };
+  auto normal = [this] { return sensor_rng_.Normal(); };
   v1::Pose2D* reported = o.mutable_robot()->mutable_base_pose();
   reported->set_x(b.x + options_.localization_sd * normal());
   reported->set_y(b.y + options_.localization_sd * normal());

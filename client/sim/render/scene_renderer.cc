@@ -136,12 +136,6 @@ std::uint64_t NameSeed(const std::string& name, std::uint64_t seed) {
   return h;
 }
 
-double NormalDraw(planner::Rng& rng) {
-  const double u1 = std::max(rng.Uniform01(), 1e-300);
-  const double u2 = rng.Uniform01();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-}
-
 }  // namespace
 
 struct SceneRenderer::Impl {
@@ -282,7 +276,7 @@ RenderedFrame SceneRenderer::Impl::Render(const os::Camera& camera,
     if (rng != nullptr) {
       const double sigma =
           options.depth_noise_base + options.depth_noise_quadratic * (z - 0.4) * (z - 0.4);
-      z += sigma * NormalDraw(*rng);
+      z += sigma * rng->Normal();
     }
     out.cloud.points[i] = (rays[i] * (z / rays[i].z())).cast<float>();
   }
