@@ -45,7 +45,7 @@ TEST(YoloTest, DecodesBoxesBackToImagePixelsAndSuppressesPerClass) {
   EXPECT_NEAR(best.score, 0.81, 1e-6);
   EXPECT_NEAR(best.w, 200.0, 1e-4);
   EXPECT_NEAR(best.h, 100.0, 1e-4);
-  EXPECT_NEAR(best.x, 640.0 - 100.0, 1e-4);              // centre (320 - 0) / 0.5 = 640
+  EXPECT_NEAR(best.x, 640.0 - 100.0, 1e-4);                 // centre (320 - 0) / 0.5 = 640
   EXPECT_NEAR(best.y, (320.0 - 140.0) / 0.5 - 50.0, 1e-4);  // centre 360
   EXPECT_EQ((*d)[1].class_id, 1);
 }

@@ -1,0 +1,73 @@
+// Move-ability from grasp candidates and reach, and track association across frames.
+#include <gtest/gtest.h>
+
+#include "perception/association.h"
+#include "perception/moveability.h"
+
+namespace ferret::perception {
+namespace {
+
+namespace os = planner::object_search;
+
+// Points on the visible faces (front and top) of `box`.
+std::vector<Eigen::Vector3d> FacePoints(const os::Box& box) {
+  std::vector<Eigen::Vector3d> out;
+  const Eigen::Vector3d h = box.extents / 2.0;
+  for (int i = 0; i <= 10; ++i) {
+    for (int j = 0; j <= 10; ++j) {
+      const double a = -1.0 + 0.2 * i, b = -1.0 + 0.2 * j;
+      out.push_back(box.ToMap(Eigen::Vector3d(-h.x(), a * h.y(), b * h.z())));  // front
+      out.push_back(box.ToMap(Eigen::Vector3d(a * h.x(), b * h.y(), h.z())));   // top
+    }
+  }
+  return out;
+}
+
+TEST(MoveabilityTest, GraspableReachableObjectsScoreAndOthersDoNot) {
+  const ReachModel reach = ReachModel::For(os::FetchLike());
+  const std::vector<double> lifts = {0.0, 0.3};
+  const std::vector<Pose2D> front = {{0.0, 0.0, 0.0}};
+  const os::Box can{Eigen::Vector3d(0.9, 0.0, 0.76), 0.0, Eigen::Vector3d(0.066, 0.066, 0.12)};
+  const MoveabilityResult near = EstimateMoveability(FacePoints(can), can, front, lifts, reach, {});
+  EXPECT_GT(near.candidates, 0);
+  EXPECT_GT(near.r_move, 0.9);
+
+  // Wider than the gripper on both horizontal axes: no antipodal grasp at all.
+  const os::Box big{Eigen::Vector3d(0.9, 0.0, 0.8), 0.0, Eigen::Vector3d(0.2, 0.3, 0.2)};
+  const MoveabilityResult wide = EstimateMoveability(FacePoints(big), big, front, lifts, reach, {});
+  EXPECT_EQ(wide.candidates, 0);
+  EXPECT_EQ(wide.r_move, 0.0);
+
+  // Graspable, but 3 m beyond every visited pose.
+  os::Box far = can;
+  far.center.x() = 3.5;
+  EXPECT_EQ(EstimateMoveability(FacePoints(far), far, front, lifts, reach, {}).r_move, 0.0);
+  // Seen from nowhere yet: nothing is reachable.
+  EXPECT_EQ(EstimateMoveability(FacePoints(can), can, {}, lifts, reach, {}).r_move, 0.0);
+}
+
+TEST(AssociationTest, KeepsIdsWhileBoxesGrowAndStartsNewOnesForNewObjects) {
+  Tracker tracker(0.05);
+  os::Box a{Eigen::Vector3d(1.0, 0.0, 0.8), 0.0, Eigen::Vector3d(0.02, 0.2, 0.3)};
+  os::Box b{Eigen::Vector3d(1.0, 0.4, 0.8), 0.0, Eigen::Vector3d(0.06, 0.06, 0.1)};
+  const auto first = tracker.Associate({a, b});
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_NE(first[0], first[1]);
+  // The first object seen more fully: its centre moves 6 cm back, its box holds the old one.
+  os::Box a_full = a;
+  a_full.center.x() = 1.06;
+  a_full.extents.x() = 0.14;
+  os::Box c{Eigen::Vector3d(0.7, -0.3, 0.75), 0.0, Eigen::Vector3d(0.05, 0.05, 0.1)};
+  const auto second = tracker.Associate({c, a_full, b});
+  EXPECT_EQ(second[1], first[0]);
+  EXPECT_EQ(second[2], first[1]);
+  EXPECT_NE(second[0], first[0]);
+  EXPECT_NE(second[0], first[1]);
+  EXPECT_EQ(tracker.tracks().size(), 3u);
+  // Two boxes never take the same track.
+  const auto third = tracker.Associate({b, b});
+  EXPECT_NE(third[0], third[1]);
+}
+
+}  // namespace
+}  // namespace ferret::perception
