@@ -2,10 +2,10 @@
 
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 #include <fmt/format.h>
 #include <pcl/filters/voxel_grid.h>
-#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <Eigen/Eigenvalues>
@@ -56,35 +56,54 @@ std::vector<Eigen::Vector3d> Downsample(const std::vector<Eigen::Vector3d>& poin
   return result;
 }
 
+// A hash grid of 2 cm cells: a query scans the cells within two rings (radius >= 4 cm), so a
+// landmark farther than that is not found. Much cheaper than a kd-tree query here, and the
+// stages that matter (8, 4, 2 cm) are served.
 struct Landmarks::Impl {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  static constexpr double kCell = 0.02;
+  std::unordered_map<std::int64_t, std::vector<Eigen::Vector3d>> cells;
+  static Eigen::Vector3i CellOf(const Eigen::Vector3d& p) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / kCell)),
+                           static_cast<int>(std::floor(p.y() / kCell)),
+                           static_cast<int>(std::floor(p.z() / kCell)));
+  }
+  static std::int64_t Key(const Eigen::Vector3i& c) {
+    return (static_cast<std::int64_t>(c.x() & 0x1FFFFF) << 42) |
+           (static_cast<std::int64_t>(c.y() & 0x1FFFFF) << 21) |
+           static_cast<std::int64_t>(c.z() & 0x1FFFFF);
+  }
 };
 
 Landmarks::Landmarks(const std::vector<Eigen::Vector3d>& points)
     : impl_(std::make_unique<Impl>()), size_(points.size()) {
-  if (points.empty()) return;
-  impl_->cloud->reserve(points.size());
-  for (const auto& p : points) {
-    impl_->cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                                          static_cast<float>(p.z())));
-  }
-  impl_->tree.setInputCloud(impl_->cloud);
+  for (const auto& p : points) impl_->cells[Impl::Key(Impl::CellOf(p))].push_back(p);
 }
 
 Landmarks::~Landmarks() = default;
 
 bool Landmarks::Nearest(const Eigen::Vector3d& p, double max_distance, Eigen::Vector3d* q) const {
   if (size_ == 0) return false;
-  std::vector<int> index(1);
-  std::vector<float> sq(1);
-  const pcl::PointXYZ query(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                            static_cast<float>(p.z()));
-  if (impl_->tree.nearestKSearch(query, 1, index, sq) < 1) return false;
-  if (sq[0] > max_distance * max_distance) return false;
-  const pcl::PointXYZ& r = (*impl_->cloud)[static_cast<std::size_t>(index[0])];
-  *q = Eigen::Vector3d(r.x, r.y, r.z);
-  return true;
+  const Eigen::Vector3i c = Impl::CellOf(p);
+  const int ring = std::min(2, static_cast<int>(std::ceil(max_distance / Impl::kCell)));
+  double best = max_distance * max_distance;
+  bool found = false;
+  for (int dx = -ring; dx <= ring; ++dx) {
+    for (int dy = -ring; dy <= ring; ++dy) {
+      for (int dz = -ring; dz <= ring; ++dz) {
+        const auto it = impl_->cells.find(Impl::Key(c + Eigen::Vector3i(dx, dy, dz)));
+        if (it == impl_->cells.end()) continue;
+        for (const Eigen::Vector3d& r : it->second) {
+          const double d = (r - p).squaredNorm();
+          if (d <= best) {
+            best = d;
+            *q = r;
+            found = true;
+          }
+        }
+      }
+    }
+  }
+  return found;
 }
 
 namespace {
@@ -136,16 +155,20 @@ RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
   Pose2D pose = initial;
   int correspondences = 0;
   Eigen::Matrix3d last_jtj = Eigen::Matrix3d::Zero();
+  // Landmark correspondences, looked up in every iteration.
+  std::vector<Eigen::Vector3d> landmark_of(use_landmarks ? points_in_base.size() : 0);
+  std::vector<char> has_landmark(landmark_of.size(), 0);
   for (const double max_d : options.max_distances) {
     for (int it = 0; it < options.iterations_per_stage; ++it) {
+      const bool lookup = use_landmarks;
       ++result.iterations;
       const Eigen::Isometry3d t = pose.ToIsometry();
       const Eigen::Vector2d origin(pose.x, pose.y);
       Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
       Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
       correspondences = 0;
-      for (const Eigen::Vector3d& pb : points_in_base) {
-        const Eigen::Vector3d p = t * pb;
+      for (std::size_t i = 0; i < points_in_base.size(); ++i) {
+        const Eigen::Vector3d p = t * points_in_base[i];
         double best = floor ? std::abs(p.z()) : std::numeric_limits<double>::infinity();
         Eigen::Vector3d q_best = Eigen::Vector3d(p.x(), p.y(), 0.0);
         Eigen::Vector3d n_best = Eigen::Vector3d::UnitZ();
@@ -160,8 +183,11 @@ RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
           }
         }
         const Eigen::Vector2d arm = p.head<2>() - origin;
-        Eigen::Vector3d landmark;
-        if (use_landmarks && landmarks->Nearest(p, std::min(best, max_d), &landmark)) {
+        if (lookup) {
+          has_landmark[i] = landmarks->Nearest(p, std::min(best, max_d), &landmark_of[i]) ? 1 : 0;
+        }
+        if (use_landmarks && has_landmark[i] != 0) {
+          const Eigen::Vector3d& landmark = landmark_of[i];
           // Point to point in the plane: both directions at once.
           const Eigen::Vector3d jx(1.0, 0.0, -arm.y()), jy(0.0, 1.0, arm.x());
           jtj += jx * jx.transpose() + jy * jy.transpose();
@@ -234,7 +260,12 @@ RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_b
                                  const Landmarks* landmarks) {
   RegistrationResult result = Align(points_in_base, furniture, floor, initial, options, nullptr);
   if (result.converged || landmarks == nullptr || landmarks->empty()) return result;
-  RegistrationResult second = Align(points_in_base, furniture, floor, initial, options, landmarks);
+  // The landmark pass on at most 5000 evenly spread points.
+  std::vector<Eigen::Vector3d> sample;
+  const std::size_t stride = points_in_base.size() / 5000 + 1;
+  for (std::size_t i = 0; i < points_in_base.size(); i += stride)
+    sample.push_back(points_in_base[i]);
+  RegistrationResult second = Align(sample, furniture, floor, initial, options, landmarks);
   second.iterations += result.iterations;
   return second.converged ? second : result;
 }

@@ -54,7 +54,7 @@ struct RegistrationResult {
   bool used_landmarks = false;
 };
 
-// Map-frame points with a nearest-neighbour index (PCL's kd-tree), built once per frame.
+// Map-frame points with a nearest-neighbour index (a hash grid), built once per frame.
 class Landmarks {
  public:
   explicit Landmarks(const std::vector<Eigen::Vector3d>& points);

@@ -24,7 +24,8 @@ absl::Status YoloOptions::Validate() const {
 
 Letterbox Letterbox::For(int width, int height, int input_size) {
   Letterbox l;
-  l.scale = std::min(static_cast<double>(input_size) / width, static_cast<double>(input_size) / height);
+  l.scale =
+      std::min(static_cast<double>(input_size) / width, static_cast<double>(input_size) / height);
   l.pad_x = (input_size - width * l.scale) / 2.0;
   l.pad_y = (input_size - height * l.scale) / 2.0;
   return l;
@@ -48,8 +49,9 @@ std::vector<SemanticDetection> SuppressPerClass(const std::vector<SemanticDetect
                       static_cast<float>(iou_threshold), keep);
     for (int k : keep) out.push_back(detections[members[static_cast<std::size_t>(k)]]);
   }
-  std::sort(out.begin(), out.end(),
-            [](const SemanticDetection& a, const SemanticDetection& b) { return a.score > b.score; });
+  std::sort(out.begin(), out.end(), [](const SemanticDetection& a, const SemanticDetection& b) {
+    return a.score > b.score;
+  });
   return out;
 }
 
@@ -113,19 +115,22 @@ absl::StatusOr<std::unique_ptr<YoloDetector>> YoloDetector::Create(const YoloOpt
         fmt::format("'{}' is not an ONNX model OpenCV can load: {}", options.model_path, e.what()));
   }
   if (impl->net.empty()) {
-    return absl::InvalidArgumentError(fmt::format("'{}' holds an empty network", options.model_path));
+    return absl::InvalidArgumentError(
+        fmt::format("'{}' holds an empty network", options.model_path));
   }
   return std::unique_ptr<YoloDetector>(new YoloDetector(std::move(impl)));
 }
 
 absl::StatusOr<std::vector<SemanticDetection>> YoloDetector::Detect(const Image& image) const {
-  if (image.empty() || image.bgr.size() != static_cast<std::size_t>(image.width) * image.height * 3) {
+  if (image.empty() ||
+      image.bgr.size() != static_cast<std::size_t>(image.width) * image.height * 3) {
     return absl::InvalidArgumentError("image is empty or malformed");
   }
   const int n = impl_->options.input_size;
   const Letterbox l = Letterbox::For(image.width, image.height, n);
   try {
-    const cv::Mat bgr(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.bgr.data()));
+    const cv::Mat bgr(image.height, image.width, CV_8UC3,
+                      const_cast<std::uint8_t*>(image.bgr.data()));
     cv::Mat scaled;
     cv::resize(bgr, scaled, cv::Size(), l.scale, l.scale, cv::INTER_LINEAR);
     cv::Mat input(n, n, CV_8UC3, cv::Scalar::all(114));

@@ -29,14 +29,14 @@ struct YoloOptions {
 
 struct SemanticDetection {
   int class_id = 0;
-  double score = 0.0;          // objectness x class score
+  double score = 0.0;                 // objectness x class score
   double x = 0, y = 0, w = 0, h = 0;  // image pixels, top-left corner and size
 };
 
 // The letterbox of an image into the network's square input.
 struct Letterbox {
-  double scale = 1.0;   // input pixels per image pixel
-  double pad_x = 0.0;   // input pixels left of the scaled image
+  double scale = 1.0;  // input pixels per image pixel
+  double pad_x = 0.0;  // input pixels left of the scaled image
   double pad_y = 0.0;
   static Letterbox For(int width, int height, int input_size);
 };

@@ -133,12 +133,14 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         const pc::Pose2D& p = result->registration.pose;
         if (result->registration.converged) ++f->registration_converged;
         if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
-          std::fprintf(
-              stderr, "%s c%d%d%d registration %d info %.5f corr %d fit %.2f err %.4f m %.3f deg\n",
-              scene->name.c_str(), b, h, l, result->registration.converged,
-              result->registration.information, result->registration.correspondences,
-              result->registration.fitness, std::hypot(p.x - truth.x, p.y - truth.y),
-              (p.yaw - truth.yaw) * 57.3);
+          std::fprintf(stderr,
+                       "%s c%d%d%d registration %d lm %d %.0f ms info %.5f corr %d fit %.2f err "
+                       "%.4f m %.3f deg\n",
+                       scene->name.c_str(), b, h, l, result->registration.converged,
+                       result->registration.used_landmarks, t.registration_ms,
+                       result->registration.information, result->registration.correspondences,
+                       result->registration.fitness, std::hypot(p.x - truth.x, p.y - truth.y),
+                       (p.yaw - truth.yaw) * 57.3);
         }
         f->reg_error_m.push_back(std::hypot(p.x - truth.x, p.y - truth.y));
         f->reg_error_deg.push_back(
