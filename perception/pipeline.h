@@ -53,7 +53,6 @@ struct PipelineOptions {
   double association_distance = 0.05;  // metres between box centres
   double min_object_size = 0.02;       // metres: thinner boxes are deepened away from the camera
   double fusion_crop_margin = 0.05;    // metres around the workspace bounds that are fused
-  int target_image_count = 0;          // informational
   // The optional semantic detector (yolo_detector.h): with a model and the target's class, an
   // object's detection score is the mean of its SIFT score and the best score of a detection
   // of that class whose box holds the centre of the object's crop.
