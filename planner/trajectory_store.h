@@ -4,8 +4,9 @@
 // GPOMCP replays these (Algorithms 3 and 5) when new objects appear, instead of simulating
 // again.
 //
-// Storage is three flat vectors (trajectory headers, steps, states), so a store with millions
-// of steps costs three allocations. Memory is accounted in bytes (sizeof-based: a State that
+// Storage is three flat arrays (trajectory headers, steps, states) in chunks of about 256 KiB
+// (internal::ChunkedVector): recording a simulation never copies what is stored, so no single
+// simulation pays for the store's growth. Memory is accounted in bytes (sizeof-based: a State that
 // owns heap memory is undercounted by that memory) and capped: once the budget is reached,
 // Begin() refuses new trajectories and budget_reached() says so. Without per-step states, equal
 // start states are stored once (most simulations start from one of the root particles).
@@ -19,8 +20,8 @@
 #include <functional>
 #include <string_view>
 #include <unordered_map>
-#include <vector>
 
+#include "planner/internal/chunked_vector.h"
 #include "planner/model.h"
 
 namespace ferret::planner {
@@ -84,7 +85,8 @@ class TrajectoryStore {
   void KeepMatching(Action action, const Observation& observation, Eq equal, Advance advance) {
     TrajectoryStore kept;
     kept.Configure(record_states_, budget_bytes_);
-    for (const Trajectory& t : trajectories_) {
+    for (std::size_t k = 0; k < trajectories_.size(); ++k) {
+      const Trajectory& t = trajectories_[k];
       if (t.num_steps < 2) continue;
       const Step& first = steps_[t.first_step];
       if (first.action != action || first.terminal || !equal(first.observation, observation)) {
@@ -131,10 +133,10 @@ class TrajectoryStore {
   std::size_t num_states() const { return states_.size(); }
   const State& state(std::size_t i) const { return states_[i]; }
   std::size_t start_index(const Trajectory& t) const { return t.first_state; }
-  // The flat storage, for snapshots that copy it as blocks.
-  const std::vector<Trajectory>& raw_trajectories() const { return trajectories_; }
-  const std::vector<Step>& raw_steps() const { return steps_; }
-  const std::vector<State>& raw_states() const { return states_; }
+  // The flat storage, for snapshots that copy it as blocks (ForEachBlock).
+  const internal::ChunkedVector<Trajectory>& raw_trajectories() const { return trajectories_; }
+  const internal::ChunkedVector<Step>& raw_steps() const { return steps_; }
+  const internal::ChunkedVector<State>& raw_states() const { return states_; }
   bool budget_reached() const { return budget_reached_; }
   std::size_t MemoryBytes() const {
     return trajectories_.size() * sizeof(Trajectory) + steps_.size() * sizeof(Step) +
@@ -163,9 +165,9 @@ class TrajectoryStore {
     return i;
   }
 
-  std::vector<Trajectory> trajectories_;
-  std::vector<Step> steps_;
-  std::vector<State> states_;
+  internal::ChunkedVector<Trajectory> trajectories_;
+  internal::ChunkedVector<Step> steps_;
+  internal::ChunkedVector<State> states_;
   std::unordered_multimap<std::size_t, std::size_t> state_index_;  // byte hash -> states_ index
   std::size_t budget_bytes_ = std::size_t{256} << 20;
   bool record_states_ = false;

@@ -140,12 +140,13 @@ int main(int argc, char** argv) {
           std::fprintf(
               stderr,
               "    step %2d: %-22s value %8.1f  objects %zu (+%d)  sims %llu, replayed %llu, "
-              "kept %llu | P(target)%s\n",
+              "kept %llu, update %.1f ms, plan %.1f ms | P(target)%s\n",
               session.steps(), session.ActionName(st.action).c_str(), st.plan.expected_value,
               session.objects().size(), st.new_objects,
               static_cast<unsigned long long>(st.plan.simulations),
               static_cast<unsigned long long>(st.replayed),
-              static_cast<unsigned long long>(st.inherited_visits), probs.c_str());
+              static_cast<unsigned long long>(st.inherited_visits), 1e3 * st.update_seconds,
+              1e3 * st.plan.elapsed_seconds, probs.c_str());
         };
       }
       auto r = RunSearchEpisode(scenes[static_cast<std::size_t>(j.scene)], o, WorldOptions{},

@@ -657,11 +657,11 @@ void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) 
   for (int t = 0; t < planner_->threads(); ++t) {
     const Store& store = planner_->trajectories(t);
     w.Put(static_cast<std::uint64_t>(store.num_states()));
-    w.PutArray(store.raw_states().data(), store.num_states());
+    store.raw_states().ForEachBlock([&](const auto* p, std::size_t k) { w.PutArray(p, k); });
     w.Put(static_cast<std::uint64_t>(store.size()));
-    w.PutArray(store.raw_trajectories().data(), store.size());
+    store.raw_trajectories().ForEachBlock([&](const auto* p, std::size_t k) { w.PutArray(p, k); });
     w.Put(static_cast<std::uint64_t>(store.num_steps()));
-    w.PutArray(store.raw_steps().data(), store.num_steps());
+    store.raw_steps().ForEachBlock([&](const auto* p, std::size_t k) { w.PutArray(p, k); });
   }
   w.Flush();
 }
