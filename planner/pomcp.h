@@ -475,8 +475,9 @@ class Pomcp {
     const auto n = static_cast<std::uint32_t>(belief_.size());
     const bool record = options_.record_trajectories;
     while (!stop.ShouldStop(w.simulations, &w.termination)) {
-      State s = belief_[w.rng.UniformInt(n)];
-      const bool recording = record && w.trajectories.Begin(s);
+      const std::uint32_t particle = w.rng.UniformInt(n);
+      State s = belief_[particle];
+      const bool recording = record && w.trajectories.Begin(s, particle);
       Simulate(w, s, w.tree.root(), 0, recording);
       if (recording) w.trajectories.End();
       ++w.simulations;

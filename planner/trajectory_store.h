@@ -20,6 +20,7 @@
 #include <functional>
 #include <string_view>
 #include <unordered_map>
+#include <vector>
 
 #include "planner/internal/chunked_vector.h"
 #include "planner/model.h"
@@ -53,16 +54,26 @@ class TrajectoryStore {
   // Starts a trajectory at `start`. False (and nothing recorded until the next Begin) when the
   // memory budget is reached.
   bool Begin(const State& start) {
-    if (MemoryBytes() >= budget_bytes_) {
-      budget_reached_ = true;
-      open_ = false;
-      return false;
-    }
+    if (OverBudget()) return false;
     Trajectory& t = trajectories_.emplace_back();
     t.first_step = steps_.size();
     t.first_state = record_states_ ? AppendState(start) : InternState(start);
     open_ = true;
     return true;
+  }
+  // The same, for a caller that draws its start states from a fixed list (the root
+  // particles): `hint` is the start's position in that list. A hint only saves looking the
+  // state up by its bytes; a stale one (the list changed) costs that lookup, nothing else.
+  bool Begin(const State& start, std::size_t hint) {
+    if (record_states_) return Begin(start);
+    if (OverBudget()) return false;
+    if (hint >= hints_.size()) hints_.resize(hint + 1, kNoHint);
+    std::size_t& slot = hints_[hint];
+    // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison): equal bytes, as InternState
+    if (slot == kNoHint || std::memcmp(&states_[slot], &start, sizeof(State)) != 0) {
+      slot = InternState(start);
+    }
+    return BeginAt(slot);
   }
   // Appends a step to the open trajectory; `after` is the state after the step (ignored unless
   // states are recorded). No-op when no trajectory is open.
@@ -80,11 +91,17 @@ class TrajectoryStore {
   // with that step removed: what remains starts at the new root after a real step
   // (Algorithm 2, line 2). The new start state is the recorded state after the first step, or,
   // without recorded states, `advance(start, first_step)` applied to the old start (a model's
-  // ReplayStep); an advance that returns false drops the trajectory.
+  // ReplayStep); an advance that returns false drops the trajectory. `advance` must depend on
+  // the start state and the step's action and observation only (which every kept trajectory
+  // shares): it runs once per distinct start state, not once per trajectory.
   template <typename Eq, typename Advance>
   void KeepMatching(Action action, const Observation& observation, Eq equal, Advance advance) {
     TrajectoryStore kept;
     kept.Configure(record_states_, budget_bytes_);
+    // Without recorded states: per old start state, its index in `kept` (kUnset: not advanced
+    // yet, kDropped: advance refused it).
+    constexpr std::size_t kUnset = ~std::size_t{0}, kDropped = kUnset - 1;
+    std::vector<std::size_t> advanced(record_states_ ? 0 : states_.size(), kUnset);
     for (std::size_t k = 0; k < trajectories_.size(); ++k) {
       const Trajectory& t = trajectories_[k];
       if (t.num_steps < 2) continue;
@@ -95,9 +112,12 @@ class TrajectoryStore {
       if (record_states_) {
         kept.Begin(states_[t.first_state + 1]);
       } else {
-        State s = states_[t.first_state];
-        if (!advance(s, first)) continue;
-        kept.Begin(s);
+        std::size_t& slot = advanced[t.first_state];
+        if (slot == kUnset) {
+          State s = states_[t.first_state];
+          slot = advance(s, first) ? kept.InternState(s) : kDropped;
+        }
+        if (slot == kDropped || !kept.BeginAt(slot)) continue;
       }
       for (std::uint32_t i = 1; i < t.num_steps; ++i) {
         kept.Add(steps_[t.first_step + i],
@@ -110,6 +130,7 @@ class TrajectoryStore {
   }
 
   void Clear() {
+    hints_.clear();
     trajectories_.clear();
     steps_.clear();
     states_.clear();
@@ -144,6 +165,25 @@ class TrajectoryStore {
   }
 
  private:
+  static constexpr std::size_t kNoHint = ~std::size_t{0};
+
+  // True, and nothing open, once the memory budget is reached.
+  bool OverBudget() {
+    if (MemoryBytes() < budget_bytes_) return false;
+    budget_reached_ = true;
+    open_ = false;
+    return true;
+  }
+  // Begins a trajectory at stored state `state` (without recorded states only).
+  bool BeginAt(std::size_t state) {
+    if (OverBudget()) return false;
+    Trajectory& t = trajectories_.emplace_back();
+    t.first_step = steps_.size();
+    t.first_state = state;
+    open_ = true;
+    return true;
+  }
+
   std::size_t AppendState(const State& s) {
     states_.push_back(s);
     return states_.size() - 1;
@@ -169,6 +209,7 @@ class TrajectoryStore {
   internal::ChunkedVector<Step> steps_;
   internal::ChunkedVector<State> states_;
   std::unordered_multimap<std::size_t, std::size_t> state_index_;  // byte hash -> states_ index
+  std::vector<std::size_t> hints_;  // Begin(start, hint): hint -> states_ index, or kNoHint
   std::size_t budget_bytes_ = std::size_t{256} << 20;
   bool record_states_ = false;
   bool budget_reached_ = false;

@@ -6,16 +6,9 @@
 
 namespace ferret::planner::object_search {
 
-Eigen::Vector3d Box::ToMap(const Eigen::Vector3d& p) const {
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  return center + Eigen::Vector3d(c * p.x() - s * p.y(), s * p.x() + c * p.y(), p.z());
-}
+Eigen::Vector3d Box::ToMap(const Eigen::Vector3d& p) const { return PreparedBox(*this).ToMap(p); }
 
-Eigen::Vector3d Box::ToBox(const Eigen::Vector3d& p) const {
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  const Eigen::Vector3d d = p - center;
-  return {c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z()};
-}
+Eigen::Vector3d Box::ToBox(const Eigen::Vector3d& p) const { return PreparedBox(*this).ToBox(p); }
 
 bool Box::Contains(const Eigen::Vector3d& p, double margin) const {
   const Eigen::Vector3d q = ToBox(p);
@@ -24,24 +17,28 @@ bool Box::Contains(const Eigen::Vector3d& p, double margin) const {
 }
 
 bool Box::FootprintContains(double x, double y) const {
-  const Eigen::Vector3d q = ToBox({x, y, center.z()});
-  return std::abs(q.x()) <= extents.x() * 0.5 && std::abs(q.y()) <= extents.y() * 0.5;
+  return PreparedBox(*this).FootprintContains(x, y);
 }
 
-Eigen::Vector3d OctantCenter(const Box& box, int octant) {
-  const Eigen::Vector3d q(((octant & 1) ? 0.25 : -0.25) * box.extents.x(),
-                          ((octant & 2) ? 0.25 : -0.25) * box.extents.y(),
-                          ((octant & 4) ? 0.25 : -0.25) * box.extents.z());
+Eigen::Vector3d OctantCenter(const PreparedBox& box, int octant) {
+  // A quarter of the side length is half of the half length.
+  const Eigen::Vector3d q(((octant & 1) ? 0.5 : -0.5) * box.half.x(),
+                          ((octant & 2) ? 0.5 : -0.5) * box.half.y(),
+                          ((octant & 4) ? 0.5 : -0.5) * box.half.z());
   return box.ToMap(q);
 }
 
+Eigen::Vector3d OctantCenter(const Box& box, int octant) {
+  return OctantCenter(PreparedBox(box), octant);
+}
+
 bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
-                const Box& box, double* t_enter) {
+                const PreparedBox& box, double* t_enter) {
   const Eigen::Vector3d o = box.ToBox(origin);
-  const double c = std::cos(box.yaw), s = std::sin(box.yaw);
+  const double c = box.c, s = box.s;
   const Eigen::Vector3d d(c * direction.x() + s * direction.y(),
                           -s * direction.x() + c * direction.y(), direction.z());
-  const Eigen::Vector3d h = box.extents * 0.5;
+  const Eigen::Vector3d& h = box.half;
   double t0 = 0.0, t1 = max_t;
   for (int axis = 0; axis < 3; ++axis) {
     if (std::abs(d[axis]) < 1e-12) {
@@ -63,6 +60,11 @@ bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
   }
   if (t_enter != nullptr) *t_enter = t0;
   return t0 < max_t;
+}
+
+bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
+                const Box& box, double* t_enter) {
+  return RayHitsBox(origin, direction, max_t, PreparedBox(box), t_enter);
 }
 
 bool Camera::Project(const Eigen::Vector3d& p, double* u, double* v, double* depth) const {

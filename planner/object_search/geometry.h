@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 
 #include <Eigen/Geometry>
 
@@ -27,15 +28,44 @@ struct Box {
   bool FootprintContains(double x, double y) const;
 };
 
+// A box with its rotation worked out once (cos and sin of the yaw), for loops that test many
+// points or rays against the same box: the same arithmetic as Box's own methods, so the
+// results are identical, without a sin and a cos per call.
+struct PreparedBox {
+  PreparedBox() = default;
+  explicit PreparedBox(const Box& box)
+      : center(box.center), half(box.extents * 0.5), c(std::cos(box.yaw)), s(std::sin(box.yaw)) {}
+
+  Eigen::Vector3d ToBox(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d d = p - center;
+    return {c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z()};
+  }
+  Eigen::Vector3d ToMap(const Eigen::Vector3d& p) const {
+    return center + Eigen::Vector3d(c * p.x() - s * p.y(), s * p.x() + c * p.y(), p.z());
+  }
+  bool FootprintContains(double x, double y) const {
+    const Eigen::Vector3d q = ToBox({x, y, center.z()});
+    return std::abs(q.x()) <= half.x() && std::abs(q.y()) <= half.y();
+  }
+
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5);  // half side lengths
+  double c = 1.0, s = 0.0;                                // cos and sin of the yaw
+};
+
 // Octant i of a box is i = ix + 2*iy + 4*iz, with ix (iy, iz) = 1 for the + half along the
 // box's x (y, z) axis; the same numbering as ObjectMeasurement.visible_octants.
 inline constexpr int kOctants = 8;
 Eigen::Vector3d OctantCenter(const Box& box, int octant);
+// The same for a prepared box.
+Eigen::Vector3d OctantCenter(const PreparedBox& box, int octant);
 
 // Distance along the ray `origin + t * direction` (direction of unit length) at which it
 // enters `box`, if it does for some t in (0, max_t); the slab method in the box's frame.
 bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
                 const Box& box, double* t_enter = nullptr);
+bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
+                const PreparedBox& box, double* t_enter = nullptr);
 
 // Pinhole intrinsics of an undistorted image.
 struct Intrinsics {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -48,7 +49,7 @@ GridWorld::GridWorld(const Workspace& workspace, const GridWorldOptions& options
     }
   }
   for (const Furniture& f : workspace.furniture) {
-    for (const Box& b : f.OccluderBoxes()) occluders_.push_back(b);
+    for (const Box& b : f.OccluderBoxes()) occluders_.emplace_back(b);
   }
   RebuildSampler();
 }
@@ -90,30 +91,34 @@ double GridWorld::MassUnder(const std::vector<float>& probabilities, const Box& 
 
 void GridWorld::Update(const Camera& camera, const std::vector<GridObject>& objects) {
   const double half_height = target_size_.z() * 0.5;
+  std::vector<PreparedBox> boxes;
+  boxes.reserve(objects.size());
+  for (const GridObject& o : objects) boxes.emplace_back(o.box);
+  constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
   for (int r = 0; r < rows_; ++r) {
     for (int c = 0; c < cols_; ++c) {
       const std::size_t i = Index(r, c);
       if (supports_[i].empty()) continue;
       const Eigen::Vector2d xy = CellCenter(r, c);
       // Which object, if any, covers the cell (the first visible one whose footprint holds it).
-      const GridObject* cover = nullptr;
-      for (const GridObject& o : objects) {
-        if (o.visible && o.box.FootprintContains(xy.x(), xy.y())) {
-          cover = &o;
+      std::size_t cover = kNone;
+      for (std::size_t k = 0; k < objects.size(); ++k) {
+        if (objects[k].visible && boxes[k].FootprintContains(xy.x(), xy.y())) {
+          cover = k;
           break;
         }
       }
       bool any_seen = false, all_seen = true;
       for (float h : supports_[i]) {
-        const bool seen = PointSeen(camera, {xy.x(), xy.y(), h + half_height}, objects, cover);
+        const bool seen = PointSeen(camera, {xy.x(), xy.y(), h + half_height}, boxes, cover);
         any_seen = any_seen || seen;
         all_seen = all_seen && seen;
       }
       float& lo = log_odds_[i];
-      if (cover != nullptr) {
+      if (cover != kNone) {
         if (!any_seen) continue;
-        lo += static_cast<float>(cover->detected_target ? options_.target_increment
-                                                        : -options_.object_decrement);
+        lo += static_cast<float>(objects[cover].detected_target ? options_.target_increment
+                                                                : -options_.object_decrement);
       } else if (all_seen) {
         lo -= static_cast<float>(options_.free_decrement);
       } else {
@@ -127,18 +132,18 @@ void GridWorld::Update(const Camera& camera, const std::vector<GridObject>& obje
 }
 
 bool GridWorld::PointSeen(const Camera& camera, const Eigen::Vector3d& p,
-                          const std::vector<GridObject>& objects, const GridObject* skip) const {
+                          const std::vector<PreparedBox>& boxes, std::size_t skip) const {
   if (!camera.InFrustum(p)) return false;
   const Eigen::Vector3d from = camera.position();
   const Eigen::Vector3d d = p - from;
   const double dist = d.norm();
   const Eigen::Vector3d dir = d / dist;
   const double reach = dist - 1e-3;  // stop short of the point itself
-  for (const Box& b : occluders_) {
+  for (const PreparedBox& b : occluders_) {
     if (RayHitsBox(from, dir, reach, b)) return false;
   }
-  for (const GridObject& o : objects) {
-    if (&o != skip && RayHitsBox(from, dir, reach, o.box)) return false;
+  for (std::size_t k = 0; k < boxes.size(); ++k) {
+    if (k != skip && RayHitsBox(from, dir, reach, boxes[k])) return false;
   }
   return true;
 }

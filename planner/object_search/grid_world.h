@@ -91,8 +91,9 @@ class GridWorld {
  private:
   std::size_t Index(int r, int c) const { return static_cast<std::size_t>(r * cols_ + c); }
   // In the frustum and blocked by no furniture and no object but `skip`.
+  // Whether `p` is in view and no occluder or object box other than boxes[skip] hides it.
   bool PointSeen(const Camera& camera, const Eigen::Vector3d& p,
-                 const std::vector<GridObject>& objects, const GridObject* skip) const;
+                 const std::vector<PreparedBox>& boxes, std::size_t skip) const;
 
   const Workspace& workspace_;
   GridWorldOptions options_;
@@ -101,7 +102,7 @@ class GridWorld {
   int rows_ = 0, cols_ = 0;
   std::vector<float> log_odds_;
   std::vector<std::vector<float>> supports_;  // per cell: support heights (map z)
-  std::vector<Box> occluders_;                // furniture, as Furniture::OccluderBoxes
+  std::vector<PreparedBox> occluders_;        // furniture, as Furniture::OccluderBoxes
   std::vector<double> cumulative_;            // sampling table over supported cells
   std::vector<std::uint32_t> cumulative_cell_;
 };

@@ -49,7 +49,7 @@ bool ObjectSearchModel::FurnitureBlocks(const Eigen::Vector3d& from,
   const double dist = d.norm();
   if (dist < 1e-9) return false;
   const Eigen::Vector3d dir = d / dist;
-  for (const Box& b : furniture_boxes_) {
+  for (const PreparedBox& b : furniture_boxes_) {
     if (RayHitsBox(from, dir, dist - 1e-4, b)) return true;
   }
   return false;
@@ -57,7 +57,14 @@ bool ObjectSearchModel::FurnitureBlocks(const Eigen::Vector3d& from,
 
 void ObjectSearchModel::Precompute() {
   for (const Furniture& f : workspace_->furniture) {
-    for (const Box& b : f.OccluderBoxes()) furniture_boxes_.push_back(b);
+    for (const Box& b : f.OccluderBoxes()) furniture_boxes_.emplace_back(b);
+  }
+  for (const KnownObject& o : objects_) {
+    object_boxes_.emplace_back(o.box);
+    std::array<Eigen::Vector3d, kOctants>& centers = octant_centers_.emplace_back();
+    for (int k = 0; k < kOctants; ++k) {
+      centers[static_cast<std::size_t>(k)] = OctantCenter(object_boxes_.back(), k);
+    }
   }
   const int n = num_objects();
   cameras_.resize(static_cast<std::size_t>(workspace_->num_configurations()));
@@ -73,7 +80,8 @@ void ObjectSearchModel::Precompute() {
         for (int j = 0; j < n; ++j) {
           OctantView& view = views_[static_cast<std::size_t>(ci * n + j)];
           for (int o = 0; o < kOctants; ++o) {
-            const Eigen::Vector3d p = OctantCenter(objects_[static_cast<std::size_t>(j)].box, o);
+            const Eigen::Vector3d& p =
+                octant_centers_[static_cast<std::size_t>(j)][static_cast<std::size_t>(o)];
             if (!camera.InFrustum(p) || FurnitureBlocks(from, p)) continue;
             view.in_view |= static_cast<std::uint8_t>(1u << o);
             const Eigen::Vector3d d = p - from;
@@ -81,7 +89,7 @@ void ObjectSearchModel::Precompute() {
             const Eigen::Vector3d dir = d / dist;
             for (int k = 0; k < n; ++k) {
               if (k == j) continue;
-              if (RayHitsBox(from, dir, dist - 1e-4, objects_[static_cast<std::size_t>(k)].box)) {
+              if (RayHitsBox(from, dir, dist - 1e-4, object_boxes_[static_cast<std::size_t>(k)])) {
                 view.blockers[static_cast<std::size_t>(o)] |= 1u << k;
               }
             }
@@ -92,18 +100,18 @@ void ObjectSearchModel::Precompute() {
   }
 }
 
-Box ObjectSearchModel::GuessBox(const State& s) const {
-  Box b;
+PreparedBox ObjectSearchModel::PreparedGuessBox(const State& s) const {
+  PreparedBox b;
   b.center = s.guess();
-  b.extents = options_.target_size;
-  return b;
+  b.half = options_.target_size * 0.5;
+  return b;  // c = 1, s = 0: exactly cos(0) and sin(0)
 }
 
 std::uint32_t ObjectSearchModel::VisibleOctants(const State& s, int object) const {
   const int ci = workspace_->ConfigurationIndex(s.config());
   const Camera& camera = cameras_[static_cast<std::size_t>(ci)];
   const bool guess_present = GuessPresent(s);
-  const Box guess = GuessBox(s);
+  const PreparedBox guess = PreparedGuessBox(s);
   const Eigen::Vector3d from = camera.position();
   std::uint32_t mask = 0;
   if (object == kGuess) {
@@ -117,7 +125,7 @@ std::uint32_t ObjectSearchModel::VisibleOctants(const State& s, int object) cons
       bool blocked = false;
       for (int k = 0; k < num_objects() && !blocked; ++k) {
         if ((s.removed >> k) & 1u) continue;
-        blocked = RayHitsBox(from, dir, dist - 1e-4, objects_[static_cast<std::size_t>(k)].box);
+        blocked = RayHitsBox(from, dir, dist - 1e-4, object_boxes_[static_cast<std::size_t>(k)]);
       }
       if (!blocked) mask |= 1u << o;
     }
@@ -129,7 +137,8 @@ std::uint32_t ObjectSearchModel::VisibleOctants(const State& s, int object) cons
     if (!((view.in_view >> o) & 1u)) continue;
     if (view.blockers[static_cast<std::size_t>(o)] & ~s.removed) continue;
     if (guess_present) {
-      const Eigen::Vector3d p = OctantCenter(objects_[static_cast<std::size_t>(object)].box, o);
+      const Eigen::Vector3d& p =
+          octant_centers_[static_cast<std::size_t>(object)][static_cast<std::size_t>(o)];
       const Eigen::Vector3d d = p - from;
       const double dist = d.norm();
       if (RayHitsBox(from, d / dist, dist - 1e-4, guess)) continue;

@@ -186,7 +186,8 @@ class ObjectSearchModel {
   const OctantView& View(int config_index, int object) const {
     return views_[static_cast<std::size_t>(config_index * num_objects() + object)];
   }
-  Box GuessBox(const State& s) const;
+  // The guess's box, upright and axis-aligned (its yaw is 0), prepared for ray casts.
+  PreparedBox PreparedGuessBox(const State& s) const;
   bool FurnitureBlocks(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
 
   const Workspace* workspace_;
@@ -194,9 +195,11 @@ class ObjectSearchModel {
   ModelOptions options_;
   int bases_, heads_, lifts_;
   int first_object_action_;
-  std::vector<Camera> cameras_;       // per configuration index
-  std::vector<Box> furniture_boxes_;  // occluders
-  std::vector<OctantView> views_;     // [config * n + object]
+  std::vector<Camera> cameras_;                                        // per configuration index
+  std::vector<PreparedBox> furniture_boxes_;                           // occluders
+  std::vector<PreparedBox> object_boxes_;                              // objects_[i].box, prepared
+  std::vector<std::array<Eigen::Vector3d, kOctants>> octant_centers_;  // per object
+  std::vector<OctantView> views_;                                      // [config * n + object]
 };
 
 }  // namespace ferret::planner::object_search
