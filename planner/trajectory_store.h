@@ -96,37 +96,56 @@ class TrajectoryStore {
   // shares): it runs once per distinct start state, not once per trajectory.
   template <typename Eq, typename Advance>
   void KeepMatching(Action action, const Observation& observation, Eq equal, Advance advance) {
-    TrajectoryStore kept;
-    kept.Configure(record_states_, budget_bytes_);
-    // Without recorded states: per old start state, its index in `kept` (kUnset: not advanced
-    // yet, kDropped: advance refused it).
+    // Compacted in place, front to back: every kept trajectory loses its first step (and state),
+    // so what is written never overtakes what is still to be read, and the chunks the search
+    // already touched are reused rather than allocated (and page-faulted) again.
     constexpr std::size_t kUnset = ~std::size_t{0}, kDropped = kUnset - 1;
+    // Without recorded states the kept trajectories start from the advanced states, a new
+    // (small) set: per old start state, its index there (kUnset: not advanced yet, kDropped:
+    // advance refused it).
     std::vector<std::size_t> advanced(record_states_ ? 0 : states_.size(), kUnset);
+    internal::ChunkedVector<State> starts;
+    std::unordered_multimap<std::size_t, std::size_t> starts_index;
+    std::size_t out_trajectory = 0, out_step = 0, out_state = 0;
     for (std::size_t k = 0; k < trajectories_.size(); ++k) {
-      const Trajectory& t = trajectories_[k];
+      const Trajectory t = trajectories_[k];
       if (t.num_steps < 2) continue;
       const Step& first = steps_[t.first_step];
       if (first.action != action || first.terminal || !equal(first.observation, observation)) {
         continue;
       }
+      Trajectory kept;
       if (record_states_) {
-        kept.Begin(states_[t.first_state + 1]);
+        kept.first_state = out_state;
+        for (std::uint32_t i = 1; i <= t.num_steps; ++i) {
+          states_[out_state++] = states_[t.first_state + i];
+        }
       } else {
         std::size_t& slot = advanced[t.first_state];
         if (slot == kUnset) {
           State s = states_[t.first_state];
-          slot = advance(s, first) ? kept.InternState(s) : kDropped;
+          slot = advance(s, first) ? InternInto(starts, starts_index, s) : kDropped;
         }
-        if (slot == kDropped || !kept.BeginAt(slot)) continue;
+        if (slot == kDropped) continue;
+        kept.first_state = slot;
       }
-      for (std::uint32_t i = 1; i < t.num_steps; ++i) {
-        kept.Add(steps_[t.first_step + i],
-                 record_states_ ? states_[t.first_state + 1 + i] : states_[t.first_state]);
-      }
-      kept.trajectories_.back().tree_steps = t.tree_steps > 0 ? t.tree_steps - 1 : 0;
-      kept.End();
+      kept.first_step = out_step;
+      for (std::uint32_t i = 1; i < t.num_steps; ++i) steps_[out_step++] = steps_[t.first_step + i];
+      kept.num_steps = t.num_steps - 1;
+      kept.tree_steps = t.tree_steps > 0 ? t.tree_steps - 1 : 0;
+      trajectories_[out_trajectory++] = kept;
     }
-    *this = std::move(kept);
+    trajectories_.truncate(out_trajectory);
+    steps_.truncate(out_step);
+    if (record_states_) {
+      states_.truncate(out_state);
+    } else {
+      states_ = std::move(starts);
+      state_index_ = std::move(starts_index);
+    }
+    hints_.clear();
+    budget_reached_ = false;
+    open_ = false;
   }
 
   void Clear() {
@@ -190,19 +209,22 @@ class TrajectoryStore {
   }
   // The index of a stored state with the same bytes, else a new one. States are trivially
   // copyable; equal bytes mean equal states (unequal padding only costs a duplicate).
-  std::size_t InternState(const State& s) {
+  std::size_t InternState(const State& s) { return InternInto(states_, state_index_, s); }
+  static std::size_t InternInto(internal::ChunkedVector<State>& states,
+                                std::unordered_multimap<std::size_t, std::size_t>& index,
+                                const State& s) {
     const std::string_view bytes(reinterpret_cast<const char*>(&s), sizeof(State));
     const std::size_t h = std::hash<std::string_view>{}(bytes);
-    auto [first, last] = state_index_.equal_range(h);
+    auto [first, last] = index.equal_range(h);
     for (auto it = first; it != last; ++it) {
       // Equal bytes imply equal states; states equal by value but not by bytes (0.0 and -0.0)
       // only cost a duplicate copy.
       // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
-      if (std::memcmp(&states_[it->second], &s, sizeof(State)) == 0) return it->second;
+      if (std::memcmp(&states[it->second], &s, sizeof(State)) == 0) return it->second;
     }
-    const std::size_t i = AppendState(s);
-    state_index_.emplace(h, i);
-    return i;
+    states.push_back(s);
+    index.emplace(h, states.size() - 1);
+    return states.size() - 1;
   }
 
   internal::ChunkedVector<Trajectory> trajectories_;

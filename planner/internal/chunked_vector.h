@@ -3,7 +3,7 @@
 // that doubles copies everything at once, and in a search that copy lands inside one
 // simulation (a 30 MB history list took 12 ms to grow, overrunning a 50 ms planning deadline by
 // that much). Elements are addressed by index like a vector; references stay valid until
-// clear() or destruction.
+// clear() or destruction. truncate() keeps the chunks, as a vector keeps its capacity.
 //
 // T must be trivially copyable and trivially destructible (the records are plain data, and
 // snapshots copy them as bytes chunk by chunk: ForEachBlock()).
@@ -69,6 +69,9 @@ class ChunkedVector {
     return *std::construct_at(slot, value);
   }
   T& emplace_back() { return push_back(T{}); }
+
+  // Keeps the first `n` elements (n <= size()) and the chunks, to be filled again.
+  void truncate(std::size_t n) { size_ = std::min(n, size_); }
 
   // Empties the array and frees its chunks.
   void clear() {
