@@ -181,7 +181,19 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
     --steps_running_;
     steps_cv_.notify_all();
   };
-  return session->Step(message.sequence(), message.observation(), message.budget(), step);
+  const auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<v1::StepReply> reply =
+      session->Step(message.sequence(), message.observation(), message.budget(), step);
+  if (reply.ok() && !reply->replayed()) {
+    // What the server adds inside the call: validation, conversion, the store, the reply.
+    const v1::PlanStats& st = reply->stats();
+    metrics_->Record(
+        "step_overhead",
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
+            st.queue_seconds() - st.perception_seconds() - st.belief_update_seconds() -
+            st.replay_seconds() - st.planning_seconds());
+  }
+  return reply;
 }
 
 grpc::Status FerretService::Step(grpc::ServerContext* ctx, const v1::StepRequest* request,

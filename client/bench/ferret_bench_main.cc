@@ -165,6 +165,7 @@ int main(int argc, char** argv) {
         r["steps"] = x.steps;
         r["discounted_reward"] = x.discounted_reward;
         r["planning_seconds_total"] = x.planning_seconds_total;
+        r["update_seconds_total"] = x.update_seconds_total;
         r["queue_seconds_total"] = x.queue_seconds_total;
         r["perception_seconds_total"] = x.perception_seconds_total;
         r["step_seconds_total"] = x.step_seconds_total;
@@ -214,7 +215,7 @@ int main(int argc, char** argv) {
   for (const os::Scene& scene : scenes) {
     for (const std::string& p : planners) {
       std::vector<double> reward, steps;
-      double plan = 0, queue = 0, perception = 0, step_s = 0;
+      double plan = 0, update = 0, queue = 0, perception = 0, step_s = 0;
       std::uint64_t fresh = 0, replayed = 0;
       int success = 0, n = 0;
       for (const Job& j : jobs) {
@@ -227,6 +228,7 @@ int main(int argc, char** argv) {
         steps.push_back(r["steps"].get<double>());
         success += r["outcome"] == "found" ? 1 : 0;
         plan += r["planning_seconds_total"].get<double>();
+        update += r.value("update_seconds_total", 0.0);
         queue += r["queue_seconds_total"].get<double>();
         perception += r.value("perception_seconds_total", 0.0);
         step_s += r["step_seconds_total"].get<double>();
@@ -242,7 +244,7 @@ int main(int argc, char** argv) {
           "{:.3f} | {:.1f} |\n",
           scene.name, scene.objects.size(), p, rs.mean, rs.ci95, ss.mean, ss.ci95, 100.0 * rate,
           plan / total_steps, queue / total_steps, perception / total_steps,
-          1e3 * (step_s - plan - queue - perception) / total_steps);
+          1e3 * (step_s - plan - update - queue - perception) / total_steps);
       report.push_back(
           {{"scene", scene.name},
            {"objects", scene.objects.size()},
@@ -254,9 +256,10 @@ int main(int argc, char** argv) {
            {"mean_steps", ss.mean},
            {"ci95_steps", ss.ci95},
            {"mean_planning_seconds", plan / total_steps},
+           {"mean_update_seconds", update / total_steps},
            {"mean_queue_seconds", queue / total_steps},
            {"mean_perception_seconds", perception / total_steps},
-           {"mean_overhead_seconds", (step_s - plan - queue - perception) / total_steps},
+           {"mean_overhead_seconds", (step_s - plan - update - queue - perception) / total_steps},
            {"replayed_simulation_share",
             fresh + replayed > 0 ? static_cast<double>(replayed) / (fresh + replayed) : 0.0},
            {"replayed_histories", replayed},

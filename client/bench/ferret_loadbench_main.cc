@@ -1,7 +1,8 @@
 // ferret-loadbench: many simulated robots stepping concurrently against one ferretd, for the
 // server's own figures: steps per second, step latency (queue wait included), server overhead
-// per step excluding planning (round trip minus planning, queue wait and, for sensor frames,
-// perception: conversion, belief update, tree reuse, persistence, transport), and resident
+// per step beyond the domain step (round trip minus the belief update, replay and search the
+// planning budget covers, queue wait and, for sensor frames, perception: validation,
+// conversion, persistence, transport), the belief update apart and with it, and resident
 // memory per session. `--mode sensor` renders 640x480 frames (the rendering is client work,
 // outside the round trip).
 #include <algorithm>
@@ -35,7 +36,10 @@ double Quantile(std::vector<double> v, double q) {
 
 struct Sample {
   double latency = 0.0;
-  double overhead = 0.0;  // latency - planning - queue - perception
+  // What the server adds to the domain step: latency - queue - perception - (belief update +
+  // replay + search), all as the server reports them.
+  double overhead = 0.0;
+  double update = 0.0;  // belief update and replay, before the search (inside the budget)
   double queue = 0.0;
   double perception = 0.0;
 };
@@ -127,10 +131,11 @@ int main(int argc, char** argv) {
           const double latency = (*e)->last_step_seconds();
           {
             std::lock_guard lock(mu);
-            samples.push_back(
-                {latency,
-                 latency - st.planning_seconds() - st.queue_seconds() - st.perception_seconds(),
-                 st.queue_seconds(), st.perception_seconds()});
+            const double update = st.belief_update_seconds() + st.replay_seconds();
+            samples.push_back({latency,
+                               latency - st.planning_seconds() - update - st.queue_seconds() -
+                                   st.perception_seconds(),
+                               update, st.queue_seconds(), st.perception_seconds()});
           }
           if (!*more) {
             ++episodes;
@@ -154,10 +159,12 @@ int main(int argc, char** argv) {
   for (auto& t : robots) t.join();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
 
-  std::vector<double> latency, overhead, queue, perception;
+  std::vector<double> latency, overhead, update, with_update, queue, perception;
   for (const Sample& s : samples) {
     latency.push_back(s.latency);
     overhead.push_back(s.overhead);
+    update.push_back(s.update);
+    with_update.push_back(s.overhead + s.update);
     queue.push_back(s.queue);
     perception.push_back(s.perception);
   }
@@ -177,6 +184,10 @@ int main(int argc, char** argv) {
                       {"queue_p99_ms", 1e3 * Quantile(queue, 0.99)},
                       {"overhead_p50_ms", 1e3 * Quantile(overhead, 0.5)},
                       {"overhead_p99_ms", 1e3 * Quantile(overhead, 0.99)},
+                      {"update_p50_ms", 1e3 * Quantile(update, 0.5)},
+                      {"update_p99_ms", 1e3 * Quantile(update, 0.99)},
+                      {"overhead_with_update_p50_ms", 1e3 * Quantile(with_update, 0.5)},
+                      {"overhead_with_update_p99_ms", 1e3 * Quantile(with_update, 0.99)},
                       {"perception_p50_ms", 1e3 * Quantile(perception, 0.5)},
                       {"perception_p99_ms", 1e3 * Quantile(perception, 0.99)},
                       {"server_rss_before_mb", static_cast<double>(rss_before) / 1048576.0},
@@ -189,16 +200,20 @@ int main(int argc, char** argv) {
     std::printf(
         "%d sessions, %.3f s budget, %.1f s: %zu steps (%.1f steps/s), %d episodes, %d errors\n"
         "step latency p50 %.1f ms  p99 %.1f ms (queue wait p50 %.1f ms, p99 %.1f ms)\n"
-        "server overhead excluding planning, queue and perception: p50 %.2f ms  p99 %.2f ms\n"
+        "server overhead beyond the domain step (queue and perception apart): p50 %.2f ms  p99 "
+        "%.2f ms\n"
+        "belief update + replay before the search (inside the budget): p50 %.2f ms  p99 %.2f ms; "
+        "overhead with it: p50 %.2f ms  p99 %.2f ms\n"
         "perception p50 %.1f ms  p99 %.1f ms\n"
         "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session\n",
         sessions, budget_seconds, elapsed, samples.size(),
         static_cast<double>(samples.size()) / elapsed, episodes.load(), errors.load(),
         1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5),
         1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99),
-        1e3 * Quantile(perception, 0.5), 1e3 * Quantile(perception, 0.99),
-        static_cast<double>(rss_before) / 1048576.0, static_cast<double>(rss_peak) / 1048576.0,
-        per_session_mb);
+        1e3 * Quantile(update, 0.5), 1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
+        1e3 * Quantile(with_update, 0.99), 1e3 * Quantile(perception, 0.5),
+        1e3 * Quantile(perception, 0.99), static_cast<double>(rss_before) / 1048576.0,
+        static_cast<double>(rss_peak) / 1048576.0, per_session_mb);
     if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
   }
   return errors.load() == 0 ? 0 : 1;

@@ -107,6 +107,7 @@ absl::StatusOr<bool> RemoteEpisode::Advance() {
   last_reply_ = *reply;
   const v1::PlanStats& st = reply->stats();
   result_.planning_seconds_total += st.planning_seconds();
+  result_.update_seconds_total += st.belief_update_seconds() + st.replay_seconds();
   result_.queue_seconds_total += st.queue_seconds();
   result_.perception_seconds_total += st.perception_seconds();
   result_.fresh_simulations += st.simulations_fresh();

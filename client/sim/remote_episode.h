@@ -53,6 +53,7 @@ struct RemoteEpisodeResult {
   int steps = 0;
   double discounted_reward = 0.0;
   double planning_seconds_total = 0.0;  // server-side, from the step statistics
+  double update_seconds_total = 0.0;    // belief update and replay before planning (server)
   double queue_seconds_total = 0.0;
   double perception_seconds_total = 0.0;  // server-side, sensor frames only
   double step_seconds_total = 0.0;        // client-side round trips

@@ -47,6 +47,7 @@ v1::PlanStats ToProto(const os::SessionStep& st, double queue_seconds, double bu
   p.set_max_depth(static_cast<std::uint32_t>(std::max(0, st.plan.max_depth)));
   p.set_planning_seconds(st.plan.elapsed_seconds);
   p.set_replay_seconds(st.replay_seconds);
+  p.set_belief_update_seconds(st.update_seconds);
   p.set_queue_seconds(queue_seconds);
   double used = 0.0;
   if (budget_seconds > 0.0) used = std::max(used, st.plan.elapsed_seconds / budget_seconds);

@@ -78,10 +78,11 @@ void Checkpointer::Run(const std::shared_ptr<Checkpointable>& target, bool may_y
     spdlog::warn("checkpoint not stored: {}", std::string(stored.status().message()));
   }
   if (metrics_ != nullptr && !(stored.ok() && !*stored)) {
+    const bool deferred = stored.status().code() == absl::StatusCode::kAborted;
     metrics_->Record(
-        "checkpoint",
+        deferred ? "checkpoint_deferred" : "checkpoint",
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-        !stored.ok());
+        !stored.ok() && !deferred);
   }
 }
 

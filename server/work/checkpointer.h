@@ -29,8 +29,9 @@ class Checkpointable {
 
 class Checkpointer {
  public:
-  // `metrics` (optional, borrowed) gets a "checkpoint" series: stored ones, and as errors
-  // those that gave way to a step. `maintain` (optional) runs after each checkpoint attempt on
+  // `metrics` (optional, borrowed) gets a "checkpoint" series (stored ones; failed ones as
+  // errors) and a "checkpoint_deferred" one (those that gave way to a step: not errors, the
+  // session is checkpointed later). `maintain` (optional) runs after each checkpoint attempt on
   // the same thread: the store's housekeeping (SessionStore::Maintain).
   explicit Checkpointer(LatencyRecorder* metrics = nullptr,
                         std::function<void()> maintain = nullptr,

@@ -121,6 +121,9 @@ TEST_F(FerretdTest, SimulatedRobotFindsTheTarget) {
   const auto& r = (*episode)->result();
   EXPECT_EQ(r.outcome, os::EpisodeOutcome::kFound) << ::testing::PrintToString(r.actions);
   EXPECT_GT(r.steps, 1);
+  // The budget covers the belief update too; the reply says how long it took.
+  EXPECT_GT((*episode)->last_reply().stats().belief_update_seconds(), 0.0);
+  EXPECT_GT(r.update_seconds_total, 0.0);
   const v1::Session s = GetSession(*stub, r.session_id);
   EXPECT_EQ(s.state(), v1::SESSION_STATE_DONE);
   EXPECT_EQ(s.outcome(), v1::SESSION_OUTCOME_DECLARED);
@@ -534,6 +537,9 @@ TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
   EXPECT_GE(stats.rpc().at("Step").count(), 2u);
   EXPECT_EQ(stats.rpc().at("Step").errors(), 1u);
   EXPECT_GE(stats.planning().count(), 1u);
+  // What the server adds to each planned step, as its own series.
+  ASSERT_TRUE(stats.rpc().contains("step_overhead"));
+  EXPECT_GE(stats.rpc().at("step_overhead").count(), 1u);
   EXPECT_GT(stats.resident_bytes(), 0u);
 }
 

@@ -17,6 +17,7 @@ class FakeSession final : public Checkpointable {
   explicit FakeSession(int yields = 0) : yields_(yields) {}
   absl::StatusOr<bool> Checkpoint(bool may_yield) override {
     ++calls;
+    if (broken) return absl::UnavailableError("disk full");
     if (may_yield && yields_ > 0) {
       --yields_;
       return absl::AbortedError("a step arrived");
@@ -28,6 +29,7 @@ class FakeSession final : public Checkpointable {
   std::atomic<int> calls{0};
   std::atomic<int> stored{0};
   std::atomic<bool> due{true};
+  std::atomic<bool> broken{false};
 
  private:
   int yields_;
@@ -51,6 +53,20 @@ TEST(CheckpointerTest, ScheduledSessionsAreCheckpointedInTheBackground) {
   EXPECT_EQ(metrics.Summary("checkpoint").errors, 0u);
 }
 
+TEST(CheckpointerTest, AFailedCheckpointIsAnErrorAndADeferredOneIsNot) {
+  LatencyRecorder metrics;
+  Checkpointer checkpointer(&metrics);
+  auto broken = std::make_shared<FakeSession>();
+  broken->broken = true;
+  auto busy = std::make_shared<FakeSession>(/*yields=*/1);
+  checkpointer.Schedule(broken);
+  checkpointer.Schedule(busy);
+  EXPECT_TRUE(WaitFor([&] { return metrics.Summary("checkpoint_deferred").count == 1; }));
+  EXPECT_EQ(metrics.Summary("checkpoint").count, 1u);
+  EXPECT_EQ(metrics.Summary("checkpoint").errors, 1u);
+  EXPECT_EQ(metrics.Summary("checkpoint_deferred").errors, 0u);
+}
+
 TEST(CheckpointerTest, AYieldedCheckpointWaitsForTheNextScheduleAndFlushFinishesIt) {
   LatencyRecorder metrics;
   Checkpointer checkpointer(&metrics);
@@ -58,7 +74,9 @@ TEST(CheckpointerTest, AYieldedCheckpointWaitsForTheNextScheduleAndFlushFinishes
   checkpointer.Schedule(busy);
   EXPECT_TRUE(WaitFor([&] { return busy->calls == 1; }));
   EXPECT_EQ(busy->stored, 0);
-  EXPECT_TRUE(WaitFor([&] { return metrics.Summary("checkpoint").errors == 1; }));
+  EXPECT_TRUE(WaitFor([&] { return metrics.Summary("checkpoint_deferred").count == 1; }));
+  EXPECT_EQ(metrics.Summary("checkpoint_deferred").errors, 0u);
+  EXPECT_EQ(metrics.Summary("checkpoint").count, 0u);
   // Shutdown: what is queued runs to the end without yielding.
   checkpointer.Schedule(busy);
   checkpointer.Flush();
