@@ -14,39 +14,73 @@ absl::Status FromGrpc(const grpc::Status& s) {
   return {static_cast<absl::StatusCode>(s.error_code()), s.error_message()};
 }
 
-// Cancels a call when a step outlives its timeout.
-class Watchdog {
+}  // namespace
+
+// Cancels a step's stream when no answer came in time: one thread for the session's life,
+// armed for each exchange (a thread per step cost a spawn and a join on every round trip).
+class StepWatchdog {
  public:
-  Watchdog(grpc::ClientContext* context, double seconds)
-      : thread_([this, context, seconds] {
-          std::unique_lock lock(mu_);
-          if (!cv_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return done_; })) {
-            fired_ = true;
-            context->TryCancel();
-          }
-        }) {}
-  ~Watchdog() {
+  StepWatchdog() : thread_([this] { Loop(); }) {}
+  ~StepWatchdog() {
     {
       std::lock_guard lock(mu_);
-      done_ = true;
+      stopping_ = true;
     }
     cv_.notify_all();
     thread_.join();
   }
-  bool fired() {
+  StepWatchdog(const StepWatchdog&) = delete;
+  StepWatchdog& operator=(const StepWatchdog&) = delete;
+
+  // `context` is cancelled unless Disarm() comes within `seconds`.
+  void Arm(grpc::ClientContext* context, double seconds) {
+    {
+      std::lock_guard lock(mu_);
+      context_ = context;
+      fired_ = false;
+      deadline_ = std::chrono::steady_clock::now() +
+                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                      std::chrono::duration<double>(seconds));
+      ++generation_;
+    }
+    cv_.notify_all();
+  }
+  // Whether it fired. After it returns the context is no longer touched.
+  bool Disarm() {
     std::lock_guard lock(mu_);
+    context_ = nullptr;
     return fired_;
   }
 
  private:
+  void Loop() {
+    std::unique_lock lock(mu_);
+    while (!stopping_) {
+      if (context_ == nullptr) {
+        cv_.wait(lock, [this] { return stopping_ || context_ != nullptr; });
+        continue;
+      }
+      const std::uint64_t armed = generation_;
+      if (cv_.wait_until(lock, deadline_, [&] {
+            return stopping_ || context_ == nullptr || generation_ != armed;
+          })) {
+        continue;
+      }
+      fired_ = true;
+      context_->TryCancel();  // under the lock: Disarm cannot return meanwhile
+      context_ = nullptr;
+    }
+  }
+
   std::mutex mu_;
   std::condition_variable cv_;
-  bool done_ = false;
+  grpc::ClientContext* context_ = nullptr;
+  std::chrono::steady_clock::time_point deadline_;
+  std::uint64_t generation_ = 0;
   bool fired_ = false;
-  std::thread thread_;
+  bool stopping_ = false;
+  std::thread thread_;  // last: starts once the rest is initialised
 };
-
-}  // namespace
 
 absl::Status FromStepError(const v1::StepError& error) {
   std::string message = error.message();
@@ -80,6 +114,13 @@ absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Attach(
   s->next_sequence_ = s->session_.next_sequence();
   return s;
 }
+
+RobotSession::RobotSession(v1::Ferret::StubInterface* stub, std::string id,
+                           RobotSessionOptions options)
+    : stub_(stub),
+      id_(std::move(id)),
+      options_(std::move(options)),
+      watchdog_(std::make_unique<StepWatchdog>()) {}
 
 RobotSession::~RobotSession() { Drop(); }
 
@@ -116,14 +157,15 @@ absl::StatusOr<v1::StepReply> RobotSession::Exchange(const v1::RobotMessage& mes
   if (!stream_) {
     if (absl::Status s = Open(); !s.ok()) return s;
   }
-  Watchdog watchdog(context_.get(), timeout);
+  watchdog_->Arm(context_.get(), timeout);
   v1::ServerMessage reply;
-  if (stream_->Write(message) && stream_->Read(&reply)) {
+  const bool answered = stream_->Write(message) && stream_->Read(&reply);
+  const bool timed_out = watchdog_->Disarm();
+  if (answered) {
     if (!reply.has_step()) return absl::InternalError("unexpected message on the stream");
     if (reply.step().has_error()) return FromStepError(reply.step().error());
     return reply.step();
   }
-  const bool timed_out = watchdog.fired();
   grpc::Status s = stream_->Finish();
   stream_.reset();
   context_.reset();

@@ -28,6 +28,8 @@
 
 namespace ferret::client {
 
+class StepWatchdog;
+
 struct RobotSessionOptions {
   ConnectionOptions connection;  // only the token is used here (the stub has the channel)
   // A step that takes longer than this (planning + transport) is cancelled and retried on a
@@ -71,8 +73,7 @@ class RobotSession {
                            const v1::PlanningBudget& budget = {});
 
  private:
-  RobotSession(v1::Ferret::StubInterface* stub, std::string id, RobotSessionOptions options)
-      : stub_(stub), id_(std::move(id)), options_(std::move(options)) {}
+  RobotSession(v1::Ferret::StubInterface* stub, std::string id, RobotSessionOptions options);
   absl::Status Open();  // a new stream, attached
   void Drop();
   // One attempt on the current stream; UNAVAILABLE when the transport broke.
@@ -84,6 +85,7 @@ class RobotSession {
   v1::Session session_;
   std::uint64_t next_sequence_ = 1;
   int reconnects_ = 0;
+  std::unique_ptr<StepWatchdog> watchdog_;  // one thread per session, armed per step
   std::unique_ptr<grpc::ClientContext> context_;
   std::unique_ptr<grpc::ClientReaderWriterInterface<v1::RobotMessage, v1::ServerMessage>> stream_;
 };

@@ -422,6 +422,35 @@ TEST_F(FerretdTest, AnswerLostOnACutStreamIsReplayed) {
   EXPECT_EQ((*session)->next_sequence(), 2u);
 }
 
+TEST_F(FerretdTest, AStepPastTheRobotsTimeoutIsCancelledAndTheNextOneIsAnswered) {
+  auto stub = server_.Stub();
+  const os::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 32);
+  client::RobotSessionOptions options;
+  options.step_timeout_seconds = 0.3;
+  options.max_reconnects = 0;
+  auto session = client::RobotSession::Attach(stub.get(), s.id(), options);
+  ASSERT_TRUE(session.ok());
+  const v1::Observation o = FirstObservation(scene);
+  v1::PlanningBudget slow;
+  slow.set_seconds(3.0);
+  const auto start = std::chrono::steady_clock::now();
+  auto late = (*session)->Step(o, slow);
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_FALSE(late.ok());
+  EXPECT_EQ(late.status().code(), absl::StatusCode::kUnavailable) << late.status();
+  EXPECT_LT(waited, 2.5);  // cancelled at the timeout, not after the planning
+  // The same session, a budget inside the timeout: answered on a new stream (the server
+  // either planned the cancelled step or not; the sequence number sorts it out).
+  v1::PlanningBudget quick;
+  quick.set_simulations(200);
+  auto reply = (*session)->Step(o, quick);
+  ASSERT_TRUE(reply.ok()) << reply.status();
+  EXPECT_EQ(reply->sequence(), 1u);
+  EXPECT_EQ(GetSession(*stub, s.id()).steps(), 1u);
+}
+
 TEST_F(FerretdTest, SixteenConcurrentSessionsFinish) {
   const char* scenes[] = {"table_2", "table_4", "hidden_1", "hidden_2"};
   std::atomic<int> finished{0};
