@@ -77,13 +77,13 @@ TEST(TrajectoryStoreTest, KeepMatchingWithRecordedStatesKeepsTheStatesAfterEachS
   store.Configure(true, std::size_t{1} << 24);
   // Trajectory k: start 1000k, steps (action k % 3, observation 7) then 4 more, each step
   // adding 1 to the state. Enough of them to span several chunks of steps.
-  const int n = 20000;
-  for (int k = 0; k < n; ++k) {
+  const std::int64_t n = 20000;
+  for (std::int64_t k = 0; k < n; ++k) {
     State s{1000 * k};
     ASSERT_TRUE(store.Begin(s));
     for (int i = 0; i < 5; ++i) {
       ++s.position;
-      store.Add(StepOf(i == 0 ? k % 3 : 10 + i, i == 0 ? 7 : 100 * k + i), s);
+      store.Add(StepOf(i == 0 ? static_cast<Action>(k % 3) : 10 + i, i == 0 ? 7 : 100 * k + i), s);
     }
     store.End();
   }
@@ -92,14 +92,14 @@ TEST(TrajectoryStoreTest, KeepMatchingWithRecordedStatesKeepsTheStatesAfterEachS
       [](State&, const Store::Step&) { return false; });
   ASSERT_EQ(store.size(), static_cast<std::size_t>((n + 1) / 3));
   for (std::size_t j = 0; j < store.size(); ++j) {
-    const int k = static_cast<int>(3 * j + 1);
+    const auto k = static_cast<std::int64_t>(3 * j + 1);
     const Store::Trajectory& t = store.trajectory(j);
     ASSERT_EQ(t.num_steps, 4u);
     // The new start is the state after the dropped first step.
     ASSERT_EQ(store.start_state(t).position, 1000 * k + 1) << j;
     for (std::uint32_t i = 0; i < 4; ++i) {
-      ASSERT_EQ(store.step(t, i).observation, 100 * k + static_cast<int>(i) + 1);
-      ASSERT_EQ(store.state_after(t, i).position, 1000 * k + static_cast<int>(i) + 2);
+      ASSERT_EQ(store.step(t, i).observation, 100 * k + i + 1);
+      ASSERT_EQ(store.state_after(t, i).position, 1000 * k + i + 2);
     }
   }
   // The store takes new trajectories after the compaction.
