@@ -90,7 +90,6 @@ class GridWorld {
 
  private:
   std::size_t Index(int r, int c) const { return static_cast<std::size_t>(r * cols_ + c); }
-  // In the frustum and blocked by no furniture and no object but `skip`.
   // Whether `p` is in view and no occluder or object box other than boxes[skip] hides it.
   bool PointSeen(const Camera& camera, const Eigen::Vector3d& p,
                  const std::vector<PreparedBox>& boxes, std::size_t skip) const;
