@@ -124,6 +124,8 @@ struct SessionStep {
 
 class SearchSession {
  public:
+  using Planner = Pomcp<ObjectSearchModel>;
+
   // The workspace is copied. INVALID_ARGUMENT for invalid options or workspace.
   static absl::StatusOr<std::unique_ptr<SearchSession>> Create(const Workspace& workspace,
                                                                const SessionOptions& options,
@@ -166,10 +168,12 @@ class SearchSession {
   std::vector<double> TargetProbabilities() const;
   int steps() const { return steps_; }
   bool done() const { return done_; }
+  // The search trees and histories, read-only (tests and statistics). Valid until the next
+  // Step, Restore or destruction.
+  const Planner& planner() const { return *planner_; }
 
  private:
   SearchSession(const Workspace& workspace, const SessionOptions& options, std::uint64_t seed);
-  using Planner = Pomcp<ObjectSearchModel>;
 
   absl::Status CheckMeasurement(const Measurement& m) const;
   // Indices into objects_ per measured object (new objects appended).

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -126,25 +128,90 @@ TEST_F(SearchSessionTest, DetectionsMoveTheTargetPosterior) {
   EXPECT_LT(p[1], 0.01);
 }
 
-TEST_F(SearchSessionTest, GrowingKeepsEveryReplayedVisit) {
+// Walks two trees from their roots in step, matching action nodes by action and observation
+// children by observation value, and reports the first node where visits, values or the
+// approximate counts differ, or a visited child one tree has and the other lacks. Unvisited
+// leaves are skipped: a rebuilt tree has one below the root's actions for every first step
+// (they hold the next real step's particles), a re-rooted one only where a history went on
+// in the tree. Returns the number of value nodes compared.
+std::size_t ExpectSameTrees(const SearchSession::Planner& a, const SearchSession::Planner& b) {
+  const SearchTree& ta = a.tree();
+  const SearchTree& tb = b.tree();
+  std::size_t compared = 0;
+  std::vector<std::pair<NodeId, NodeId>> stack{{ta.root(), tb.root()}};
+  while (!stack.empty()) {
+    const auto [va, vb] = stack.back();
+    stack.pop_back();
+    ++compared;
+    const VNode& na = ta.v(va);
+    const VNode& nb = tb.v(vb);
+    EXPECT_EQ(na.visits, nb.visits) << "value node " << compared;
+    if (na.visits != nb.visits) return compared;
+    for (std::uint32_t i = 0; i < na.num_q; ++i) {
+      const QNode& qa = ta.q(na.first_q + i);
+      if (qa.visits == 0) continue;  // untried: the grown model may list other actions
+      const std::int64_t qb_id = tb.FindAction(vb, qa.action);
+      EXPECT_GE(qb_id, 0) << "action " << qa.action << " missing below value node " << compared;
+      if (qb_id < 0) return compared;
+      const QNode& qb = tb.q(static_cast<std::uint32_t>(qb_id));
+      EXPECT_EQ(qa.visits, qb.visits) << "action " << qa.action;
+      EXPECT_EQ(qa.value, qb.value) << "action " << qa.action;
+      EXPECT_EQ(qa.approximate, qb.approximate) << "action " << qa.action;
+      if (qa.visits != qb.visits) return compared;
+      for (NodeId c = qa.first_child; c != kNoNode; c = ta.v(c).next_sibling) {
+        if (ta.v(c).visits == 0 && ta.v(c).num_q == 0) continue;
+        ObservationId ob = 0;
+        const bool found = b.observations().Find(a.observations().Get(ta.v(c).obs), &ob);
+        const NodeId cb = found ? tb.FindChild(static_cast<std::uint32_t>(qb_id), ob) : kNoNode;
+        EXPECT_NE(cb, kNoNode) << "an observation child of action " << qa.action << " is missing";
+        if (cb == kNoNode) return compared;
+        stack.emplace_back(c, cb);
+      }
+    }
+  }
+  return compared;
+}
+
+TEST_F(SearchSessionTest, AnInvisibleNewObjectRebuildsTheSameTree) {
   // A new object under the table top is seen by the robot's own perception (say, a camera on
-  // the arm) but is invisible from every configuration of the model: replaying the kept
-  // histories with it loses and adds nothing at the root.
-  auto session = Make(PlannerKind::kGpomcp);
+  // the arm) but is invisible from every configuration of the model, so it changes no
+  // observation of any stored history. And two boards covering the whole table top hold all of
+  // the grid world's mass, so every particle's target is one of them: no history can have its
+  // target moved to the new object either. Replaying the histories with it must then give,
+  // node by node, the tree that simply following the real step keeps.
+  auto grown = Make(PlannerKind::kGpomcp);
+  auto kept = Make(PlannerKind::kGpomcp);  // same seed: the same first step
   Measurement m;
-  m.objects.push_back(Seen(1, mug_, 0.2));
-  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(3000)).ok());
+  m.objects.push_back(Seen(1, OnTable(1.0, -0.3, 0.8, 0.6, 0.04), 0.2));
+  m.objects.push_back(Seen(2, OnTable(1.0, 0.3, 0.8, 0.6, 0.04), 0.2));
+  const absl::StatusOr<SessionStep> first = grown->Step(m, StopCondition::Simulations(6000));
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_TRUE(kept->Step(m, StopCondition::Simulations(6000)).ok());
+  const ActionChoice& a = first->action;
+  if (a.kind == ObjectSearchModel::Kind::kMoveBase) m.config.base = a.index;
+  if (a.kind == ObjectSearchModel::Kind::kMoveHead) m.config.head = a.index;
+  if (a.kind == ObjectSearchModel::Kind::kMoveLift) m.config.lift = a.index;
+  m.last_action_outcome = ActionOutcome::kSucceeded;
+
+  const absl::StatusOr<SessionStep> same = kept->Step(m, StopCondition::Simulations(0));
+  ASSERT_TRUE(same.ok()) << same.status();
   Box under;
   under.center = {1.0, 0.0, 0.2};
   under.extents = {0.1, 0.1, 0.1};
-  m.objects.push_back(Seen(2, under, 0.2));
-  const absl::StatusOr<SessionStep> st = session->Step(m, StopCondition::Simulations(1));
+  m.objects.push_back(Seen(3, under, 0.2));
+  const absl::StatusOr<SessionStep> st = grown->Step(m, StopCondition::Simulations(0));
   ASSERT_TRUE(st.ok()) << st.status();
   EXPECT_EQ(st->new_objects, 1);
-  EXPECT_GT(st->kept_visits, 0u);
-  EXPECT_GT(st->replayed, 0u);
-  EXPECT_EQ(st->inherited_visits, st->kept_visits);
-  EXPECT_EQ(st->plan.inherited_visits, st->kept_visits);
+  EXPECT_EQ(same->new_objects, 0);
+  ASSERT_GT(st->kept_visits, 100u);  // a subtree worth comparing
+  EXPECT_EQ(st->replayed, st->kept_visits);
+  EXPECT_EQ(st->replayed_approximate, 0u);
+  EXPECT_EQ(st->inherited_visits, same->inherited_visits);
+  const std::size_t nodes = ExpectSameTrees(grown->planner(), kept->planner());
+  EXPECT_GT(nodes, 20u);
+  // Both ways round: the rebuilt tree has no node the kept one lacks.
+  EXPECT_EQ(ExpectSameTrees(kept->planner(), grown->planner()), nodes);
+  EXPECT_EQ(st->action.action, same->action.action);
 }
 
 TEST_F(SearchSessionTest, NewObjectsInFrontMarkReplaysApproximate) {
