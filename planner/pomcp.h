@@ -173,6 +173,10 @@ class Pomcp {
     // Each thread gets its own share of the simulation budget, so that a budget of simulations
     // gives the same trees whatever the scheduling.
     std::vector<StopCondition> stops(workers_.size(), stop);
+    // A commitment fixes one thread's count (stop_condition.h); with several, none is made.
+    if (workers_.size() > 1) {
+      for (StopCondition& s : stops) s.ClearCommitment();
+    }
     if (stop.max_simulations() != StopCondition::kUnlimited) {
       const std::uint64_t t = workers_.size();
       for (std::uint64_t i = 0; i < t; ++i) {

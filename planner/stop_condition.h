@@ -4,13 +4,18 @@
 //
 // The clock is injectable so that tests can end a search by advancing time rather than by
 // sleeping. Thread-safety: ShouldStop may be called concurrently by several search threads;
-// the clock passed in must be safe for that (SteadyClock is).
+// the clock passed in must be safe for that (SteadyClock is). A commitment (SetCommitment) is
+// for one search thread: copies share it, and its callback runs on the thread that calls
+// ShouldStop.
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <string_view>
 
 namespace ferret::planner {
@@ -64,6 +69,32 @@ class StopCondition {
     return *this;
   }
 
+  // A search whose outcome a caller wants to make durable before it ends: `lead` seconds
+  // before the deadline (at the first check without a deadline), ShouldStop calls
+  // `commit({simulations so far, seconds left, max_simulations(), recent rate})` once. When
+  // it returns a total, that many simulations (but no more than max_simulations()) become the
+  // whole budget: from then on neither the deadline nor the cancel flag stops the search, so
+  // that a search given the same belief and that simulation count ends the same way, while
+  // the caller stores the count. nullopt declines: the condition goes on as if it had none.
+  struct CommitPoint {
+    std::uint64_t simulations = 0;
+    double seconds_left = 0.0;  // infinite without a deadline
+    std::uint64_t max_simulations = kUnlimited;
+    // Simulations per second since 3 x lead before the deadline (or since the first check,
+    // when the search began later; 0 when the point is that check): the rate the rest will
+    // likely run at, as searches slow down while their trees grow.
+    double recent_rate = 0.0;
+  };
+  using Commit = std::function<std::optional<std::uint64_t>(const CommitPoint&)>;
+  StopCondition& SetCommitment(double lead_seconds, Commit commit);
+  // Drops the commitment (searches with several threads, which cannot share one).
+  StopCondition& ClearCommitment() {
+    commitment_.reset();
+    return *this;
+  }
+  // The total a commitment fixed, if it did.
+  std::optional<std::uint64_t> committed_simulations() const;
+
   // True when the search must stop after `simulations` simulations; sets *why when given.
   bool ShouldStop(std::uint64_t simulations, Termination* why = nullptr) const;
 
@@ -77,6 +108,19 @@ class StopCondition {
   const Clock* clock_ = nullptr;
   Clock::TimePoint deadline_{};
   const std::atomic<bool>* cancel_ = nullptr;
+  struct Commitment {
+    double lead_seconds = 0.0;
+    Commit commit;
+    bool asked = false;
+    std::optional<std::uint64_t> total;
+    bool sampled = false;  // the count 3 x lead before the deadline, for the recent rate
+    std::uint64_t sample_simulations = 0;
+    Clock::TimePoint sample_time{};
+  };
+  // Consults the commitment at `now` (a default TimePoint without a deadline); true once a
+  // total is fixed.
+  bool Committed(std::uint64_t simulations, Clock::TimePoint now) const;
+  std::shared_ptr<Commitment> commitment_;  // shared by copies (one search thread)
 };
 
 }  // namespace ferret::planner

@@ -14,6 +14,7 @@ add_library(ferret_service STATIC
   work/latency_recorder.cc
   work/planning_pool.cc
   work/checkpointer.cc
+  work/store_writer.cc
   auth/authenticator.cc
   session/server_session.cc
   session/redo_record.cc

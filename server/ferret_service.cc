@@ -167,6 +167,9 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.cancelled = [ctx] { return ctx->IsCancelled(); };
   step.observation_limits = options_.observation_limits;
   step.redo_limit_seconds = options_.redo_limit_seconds;
+  step.writer = options_.writer;
+  step.log_writer = options_.log_writer;
+  step.commit_lead_seconds = options_.commit_lead_seconds;
   {
     // Counted under the lock StartDraining sets the flag under: a drain waits for every step
     // that began, and none begins after it.

@@ -22,13 +22,17 @@
 #include "server/work/checkpointer.h"
 #include "server/work/latency_recorder.h"
 #include "server/work/planning_pool.h"
+#include "server/work/store_writer.h"
 
 namespace ferret::server {
 
 struct ServiceOptions {
   double deadline_margin = 0.05;  // seconds kept free before a call's deadline
   ObservationLimits observation_limits;
-  double redo_limit_seconds = 2.0;  // StepContext::redo_limit_seconds
+  double redo_limit_seconds = 2.0;     // StepContext::redo_limit_seconds
+  StoreWriter* writer = nullptr;       // StepContext::writer (borrowed, outlives the service)
+  StoreWriter* log_writer = nullptr;   // StepContext::log_writer (likewise)
+  double commit_lead_seconds = 0.005;  // StepContext::commit_lead_seconds
   std::string version = "0.1.0";
 };
 

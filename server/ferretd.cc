@@ -49,12 +49,19 @@ absl::Status Ferretd::Start() {
   metrics_ = std::make_unique<LatencyRecorder>();
   // 50 ms after a step: a robot executing its action is idle by then, a benchmark's next
   // step is already queued (and the checkpoint usually waits for a later one).
+  writer_ = std::make_unique<StoreWriter>();
+  // Complete step rows: below the planning threads, 20 ms after the reply (during the next
+  // step's search when a robot steps back to back).
+  log_writer_ = std::make_unique<StoreWriter>(10, std::chrono::milliseconds(20));
   checkpointer_ = std::make_unique<Checkpointer>(
       metrics_.get(), [store = store_.get()] { store->Maintain(); }, std::chrono::milliseconds(50));
   auth_ = std::make_unique<Authenticator>(options_.tokens);
   ServiceOptions so;
   so.deadline_margin = options_.deadline_margin;
   so.redo_limit_seconds = options_.redo_limit_seconds;
+  so.writer = writer_.get();
+  so.log_writer = log_writer_.get();
+  so.commit_lead_seconds = options_.commit_lead_seconds;
   service_ = std::make_unique<FerretService>(registry_.get(), pool_.get(), checkpointer_.get(),
                                              auth_.get(), metrics_.get(), so);
 
@@ -128,7 +135,10 @@ void Ferretd::Drain() {
   server_->Shutdown(std::min(deadline, std::chrono::system_clock::now() + kCloseGrace));
   server_->Wait();
   pool_->Shutdown();
-  // The last steps' deferred snapshots, so that a restart has nothing to re-execute.
+  // The last steps' complete rows, then their deferred snapshots, so that a restart has
+  // nothing to re-execute.
+  writer_->Flush();
+  log_writer_->Flush();
   checkpointer_->Flush();
   server_.reset();
 }

@@ -48,6 +48,9 @@ int main(int argc, char** argv) {
                               "planning seconds a restart may re-execute per session (steps "
                               "are snapshotted in the background until then; 0: every step "
                               "before its reply)");
+  auto* lead = app.add_option("--commit-lead-seconds", flags.commit_lead_seconds,
+                              "store a step's redo record this long before its planning "
+                              "deadline, while the search finishes (0: after the search)");
   std::string semantic_classes;
   auto* semantic_model =
       app.add_option("--semantic-model", flags.semantic.model_path,
@@ -80,6 +83,7 @@ int main(int argc, char** argv) {
   if (*json) options.log_json = true;
   if (*drain) options.drain_seconds = flags.drain_seconds;
   if (*redo) options.redo_limit_seconds = flags.redo_limit_seconds;
+  if (*lead) options.commit_lead_seconds = flags.commit_lead_seconds;
   if (*semantic_model) options.semantic.model_path = flags.semantic.model_path;
   if (!semantic_classes.empty()) {
     if (absl::Status s =

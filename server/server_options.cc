@@ -58,6 +58,9 @@ absl::Status ServerOptions::Validate() const {
   if (!(redo_limit_seconds >= 0.0 && redo_limit_seconds <= 600.0)) {
     return Bad(fmt::format("redo_limit_seconds = {}, must be in [0, 600]", redo_limit_seconds));
   }
+  if (!(commit_lead_seconds >= 0.0 && commit_lead_seconds <= 1.0)) {
+    return Bad(fmt::format("commit_lead_seconds = {}, must be in [0, 1]", commit_lead_seconds));
+  }
   if (!(drain_seconds >= 0.0 && drain_seconds <= 600.0)) {
     return Bad(fmt::format("drain_seconds = {}, must be in [0, 600]", drain_seconds));
   }
@@ -132,6 +135,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.drain_seconds = v.as<double>();
       else if (key == "redo_limit_seconds")
         o.redo_limit_seconds = v.as<double>();
+      else if (key == "commit_lead_seconds")
+        o.commit_lead_seconds = v.as<double>();
       else if (key == "tls_cert")
         o.tls_cert = v.as<std::string>();
       else if (key == "tls_key")

@@ -25,6 +25,13 @@ namespace {
 namespace os = planner::object_search;
 constexpr std::size_t kMaxEvents = 256;
 
+v1::SessionOutcome OutcomeOf(const os::ActionChoice& choice) {
+  return choice.kind == os::ObjectSearchModel::Kind::kDeclare ||
+                 choice.kind == os::ObjectSearchModel::Kind::kDeclareGuess
+             ? v1::SESSION_OUTCOME_DECLARED
+             : v1::SESSION_OUTCOME_STEP_LIMIT;
+}
+
 double UnixNow() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -173,7 +180,9 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
   std::unique_ptr<ServerSession> session(new ServerSession(row, config, *domain, store, setup));
   auto last = store->LoadLastStep(row.id);
   if (!last.ok()) return last.status();
-  if (last->has_value()) {
+  // A last step without its reply was stored with its redo record only (the commitment).
+  const bool incomplete = last->has_value() && (*last)->action.empty();
+  if (last->has_value() && !incomplete) {
     v1::StepReply reply;
     if (!reply.ParseFromString((*last)->reply)) {
       return absl::DataLossError(fmt::format("session {}: unparsable stored reply", row.id));
@@ -182,16 +191,46 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
     session->last_reply_ = std::move(reply);
   }
   if (row.state != v1::SESSION_STATE_CLOSED) {
-    if (absl::Status s = session->LoadFromStore(); !s.ok()) return s;
+    std::vector<RebuiltStep> rebuilt;
+    if (absl::Status s = session->LoadFromStore(&rebuilt); !s.ok()) return s;
     if (static_cast<std::uint32_t>(session->domain_->steps()) != row.steps) {
       return absl::DataLossError(
           fmt::format("session {}: the store holds {} steps, its row says {}", row.id,
                       session->domain_->steps(), row.steps));
     }
+    if (incomplete && (rebuilt.empty() || rebuilt.back().row.sequence != (*last)->sequence)) {
+      return absl::DataLossError(fmt::format(
+          "session {}: step {} has no reply and was not re-executed", row.id, (*last)->sequence));
+    }
+    session->CompleteRebuiltSteps(rebuilt);
   }
   std::lock_guard lock(session->mu_);
   session->RefreshBeliefLocked();
   return session;
+}
+
+void ServerSession::CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt) {
+  if (rebuilt.empty()) return;
+  std::lock_guard row_lock(row_write_mu_);
+  std::lock_guard lock(mu_);
+  const RebuiltStep& newest = rebuilt.back();
+  if (newest.row.sequence + 1 == row_.next_sequence) {
+    last_reply_ = newest.reply;
+    last_action_ = newest.reply.action();
+    if (newest.done) {
+      row_.state = v1::SESSION_STATE_DONE;
+      row_.outcome = newest.outcome;
+    }
+  }
+  for (const RebuiltStep& step : rebuilt) {
+    if (absl::Status s = store_->CommitStep(row_, step.row, std::nullopt); !s.ok()) {
+      spdlog::warn("session {}: step {} row not completed: {}", id_, step.row.sequence,
+                   std::string(s.message()));
+      continue;
+    }
+    spdlog::info("session {}: step {} completed from its redo record ({})", id_, step.row.sequence,
+                 step.row.action);
+  }
 }
 
 void ServerSession::RefreshBeliefLocked() {
@@ -274,7 +313,7 @@ void ServerSession::LockDomain(std::unique_lock<std::mutex>& lock) {
   domain_waiters_.fetch_sub(1);
 }
 
-absl::Status ServerSession::LoadFromStore() {
+absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete) {
   auto stored = store_->LoadSnapshot(id_);
   if (!stored.ok()) return stored.status();
   std::uint64_t after = 0;
@@ -339,18 +378,36 @@ absl::Status ServerSession::LoadFromStore() {
                                              std::string(result.status().message())));
     }
     os::ActionChoice choice = result->action;
+    bool overridden = false;
     if (record->override_action.kind_case() != v1::Action::KIND_NOT_SET) {
+      // Applied as the step applied it: an override that had become impossible was dropped.
       auto target = OverrideFromProto(record->override_action, *search);
       auto applied = target.ok() ? search->OverrideLastAction(target->first, target->second)
                                  : absl::StatusOr<os::ActionChoice>(target.status());
-      if (!applied.ok()) {
-        return absl::DataLossError(fmt::format("session {}: step {}: override: {}", id_,
-                                               step.sequence,
-                                               std::string(applied.status().message())));
+      if (applied.ok()) {
+        choice = *applied;
+        overridden = true;
       }
-      choice = *applied;
     }
-    if (const std::string name = search->ActionName(choice); name != step.action) {
+    if (incomplete != nullptr && step.action.empty()) {
+      // Action ids count one per step up to the row's next one.
+      RebuiltStep r;
+      r.row = step;
+      r.row.observation = Summary(*measurement, *result, domain_config_.workspace);
+      r.row.action = search->ActionName(choice);
+      r.row.planning_seconds = result->plan.elapsed_seconds;
+      r.reply = ReplyFor(*search, step.sequence,
+                         row_.next_action_id - 1 - (steps->back().sequence - step.sequence), choice,
+                         overridden, *result, step.queue_seconds, 0.0, record->simulations);
+      r.row.reply = r.reply.SerializeAsString();
+      r.done = choice.done;
+      if (choice.done) r.outcome = OutcomeOf(choice);
+      incomplete->push_back(std::move(r));
+    }
+    // An empty action: the step was stored with its redo record only (the commitment) and
+    // the server stopped before its complete row was written.
+    if (const std::string name = search->ActionName(choice);
+        !step.action.empty() && name != step.action) {
       // Determinism is the contract this rests on; a break is a bug to report, and the
       // re-executed session is still a valid belief to continue from.
       spdlog::error("session {}: step {} re-executed to '{}', the log says '{}'", id_,
@@ -452,6 +509,133 @@ double ServerSession::RedoSeconds() const {
   double total = 0.0;
   for (const auto& [sequence, seconds] : redo_log_) total += seconds;
   return total;
+}
+
+v1::StepReply ServerSession::ReplyFor(const os::SearchSession& domain, std::uint64_t sequence,
+                                      std::uint64_t action_id, const os::ActionChoice& choice,
+                                      bool overridden, const os::SessionStep& result,
+                                      double queue_seconds, double budget_seconds,
+                                      std::uint64_t budget_simulations) const {
+  v1::StepReply reply;
+  reply.set_session_id(id_);
+  reply.set_sequence(sequence);
+  *reply.mutable_action() = ToProto(choice, domain, action_id);
+  reply.mutable_action()->set_overridden(overridden);
+  *reply.mutable_stats() = ToProto(result, queue_seconds, budget_seconds, budget_simulations);
+  v1::BeliefSummary* summary = reply.mutable_belief();
+  summary->set_objects(static_cast<std::uint32_t>(domain.objects().size()));
+  const std::vector<double> p = domain.TargetProbabilities();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p[i] > summary->best_target_probability()) {
+      summary->set_best_target_probability(p[i]);
+      summary->set_best_object_id(domain.objects()[i].id);
+    }
+  }
+  return reply;
+}
+
+void ServerSession::FinishStepLocked(const v1::StepReply& reply, std::size_t detected,
+                                     const os::SessionStep& result) {
+  last_reply_ = reply;
+  last_action_ = reply.action();
+  RefreshBeliefLocked();
+  v1::SessionEvent event;
+  event.set_kind(v1::SessionEvent::KIND_STEP);
+  *event.mutable_session() = DescribeLocked();
+  *event.mutable_step() = reply;
+  event.set_detected_objects(static_cast<std::uint32_t>(detected));
+  event.set_best_target_probability(result.best_target_probability);
+  PublishLocked(std::move(event));
+}
+
+std::future<absl::Status> ServerSession::PostIntent(std::uint64_t sequence, std::string redo,
+                                                    double queue_seconds, StoreWriter& writer,
+                                                    LatencyRecorder* metrics) {
+  StoredStep step;
+  step.sequence = sequence;
+  step.completed_at = UnixNow();
+  step.reward = domain_config_.options.model.reward_step;
+  step.queue_seconds = queue_seconds;
+  step.redo = std::move(redo);
+  {
+    std::lock_guard lock(mu_);
+    ++pending_writes_;
+  }
+  return writer.Post([this, step = std::move(step), metrics]() -> absl::Status {
+    const auto start = std::chrono::steady_clock::now();
+    absl::Status stored;
+    {
+      std::lock_guard row_lock(row_write_mu_);
+      StoredSession row;
+      {
+        std::lock_guard lock(mu_);
+        row = row_;
+      }
+      row.next_sequence = step.sequence + 1;
+      row.next_action_id += 1;
+      row.steps += 1;
+      row.pending_override.clear();
+      row.updated_at = step.completed_at;
+      stored = store_->CommitStep(row, step, std::nullopt);
+      if (stored.ok()) {
+        std::lock_guard lock(mu_);
+        row_ = row;
+      }
+    }
+    if (metrics != nullptr) {
+      metrics->Record(
+          "redo_intent",
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+          !stored.ok());
+    }
+    WriteDone();
+    return stored;
+  });
+}
+
+void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics) {
+  {
+    std::lock_guard lock(mu_);
+    ++pending_writes_;
+  }
+  // Not waited for: the redo record stored before the reply is what a restore needs; a lost
+  // completion is rebuilt by the restore (Restore).
+  (void)writer.Post([this, step = std::move(step), metrics]() -> absl::Status {
+    const auto start = std::chrono::steady_clock::now();
+    absl::Status stored;
+    {
+      std::lock_guard row_lock(row_write_mu_);
+      StoredSession row;
+      {
+        std::lock_guard lock(mu_);
+        row = row_;
+      }
+      stored = store_->CommitStep(row, step, std::nullopt);
+    }
+    if (!stored.ok()) {
+      spdlog::warn("session {}: step {} row not completed (a restore completes it): {}", id_,
+                   step.sequence, std::string(stored.message()));
+    }
+    if (metrics != nullptr) {
+      metrics->Record(
+          "step_completion",
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+          !stored.ok());
+    }
+    WriteDone();
+    return stored;
+  });
+}
+
+void ServerSession::WriteDone() {
+  std::lock_guard lock(mu_);
+  --pending_writes_;
+  writes_cv_.notify_all();
+}
+
+ServerSession::~ServerSession() {
+  std::unique_lock lock(mu_);
+  writes_cv_.wait(lock, [this] { return pending_writes_ == 0; });
 }
 
 absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
@@ -565,6 +749,13 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   absl::StatusOr<os::SessionStep> result = absl::InternalError("planning did not run");
   double queue_seconds = 0.0;
   double domain_seconds = 0.0;
+  // The commitment (file comment): a measurement step that may be re-executed from its redo
+  // record stores that record while its search finishes.
+  const bool may_redo =
+      ctx.redo_limit_seconds > 0.0 && !sensor && domain_config_.options.pomcp.threads == 1;
+  const bool may_commit = may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
+  std::optional<std::future<absl::Status>> intent;
+  std::string intent_redo;
   const absl::Status ran = ctx.pool->Run(
       [&] {
         // The stop condition starts when a worker does: queue wait does not eat the budget,
@@ -580,10 +771,44 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
         }
         if (std::isfinite(limit)) stop.SetDeadline(std::max(0.0, limit));
         stop.SetCancelFlag(&cancel);
+        const auto domain_start = std::chrono::steady_clock::now();
+        if (may_commit) {
+          stop.SetCommitment(
+              ctx.commit_lead_seconds,
+              [&](const planner::StopCondition::CommitPoint& point)
+                  -> std::optional<std::uint64_t> {
+                const double elapsed =
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - domain_start)
+                        .count();
+                const double left = point.seconds_left;
+                std::uint64_t total = point.max_simulations;
+                if (std::isfinite(left)) {
+                  // What the search will still run at its recent rate (its whole run's, belief
+                  // update included, without one), with a margin: searches slow down as their
+                  // trees grow, and a count run past the deadline delays the reply.
+                  const double rate = point.recent_rate > 0.0
+                                          ? point.recent_rate
+                                          : static_cast<double>(point.simulations) / elapsed;
+                  if (point.simulations < 16 || !(rate > 0.0)) return std::nullopt;
+                  total = std::min(
+                      total, point.simulations + static_cast<std::uint64_t>(rate * left * 0.8));
+                } else if (total == planner::StopCondition::kUnlimited) {
+                  return std::nullopt;
+                }
+                const double planned = std::isfinite(left) ? elapsed + left : 0.0;
+                if (RedoSeconds() + planned > ctx.redo_limit_seconds) return std::nullopt;
+                RedoRecord redo;
+                redo.simulations = total;
+                redo.observation = observation;
+                redo.override_action = pending_override;
+                intent_redo = EncodeRedo(redo);
+                intent = PostIntent(sequence, intent_redo, queue_seconds, *ctx.writer, ctx.metrics);
+                return total;
+              });
+        }
         // Locked and unlocked on this worker thread (a sensor step holds the lock already).
         std::unique_lock<std::mutex> job_lock(domain_mu_, std::defer_lock);
         if (!sensor) LockDomain(job_lock);
-        const auto domain_start = std::chrono::steady_clock::now();
         result = domain_->Step(*measurement, stop);
         domain_seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - domain_start).count();
@@ -595,13 +820,39 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
     std::lock_guard lock(mu_);
     planning_ = false;
   };
-  if (!ran.ok()) {
-    stop_planning();
-    return ran;
+  // The reply waits for the stored redo record; the search did not.
+  std::optional<absl::Status> intent_stored;
+  if (intent) {
+    const auto wait_start = std::chrono::steady_clock::now();
+    intent_stored = intent->get();
+    if (ctx.metrics) {
+      ctx.metrics->Record(
+          "store_commit",
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wait_start).count(),
+          !intent_stored->ok());
+    }
   }
-  if (!result.ok()) {
+  if (!ran.ok() || !result.ok()) {
     stop_planning();
-    return result.status();
+    if (intent_stored && intent_stored->ok()) {
+      // Cannot happen (a committed search runs to its count, and the domain step fails only
+      // before searching); were it to, the store holds a step memory does not.
+      spdlog::error("session {}: step {} stored but not completed: {}", id_, sequence,
+                    std::string((ran.ok() ? result.status() : ran).message()));
+    }
+    return ran.ok() ? result.status() : ran;
+  }
+  if (intent_stored && !intent_stored->ok()) {
+    spdlog::error("session {}: step {} not committed: {}", id_, sequence,
+                  std::string(intent_stored->message()));
+    absl::Status back = RollBack();
+    stop_planning();
+    if (!back.ok()) {
+      spdlog::error("session {}: rollback failed: {}", id_, std::string(back.message()));
+    }
+    return absl::UnavailableError(
+        fmt::format("the step could not be stored ({}); nothing changed, resend it",
+                    std::string(intent_stored->message())));
   }
   if (ctx.metrics) {
     ctx.metrics->Record("planning", result->plan.elapsed_seconds);
@@ -626,50 +877,58 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
     }
   }
 
-  v1::StepReply reply;
-  reply.set_session_id(id_);
-  reply.set_sequence(sequence);
-  *reply.mutable_action() = ToProto(choice, *domain_, row.next_action_id);
-  reply.mutable_action()->set_overridden(overridden);
-  *reply.mutable_stats() = ToProto(*result, queue_seconds, seconds, simulations);
+  // The stored row already counts a step stored with its redo record; otherwise this one does.
+  const std::uint64_t action_id = row.next_action_id;
+  if (!intent_stored) {
+    row.next_sequence = sequence + 1;
+    row.next_action_id += 1;
+    row.steps = static_cast<std::uint32_t>(domain_->steps());
+    row.pending_override.clear();
+  }
+  v1::StepReply reply = ReplyFor(*domain_, sequence, action_id, choice, overridden, *result,
+                                 queue_seconds, seconds, simulations);
   reply.mutable_stats()->set_perception_seconds(perception_seconds);
-  {
-    v1::BeliefSummary* summary = reply.mutable_belief();
-    summary->set_objects(static_cast<std::uint32_t>(domain_->objects().size()));
-    const std::vector<double> p = domain_->TargetProbabilities();
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      if (p[i] > summary->best_target_probability()) {
-        summary->set_best_target_probability(p[i]);
-        summary->set_best_object_id(domain_->objects()[i].id);
-      }
-    }
-  }
-
-  row.next_sequence = sequence + 1;
-  row.next_action_id += 1;
-  row.steps = static_cast<std::uint32_t>(domain_->steps());
-  row.updated_at = UnixNow();
-  row.pending_override.clear();
-  if (choice.done) {
-    row.state = v1::SESSION_STATE_DONE;
-    row.outcome = choice.kind == os::ObjectSearchModel::Kind::kDeclare ||
-                          choice.kind == os::ObjectSearchModel::Kind::kDeclareGuess
-                      ? v1::SESSION_OUTCOME_DECLARED
-                      : v1::SESSION_OUTCOME_STEP_LIMIT;
-  }
   StoredStep step;
   step.sequence = sequence;
-  step.completed_at = row.updated_at;
+  step.completed_at = UnixNow();
   step.observation = Summary(*measurement, *result, domain_config_.workspace);
   step.action = domain_->ActionName(choice);
   step.reward = domain_config_.options.model.reward_step;
   step.planning_seconds = result->plan.elapsed_seconds;
   step.queue_seconds = queue_seconds;
   step.reply = reply.SerializeAsString();
+
+  if (intent_stored) {
+    // Stored already; the complete row follows the reply, off its path.
+    step.redo = intent_redo;
+    committed = true;
+    {
+      std::lock_guard redo_lock(redo_mu_);
+      redo_limit_seconds_ = ctx.redo_limit_seconds;
+      redo_log_.emplace_back(sequence, step.planning_seconds);
+    }
+    {
+      std::lock_guard lock(mu_);
+      planning_ = false;
+      row_.updated_at = step.completed_at;
+      if (choice.done) {
+        row_.state = v1::SESSION_STATE_DONE;
+        row_.outcome = OutcomeOf(choice);
+      }
+      FinishStepLocked(reply, measurement->objects.size(), *result);
+    }
+    PostCompletion(std::move(step), ctx.log_writer != nullptr ? *ctx.log_writer : *ctx.writer,
+                   ctx.metrics);
+    return reply;
+  }
+
+  if (choice.done) {
+    row.state = v1::SESSION_STATE_DONE;
+    row.outcome = OutcomeOf(choice);
+  }
+  row.updated_at = step.completed_at;
   // Deferred snapshot when re-executing the step is exact and cheap enough (file comment).
-  const bool deferred = ctx.redo_limit_seconds > 0.0 && !observation.has_sensor_frame() &&
-                        domain_config_.options.pomcp.threads == 1 &&
-                        RedoSeconds() + step.planning_seconds <= ctx.redo_limit_seconds;
+  const bool deferred = may_redo && RedoSeconds() + step.planning_seconds <= ctx.redo_limit_seconds;
   const auto snapshot_start = std::chrono::steady_clock::now();
   std::optional<std::string> snapshot;
   if (deferred) {
@@ -680,6 +939,14 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
     step.redo = EncodeRedo(redo);
   } else {
     snapshot = SnapshotBytes(nullptr);
+  }
+  std::lock_guard row_lock(row_write_mu_);
+  {
+    // An operator may have paused meanwhile: keep that unless the search ended.
+    std::lock_guard lock(mu_);
+    if (row_.state == v1::SESSION_STATE_PAUSED && row.state != v1::SESSION_STATE_DONE) {
+      row.state = v1::SESSION_STATE_PAUSED;
+    }
   }
   const auto store_start = std::chrono::steady_clock::now();
   const absl::Status stored = store_->CommitStep(
@@ -716,25 +983,8 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
   }
   std::lock_guard lock(mu_);
   planning_ = false;
-  // An operator may have paused meanwhile: keep that unless the search ended.
-  if (row_.state == v1::SESSION_STATE_PAUSED && row.state != v1::SESSION_STATE_DONE) {
-    row.state = v1::SESSION_STATE_PAUSED;
-    // The committed row said waiting; the pause must survive a restart too.
-    if (absl::Status st = store_->UpdateSession(row); !st.ok()) {
-      spdlog::warn("session {}: pause not stored: {}", id_, std::string(st.message()));
-    }
-  }
   row_ = row;
-  last_reply_ = reply;
-  last_action_ = reply.action();
-  RefreshBeliefLocked();
-  v1::SessionEvent event;
-  event.set_kind(v1::SessionEvent::KIND_STEP);
-  *event.mutable_session() = DescribeLocked();
-  *event.mutable_step() = reply;
-  event.set_detected_objects(static_cast<std::uint32_t>(measurement->objects.size()));
-  event.set_best_target_probability(result->best_target_probability);
-  PublishLocked(std::move(event));
+  FinishStepLocked(reply, measurement->objects.size(), *result);
   return reply;
 }
 
@@ -758,6 +1008,7 @@ absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_
   return b;
 }
 
+// Callers hold row_write_mu_ and mu_.
 absl::Status ServerSession::SetState(v1::SessionState state, v1::SessionOutcome outcome) {
   StoredSession row = row_;
   row.state = state;
@@ -773,6 +1024,7 @@ absl::Status ServerSession::SetState(v1::SessionState state, v1::SessionOutcome 
 }
 
 absl::StatusOr<v1::Session> ServerSession::Pause() {
+  std::lock_guard row_lock(row_write_mu_);
   std::lock_guard lock(mu_);
   if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
     return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
@@ -787,6 +1039,7 @@ absl::StatusOr<v1::Session> ServerSession::Pause() {
 }
 
 absl::StatusOr<v1::Session> ServerSession::Resume() {
+  std::lock_guard row_lock(row_write_mu_);
   std::lock_guard lock(mu_);
   if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
     return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
@@ -805,6 +1058,7 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
   std::unique_lock<std::mutex> domain_lock(domain_mu_, std::defer_lock);
   LockDomain(domain_lock);
   {
+    std::lock_guard row_lock(row_write_mu_);
     std::lock_guard lock(mu_);
     if (row_.state == v1::SESSION_STATE_CLOSED) return DescribeLocked();
     const v1::SessionOutcome outcome = row_.state == v1::SESSION_STATE_DONE
@@ -824,6 +1078,7 @@ absl::StatusOr<v1::Session> ServerSession::Override(const v1::Action& action) {
   std::lock_guard step_lock(step_mu_);
   std::unique_lock<std::mutex> domain_lock(domain_mu_, std::defer_lock);
   LockDomain(domain_lock);
+  std::lock_guard row_lock(row_write_mu_);
   std::lock_guard lock(mu_);
   if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
     return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));

@@ -13,6 +13,16 @@
 // the reply's path (Checkpoint, run by the server's Checkpointer), and a restore re-executes
 // the steps after the last snapshot.
 //
+// The commitment: with a StoreWriter, such a step does not wait for its search to end to store
+// the redo record. StepContext::commit_lead_seconds before the deadline (at once for a budget
+// in simulations only) the search's count is fixed (StopCondition::SetCommitment) and the
+// record, with the row counting the step, is written while the search runs to that count;
+// the reply waits for the write, which has usually finished by then, so the fsync is off the
+// reply's path. The complete step row (action, reply, timings) is written after the reply; a
+// restore that finds a step without it re-executes the step anyway and rebuilds the row and,
+// for the last step, the reply a resent sequence number gets. Every write of the session row
+// writes the row as it is then (row_write_mu_), so the order of those writes does not matter.
+//
 // Thread-safety: all public methods may be called concurrently. Steps, overrides and closes
 // are serialised by a per-session mutex; the domain session and perception by a second one,
 // which a measurement step does not hold while it waits for a worker (a checkpoint may read
@@ -26,6 +36,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -43,6 +54,7 @@
 #include "server/work/checkpointer.h"
 #include "server/work/latency_recorder.h"
 #include "server/work/planning_pool.h"
+#include "server/work/store_writer.h"
 
 namespace ferret::server {
 
@@ -61,6 +73,12 @@ struct StepContext {
   // Planning seconds a restore may have to re-execute: beyond them a step is committed with
   // its snapshot. 0: every step is.
   double redo_limit_seconds = 2.0;
+  // Where a step that is committed with its redo record stores it while its search finishes,
+  // `commit_lead_seconds` before the deadline (file comment). Null or 0: after the search.
+  StoreWriter* writer = nullptr;
+  double commit_lead_seconds = 0.005;
+  // Where such a step's complete row is written after the reply (null: `writer`).
+  StoreWriter* log_writer = nullptr;
 };
 
 // What every session's perception takes from the server's configuration.
@@ -83,6 +101,9 @@ class ServerSession final : public Checkpointable {
   static absl::StatusOr<std::unique_ptr<ServerSession>> Restore(StoredSession row,
                                                                 SessionStore* store,
                                                                 const PerceptionSetup& setup = {});
+  ~ServerSession() override;  // after the store writes it posted
+  ServerSession(const ServerSession&) = delete;
+  ServerSession& operator=(const ServerSession&) = delete;
 
   const std::string& id() const { return id_; }
   const std::string& owner() const { return owner_; }
@@ -143,12 +164,41 @@ class ServerSession final : public Checkpointable {
   absl::Status RollBack();
   // Locks domain_mu_ through `lock`, counted in domain_waiters_ while waiting.
   void LockDomain(std::unique_lock<std::mutex>& lock);
-  // Loads the last snapshot and re-executes the steps after it (domain_ and perception_).
-  absl::Status LoadFromStore();
+  // A step stored with its redo record only (the commitment) whose complete row was never
+  // written, as its re-execution rebuilt it.
+  struct RebuiltStep {
+    StoredStep row;
+    v1::StepReply reply;
+    bool done = false;
+    v1::SessionOutcome outcome = v1::SESSION_OUTCOME_UNSPECIFIED;
+  };
+  // Loads the last snapshot and re-executes the steps after it (domain_ and perception_);
+  // `incomplete` (optional) gets the re-executed steps whose complete row is missing.
+  absl::Status LoadFromStore(std::vector<RebuiltStep>* incomplete = nullptr);
+  // Their rows written, and the last one's reply made the last reply (Restore).
+  void CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt);
   // The stored form of the perception state and the domain session. With `yield`, stops early
   // (returns nullopt) as soon as yield() is true.
   std::optional<std::string> SnapshotBytes(const std::function<bool()>& yield) const;
   void RefreshBeliefLocked();
+  // The reply to step `sequence` from the domain step's result (`domain` after it).
+  v1::StepReply ReplyFor(const planner::object_search::SearchSession& domain,
+                         std::uint64_t sequence, std::uint64_t action_id,
+                         const planner::object_search::ActionChoice& choice, bool overridden,
+                         const planner::object_search::SessionStep& result, double queue_seconds,
+                         double budget_seconds, std::uint64_t budget_simulations) const;
+  // The step's reply becomes the last one; readers and watchers see the new belief.
+  void FinishStepLocked(const v1::StepReply& reply, std::size_t detected,
+                        const planner::object_search::SessionStep& result);
+  // Queues the commitment's write on `writer`: step `sequence` with its redo record only, and
+  // the row counting it (row_ follows once stored).
+  std::future<absl::Status> PostIntent(std::uint64_t sequence, std::string redo,
+                                       double queue_seconds, StoreWriter& writer,
+                                       LatencyRecorder* metrics);
+  // Queues the write of the complete step row (action, reply, timings) and the row as it is
+  // by then, after a step stored by PostIntent.
+  void PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics);
+  void WriteDone();
 
   const std::string id_;
   const std::string owner_;
@@ -176,8 +226,14 @@ class ServerSession final : public Checkpointable {
   double redo_limit_seconds_ = 2.0;  // StepContext's, from the last step
   double RedoSeconds() const;
 
+  // Serialises the writes of the session row, so that each writes row_ as it is then: taken
+  // before mu_, held while the store writes (mu_ is not: readers and steps go on).
+  std::mutex row_write_mu_;
+
   mutable std::mutex mu_;  // guards everything below
   mutable std::condition_variable events_cv_;
+  std::condition_variable writes_cv_;
+  int pending_writes_ = 0;  // posted to a StoreWriter, not yet run
   StoredSession row_;
   bool planning_ = false;
   std::optional<v1::StepReply> last_reply_;

@@ -5,9 +5,14 @@
 
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -15,6 +20,7 @@
 #include "client/convert/scene_convert.h"
 #include "planner/object_search/scene_yaml.h"
 #include "planner/object_search/sim/measurement_world.h"
+#include "server/session/redo_record.h"
 #include "server/session/session_registry.h"
 #include "server/store/sqlite_session_store.h"
 #include "server/work/planning_pool.h"
@@ -84,8 +90,14 @@ class DeferredSnapshotTest : public ::testing::Test {
   StepContext Context() {
     StepContext ctx;
     ctx.pool = &pool_;
+    ctx.metrics = &metrics_;
     ctx.redo_limit_seconds = redo_limit_seconds_;
+    ctx.writer = writer_.get();
     return ctx;
+  }
+
+  void TearDown() override {
+    if (writer_) writer_->Flush();
   }
 
   os::Scene scene_;
@@ -95,6 +107,8 @@ class DeferredSnapshotTest : public ::testing::Test {
   std::shared_ptr<ServerSession> session_;
   v1::PlanningBudget budget_;
   PlanningPool pool_{1, 4};
+  LatencyRecorder metrics_;
+  std::unique_ptr<StoreWriter> writer_;  // null: the redo record is stored after the search
   double redo_limit_seconds_ = 60.0;
   std::uint64_t sequence_ = 1;
   std::uint64_t last_action_id_ = 0;
@@ -214,6 +228,142 @@ TEST_F(DeferredSnapshotTest, ADamagedRedoRecordIsDataLossAndTheOtherSessionsStil
   SessionRegistry restarted(store, {});
   EXPECT_EQ(*restarted.RestoreAll(), 1);
   EXPECT_TRUE(restarted.Find(Principal{}, healthy->id()).ok());
+}
+
+// Forwards to a store, but loses the complete row of steps stored with their redo record
+// first while `lose_completions` is set, as a server stopped right after the reply would.
+class LosingStore final : public SessionStore {
+ public:
+  explicit LosingStore(SessionStore* inner) : inner_(inner) {}
+  std::atomic<bool> lose_completions{false};
+
+  absl::Status CreateSession(const StoredSession& s) override { return inner_->CreateSession(s); }
+  absl::Status CommitStep(const StoredSession& s, const StoredStep& step,
+                          std::optional<std::string_view> snapshot) override {
+    if (lose_completions && !step.action.empty() && !snapshot) {
+      return absl::UnavailableError("the server stopped");
+    }
+    return inner_->CommitStep(s, step, snapshot);
+  }
+  absl::Status SaveSnapshot(const std::string& id, std::uint64_t sequence,
+                            std::string_view snapshot) override {
+    return inner_->SaveSnapshot(id, sequence, snapshot);
+  }
+  absl::Status UpdateSession(const StoredSession& s) override { return inner_->UpdateSession(s); }
+  absl::StatusOr<std::vector<StoredSession>> LoadSessions() override {
+    return inner_->LoadSessions();
+  }
+  absl::StatusOr<std::optional<StoredSnapshot>> LoadSnapshot(const std::string& id) override {
+    return inner_->LoadSnapshot(id);
+  }
+  absl::StatusOr<std::vector<StoredStep>> LoadStepsAfter(const std::string& id,
+                                                         std::uint64_t sequence) override {
+    return inner_->LoadStepsAfter(id, sequence);
+  }
+  absl::StatusOr<std::optional<StoredStep>> LoadLastStep(const std::string& id) override {
+    return inner_->LoadLastStep(id);
+  }
+  absl::Status DropSnapshot(const std::string& id) override { return inner_->DropSnapshot(id); }
+
+ private:
+  SessionStore* inner_;
+};
+
+TEST_F(DeferredSnapshotTest, AStepStoresItsRedoRecordWhileItsSearchFinishes) {
+  writer_ = std::make_unique<StoreWriter>();
+  budget_.set_simulations(0);
+  budget_.set_seconds(0.1);
+  ASSERT_NO_FATAL_FAILURE(OpenSession("commitment.db"));
+  SqliteSessionStore* store = store_.get();
+  ServerSession* session = session_.get();
+  const v1::StepReply first = StepAndExecute(*session, NextObservation());
+  const v1::StepReply second = StepAndExecute(*session, NextObservation());
+  EXPECT_EQ(metrics_.Summary("redo_intent").count, 2u);
+  // The count fixed 5 ms before the deadline is the count the search ran, and the search
+  // still used its budget.
+  writer_->Flush();
+  auto steps = store->LoadStepsAfter(session->id(), 0);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const v1::StepReply& reply = i == 0 ? first : second;
+    auto redo = DecodeRedo((*steps)[i].redo);
+    ASSERT_TRUE(redo.ok()) << redo.status();
+    EXPECT_EQ(redo->simulations, reply.stats().simulations_fresh());
+    EXPECT_GT(reply.stats().planning_seconds(), 0.05);
+    // And the complete row followed the reply.
+    v1::StepReply logged;
+    ASSERT_TRUE(logged.ParseFromString((*steps)[i].reply));
+    EXPECT_EQ(logged.action().SerializeAsString(), reply.action().SerializeAsString());
+    EXPECT_FALSE((*steps)[i].action.empty());
+  }
+
+  // Re-executed from those counts, the steps give the same session.
+  budget_.set_seconds(0.0);
+  budget_.set_simulations(400);
+  SessionRegistry restarted(store, {});
+  ASSERT_EQ(*restarted.RestoreAll(), 1);
+  auto restored = restarted.Find(Principal{}, session->id());
+  ASSERT_TRUE(restored.ok());
+  const v1::Observation third = NextObservation();
+  auto from_restored = (*restored)->Step(sequence_, third, budget_, Context());
+  ASSERT_TRUE(from_restored.ok()) << from_restored.status();
+  ExpectSameStep(StepAndExecute(*session, third), *from_restored);
+}
+
+TEST_F(DeferredSnapshotTest, StepsWhoseCompleteRowsWereLostAreCompletedByTheRestore) {
+  writer_ = std::make_unique<StoreWriter>();
+  auto opened = SqliteSessionStore::Open(TempStore("lost-completion.db"));
+  ASSERT_TRUE(opened.ok()) << opened.status();
+  store_ = *std::move(opened);
+  LosingStore losing(store_.get());
+  SessionRegistry registry(&losing, {});
+  std::shared_ptr<ServerSession> session = NewSession(registry);
+  ASSERT_TRUE(session);
+  StepAndExecute(*session, NextObservation());
+  while (writer_->pending() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  losing.lose_completions = true;
+  StepAndExecute(*session, NextObservation());
+  const v1::Observation observation = NextObservation();
+  const v1::StepReply answered = StepAndExecute(*session, observation);
+  while (writer_->pending() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  auto steps = store_->LoadStepsAfter(session->id(), 0);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 3u);
+  EXPECT_FALSE((*steps)[0].action.empty());
+  EXPECT_TRUE((*steps)[1].action.empty());  // their redo records only
+  EXPECT_TRUE((*steps)[2].action.empty());
+
+  // After a restart the robot, which got the answer or not, resends step 3: it gets the same
+  // action, and the store holds every step's complete row again.
+  SessionRegistry restarted(store_.get(), {});
+  ASSERT_EQ(*restarted.RestoreAll(), 1);
+  auto restored = restarted.Find(Principal{}, session->id());
+  ASSERT_TRUE(restored.ok());
+  EXPECT_EQ((*restored)->next_sequence(), 4u);
+  auto replayed = (*restored)->Step(3, observation, budget_, Context());
+  ASSERT_TRUE(replayed.ok()) << replayed.status();
+  EXPECT_TRUE(replayed->replayed());
+  EXPECT_EQ(replayed->action().SerializeAsString(), answered.action().SerializeAsString());
+  EXPECT_EQ(replayed->stats().simulations_fresh(), answered.stats().simulations_fresh());
+  steps = store_->LoadStepsAfter(session->id(), 0);
+  ASSERT_TRUE(steps.ok());
+  for (const StoredStep& step : *steps) {
+    EXPECT_FALSE(step.action.empty()) << "step " << step.sequence;
+    v1::StepReply logged;
+    EXPECT_TRUE(logged.ParseFromString(step.reply));
+    EXPECT_EQ(logged.sequence(), step.sequence);
+  }
+  v1::StepReply third;
+  ASSERT_TRUE(third.ParseFromString((*steps)[2].reply));
+  EXPECT_EQ(third.action().SerializeAsString(), answered.action().SerializeAsString());
+  // And both go on alike.
+  losing.lose_completions = false;
+  const v1::Observation next = NextObservation();
+  auto from_restored = (*restored)->Step(sequence_, next, budget_, Context());
+  ASSERT_TRUE(from_restored.ok()) << from_restored.status();
+  ExpectSameStep(StepAndExecute(*session, next), *from_restored);
+  writer_->Flush();
 }
 
 }  // namespace

@@ -1,0 +1,59 @@
+// StoreWriter: one background thread that runs store writes in the order they were posted.
+// Steps hand it the writes that need not hold up their caller: the redo record a step stores
+// while its search finishes (the reply waits for it, the search does not), and, on a second
+// writer below the planning threads' priority, the complete step row written after the reply.
+// SQLite serialises writers anyway; one thread per kind of write is enough.
+//
+// Thread-safety: all methods may be called from any thread.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <future>
+#include <mutex>
+#include <thread>
+
+#include "absl/status/status.h"
+
+namespace ferret::server {
+
+class StoreWriter {
+ public:
+  // `nice` > 0 runs the writes below the threads that answer robots and plan (Linux: per-thread
+  // nice value); each write runs `delay` after it was posted at the earliest (the moment a
+  // reply leaves is the busiest of a step: the next request, the robot's own work).
+  explicit StoreWriter(int nice = 0,
+                       std::chrono::milliseconds delay = std::chrono::milliseconds(0));
+  ~StoreWriter();  // Flush()
+  StoreWriter(const StoreWriter&) = delete;
+  StoreWriter& operator=(const StoreWriter&) = delete;
+
+  // Queues `write`; the future gets its status. After Flush(), `write` runs at once on the
+  // caller's thread.
+  std::future<absl::Status> Post(std::function<absl::Status()> write);
+  // Runs every queued write to the end, without their delays, and stops the thread (shutdown,
+  // before the store closes). Idempotent.
+  void Flush();
+  // Writes queued or running (statistics).
+  std::size_t pending() const;
+
+ private:
+  void Loop();
+
+  struct Entry {
+    std::packaged_task<absl::Status()> task;
+    std::chrono::steady_clock::time_point due;
+  };
+  const int nice_;
+  const std::chrono::milliseconds delay_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Entry> queue_;  // in order of `due` (one delay for all)
+  std::size_t running_ = 0;
+  bool stopping_ = false;
+  std::thread thread_;  // last: starts once the rest is built
+};
+
+}  // namespace ferret::server
