@@ -13,17 +13,17 @@ StoreWriter::StoreWriter(int nice, std::chrono::milliseconds delay)
 StoreWriter::~StoreWriter() { Flush(); }
 
 std::future<absl::Status> StoreWriter::Post(std::function<absl::Status()> write) {
-  std::packaged_task<absl::Status()> task(std::move(write));
-  std::future<absl::Status> done = task.get_future();
+  Entry entry{std::move(write), {}, std::chrono::steady_clock::now() + delay_};
+  std::future<absl::Status> done = entry.done.get_future();
   {
     std::lock_guard lock(mu_);
     if (!stopping_) {
-      queue_.push_back({std::move(task), std::chrono::steady_clock::now() + delay_});
+      queue_.push_back(std::move(entry));
       cv_.notify_one();
       return done;
     }
   }
-  task();
+  entry.done.set_value(entry.write());
   return done;
 }
 
@@ -50,13 +50,15 @@ void StoreWriter::Loop() {
     if (!stopping_ && cv_.wait_until(lock, queue_.front().due, [this] { return stopping_; })) {
       continue;  // Flush(): the rest runs at once
     }
-    std::packaged_task<absl::Status()> task = std::move(queue_.front().task);
+    Entry entry = std::move(queue_.front());
     queue_.pop_front();
     ++running_;
     lock.unlock();
-    task();
+    absl::Status status = entry.write();
     lock.lock();
     --running_;
+    // Reported once counted out, so that pending() is 0 when the last future is ready.
+    entry.done.set_value(std::move(status));
   }
 }
 

@@ -36,14 +36,15 @@ class StoreWriter {
   // Runs every queued write to the end, without their delays, and stops the thread (shutdown,
   // before the store closes). Idempotent.
   void Flush();
-  // Writes queued or running (statistics).
+  // Writes whose futures are not ready yet.
   std::size_t pending() const;
 
  private:
   void Loop();
 
   struct Entry {
-    std::packaged_task<absl::Status()> task;
+    std::function<absl::Status()> write;
+    std::promise<absl::Status> done;
     std::chrono::steady_clock::time_point due;
   };
   const int nice_;
