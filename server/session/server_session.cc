@@ -199,8 +199,11 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
                       session->domain_->steps(), row.steps));
     }
     if (incomplete && (rebuilt.empty() || rebuilt.back().row.sequence != (*last)->sequence)) {
-      return absl::DataLossError(fmt::format(
-          "session {}: step {} has no reply and was not re-executed", row.id, (*last)->sequence));
+      // Its complete row failed to be written and a snapshot covers it (checkpoints wait for
+      // the rows being written): the belief is whole, only a resend of that step cannot be
+      // answered again.
+      spdlog::warn("session {}: step {} has no stored reply; a resend of it is refused", row.id,
+                   (*last)->sequence);
     }
     session->CompleteRebuiltSteps(rebuilt);
   }
@@ -413,7 +416,8 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete) 
       spdlog::error("session {}: step {} re-executed to '{}', the log says '{}'", id_,
                     step.sequence, name, step.action);
     }
-    redo_log.emplace_back(step.sequence, step.planning_seconds);
+    redo_log.emplace_back(
+        step.sequence, step.action.empty() ? result->plan.elapsed_seconds : step.planning_seconds);
   }
   domain_ = std::move(search);
   perception_ = *std::move(perception);
@@ -452,6 +456,18 @@ std::optional<std::string> ServerSession::SnapshotBytes(const std::function<bool
 }
 
 absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield) {
+  {
+    // A snapshot must not cover a step whose complete row is still being written: a restore
+    // would then neither re-execute the step nor find its reply.
+    // The row follows its step by ~20 ms: worth waiting for on this background thread.
+    std::unique_lock lock(mu_);
+    const auto written = [this] { return pending_writes_ == 0; };
+    if (!may_yield) {
+      writes_cv_.wait(lock, written);
+    } else if (!writes_cv_.wait_for(lock, std::chrono::milliseconds(200), written)) {
+      return absl::AbortedError("a step's row is still being written");
+    }
+  }
   if (may_yield) {
     // A step under way (waiting for a worker, or planning) will schedule the checkpoint
     // again; taking it now costs store writes that step commits wait for, worth it only once

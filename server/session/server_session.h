@@ -152,7 +152,8 @@ class ServerSession final : public Checkpointable {
   // is being committed, gives way to a step, override or close that needs the session
   // meanwhile, and, while the next step is merely queued, waits until the steps to redo hold a
   // quarter of the redo limit's planning time; the next step schedules it again. Without
-  // (shutdown), it waits for the session and always stores.
+  // (shutdown), it waits for the session and always stores. Either way it stores only once
+  // the session's step rows posted to a StoreWriter are written.
   absl::StatusOr<bool> Checkpoint(bool may_yield) override;
 
  private:

@@ -93,11 +93,13 @@ class DeferredSnapshotTest : public ::testing::Test {
     ctx.metrics = &metrics_;
     ctx.redo_limit_seconds = redo_limit_seconds_;
     ctx.writer = writer_.get();
+    ctx.log_writer = log_writer_.get();
     return ctx;
   }
 
   void TearDown() override {
     if (writer_) writer_->Flush();
+    if (log_writer_) log_writer_->Flush();
   }
 
   os::Scene scene_;
@@ -108,7 +110,8 @@ class DeferredSnapshotTest : public ::testing::Test {
   v1::PlanningBudget budget_;
   PlanningPool pool_{1, 4};
   LatencyRecorder metrics_;
-  std::unique_ptr<StoreWriter> writer_;  // null: the redo record is stored after the search
+  std::unique_ptr<StoreWriter> writer_;      // null: the redo record is stored after the search
+  std::unique_ptr<StoreWriter> log_writer_;  // null: writer_ writes the complete rows too
   double redo_limit_seconds_ = 60.0;
   std::uint64_t sequence_ = 1;
   std::uint64_t last_action_id_ = 0;
@@ -309,6 +312,26 @@ TEST_F(DeferredSnapshotTest, AStepStoresItsRedoRecordWhileItsSearchFinishes) {
   auto from_restored = (*restored)->Step(sequence_, third, budget_, Context());
   ASSERT_TRUE(from_restored.ok()) << from_restored.status();
   ExpectSameStep(StepAndExecute(*session, third), *from_restored);
+}
+
+TEST_F(DeferredSnapshotTest, ACheckpointWaitsForTheStepRowsBeingWritten) {
+  // A snapshot covering a step whose complete row is not written yet would leave a restore
+  // with neither the step to re-execute nor its reply.
+  writer_ = std::make_unique<StoreWriter>();
+  log_writer_ = std::make_unique<StoreWriter>(0, std::chrono::milliseconds(1500));
+  ASSERT_NO_FATAL_FAILURE(OpenSession("row-before-snapshot.db"));
+  SqliteSessionStore* store = store_.get();
+  ServerSession* session = session_.get();
+  StepAndExecute(*session, NextObservation());
+  EXPECT_TRUE((*store->LoadLastStep(session->id()))->action.empty());
+  const absl::StatusOr<bool> yielded = session->Checkpoint(true);
+  EXPECT_EQ(yielded.status().code(), absl::StatusCode::kAborted) << yielded.status();
+  EXPECT_FALSE((*store->LoadSnapshot(session->id())).has_value());
+  const absl::StatusOr<bool> stored = session->Checkpoint(false);  // waits for the row
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_TRUE(*stored);
+  EXPECT_FALSE((*store->LoadLastStep(session->id()))->action.empty());
+  EXPECT_EQ((*store->LoadSnapshot(session->id()))->sequence, 1u);
 }
 
 TEST_F(DeferredSnapshotTest, StepsWhoseCompleteRowsWereLostAreCompletedByTheRestore) {
