@@ -47,12 +47,12 @@ absl::Status Ferretd::Start() {
                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   pool_ = std::make_unique<PlanningPool>(workers, options_.max_queued_steps);
   metrics_ = std::make_unique<LatencyRecorder>();
-  // 50 ms after a step: a robot executing its action is idle by then, a benchmark's next
-  // step is already queued (and the checkpoint usually waits for a later one).
   writer_ = std::make_unique<StoreWriter>();
   // Complete step rows: below the planning threads, 20 ms after the reply (during the next
   // step's search when a robot steps back to back).
   log_writer_ = std::make_unique<StoreWriter>(10, std::chrono::milliseconds(20));
+  // 50 ms after a step: a robot executing its action is idle by then, a benchmark's next
+  // step is already queued (and the checkpoint usually waits for a later one).
   checkpointer_ = std::make_unique<Checkpointer>(
       metrics_.get(), [store = store_.get()] { store->Maintain(); }, std::chrono::milliseconds(50));
   auth_ = std::make_unique<Authenticator>(options_.tokens);
