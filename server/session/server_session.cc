@@ -573,11 +573,23 @@ std::future<absl::Status> ServerSession::PostIntent(std::uint64_t sequence, std:
   step.reward = domain_config_.options.model.reward_step;
   step.queue_seconds = queue_seconds;
   step.redo = std::move(redo);
+  return PostStepWrite(std::move(step), true, writer, metrics);
+}
+
+void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics) {
+  // Not waited for: the redo record stored before the reply is what a restore needs; a lost
+  // completion is rebuilt by the restore (Restore).
+  (void)PostStepWrite(std::move(step), false, writer, metrics);
+}
+
+std::future<absl::Status> ServerSession::PostStepWrite(StoredStep step, bool counts_step,
+                                                       StoreWriter& writer,
+                                                       LatencyRecorder* metrics) {
   {
     std::lock_guard lock(mu_);
     ++pending_writes_;
   }
-  return writer.Post([this, step = std::move(step), metrics]() -> absl::Status {
+  return writer.Post([this, step = std::move(step), counts_step, metrics]() -> absl::Status {
     const auto start = std::chrono::steady_clock::now();
     absl::Status stored;
     {
@@ -587,54 +599,26 @@ std::future<absl::Status> ServerSession::PostIntent(std::uint64_t sequence, std:
         std::lock_guard lock(mu_);
         row = row_;
       }
-      row.next_sequence = step.sequence + 1;
-      row.next_action_id += 1;
-      row.steps += 1;
-      row.pending_override.clear();
-      row.updated_at = step.completed_at;
+      if (counts_step) {
+        row.next_sequence = step.sequence + 1;
+        row.next_action_id += 1;
+        row.steps += 1;
+        row.pending_override.clear();
+        row.updated_at = step.completed_at;
+      }
       stored = store_->CommitStep(row, step, std::nullopt);
-      if (stored.ok()) {
+      if (stored.ok() && counts_step) {
         std::lock_guard lock(mu_);
         row_ = row;
       }
     }
-    if (metrics != nullptr) {
-      metrics->Record(
-          "redo_intent",
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-          !stored.ok());
-    }
-    WriteDone();
-    return stored;
-  });
-}
-
-void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics) {
-  {
-    std::lock_guard lock(mu_);
-    ++pending_writes_;
-  }
-  // Not waited for: the redo record stored before the reply is what a restore needs; a lost
-  // completion is rebuilt by the restore (Restore).
-  (void)writer.Post([this, step = std::move(step), metrics]() -> absl::Status {
-    const auto start = std::chrono::steady_clock::now();
-    absl::Status stored;
-    {
-      std::lock_guard row_lock(row_write_mu_);
-      StoredSession row;
-      {
-        std::lock_guard lock(mu_);
-        row = row_;
-      }
-      stored = store_->CommitStep(row, step, std::nullopt);
-    }
-    if (!stored.ok()) {
+    if (!stored.ok() && !counts_step) {
       spdlog::warn("session {}: step {} row not completed (a restore completes it): {}", id_,
                    step.sequence, std::string(stored.message()));
     }
     if (metrics != nullptr) {
       metrics->Record(
-          "step_completion",
+          counts_step ? "redo_intent" : "step_completion",
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
           !stored.ok());
     }

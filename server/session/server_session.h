@@ -199,6 +199,10 @@ class ServerSession final : public Checkpointable {
   // Queues the write of the complete step row (action, reply, timings) and the row as it is
   // by then, after a step stored by PostIntent.
   void PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics);
+  // Both: writes `step` with row_ as it is when the write runs; `counts_step` first advances
+  // that row past the step and makes it row_ once stored. Counted in pending_writes_.
+  std::future<absl::Status> PostStepWrite(StoredStep step, bool counts_step, StoreWriter& writer,
+                                          LatencyRecorder* metrics);
   void WriteDone();
 
   const std::string id_;
