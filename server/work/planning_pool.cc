@@ -7,8 +7,13 @@
 
 namespace ferret::server {
 
-PlanningPool::PlanningPool(int workers, int max_queued) : max_queued_(max_queued) {
-  for (int i = 0; i < std::max(1, workers); ++i) threads_.emplace_back([this] { WorkerLoop(); });
+namespace {
+constexpr std::chrono::milliseconds kPollInterval{10};
+}  // namespace
+
+PlanningPool::PlanningPool(int workers, int max_queued)
+    : slots_(std::max(1, workers)), max_queued_(max_queued) {
+  for (int i = 0; i < slots_; ++i) threads_.emplace_back([this] { WorkerLoop(); });
 }
 
 PlanningPool::~PlanningPool() {
@@ -29,19 +34,39 @@ int PlanningPool::queued() const {
   return static_cast<int>(queue_.size());
 }
 
+void PlanningPool::PollWatchedLocked() {
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_poll_ < kPollInterval) return;
+  last_poll_ = now;
+  for (Watched* w : watched_) {
+    if (!w->cancel_flag->load() && (*w->cancelled)()) w->cancel_flag->store(true);
+  }
+}
+
 void PlanningPool::WorkerLoop() {
   std::unique_lock lock(mu_);
   while (true) {
-    work_cv_.wait(lock, [&] { return shutdown_ || !queue_.empty(); });
-    if (queue_.empty()) return;  // shut down and drained
+    if (queue_.empty() || running_ >= slots_) {
+      // Stays while inline jobs run, even shut down: their cancellation is watched from here.
+      if (shutdown_ && queue_.empty() && watched_.empty()) return;
+      if (watched_.empty()) {
+        work_cv_.wait(lock);
+      } else {
+        work_cv_.wait_for(lock, kPollInterval);
+        PollWatchedLocked();
+      }
+      continue;
+    }
     std::shared_ptr<Job> job = queue_.front();
     queue_.pop_front();
     job->started = true;
     job->started_at = std::chrono::steady_clock::now();
+    ++running_;
     ++in_flight_;
     lock.unlock();
     job->fn();
     lock.lock();
+    --running_;
     --in_flight_;
     job->finished = true;
     done_cv_.notify_all();
@@ -50,20 +75,42 @@ void PlanningPool::WorkerLoop() {
 
 absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<bool()>& cancelled,
                                std::atomic<bool>* cancel_flag, double* queue_seconds) {
-  auto job = std::make_shared<Job>();
-  job->fn = std::move(fn);
-  job->enqueued = std::chrono::steady_clock::now();
   std::unique_lock lock(mu_);
   if (shutdown_) return absl::UnavailableError("the server is shutting down");
+  if (queue_.empty() && running_ < slots_) {
+    // A free slot and nobody before us: run here.
+    ++running_;
+    ++in_flight_;
+    Watched watch{&cancelled, cancel_flag};
+    const bool watching = cancelled && cancel_flag != nullptr;
+    if (watching) {
+      watched_.push_back(&watch);
+      // Idle workers wait without a timeout while nothing is watched: wake them to poll.
+      if (watched_.size() == 1) work_cv_.notify_all();
+    }
+    lock.unlock();
+    fn();
+    lock.lock();
+    if (watching) watched_.erase(std::find(watched_.begin(), watched_.end(), &watch));
+    --running_;
+    --in_flight_;
+    // The slot is free again for a queued job, or a shut-down worker may now leave.
+    if (!queue_.empty() || shutdown_) work_cv_.notify_all();
+    if (queue_seconds) *queue_seconds = 0.0;
+    return absl::OkStatus();
+  }
   if (static_cast<int>(queue_.size()) >= max_queued_) {
     return absl::ResourceExhaustedError(
         fmt::format("limit max_queued_steps = {} reached: {} steps wait for {} planning workers",
-                    max_queued_, queue_.size(), threads_.size()));
+                    max_queued_, queue_.size(), slots_));
   }
+  auto job = std::make_shared<Job>();
+  job->fn = std::move(fn);
+  job->enqueued = std::chrono::steady_clock::now();
   queue_.push_back(job);
   work_cv_.notify_one();
   while (!job->finished) {
-    done_cv_.wait_for(lock, std::chrono::milliseconds(10));
+    done_cv_.wait_for(lock, kPollInterval);
     if (job->finished) break;
     if (cancelled && cancelled()) {
       if (!job->started) {

@@ -1,11 +1,16 @@
-// PlanningPool: the planning workers all sessions share (default one per core). Jobs run in
-// arrival order; since a session has at most one step in flight, first-come-first-served is
-// also fair between sessions: a step waits for at most the steps queued before it.
+// PlanningPool: the planning slots all sessions share (default one per core). At most
+// `workers` jobs run at once. A job that finds a slot free and nobody waiting runs on the
+// calling thread itself (no hand-off, so no thread wake-up before or after it); otherwise it
+// waits in arrival order for a worker thread. Since a session has at most one step in flight,
+// first-come-first-served is also fair between sessions: a step waits for at most the steps
+// queued before it.
 //
-// Thread-safety: all methods may be called from any thread.
+// Thread-safety: all methods may be called from any thread. `cancelled` callbacks are called
+// from other threads than the caller's (an idle worker polls those of jobs running inline).
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -21,16 +26,18 @@ namespace ferret::server {
 
 class PlanningPool {
  public:
-  // `workers` >= 1 threads; at most `max_queued` jobs wait (beyond: RESOURCE_EXHAUSTED).
+  // `workers` >= 1 slots and threads; at most `max_queued` jobs wait (beyond:
+  // RESOURCE_EXHAUSTED).
   PlanningPool(int workers, int max_queued);
   ~PlanningPool();  // Shutdown(), then joins
   PlanningPool(const PlanningPool&) = delete;
   PlanningPool& operator=(const PlanningPool&) = delete;
 
-  // Runs `job` on a worker and returns when it has run. While the job waits, `cancelled()`
-  // is polled (every 10 ms): when it turns true the job is dropped and CANCELLED returned.
-  // While it runs, `*cancel_flag` is set as soon as `cancelled()` turns true (the job's stop
-  // condition reads it). `*queue_seconds` gets the time spent waiting for a worker.
+  // Runs `job` (on this thread when a slot is free and no job waits, else on a worker) and
+  // returns when it has run. While the job waits, `cancelled()` is polled (every 10 ms): when
+  // it turns true the job is dropped and CANCELLED returned. While it runs, `*cancel_flag` is
+  // set within about 10 ms of `cancelled()` turning true (the job's stop condition reads it).
+  // `*queue_seconds` gets the time spent waiting for a slot (0 when it ran at once).
   // RESOURCE_EXHAUSTED when the queue is full, UNAVAILABLE after Shutdown().
   absl::Status Run(std::function<void()> job, const std::function<bool()>& cancelled,
                    std::atomic<bool>* cancel_flag, double* queue_seconds);
@@ -50,13 +57,23 @@ class PlanningPool {
     std::chrono::steady_clock::time_point enqueued;
     std::chrono::steady_clock::time_point started_at;
   };
+  // A job running on its caller's thread, whose cancellation an idle worker watches.
+  struct Watched {
+    const std::function<bool()>* cancelled;
+    std::atomic<bool>* cancel_flag;
+  };
   void WorkerLoop();
+  void PollWatchedLocked();  // requires mu_
 
+  const int slots_;
   const int max_queued_;
   mutable std::mutex mu_;
   std::condition_variable work_cv_;
   std::condition_variable done_cv_;
   std::deque<std::shared_ptr<Job>> queue_;
+  std::vector<Watched*> watched_;
+  std::chrono::steady_clock::time_point last_poll_;
+  int running_ = 0;  // jobs holding a slot (worker or inline)
   bool shutdown_ = false;
   std::atomic<int> in_flight_{0};
   std::vector<std::thread> threads_;
