@@ -199,39 +199,44 @@ TEST(PomcpTest, TigerRootValuesMatchValueIteration) {
   // The bar: after 100k simulations the root action values are within 5 % of value
   // iteration's. UCB's Monte Carlo means are not (the mean of "listen" includes every
   // exploratory action below it, and the -45 actions get a few dozen visits); the
-  // exploration-free values are. Measured over seeds 1-8 with ferret-planbench (same settings):
-  // listen 3.48-3.74 against 3.77, opening -42.1 to -47.9 against -45 with 2,000 particles (the
-  // opening values carry the particle belief's own left/right imbalance); this seed is one of
-  // the five of eight within 5 % on all three actions.
+  // exploration-free values are, with enough particles that the belief itself is within a few
+  // percent of uniform (2,000 leave the opening values up to 7 % off on some seeds) and enough
+  // exploration that the listening subtree's frontier is visited. Measured with
+  // ferret-planbench on the same settings: 80 of 80 seeds within 5 % on all three actions
+  // (listen 3.61-3.84 against 3.77, opening -43.5 to -46.5 against -45); with exploration 30
+  // and 10 visits per greedy node 14 of 16, with exploration 10 none.
   const Tiger model;
   const domains::TigerValues exact = domains::TigerValueIteration();
   PomcpOptions o;
-  o.particles = 2000;
+  o.particles = 10000;
   o.rollout_knowledge = Knowledge::kPreferred;
   o.expand_count = 20;
-  o.exploration = 30.0;
+  o.exploration = 60.0;
   o.greedy_values = true;
-  o.greedy_min_visits = 10;
-  Pomcp<Tiger> planner(model, o, 2024);
-  planner.Reset(Prior(model, 2000, 9));
-  const PlanResult r = planner.Plan(StopCondition::Simulations(100000));
-  EXPECT_EQ(r.action, Tiger::kListen);
-  ASSERT_EQ(r.greedy.size(), 3u);
-  for (const ActionValue& a : r.greedy) {
-    const double truth = a.action == Tiger::kListen     ? exact.listen
-                         : a.action == Tiger::kOpenLeft ? exact.open_left
-                                                        : exact.open_right;
-    EXPECT_NEAR(a.value, truth, 0.05 * std::abs(truth)) << "action " << a.action;
+  o.greedy_min_visits = 5;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    Pomcp<Tiger> planner(model, o, seed);
+    planner.Reset(Prior(model, o.particles, 100 + seed));
+    const PlanResult r = planner.Plan(StopCondition::Simulations(100000));
+    EXPECT_EQ(r.action, Tiger::kListen) << "seed " << seed;
+    ASSERT_EQ(r.greedy.size(), 3u);
+    for (const ActionValue& a : r.greedy) {
+      const double truth = a.action == Tiger::kListen     ? exact.listen
+                           : a.action == Tiger::kOpenLeft ? exact.open_left
+                                                          : exact.open_right;
+      EXPECT_NEAR(a.value, truth, 0.05 * std::abs(truth))
+          << "seed " << seed << " action " << a.action;
+    }
+    // And the UCB mean of listening is the worse estimate, which is why the greedy values
+    // exist.
+    auto listen = [](const std::vector<ActionValue>& values) {
+      return std::find_if(values.begin(), values.end(),
+                          [](const ActionValue& a) { return a.action == Tiger::kListen; })
+          ->value;
+    };
+    EXPECT_LT(std::abs(listen(r.greedy) - exact.listen), std::abs(listen(r.root) - exact.listen))
+        << "seed " << seed;
   }
-  // And the UCB mean of listening is the worse estimate, which is why the greedy values exist.
-  const double ucb_listen = std::find_if(r.root.begin(), r.root.end(), [](const ActionValue& a) {
-                              return a.action == Tiger::kListen;
-                            })->value;
-  const double greedy_listen =
-      std::find_if(r.greedy.begin(), r.greedy.end(), [](const ActionValue& a) {
-        return a.action == Tiger::kListen;
-      })->value;
-  EXPECT_LT(std::abs(greedy_listen - exact.listen), std::abs(ucb_listen - exact.listen));
 }
 
 TEST(PomcpTest, RockSampleTinyInstanceFollowsTheOptimalSequence) {
