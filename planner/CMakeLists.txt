@@ -7,6 +7,7 @@ add_library(ferret_planner STATIC
   pomcp_options.cc
   plan_result.cc
   search_tree.cc
+  internal/thread_team.cc
   domains/rocksample.cc
   domains/tiger.cc
   domains/tag.cc

@@ -32,11 +32,11 @@
 #include <limits>
 #include <memory>
 #include <string>
-#include <thread>
 #include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
+#include "planner/internal/thread_team.h"
 #include "planner/model.h"
 #include "planner/observation_table.h"
 #include "planner/plan_result.h"
@@ -76,6 +76,9 @@ class Pomcp {
       w.tree.set_node_budget(per_worker);
       w.tree.Clear();
       w.trajectories.Configure(options_.record_states, options_.trajectory_budget_bytes);
+    }
+    if (workers_.size() > 1) {
+      team_ = std::make_unique<internal::ThreadTeam>(static_cast<int>(workers_.size()) - 1);
     }
   }
 
@@ -184,13 +187,11 @@ class Pomcp {
                                    (i < stop.max_simulations() % t ? 1 : 0));
       }
     }
-    std::vector<std::thread> threads;
-    threads.reserve(workers_.size() - 1);
-    for (std::size_t i = 1; i < workers_.size(); ++i) {
-      threads.emplace_back([this, i, &stops] { Search(workers_[i], stops[i]); });
+    if (team_ != nullptr) {
+      team_->Run([this, &stops](std::size_t i) { Search(workers_[i], stops[i]); });
+    } else {
+      Search(workers_[0], stops[0]);
     }
-    Search(workers_[0], stops[0]);
-    for (std::thread& t : threads) t.join();
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -741,6 +742,7 @@ class Pomcp {
   double belief_weight_ = 0.0;
   std::vector<State> belief_;
   std::vector<Worker> workers_;
+  std::unique_ptr<internal::ThreadTeam> team_;  // the helpers of a search with threads > 1
   std::uint64_t inherited_visits_ = 0;
 };
 
