@@ -32,10 +32,10 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
 
 // Steps plan on whichever gRPC thread received them (planning_pool.h), and glibc gives every
 // thread that allocates its own arena (up to 8 per core): a session's tree, freed in one arena
-// and grown in the next, left one session at 140-300 MB of RSS instead of ~55. One arena per
-// planning slot keeps that (measured with MALLOC_ARENA_MAX: 2 arenas 79 MB, 1 arena 52 MB but
-// 64 sessions on 2 workers then contend for it: planning p99 112 ms against 65). An operator's
-// MALLOC_ARENA_MAX wins.
+// and grown in the next, left one session at 140-300 MB of RSS instead of ~55. As many arenas
+// as planning slots (at least 2) bound that (measured with MALLOC_ARENA_MAX: 2 arenas 79 MB;
+// 1 arena 52 MB, but 64 sessions on 2 workers then contend for it: planning p99 112 ms
+// against 65). An operator's MALLOC_ARENA_MAX wins.
 void LimitMallocArenas(int planning_slots) {
 #if defined(__GLIBC__)
   if (std::getenv("MALLOC_ARENA_MAX") != nullptr) return;
