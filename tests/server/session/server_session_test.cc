@@ -36,6 +36,15 @@ std::string TempStore(const char* name) {
   return path;
 }
 
+void ExpectSameStep(const v1::StepReply& a, const v1::StepReply& b) {
+  EXPECT_EQ(a.action().SerializeAsString(), b.action().SerializeAsString());
+  EXPECT_EQ(a.stats().simulations_fresh(), b.stats().simulations_fresh());
+  EXPECT_EQ(a.stats().simulations_inherited(), b.stats().simulations_inherited());
+  EXPECT_EQ(a.stats().tree_nodes(), b.stats().tree_nodes());
+  EXPECT_EQ(a.stats().particles(), b.stats().particles());
+  EXPECT_DOUBLE_EQ(a.belief().best_target_probability(), b.belief().best_target_probability());
+}
+
 // One session of hidden_1 stepping against a measurement world, budgets in simulations so that
 // runs are reproducible.
 class DeferredSnapshotTest : public ::testing::Test {
@@ -87,6 +96,20 @@ class DeferredSnapshotTest : public ::testing::Test {
     return *reply;
   }
 
+  // A second server on `store` restores `session`, and the restored copy answers the next
+  // observation as `session` does (which then executes it).
+  void ExpectRestoreContinuesLikeTheOriginal(SqliteSessionStore* store, ServerSession& session) {
+    SessionRegistry restarted(store, {});
+    ASSERT_EQ(*restarted.RestoreAll(), 1);
+    auto restored = restarted.Find(Principal{}, session.id());
+    ASSERT_TRUE(restored.ok());
+    EXPECT_EQ((*restored)->next_sequence(), session.next_sequence());
+    const v1::Observation next = NextObservation();
+    auto from_restored = (*restored)->Step(sequence_, next, budget_, Context());
+    ASSERT_TRUE(from_restored.ok()) << from_restored.status();
+    ExpectSameStep(StepAndExecute(session, next), *from_restored);
+  }
+
   StepContext Context() {
     StepContext ctx;
     ctx.pool = &pool_;
@@ -117,15 +140,6 @@ class DeferredSnapshotTest : public ::testing::Test {
   std::uint64_t last_action_id_ = 0;
 };
 
-void ExpectSameStep(const v1::StepReply& a, const v1::StepReply& b) {
-  EXPECT_EQ(a.action().SerializeAsString(), b.action().SerializeAsString());
-  EXPECT_EQ(a.stats().simulations_fresh(), b.stats().simulations_fresh());
-  EXPECT_EQ(a.stats().simulations_inherited(), b.stats().simulations_inherited());
-  EXPECT_EQ(a.stats().tree_nodes(), b.stats().tree_nodes());
-  EXPECT_EQ(a.stats().particles(), b.stats().particles());
-  EXPECT_DOUBLE_EQ(a.belief().best_target_probability(), b.belief().best_target_probability());
-}
-
 TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExactly) {
   ASSERT_NO_FATAL_FAILURE(OpenSession("deferred.db"));
   SqliteSessionStore* store = store_.get();
@@ -150,16 +164,7 @@ TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExact
   for (const StoredStep& s : *steps) EXPECT_FALSE(s.redo.empty());
 
   // A second server on the same store: the restored session continues like the original.
-  SessionRegistry restarted(store, {});
-  ASSERT_EQ(*restarted.RestoreAll(), 1);
-  auto restored = restarted.Find(Principal{}, session->id());
-  ASSERT_TRUE(restored.ok());
-  EXPECT_EQ((*restored)->next_sequence(), session->next_sequence());
-  const v1::Observation fourth = NextObservation();
-  auto from_restored = (*restored)->Step(sequence_, fourth, budget_, Context());
-  ASSERT_TRUE(from_restored.ok()) << from_restored.status();
-  const v1::StepReply original = StepAndExecute(*session, fourth);
-  ExpectSameStep(original, *from_restored);
+  ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal(store, *session));
 
   // The checkpoint stores the snapshot after step 4; nothing is left to redo.
   auto stored = session->Checkpoint(false);
@@ -173,14 +178,7 @@ TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExact
 
   // Snapshot after step 4 plus the redo of step 5 restores exactly too.
   StepAndExecute(*session, NextObservation());
-  SessionRegistry third(store, {});
-  ASSERT_EQ(*third.RestoreAll(), 1);
-  auto again = third.Find(Principal{}, session->id());
-  ASSERT_TRUE(again.ok());
-  const v1::Observation sixth = NextObservation();
-  auto from_again = (*again)->Step(sequence_, sixth, budget_, Context());
-  ASSERT_TRUE(from_again.ok()) << from_again.status();
-  ExpectSameStep(StepAndExecute(*session, sixth), *from_again);
+  ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal(store, *session));
 }
 
 TEST_F(DeferredSnapshotTest, WithoutARedoLimitEveryStepIsSnapshottedBeforeItsReply) {
@@ -304,14 +302,7 @@ TEST_F(DeferredSnapshotTest, AStepStoresItsRedoRecordWhileItsSearchFinishes) {
   // Re-executed from those counts, the steps give the same session.
   budget_.set_seconds(0.0);
   budget_.set_simulations(400);
-  SessionRegistry restarted(store, {});
-  ASSERT_EQ(*restarted.RestoreAll(), 1);
-  auto restored = restarted.Find(Principal{}, session->id());
-  ASSERT_TRUE(restored.ok());
-  const v1::Observation third = NextObservation();
-  auto from_restored = (*restored)->Step(sequence_, third, budget_, Context());
-  ASSERT_TRUE(from_restored.ok()) << from_restored.status();
-  ExpectSameStep(StepAndExecute(*session, third), *from_restored);
+  ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal(store, *session));
 }
 
 TEST_F(DeferredSnapshotTest, ACheckpointWaitsForTheStepRowsBeingWritten) {
