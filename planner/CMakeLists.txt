@@ -18,6 +18,7 @@ add_library(ferret_planner STATIC
   object_search/object_search_model.cc
   object_search/scene.cc
   object_search/scene_yaml.cc
+  object_search/history_extension.cc
   object_search/search_session.cc
   object_search/sim/measurement_world.cc
   object_search/sim/search_episode.cc

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "planner/internal/byte_codec.h"
+#include "planner/object_search/history_extension.h"
 
 namespace ferret::planner::object_search {
 
@@ -297,7 +298,6 @@ void SearchSession::ExtendState(SearchState& s, int first_new, const SearchObser
 
 std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHistories(
     int first_new, const SearchObservation& seen_new, const std::vector<double>& weights) {
-  const ModelOptions& mo = options_.model;
   const ObjectSearchModel& grown = *model_;
   std::vector<std::vector<Planner::Replay>> replays(
       static_cast<std::size_t>(options_.pomcp.threads));
@@ -316,32 +316,8 @@ std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHi
         Planner::ReplayStepRecord rec{st.observation, st.reward,   st.action,
                                       st.in_tree,     st.terminal, false};
         if (!st.terminal) {
-          SearchState next = s;
-          bool terminal = false;
-          grown.Transition(next, st.action, &terminal);
-          SearchObservation& o = rec.observation;
-          // A particle whose target became a new object has no guessed object any more.
-          if (!grown.GuessPresent(next) && o.Mask(kGuess) != 0) {
-            o.Clear(kGuess);
-            rec.approximate = true;
-          }
-          // Would the new objects have hidden part of what the old ones showed?
-          for (int j = 0; j < first_new && !rec.approximate; ++j) {
-            const std::uint32_t mask = o.Mask(j);
-            if (mask != 0 && (grown.VisibleOctants(next, j) & mask) != mask) {
-              rec.approximate = true;
-            }
-          }
-          // The new objects as seen from there, old objects occluding them.
-          for (int j = first_new; j < grown.num_objects(); ++j) {
-            const std::uint32_t mask = grown.VisibleOctants(next, j);
-            if (mask == 0) continue;
-            const double p =
-                next.target == j ? mo.detection_true_positive : mo.detection_false_positive;
-            o.Set(j, mask, rng_.Bernoulli(p));
-          }
-          grown.ApplyObservation(next, o);
-          s = next;
+          rec.approximate =
+              ExtendRecordedStep(grown, first_new, st.action, s, rec.observation, rng_);
         }
         r.steps.push_back(rec);
       }
