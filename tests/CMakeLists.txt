@@ -37,6 +37,7 @@ ferret_add_test(planner_test
     planner/object_search/grid_world_test.cc
     planner/object_search/scene_yaml_test.cc
     planner/object_search/search_session_test.cc
+    planner/object_search/reuse_bound_test.cc
   LIBS ferret_planner)
 target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(planner_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
