@@ -15,6 +15,7 @@ add_library(ferret_service STATIC
   work/planning_pool.cc
   work/checkpointer.cc
   work/store_writer.cc
+  work/commit_lead.cc
   auth/authenticator.cc
   session/server_session.cc
   session/redo_record.cc

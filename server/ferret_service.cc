@@ -170,6 +170,7 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.writer = options_.writer;
   step.log_writer = options_.log_writer;
   step.commit_lead_seconds = options_.commit_lead_seconds;
+  step.commit_lead = options_.commit_lead;
   {
     // Counted under the lock StartDraining sets the flag under: a drain waits for every step
     // that began, and none begins after it.

@@ -20,6 +20,7 @@
 #include "server/auth/authenticator.h"
 #include "server/session/session_registry.h"
 #include "server/work/checkpointer.h"
+#include "server/work/commit_lead.h"
 #include "server/work/latency_recorder.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
@@ -33,6 +34,7 @@ struct ServiceOptions {
   StoreWriter* writer = nullptr;       // StepContext::writer (borrowed, outlives the service)
   StoreWriter* log_writer = nullptr;   // StepContext::log_writer (likewise)
   double commit_lead_seconds = 0.005;  // StepContext::commit_lead_seconds
+  CommitLead* commit_lead = nullptr;   // StepContext::commit_lead (borrowed)
   std::string version = "0.1.0";
 };
 

@@ -70,6 +70,11 @@ absl::Status Ferretd::Start() {
   LimitMallocArenas(workers);
   pool_ = std::make_unique<PlanningPool>(workers, options_.max_queued_steps);
   metrics_ = std::make_unique<LatencyRecorder>();
+  if (options_.commit_lead_seconds > 0.0) {
+    CommitLeadOptions lead;
+    lead.floor_seconds = options_.commit_lead_seconds;
+    commit_lead_ = std::make_unique<CommitLead>(lead);
+  }
   writer_ = std::make_unique<StoreWriter>();
   // Complete step rows: below the planning threads, 20 ms after the reply (during the next
   // step's search when a robot steps back to back).
@@ -85,6 +90,7 @@ absl::Status Ferretd::Start() {
   so.writer = writer_.get();
   so.log_writer = log_writer_.get();
   so.commit_lead_seconds = options_.commit_lead_seconds;
+  so.commit_lead = commit_lead_.get();
   service_ = std::make_unique<FerretService>(registry_.get(), pool_.get(), checkpointer_.get(),
                                              auth_.get(), metrics_.get(), so);
 

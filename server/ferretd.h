@@ -38,6 +38,7 @@ class Ferretd {
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<LatencyRecorder> metrics_;
   std::unique_ptr<Checkpointer> checkpointer_;  // after metrics_ and the sessions' store
+  std::unique_ptr<CommitLead> commit_lead_;     // before the writers (their writes report to it)
   std::unique_ptr<StoreWriter> writer_;         // after them too (their writes use them)
   std::unique_ptr<StoreWriter> log_writer_;
   std::unique_ptr<FerretService> service_;

@@ -49,8 +49,9 @@ int main(int argc, char** argv) {
                               "are snapshotted in the background until then; 0: every step "
                               "before its reply)");
   auto* lead = app.add_option("--commit-lead-seconds", flags.commit_lead_seconds,
-                              "store a step's redo record this long before its planning "
-                              "deadline, while the search finishes (0: after the search)");
+                              "store a step's redo record at least this long before its "
+                              "planning deadline, while the search finishes; longer when the "
+                              "store is slow (0: after the search)");
   std::string semantic_classes;
   auto* semantic_model =
       app.add_option("--semantic-model", flags.semantic.model_path,

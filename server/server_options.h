@@ -28,9 +28,10 @@ struct ServerOptions {
   // record and snapshotted in the background until then (server_session.h); 0 snapshots
   // every step before its reply.
   double redo_limit_seconds = 2.0;
-  // A step committed with its redo record stores it this long before its planning deadline,
-  // while the search finishes a simulation count fixed then (server_session.h); 0 stores it
-  // after the search.
+  // A step committed with its redo record stores it at least this long before its planning
+  // deadline, while the search finishes a simulation count fixed then (server_session.h);
+  // longer when recent records took longer to store (commit_lead.h). 0 stores it after the
+  // search.
   double commit_lead_seconds = 0.005;
   // TLS: PEM files. A client CA turns on mutual TLS (clients must present a certificate).
   std::string tls_cert;

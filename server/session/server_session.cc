@@ -566,14 +566,14 @@ void ServerSession::FinishStepLocked(const v1::StepReply& reply, std::size_t det
 
 std::future<absl::Status> ServerSession::PostIntent(std::uint64_t sequence, std::string redo,
                                                     double queue_seconds, StoreWriter& writer,
-                                                    LatencyRecorder* metrics) {
+                                                    LatencyRecorder* metrics, CommitLead* lead) {
   StoredStep step;
   step.sequence = sequence;
   step.completed_at = UnixNow();
   step.reward = domain_config_.options.model.reward_step;
   step.queue_seconds = queue_seconds;
   step.redo = std::move(redo);
-  return PostStepWrite(std::move(step), true, writer, metrics);
+  return PostStepWrite(std::move(step), true, writer, metrics, lead);
 }
 
 void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics) {
@@ -584,47 +584,53 @@ void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, Latency
 
 std::future<absl::Status> ServerSession::PostStepWrite(StoredStep step, bool counts_step,
                                                        StoreWriter& writer,
-                                                       LatencyRecorder* metrics) {
+                                                       LatencyRecorder* metrics, CommitLead* lead) {
   {
     std::lock_guard lock(mu_);
     ++pending_writes_;
   }
-  return writer.Post([this, step = std::move(step), counts_step, metrics]() -> absl::Status {
-    const auto start = std::chrono::steady_clock::now();
-    absl::Status stored;
-    {
-      std::lock_guard row_lock(row_write_mu_);
-      StoredSession row;
-      {
-        std::lock_guard lock(mu_);
-        row = row_;
-      }
-      if (counts_step) {
-        row.next_sequence = step.sequence + 1;
-        row.next_action_id += 1;
-        row.steps += 1;
-        row.pending_override.clear();
-        row.updated_at = step.completed_at;
-      }
-      stored = store_->CommitStep(row, step, std::nullopt);
-      if (stored.ok() && counts_step) {
-        std::lock_guard lock(mu_);
-        row_ = row;
-      }
-    }
-    if (!stored.ok() && !counts_step) {
-      spdlog::warn("session {}: step {} row not completed (a restore completes it): {}", id_,
-                   step.sequence, std::string(stored.message()));
-    }
-    if (metrics != nullptr) {
-      metrics->Record(
-          counts_step ? "redo_intent" : "step_completion",
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-          !stored.ok());
-    }
-    WriteDone();
-    return stored;
-  });
+  const auto posted = std::chrono::steady_clock::now();
+  return writer.Post(
+      [this, step = std::move(step), counts_step, metrics, lead, posted]() -> absl::Status {
+        const auto start = std::chrono::steady_clock::now();
+        absl::Status stored;
+        {
+          std::lock_guard row_lock(row_write_mu_);
+          StoredSession row;
+          {
+            std::lock_guard lock(mu_);
+            row = row_;
+          }
+          if (counts_step) {
+            row.next_sequence = step.sequence + 1;
+            row.next_action_id += 1;
+            row.steps += 1;
+            row.pending_override.clear();
+            row.updated_at = step.completed_at;
+          }
+          stored = store_->CommitStep(row, step, std::nullopt);
+          if (stored.ok() && counts_step) {
+            std::lock_guard lock(mu_);
+            row_ = row;
+          }
+        }
+        if (!stored.ok() && !counts_step) {
+          spdlog::warn("session {}: step {} row not completed (a restore completes it): {}", id_,
+                       step.sequence, std::string(stored.message()));
+        }
+        if (metrics != nullptr) {
+          metrics->Record(
+              counts_step ? "redo_intent" : "step_completion",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+              !stored.ok());
+        }
+        if (lead != nullptr && stored.ok()) {
+          lead->Record(
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - posted).count());
+        }
+        WriteDone();
+        return stored;
+      });
 }
 
 void ServerSession::WriteDone() {
@@ -773,8 +779,11 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
         stop.SetCancelFlag(&cancel);
         const auto domain_start = std::chrono::steady_clock::now();
         if (may_commit) {
+          const double lead = ctx.commit_lead != nullptr ? ctx.commit_lead->Seconds(limit)
+                                                         : ctx.commit_lead_seconds;
+          if (ctx.metrics) ctx.metrics->Record("commit_lead", lead);
           stop.SetCommitment(
-              ctx.commit_lead_seconds,
+              lead,
               [&](const planner::StopCondition::CommitPoint& point)
                   -> std::optional<std::uint64_t> {
                 const double elapsed =
@@ -802,7 +811,8 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
                 redo.observation = observation;
                 redo.override_action = pending_override;
                 intent_redo = EncodeRedo(redo);
-                intent = PostIntent(sequence, intent_redo, queue_seconds, *ctx.writer, ctx.metrics);
+                intent = PostIntent(sequence, intent_redo, queue_seconds, *ctx.writer, ctx.metrics,
+                                    ctx.commit_lead);
                 return total;
               });
         }

@@ -14,14 +14,15 @@
 // the steps after the last snapshot.
 //
 // The commitment: with a StoreWriter, such a step does not wait for its search to end to store
-// the redo record. StepContext::commit_lead_seconds before the deadline (at once for a budget
-// in simulations only) the search's count is fixed (StopCondition::SetCommitment) and the
-// record, with the row counting the step, is written while the search runs to that count;
-// the reply waits for the write, which has usually finished by then, so the fsync is off the
-// reply's path. The complete step row (action, reply, timings) is written after the reply; a
-// restore that finds a step without it re-executes the step anyway and rebuilds the row and,
-// for the last step, the reply a resent sequence number gets. Every write of the session row
-// writes the row as it is then (row_write_mu_), so the order of those writes does not matter.
+// the redo record. StepContext::commit_lead_seconds (or what StepContext::commit_lead says)
+// before the deadline (at once for a budget in simulations only) the search's count is fixed
+// (StopCondition::SetCommitment) and the record, with the row counting the step, is written
+// while the search runs to that count; the reply waits for the write, which has usually
+// finished by then, so the fsync is off the reply's path. The complete step row (action,
+// reply, timings) is written after the reply; a restore that finds a step without it
+// re-executes the step anyway and rebuilds the row and, for the last step, the reply a resent
+// sequence number gets. Every write of the session row writes the row as it is then
+// (row_write_mu_), so the order of those writes does not matter.
 //
 // Thread-safety: all public methods may be called concurrently. Steps, overrides and closes
 // are serialised by a per-session mutex; the domain session and perception by a second one,
@@ -52,6 +53,7 @@
 #include "server/convert/session_config_convert.h"
 #include "server/store/session_store.h"
 #include "server/work/checkpointer.h"
+#include "server/work/commit_lead.h"
 #include "server/work/latency_recorder.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
@@ -77,6 +79,10 @@ struct StepContext {
   // `commit_lead_seconds` before the deadline (file comment). Null or 0: after the search.
   StoreWriter* writer = nullptr;
   double commit_lead_seconds = 0.005;
+  // When set, the lead follows the store's recent write times instead (commit_lead.h), and
+  // each record's time from post to stored is reported to it; commit_lead_seconds still
+  // says whether to commit early at all.
+  CommitLead* commit_lead = nullptr;
   // Where such a step's complete row is written after the reply (null: `writer`).
   StoreWriter* log_writer = nullptr;
 };
@@ -192,17 +198,18 @@ class ServerSession final : public Checkpointable {
   void FinishStepLocked(const v1::StepReply& reply, std::size_t detected,
                         const planner::object_search::SessionStep& result);
   // Queues the commitment's write on `writer`: step `sequence` with its redo record only, and
-  // the row counting it (row_ follows once stored).
+  // the row counting it (row_ follows once stored); its time from post to stored goes to
+  // `lead` when given.
   std::future<absl::Status> PostIntent(std::uint64_t sequence, std::string redo,
                                        double queue_seconds, StoreWriter& writer,
-                                       LatencyRecorder* metrics);
+                                       LatencyRecorder* metrics, CommitLead* lead);
   // Queues the write of the complete step row (action, reply, timings) and the row as it is
   // by then, after a step stored by PostIntent.
   void PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics);
   // Both: writes `step` with row_ as it is when the write runs; `counts_step` first advances
   // that row past the step and makes it row_ once stored. Counted in pending_writes_.
   std::future<absl::Status> PostStepWrite(StoredStep step, bool counts_step, StoreWriter& writer,
-                                          LatencyRecorder* metrics);
+                                          LatencyRecorder* metrics, CommitLead* lead = nullptr);
   void WriteDone();
 
   const std::string id_;
