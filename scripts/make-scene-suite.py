@@ -72,6 +72,19 @@ def main():
     write("hidden_1", [cup] + wall, "cup")
     # The mug, the bottle and the can stand clear of the wall (the tea box would cut into it).
     write("hidden_2", [cup] + wall + [others[1], others[3], others[4]], "cup")
+    # Pockets: three closed nooks along the back edge, each a front wall and two side walls,
+    # 8 cm wide inside, just wider than the cup; the cup stands in the middle one. No pose sees
+    # into a nook: a wall must be removed, and only the grid world tells which nooks are still
+    # unseen. The middle nook lies between the centres of 10 cm cells (the appendix's coarse
+    # grid ablation), the outer two around one.
+    def pocket(tag, y):
+        return [
+            obj(f"front_{tag}", "box", 1.255, y, 0.05, 0.18, 0.30, "box"),
+            obj(f"side_{tag}_l", "box", 1.34, y - 0.055, 0.12, 0.03, 0.30, "box"),
+            obj(f"side_{tag}_r", "box", 1.34, y + 0.055, 0.12, 0.03, 0.30, "box"),
+        ]
+    nooks = pocket("a", -0.35) + pocket("b", 0.0) + pocket("c", 0.35)
+    write("pockets_3", [obj("cup", "cylinder", 1.34, 0.0, 0.07, 0.07, 0.12, "cup")] + nooks, "cup")
 
 
 if __name__ == "__main__":
