@@ -117,6 +117,7 @@ class DeferredSnapshotTest : public ::testing::Test {
     ctx.redo_limit_seconds = redo_limit_seconds_;
     ctx.writer = writer_.get();
     ctx.log_writer = log_writer_.get();
+    ctx.commit_lead = commit_lead_;
     return ctx;
   }
 
@@ -133,6 +134,7 @@ class DeferredSnapshotTest : public ::testing::Test {
   v1::PlanningBudget budget_;
   PlanningPool pool_{1, 4};
   LatencyRecorder metrics_;
+  CommitLead* commit_lead_ = nullptr;        // Context()'s, when set
   std::unique_ptr<StoreWriter> writer_;      // null: the redo record is stored after the search
   std::unique_ptr<StoreWriter> log_writer_;  // null: writer_ writes the complete rows too
   double redo_limit_seconds_ = 60.0;
@@ -232,18 +234,22 @@ TEST_F(DeferredSnapshotTest, ADamagedRedoRecordIsDataLossAndTheOtherSessionsStil
 }
 
 // Forwards to a store, but loses the complete row of steps stored with their redo record
-// first while `lose_completions` is set, as a server stopped right after the reply would.
-class LosingStore final : public SessionStore {
+// first while `lose_completions` is set, as a server stopped right after the reply would, and
+// takes `intent_delay` longer to store a redo record, as a slow disk would.
+class FaultyStore final : public SessionStore {
  public:
-  explicit LosingStore(SessionStore* inner) : inner_(inner) {}
+  explicit FaultyStore(SessionStore* inner) : inner_(inner) {}
   std::atomic<bool> lose_completions{false};
+  std::chrono::milliseconds intent_delay{0};
 
   absl::Status CreateSession(const StoredSession& s) override { return inner_->CreateSession(s); }
   absl::Status CommitStep(const StoredSession& s, const StoredStep& step,
                           std::optional<std::string_view> snapshot) override {
+    const bool redo_only = !snapshot && step.action.empty();
     if (lose_completions && !step.action.empty() && !snapshot) {
       return absl::UnavailableError("the server stopped");
     }
+    if (redo_only) std::this_thread::sleep_for(intent_delay);
     return inner_->CommitStep(s, step, snapshot);
   }
   absl::Status SaveSnapshot(const std::string& id, std::uint64_t sequence,
@@ -305,6 +311,33 @@ TEST_F(DeferredSnapshotTest, AStepStoresItsRedoRecordWhileItsSearchFinishes) {
   ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal(store, *session));
 }
 
+TEST_F(DeferredSnapshotTest, ASlowStoreMovesTheCommitmentEarlier) {
+  writer_ = std::make_unique<StoreWriter>();
+  budget_.set_simulations(0);
+  budget_.set_seconds(0.2);
+  auto opened = SqliteSessionStore::Open(TempStore("slow-intent.db"));
+  ASSERT_TRUE(opened.ok()) << opened.status();
+  store_ = *std::move(opened);
+  FaultyStore slow(store_.get());
+  slow.intent_delay = std::chrono::milliseconds(30);
+  SessionRegistry registry(&slow, {});
+  std::shared_ptr<ServerSession> session = NewSession(registry);
+  ASSERT_TRUE(session);
+  CommitLeadOptions options;
+  options.window = 2;
+  CommitLead lead(options);
+  commit_lead_ = &lead;
+  EXPECT_DOUBLE_EQ(lead.Seconds(0.2), 0.005);
+  for (int i = 0; i < 3; ++i) StepAndExecute(*session, NextObservation());
+  // Each record took 30 ms or more to store: the steps after the first posted theirs that much
+  // earlier (up to a quarter of the 0.2 s budget).
+  EXPECT_GE(lead.Seconds(0.2), 0.031);
+  EXPECT_LE(lead.Seconds(0.2), 0.05);
+  const LatencySummary used = metrics_.Summary("commit_lead");
+  EXPECT_EQ(used.count, 3u);
+  EXPECT_GE(used.max, 0.031);
+}
+
 TEST_F(DeferredSnapshotTest, ACheckpointWaitsForTheStepRowsBeingWritten) {
   // A snapshot covering a step whose complete row is not written yet would leave a restore
   // with neither the step to re-execute nor its reply.
@@ -330,7 +363,7 @@ TEST_F(DeferredSnapshotTest, StepsWhoseCompleteRowsWereLostAreCompletedByTheRest
   auto opened = SqliteSessionStore::Open(TempStore("lost-completion.db"));
   ASSERT_TRUE(opened.ok()) << opened.status();
   store_ = *std::move(opened);
-  LosingStore losing(store_.get());
+  FaultyStore losing(store_.get());
   SessionRegistry registry(&losing, {});
   std::shared_ptr<ServerSession> session = NewSession(registry);
   ASSERT_TRUE(session);
