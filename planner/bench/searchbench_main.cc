@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   double budget_seconds = 0.0, grid_resolution = 0.02, r_min = -20.0;
   std::uint64_t budget_sims = 0, seed = 1;
   int n_odds = 2;
+  bool self_occlusion = false;
   bool quick = false, progress = false;
   std::string json_path;
   app.add_option("--scenes", scene_paths, "scene YAML files")->required()->check(CLI::ExistingFile);
@@ -57,6 +58,8 @@ int main(int argc, char** argv) {
                  "grid world cell size, metres (coarser than the target allowed here, for the "
                  "appendix H ablation)");
   app.add_option("--r-min", r_min, "reward per step R_min (< 0)");
+  app.add_flag("--self-occlusion", self_occlusion,
+               "an object's own box hides its octants that face away from the camera");
   app.add_option("--n-odds", n_odds, "octants averaged by declare/remove tests")
       ->check(CLI::Range(1, 8));
   app.add_flag("--quick", quick, "smoke run: 2 trials at 300 simulations per step");
@@ -106,6 +109,7 @@ int main(int argc, char** argv) {
   base.allow_coarse_grid = true;
   base.model.reward_step = r_min;
   base.model.n_odds = n_odds;
+  base.model.self_occlusion = self_occlusion;
   if (const absl::Status s = base.Validate(); !s.ok()) {
     std::cerr << "ferret-searchbench: " << s.message() << "\n";
     return 2;

@@ -28,6 +28,15 @@ Eigen::Vector3d OctantCenter(const PreparedBox& box, int octant) {
   return box.ToMap(q);
 }
 
+bool OctantFaces(const PreparedBox& box, int octant, const Eigen::Vector3d& eye) {
+  const Eigen::Vector3d q = box.ToBox(eye);
+  for (int axis = 0; axis < 3; ++axis) {
+    const double side = ((octant >> axis) & 1) ? 1.0 : -1.0;
+    if (side * q[axis] > box.half[axis]) return true;
+  }
+  return false;
+}
+
 Eigen::Vector3d OctantCenter(const Box& box, int octant) {
   return OctantCenter(PreparedBox(box), octant);
 }

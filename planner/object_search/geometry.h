@@ -59,6 +59,9 @@ inline constexpr int kOctants = 8;
 Eigen::Vector3d OctantCenter(const Box& box, int octant);
 // The same for a prepared box.
 Eigen::Vector3d OctantCenter(const PreparedBox& box, int octant);
+// Whether `eye` (map frame) sees an outer face of octant `octant`: it lies beyond one of the
+// three box faces the octant touches. When none faces it, the box itself hides the octant.
+bool OctantFaces(const PreparedBox& box, int octant, const Eigen::Vector3d& eye);
 
 // Distance along the ray `origin + t * direction` (direction of unit length) at which it
 // enters `box`, if it does for some t in (0, max_t); the slab method in the box's frame.

@@ -24,6 +24,10 @@ struct ModelOptions {
   // particle whose target is not among the detected objects has no object standing for it:
   // nothing to see, occlude or declare.
   bool use_guess = true;
+  // Whether an object's own box hides its octants whose outer faces all turn away from the
+  // camera. Off (the default) is GPOMCP.md's visibility: only other boxes and furniture hide
+  // an octant, so one clear view shows all eight and n_odds matters only among occluders.
+  bool self_occlusion = false;
   // Size of the guessed target object (expected target extents, metres).
   Eigen::Vector3d target_size{0.08, 0.08, 0.12};
 

@@ -83,6 +83,10 @@ void ObjectSearchModel::Precompute() {
             const Eigen::Vector3d& p =
                 octant_centers_[static_cast<std::size_t>(j)][static_cast<std::size_t>(o)];
             if (!camera.InFrustum(p) || FurnitureBlocks(from, p)) continue;
+            if (options_.self_occlusion &&
+                !OctantFaces(object_boxes_[static_cast<std::size_t>(j)], o, from)) {
+              continue;
+            }
             view.in_view |= static_cast<std::uint8_t>(1u << o);
             const Eigen::Vector3d d = p - from;
             const double dist = d.norm();
@@ -119,6 +123,7 @@ std::uint32_t ObjectSearchModel::VisibleOctants(const State& s, int object) cons
     for (int o = 0; o < kOctants; ++o) {
       const Eigen::Vector3d p = OctantCenter(guess, o);
       if (!camera.InFrustum(p) || FurnitureBlocks(from, p)) continue;
+      if (options_.self_occlusion && !OctantFaces(guess, o, from)) continue;
       const Eigen::Vector3d d = p - from;
       const double dist = d.norm();
       const Eigen::Vector3d dir = d / dist;

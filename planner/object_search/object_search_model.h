@@ -20,7 +20,8 @@
 // Observation after every non-terminal action: from the new camera, for each non-removed
 // object (and the guess when it is the target, i.e. physically there), the mask of octants
 // whose centre is in the frustum and whose ray from the camera hits no other non-removed box
-// nor furniture, and, when the mask is not empty, a detection bit drawn with p_tp (target) or
+// nor furniture (with ModelOptions::self_occlusion, and that show the camera an outer face),
+// and, when the mask is not empty, a detection bit drawn with p_tp (target) or
 // p_fp (other). Each visible octant's log-odds moves by +l_hit (detected) or -l_miss.
 //
 // Real objects' octant visibility is precomputed per configuration as "blocked by which

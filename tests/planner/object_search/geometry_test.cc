@@ -99,5 +99,28 @@ TEST(WorkspaceTest, ValidateNamesTheProblem) {
   EXPECT_EQ(RobotModelByName("stretch")->name, "stretch");
 }
 
+TEST(GeometryTest, AnOctantFacesAnEyeBeyondOneOfItsOuterFaces) {
+  const PreparedBox box(Box{});  // unit cube at the origin
+  std::uint32_t facing = 0;
+  for (int o = 0; o < kOctants; ++o) {
+    if (OctantFaces(box, o, {5.0, 0.0, 0.0})) facing |= 1u << o;
+  }
+  EXPECT_EQ(facing, 0xAAu);  // the + x half: octants 1, 3, 5, 7
+  facing = 0;
+  for (int o = 0; o < kOctants; ++o) {
+    if (OctantFaces(box, o, {5.0, 0.0, 5.0})) facing |= 1u << o;
+  }
+  EXPECT_EQ(facing, 0xFAu);  // + x or + z: all but the - x, - z octants 0 and 2
+  // The box's yaw turns its faces: rotated a quarter turn, its + x face looks along map + y.
+  Box turned;
+  turned.yaw = std::numbers::pi / 2;
+  facing = 0;
+  for (int o = 0; o < kOctants; ++o) {
+    if (OctantFaces(PreparedBox(turned), o, {0.0, 5.0, 0.0})) facing |= 1u << o;
+  }
+  EXPECT_EQ(facing, 0xAAu);
+  EXPECT_FALSE(OctantFaces(box, 0, {0.1, 0.1, 0.1}));  // inside: no face is seen
+}
+
 }  // namespace
 }  // namespace ferret::planner::object_search

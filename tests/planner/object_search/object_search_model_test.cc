@@ -51,6 +51,23 @@ TEST_F(ObjectSearchModelTest, TheGuessOccludesOnlyWhenItIsTheTarget) {
   EXPECT_EQ(m.VisibleOctants(s, 0), 0xFFu);
 }
 
+TEST_F(ObjectSearchModelTest, WithSelfOcclusionAViewShowsTheFacesTurnedToTheCamera) {
+  ModelOptions options;
+  const ObjectSearchModel plain = Make({near_}, options);
+  options.self_occlusion = true;
+  const ObjectSearchModel occluding = Make({near_}, options);
+  SearchState s;  // the front pose: the camera is on the box's - x side
+  EXPECT_EQ(plain.VisibleOctants(s, 0), 0xFFu);
+  const std::uint32_t front = occluding.VisibleOctants(s, 0);
+  EXPECT_EQ(front & 0x55u, 0x55u) << std::hex << front;  // the - x octants 0, 2, 4, 6
+  EXPECT_EQ(front & 0x0Au, 0x00u);  // not the + x octants of the bottom, 1 and 3
+  s.base = 3;                       // the back pose, on the + x side: the other bottom octants
+  const std::uint32_t back = occluding.VisibleOctants(s, 0);
+  EXPECT_EQ(back & 0x0Fu, 0x0Au) << std::hex << back;
+  // Two views from opposite sides show every octant between them.
+  EXPECT_EQ(front | back, 0xFFu);
+}
+
 TEST_F(ObjectSearchModelTest, FurnitureHidesWhatIsUnderTheTableTop) {
   KnownObject under{Box{}, 0.5};
   under.box.center = {1.0, 0.0, 0.2};
