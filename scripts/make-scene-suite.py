@@ -3,7 +3,8 @@
 
 After the appendix's Fig. 6: one table with 2, 4, 6, 8 and 10 objects, the target (a cup)
 at the back behind taller boxes, seen only from some stand-off poses; and two hidden-target
-cases where the boxes in front must be removed before the cup can be seen at all.
+cases where the boxes in front must be removed before the cup can be seen at all; and
+pockets_3, the cup in one of three closed nooks narrower than a 10 cm grid cell (appendix H).
 """
 import math
 import pathlib

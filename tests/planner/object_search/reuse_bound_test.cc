@@ -40,14 +40,15 @@ bool SameState(const SearchState& a, const SearchState& b) {
 // particles are stepped and grouped by what they observe.
 class ExactValue {
  public:
-  ExactValue(const ObjectSearchModel& model, int horizon) : model_(model), horizon_(horizon) {}
+  explicit ExactValue(const ObjectSearchModel& model) : model_(model) {}
 
-  // The value after the first step, given its immediate reward sum and its children.
-  double Continue(double reward_sum, const Children& children, std::size_t n) const {
+  // The value of a step from `n` particles, given its immediate reward sum and its children,
+  // with `horizon` steps counted from that step.
+  double Continue(double reward_sum, const Children& children, std::size_t n, int horizon) const {
     double q = reward_sum / static_cast<double>(n);
     for (const auto& [o, child] : children) {
       q += model_.Discount() * static_cast<double>(child.size()) / static_cast<double>(n) *
-           Value(child, horizon_ - 1);
+           Value(child, horizon - 1);
     }
     return q;
   }
@@ -61,12 +62,7 @@ class ExactValue {
       reward_sum += out.reward;
       if (!out.terminal) children[out.observation].push_back(s);
     }
-    double q = reward_sum / static_cast<double>(b.size());
-    for (const auto& [o, child] : children) {
-      q += model_.Discount() * static_cast<double>(child.size()) / static_cast<double>(b.size()) *
-           Value(child, horizon - 1);
-    }
-    return q;
+    return Continue(reward_sum, children, b.size(), horizon);
   }
 
   // Below the root: the legal actions (including declaring the guess) are the same for every
@@ -82,7 +78,6 @@ class ExactValue {
 
  private:
   const ObjectSearchModel& model_;
-  int horizon_;
 };
 
 class ReuseBoundTest : public testing::Test {
@@ -137,7 +132,7 @@ TEST_F(ReuseBoundTest, ValueGapOfTheReusedBeliefStaysInsideTheBound) {
                                  std::abs(options.reward_step + options.reward_failed_remove)});
   const Belief root = Particles();
   const auto n = root.size();
-  const ExactValue exact(*grown, kHorizon);
+  const ExactValue exact(*grown);
 
   ActionList actions;
   grown->RootLegalActions(root.front(), actions);
@@ -181,7 +176,7 @@ TEST_F(ReuseBoundTest, ValueGapOfTheReusedBeliefStaysInsideTheBound) {
       }
       reused[o].push_back(extended);
     }
-    const double q_reused = exact.Continue(reward_sum, reused, n);
+    const double q_reused = exact.Continue(reward_sum, reused, n, kHorizon);
     v_reused = std::max(v_reused, q_reused);
     const double delta = 2.0 * static_cast<double>(approximate) / static_cast<double>(n);
     max_delta = std::max(max_delta, delta);
