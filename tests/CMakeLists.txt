@@ -113,6 +113,18 @@ if(FERRET_BUILD_BENCHMARKS)
                    --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml
                             ${PROJECT_SOURCE_DIR}/scenes/hidden_1.yaml)
   set_tests_properties(searchbench_quick PROPERTIES PASS_REGULAR_EXPRESSION "\\| hidden_1 \\| pomcp \\|")
+  # A planner paired with itself: trial i of both runs the same seeds, so every difference is
+  # exactly zero (fails when trials are paired out of order or with the wrong planner).
+  add_test(NAME searchbench_pairs_trials_by_seed
+           COMMAND ferret-searchbench --trials 4 --budget-sims 200 --jobs 2
+                   --planners pomcp_f,gpomcp,pomcp_f --scenes ${PROJECT_SOURCE_DIR}/scenes/hidden_1.yaml)
+  set_tests_properties(searchbench_pairs_trials_by_seed PROPERTIES PASS_REGULAR_EXPRESSION
+                       "\\| hidden_1 \\| gpomcp \\| [-+][0-9.]+ \\+- [0-9.]+ \\| [0-9] / [0-9] / [0-9] \\|.*\\| hidden_1 \\| pomcp_f \\| \\+0\\.0 \\+- 0\\.0 \\| 0 / 0 / 4 \\|")
+  add_test(NAME searchbench_rejects_a_baseline_not_run
+           COMMAND ferret-searchbench --quick --planners gpomcp --baseline pomcp
+                   --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml)
+  set_tests_properties(searchbench_rejects_a_baseline_not_run PROPERTIES
+                       PASS_REGULAR_EXPRESSION "--baseline 'pomcp' is not one of --planners")
   add_test(NAME searchbench_rejects_unknown_planner
            COMMAND ferret-searchbench --quick --planners alphazero
                    --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml)

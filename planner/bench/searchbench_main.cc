@@ -1,6 +1,9 @@
 // ferret-searchbench: the paper's experiments on the measurement-level world: scenes x planners
 // x trials, in parallel, printed as the appendix's table (95 % confidence interval of the
-// discounted cumulative reward | steps | success rate within the step limit).
+// discounted cumulative reward | steps | success rate within the step limit), and each
+// planner's paired difference from a baseline planner: trial i of every planner meets the same
+// world draws (seed + i), so the per-trial differences have a tighter interval than the two
+// means' intervals allow.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -44,6 +47,7 @@ int main(int argc, char** argv) {
   bool self_occlusion = false;
   bool quick = false, progress = false;
   std::string json_path;
+  std::string baseline_arg;
   app.add_option("--scenes", scene_paths, "scene YAML files")->required()->check(CLI::ExistingFile);
   app.add_option("--planners", planners_arg,
                  "comma-separated: gpomcp, gpomcp_ucb1, pomcp_f, pomcp");
@@ -66,6 +70,9 @@ int main(int argc, char** argv) {
   app.add_flag("--progress", progress, "print each finished trial on stderr");
   bool trace = false;
   app.add_flag("--trace", trace, "print every step of every trial on stderr (use with --jobs 1)");
+  app.add_option("--baseline", baseline_arg,
+                 "planner the others are compared with trial by trial (default pomcp_f when it "
+                 "runs beside another planner; none: no comparison)");
   app.add_option("--json", json_path, "write the results as a JSON array to this file");
   CLI11_PARSE(app, argc, argv);
 
@@ -91,6 +98,23 @@ int main(int argc, char** argv) {
     }
     planners.push_back(k);
     b = e + 1;
+  }
+  int baseline = -1;  // index into planners
+  if (baseline_arg.empty()) {
+    const auto it = std::find(planners.begin(), planners.end(), PlannerKind::kPomcpF);
+    if (it != planners.end() && planners.size() > 1)
+      baseline = static_cast<int>(it - planners.begin());
+  } else if (baseline_arg != "none") {
+    PlannerKind k;
+    const auto it = ParsePlannerKind(baseline_arg, &k)
+                        ? std::find(planners.begin(), planners.end(), k)
+                        : planners.end();
+    if (it == planners.end()) {
+      std::cerr << "ferret-searchbench: --baseline '" << baseline_arg
+                << "' is not one of --planners (or none)\n";
+      return 2;
+    }
+    baseline = static_cast<int>(it - planners.begin());
   }
   std::vector<Scene> scenes;
   for (const std::string& p : scene_paths) {
@@ -184,6 +208,16 @@ int main(int argc, char** argv) {
   std::cout << "| scene | planner | discounted reward (95% CI) | steps (95% CI) | success |\n"
                "|---|---|---|---|---|\n";
   int failures = 0;
+  // Per scene and planner, the discounted reward of each trial (NaN where it failed).
+  const auto np = static_cast<int>(planners.size());
+  std::vector<std::vector<double>> by_trial(
+      scenes.size() * planners.size(),
+      std::vector<double>(static_cast<std::size_t>(trials), std::nan("")));
+  for (std::size_t i = 0; i < work.size(); ++i) {
+    if (!errors[i].empty()) continue;
+    by_trial[static_cast<std::size_t>(work[i].scene * np + work[i].planner)]
+            [static_cast<std::size_t>(work[i].trial)] = results[i].discounted_reward;
+  }
   for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
     for (int p = 0; p < static_cast<int>(planners.size()); ++p) {
       std::vector<double> reward, steps;
@@ -233,6 +267,44 @@ int main(int argc, char** argv) {
                      {"replayed_per_second", replay_s > 0 ? replayed / replay_s : 0.0},
                      {"fresh_simulations", fresh},
                      {"fresh_per_second", plan_s > 0 ? fresh / plan_s : 0.0}});
+      nlohmann::json& entry = out.back();
+      entry["discounted_rewards"] = nlohmann::json::array();
+      for (double v : by_trial[static_cast<std::size_t>(s * np + p)]) {
+        entry["discounted_rewards"].push_back(std::isnan(v) ? nlohmann::json(nullptr)
+                                                            : nlohmann::json(v));
+      }
+    }
+  }
+  if (baseline >= 0) {
+    const std::string base_name(ToString(planners[static_cast<std::size_t>(baseline)]));
+    std::cout << fmt::format(
+        "\npaired with {} (trial i of both met the same world draws): difference of the "
+        "discounted reward\n\n| scene | planner | difference (95% CI) | trials higher / lower / "
+        "equal |\n|---|---|---|---|\n",
+        base_name);
+    for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
+      const auto& theirs = by_trial[static_cast<std::size_t>(s * np + baseline)];
+      for (int p = 0; p < np; ++p) {
+        if (p == baseline) continue;
+        const auto& mine = by_trial[static_cast<std::size_t>(s * np + p)];
+        std::vector<double> diff;
+        int higher = 0, lower = 0, equal = 0;
+        for (std::size_t t = 0; t < mine.size(); ++t) {
+          if (std::isnan(mine[t]) || std::isnan(theirs[t])) continue;
+          diff.push_back(mine[t] - theirs[t]);
+          higher += diff.back() > 0 ? 1 : 0;
+          lower += diff.back() < 0 ? 1 : 0;
+          equal += diff.back() == 0 ? 1 : 0;
+        }
+        const Summary ds = Summarise(diff);
+        std::cout << fmt::format("| {} | {} | {:+.1f} +- {:.1f} | {} / {} / {} |\n",
+                                 scenes[static_cast<std::size_t>(s)].name,
+                                 ToString(planners[static_cast<std::size_t>(p)]), ds.mean, ds.ci95,
+                                 higher, lower, equal);
+        out[static_cast<std::size_t>(s * np + p)]["paired"] = {
+            {"baseline", base_name},      {"trials", diff.size()},   {"mean_difference", ds.mean},
+            {"ci95_difference", ds.ci95}, {"trials_higher", higher}, {"trials_lower", lower}};
+      }
     }
   }
   if (!json_path.empty()) {
