@@ -1,4 +1,5 @@
-// Mean and 95 % confidence half-width of a sample (Student's t), for the benchmark tables.
+// Mean and 95 % confidence half-width of a sample (Student's t), and the paired difference of
+// two planners' trials, for the benchmark tables.
 #pragma once
 
 #include <cmath>
@@ -34,6 +35,30 @@ inline MeanCi MeanWithCi95(const std::vector<double>& v) {
         StudentT975(static_cast<int>(v.size()) - 1) * sd / std::sqrt(static_cast<double>(v.size()));
   }
   return s;
+}
+
+// The difference mine[i] - theirs[i] over the trials both have (NaN marks a trial one lacks):
+// for runs whose trial i met the same random draws (the benchmarks' seed + i), a tighter
+// comparison than two independent means.
+struct PairedDifference {
+  MeanCi difference;
+  int trials = 0;  // pairs compared
+  int higher = 0, lower = 0, equal = 0;
+};
+
+inline PairedDifference Paired(const std::vector<double>& mine, const std::vector<double>& theirs) {
+  PairedDifference p;
+  std::vector<double> d;
+  for (std::size_t i = 0; i < mine.size() && i < theirs.size(); ++i) {
+    if (std::isnan(mine[i]) || std::isnan(theirs[i])) continue;
+    d.push_back(mine[i] - theirs[i]);
+    p.higher += d.back() > 0 ? 1 : 0;
+    p.lower += d.back() < 0 ? 1 : 0;
+    p.equal += d.back() == 0 ? 1 : 0;
+  }
+  p.trials = static_cast<int>(d.size());
+  p.difference = MeanWithCi95(d);
+  return p;
 }
 
 }  // namespace ferret::planner

@@ -24,6 +24,7 @@ ferret_add_test(proto_test
 ferret_add_test(planner_test
   SOURCES
     planner/rng_test.cc
+    planner/stats_test.cc
     planner/pomcp_options_test.cc
     planner/stop_condition_test.cc
     planner/search_tree_test.cc

@@ -3,7 +3,8 @@
 // interrupted run resumes where it stopped; the report is the appendix's table (95 % CI of the
 // discounted reward | steps | success within the step limit) per scene and planner, with the
 // server-side timings beside it, as Markdown and JSON (the keys of ferret-searchbench --json),
-// and box plots per object count (scripts/plot-bench.py, matplotlib).
+// each planner's trial-by-trial difference from a baseline planner (trial t of every planner
+// uses seed + t), and box plots per object count (scripts/plot-bench.py, matplotlib).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -16,6 +17,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -74,12 +76,27 @@ int main(int argc, char** argv) {
   app.add_option("--json", json_file, "write the report as JSON");
   app.add_option("--markdown", markdown_file, "write the report as Markdown");
   app.add_option("--plots", plots_dir, "write box plots (PNG) into this directory");
+  std::string baseline;
+  app.add_option("--baseline", baseline,
+                 "planner the others are compared with trial by trial (default pomcp_f when it "
+                 "runs beside another planner; none: no comparison)");
   std::string mode = "measurement";
   app.add_option("--mode", mode,
                  "measurement | sensor (rendered 640x480 frames, perception in the server)")
       ->check(CLI::IsMember({"measurement", "sensor"}));
   CLI11_PARSE(app, argc, argv);
   if (servers.empty()) servers.push_back(connection.server);
+  if (baseline.empty() && planners.size() > 1 &&
+      std::find(planners.begin(), planners.end(), "pomcp_f") != planners.end()) {
+    baseline = "pomcp_f";
+  }
+  if (baseline == "none") baseline.clear();
+  if (!baseline.empty() &&
+      std::find(planners.begin(), planners.end(), baseline) == planners.end()) {
+    std::fprintf(stderr, "ferret-bench: --baseline '%s' is not one of --planners (or none)\n",
+                 baseline.c_str());
+    return 2;
+  }
   if (budget_seconds <= 0.0 && budget_sims == 0) budget_seconds = 1.0;
   // Trials of the two modes are different experiments: the mode is part of the budget tag
   // (and with it of every trial's key and of the plots' selection).
@@ -212,6 +229,16 @@ int main(int argc, char** argv) {
       "|\n|---|---|---|---|---|---|---|---|---|---|\n",
       budget_tag, trials);
   nlohmann::json report = nlohmann::json::array();
+  // Per scene and planner, each trial's discounted reward (NaN: not finished).
+  std::map<std::pair<std::string, std::string>, std::vector<double>> by_trial;
+  for (const Job& j : jobs) {
+    auto& v = by_trial[{scenes[j.scene].name, j.planner}];
+    v.resize(static_cast<std::size_t>(trials), std::nan(""));
+    auto it = done.find(j.key);
+    if (it != done.end()) {
+      v[static_cast<std::size_t>(j.trial)] = it->second["discounted_reward"].get<double>();
+    }
+  }
   for (const os::Scene& scene : scenes) {
     for (const std::string& p : planners) {
       std::vector<double> reward, steps;
@@ -264,6 +291,31 @@ int main(int argc, char** argv) {
             fresh + replayed > 0 ? static_cast<double>(replayed) / (fresh + replayed) : 0.0},
            {"replayed_histories", replayed},
            {"fresh_simulations", fresh}});
+    }
+  }
+  if (!baseline.empty()) {
+    md += fmt::format(
+        "\npaired with {} (trial t of both used seed + t): difference of the discounted "
+        "reward\n\n| scene | planner | difference (95% CI) | trials higher / lower / equal "
+        "|\n|---|---|---|---|\n",
+        baseline);
+    std::size_t row = 0;
+    for (const os::Scene& scene : scenes) {
+      const std::vector<double>& theirs = by_trial[{scene.name, baseline}];
+      for (const std::string& p : planners) {
+        nlohmann::json& entry = report[row++];
+        if (p == baseline) continue;
+        const ferret::planner::PairedDifference d =
+            ferret::planner::Paired(by_trial[{scene.name, p}], theirs);
+        md += fmt::format("| {} | {} | {:+.1f} +- {:.1f} | {} / {} / {} |\n", scene.name, p,
+                          d.difference.mean, d.difference.ci95, d.higher, d.lower, d.equal);
+        entry["paired"] = {{"baseline", baseline},
+                           {"trials", d.trials},
+                           {"mean_difference", d.difference.mean},
+                           {"ci95_difference", d.difference.ci95},
+                           {"trials_higher", d.higher},
+                           {"trials_lower", d.lower}};
+      }
     }
   }
   std::printf("%s", md.c_str());

@@ -286,24 +286,19 @@ int main(int argc, char** argv) {
       const auto& theirs = by_trial[static_cast<std::size_t>(s * np + baseline)];
       for (int p = 0; p < np; ++p) {
         if (p == baseline) continue;
-        const auto& mine = by_trial[static_cast<std::size_t>(s * np + p)];
-        std::vector<double> diff;
-        int higher = 0, lower = 0, equal = 0;
-        for (std::size_t t = 0; t < mine.size(); ++t) {
-          if (std::isnan(mine[t]) || std::isnan(theirs[t])) continue;
-          diff.push_back(mine[t] - theirs[t]);
-          higher += diff.back() > 0 ? 1 : 0;
-          lower += diff.back() < 0 ? 1 : 0;
-          equal += diff.back() == 0 ? 1 : 0;
-        }
-        const Summary ds = Summarise(diff);
+        const ferret::planner::PairedDifference d =
+            ferret::planner::Paired(by_trial[static_cast<std::size_t>(s * np + p)], theirs);
         std::cout << fmt::format("| {} | {} | {:+.1f} +- {:.1f} | {} / {} / {} |\n",
                                  scenes[static_cast<std::size_t>(s)].name,
-                                 ToString(planners[static_cast<std::size_t>(p)]), ds.mean, ds.ci95,
-                                 higher, lower, equal);
+                                 ToString(planners[static_cast<std::size_t>(p)]), d.difference.mean,
+                                 d.difference.ci95, d.higher, d.lower, d.equal);
         out[static_cast<std::size_t>(s * np + p)]["paired"] = {
-            {"baseline", base_name},      {"trials", diff.size()},   {"mean_difference", ds.mean},
-            {"ci95_difference", ds.ci95}, {"trials_higher", higher}, {"trials_lower", lower}};
+            {"baseline", base_name},
+            {"trials", d.trials},
+            {"mean_difference", d.difference.mean},
+            {"ci95_difference", d.difference.ci95},
+            {"trials_higher", d.higher},
+            {"trials_lower", d.lower}};
       }
     }
   }

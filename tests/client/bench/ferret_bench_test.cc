@@ -46,7 +46,31 @@ TEST(FerretBenchTest, ReportsAndResumes) {
           "mean_steps", "ci95_steps", "mean_planning_seconds", "replayed_simulation_share"}) {
       EXPECT_TRUE(cell.contains(key)) << key;
     }
+    // gpomcp compared with pomcp_f trial by trial, over both trials (resumed ones included).
+    if (cell["planner"] == "gpomcp") {
+      ASSERT_TRUE(cell.contains("paired")) << cell.dump();
+      EXPECT_EQ(cell["paired"]["baseline"], "pomcp_f");
+      EXPECT_EQ(cell["paired"]["trials"], 2);
+      EXPECT_LE(
+          cell["paired"]["trials_higher"].get<int>() + cell["paired"]["trials_lower"].get<int>(),
+          2);
+    } else {
+      EXPECT_FALSE(cell.contains("paired")) << cell.dump();
+    }
   }
+  EXPECT_NE(out.find("paired with pomcp_f"), std::string::npos) << out;
+  EXPECT_NE(out.find("| table_2 | gpomcp | "), std::string::npos) << out;
+}
+
+TEST(FerretBenchTest, RefusesABaselineThatDoesNotRun) {
+  int code = 0;
+  const std::string scenes = std::string(FERRET_SOURCE_DIR) + "/scenes/";
+  const std::string out =
+      Capture(std::string(FERRET_BENCH_PATH) + " --servers 127.0.0.1:1 --scenes " + scenes +
+                  "table_2.yaml --planners gpomcp --baseline pomcp_f --trials 1",
+              &code);
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find("--baseline 'pomcp_f' is not one of --planners"), std::string::npos) << out;
 }
 
 }  // namespace
