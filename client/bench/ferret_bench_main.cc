@@ -27,6 +27,7 @@
 #include "client/connection.h"
 #include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
+#include "planner/bench/paired_report.h"
 #include "planner/object_search/scene_yaml.h"
 #include "planner/stats.h"
 
@@ -294,11 +295,7 @@ int main(int argc, char** argv) {
     }
   }
   if (!baseline.empty()) {
-    md += fmt::format(
-        "\npaired with {} (trial t of both used seed + t): difference of the discounted "
-        "reward\n\n| scene | planner | difference (95% CI) | trials higher / lower / equal "
-        "|\n|---|---|---|---|\n",
-        baseline);
+    md += ferret::planner::bench::PairedTableHeader(baseline);
     std::size_t row = 0;
     for (const os::Scene& scene : scenes) {
       const std::vector<double>& theirs = by_trial[{scene.name, baseline}];
@@ -307,14 +304,8 @@ int main(int argc, char** argv) {
         if (p == baseline) continue;
         const ferret::planner::PairedDifference d =
             ferret::planner::Paired(by_trial[{scene.name, p}], theirs);
-        md += fmt::format("| {} | {} | {:+.1f} +- {:.1f} | {} / {} / {} |\n", scene.name, p,
-                          d.difference.mean, d.difference.ci95, d.higher, d.lower, d.equal);
-        entry["paired"] = {{"baseline", baseline},
-                           {"trials", d.trials},
-                           {"mean_difference", d.difference.mean},
-                           {"ci95_difference", d.difference.ci95},
-                           {"trials_higher", d.higher},
-                           {"trials_lower", d.lower}};
+        md += ferret::planner::bench::PairedTableRow(scene.name, p, d);
+        entry["paired"] = ferret::planner::bench::PairedJson(baseline, d);
       }
     }
   }

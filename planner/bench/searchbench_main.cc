@@ -19,6 +19,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "planner/bench/paired_report.h"
 #include "planner/object_search/scene_yaml.h"
 #include "planner/object_search/sim/search_episode.h"
 #include "planner/stats.h"
@@ -277,28 +278,18 @@ int main(int argc, char** argv) {
   }
   if (baseline >= 0) {
     const std::string base_name(ToString(planners[static_cast<std::size_t>(baseline)]));
-    std::cout << fmt::format(
-        "\npaired with {} (trial i of both met the same world draws): difference of the "
-        "discounted reward\n\n| scene | planner | difference (95% CI) | trials higher / lower / "
-        "equal |\n|---|---|---|---|\n",
-        base_name);
+    std::cout << ferret::planner::bench::PairedTableHeader(base_name);
     for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
       const auto& theirs = by_trial[static_cast<std::size_t>(s * np + baseline)];
       for (int p = 0; p < np; ++p) {
         if (p == baseline) continue;
         const ferret::planner::PairedDifference d =
             ferret::planner::Paired(by_trial[static_cast<std::size_t>(s * np + p)], theirs);
-        std::cout << fmt::format("| {} | {} | {:+.1f} +- {:.1f} | {} / {} / {} |\n",
-                                 scenes[static_cast<std::size_t>(s)].name,
-                                 ToString(planners[static_cast<std::size_t>(p)]), d.difference.mean,
-                                 d.difference.ci95, d.higher, d.lower, d.equal);
-        out[static_cast<std::size_t>(s * np + p)]["paired"] = {
-            {"baseline", base_name},
-            {"trials", d.trials},
-            {"mean_difference", d.difference.mean},
-            {"ci95_difference", d.difference.ci95},
-            {"trials_higher", d.higher},
-            {"trials_lower", d.lower}};
+        std::cout << ferret::planner::bench::PairedTableRow(
+            scenes[static_cast<std::size_t>(s)].name,
+            ToString(planners[static_cast<std::size_t>(p)]), d);
+        out[static_cast<std::size_t>(s * np + p)]["paired"] =
+            ferret::planner::bench::PairedJson(base_name, d);
       }
     }
   }
