@@ -20,14 +20,25 @@ if(FERRET_BUILD_TESTS)
 endif()
 
 add_subdirectory(proto)
+add_subdirectory(world)
 add_subdirectory(planner)
 add_subdirectory(perception)
+add_subdirectory(sim)
 add_subdirectory(server)
 add_subdirectory(client)
 if(FERRET_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# The layering rule of ARCHITECTURE.md, checked on every configure.
-ferret_forbid_links(ferret_planner "([Gg][Rr][Pp][Cc]|[Pp]rotobuf)")
-ferret_forbid_links(ferret_perception "([Gg][Rr][Pp][Cc]|[Pp]rotobuf)")
+# The layering rules of ARCHITECTURE.md, checked on every configure: world/ below everything,
+# planner/ and perception/ side by side on it, sim/ above both; none of them sees gRPC.
+set(_ferret_no_grpc "([Gg][Rr][Pp][Cc]|[Pp]rotobuf)")
+set(_ferret_grpc_why
+    "Only server/ and client/ see gRPC or protobuf: convert between proto and domain types there.")
+ferret_forbid_links(ferret_world "${_ferret_no_grpc}|^ferret_|^pcl_|^opencv_"
+                    "world/ is the shared base: Eigen and abseil only. ${_ferret_grpc_why}")
+ferret_forbid_links(ferret_planner "${_ferret_no_grpc}|^ferret_(perception|sim)$"
+                    "planner/ stands on world/ alone. ${_ferret_grpc_why}")
+ferret_forbid_links(ferret_perception "${_ferret_no_grpc}|^ferret_(planner|sim)$"
+                    "perception/ stands on world/ alone. ${_ferret_grpc_why}")
+ferret_forbid_links(ferret_sim "${_ferret_no_grpc}" "${_ferret_grpc_why}")

@@ -1,19 +1,6 @@
-# ferret_sim_render: the sensor-level simulator's renderer (no gRPC: the perception benchmark
-# and tests use it as well as ferret-sim).
-add_library(ferret_sim_render STATIC
-  sim/render/texture.cc
-  sim/render/scene_renderer.cc
-)
-ferret_target_defaults(ferret_sim_render)
-target_include_directories(ferret_sim_render PUBLIC ${PROJECT_SOURCE_DIR})
-target_include_directories(ferret_sim_render SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(ferret_sim_render
-  PUBLIC ferret_planner ferret_perception Eigen3::Eigen absl::status absl::statusor
-  PRIVATE fmt::fmt ${OpenCV_LIBS})
-
 # ferret_client: the robot-side client library (connection, the Connect-stream session, sensor
-# frame packing, scene conversion) and the simulated robot that ferret-sim, ferret-bench and
-# the tests drive.
+# frame packing, scene conversion) and the gRPC driver of the simulated robot (sim/ is its
+# world) that ferret-sim, ferret-bench and the tests drive.
 add_library(ferret_client STATIC
   connection.cc
   robot_session.cc
@@ -25,7 +12,7 @@ add_library(ferret::client ALIAS ferret_client)
 ferret_target_defaults(ferret_client)
 target_include_directories(ferret_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ferret_client
-  PUBLIC ferret_proto ferret_planner ferret_sim_render Eigen3::Eigen gRPC::grpc++ absl::status
+  PUBLIC ferret_proto ferret_planner ferret_sim Eigen3::Eigen gRPC::grpc++ absl::status
          absl::statusor
   PRIVATE fmt::fmt)
 

@@ -40,10 +40,10 @@ function(ferret_target_defaults target)
 endfunction()
 
 # Fails the configure step when `target` reaches a library whose name matches `regex` through
-# its link graph (direct or transitive, PUBLIC or PRIVATE). This enforces the layering rule
-# "planner/ and perception/ never see gRPC or protobuf": include directories travel with the
-# same targets, so a target that cannot link them cannot include their headers either.
-function(ferret_forbid_links target regex)
+# its link graph (direct or transitive, PUBLIC or PRIVATE), with `why` (the layering rule of
+# ARCHITECTURE.md it breaks) in the message. Include directories travel with the same targets,
+# so a target that cannot link them cannot include their headers either.
+function(ferret_forbid_links target regex why)
   set(_seen "")
   set(_todo ${target})
   while(_todo)
@@ -68,8 +68,7 @@ function(ferret_forbid_links target regex)
         string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" _d "${_d}")
         if(_d MATCHES "${regex}")
           message(FATAL_ERROR "ferret: ${target} must not depend on '${_d}' (reached through "
-                              "${_t}). planner/ and perception/ never see gRPC or protobuf: "
-                              "convert between proto and domain types in server/ or client/.")
+                              "${_t}). ${why}")
         endif()
         list(APPEND _todo ${_d})
       endforeach()

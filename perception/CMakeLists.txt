@@ -1,5 +1,5 @@
 # ferret_perception: point clouds and images to object measurements (Algorithm 7 of the GPOMCP
-# appendix). Depends on PCL, OpenCV and Eigen; never on gRPC or protobuf.
+# appendix). Depends on world/, PCL, OpenCV and Eigen; never on the planner, gRPC or protobuf.
 add_library(ferret_perception STATIC
   association.cc
   frame.cc
@@ -25,7 +25,7 @@ target_include_directories(ferret_perception PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(ferret_perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
                            ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_perception
-  PUBLIC ferret_planner Eigen3::Eigen absl::status absl::statusor
+  PUBLIC ferret_world Eigen3::Eigen absl::status absl::statusor
   PRIVATE fmt::fmt ${PCL_LIBRARIES} ${OpenCV_LIBS})
 target_compile_definitions(ferret_perception PRIVATE ${PCL_DEFINITIONS})
 
@@ -35,6 +35,6 @@ if(FERRET_BUILD_BENCHMARKS)
   add_executable(ferret-perfbench bench/perfbench_main.cc)
   ferret_target_defaults(ferret-perfbench)
   target_compile_definitions(ferret-perfbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  target_link_libraries(ferret-perfbench PRIVATE ferret_perception ferret_sim_render CLI11::CLI11
+  target_link_libraries(ferret-perfbench PRIVATE ferret_perception ferret_sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
 endif()

@@ -5,8 +5,7 @@
 
 namespace ferret::perception {
 
-std::vector<std::uint64_t> Tracker::Associate(
-    const std::vector<planner::object_search::Box>& boxes) {
+std::vector<std::uint64_t> Tracker::Associate(const std::vector<world::Box>& boxes) {
   std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;  // distance, box, track
   for (std::size_t b = 0; b < boxes.size(); ++b) {
     for (std::size_t t = 0; t < tracks_.size(); ++t) {

@@ -9,13 +9,13 @@
 #include <cstdint>
 #include <vector>
 
-#include "planner/object_search/geometry.h"
+#include "world/geometry.h"
 
 namespace ferret::perception {
 
 struct Track {
   std::uint64_t id = 0;
-  planner::object_search::Box box;  // the latest estimate
+  world::Box box;  // the latest estimate
   int frames_seen = 0;
 };
 
@@ -25,7 +25,7 @@ class Tracker {
       : max_distance_(max_distance), next_id_(first_id) {}
 
   // The track id of each box, in order.
-  std::vector<std::uint64_t> Associate(const std::vector<planner::object_search::Box>& boxes);
+  std::vector<std::uint64_t> Associate(const std::vector<world::Box>& boxes);
 
   const std::vector<Track>& tracks() const { return tracks_; }
   std::uint64_t next_id() const { return next_id_; }

@@ -9,7 +9,8 @@
 
 #include "perception/image.h"
 #include "perception/point_cloud.h"
-#include "planner/object_search/geometry.h"
+#include "world/camera.h"
+#include "world/geometry.h"
 
 namespace ferret::perception {
 
@@ -23,7 +24,7 @@ struct Pose2D {
 struct Frame {
   PointCloud cloud;            // camera optical frame, metres
   std::optional<Image> image;  // BGR; when set, the size of an organized cloud
-  planner::object_search::Intrinsics intrinsics;
+  world::Intrinsics intrinsics;
   Eigen::Isometry3d camera_in_base = Eigen::Isometry3d::Identity();
   Pose2D base_estimate;  // the robot's localization, map frame
 };

@@ -4,7 +4,7 @@
 
 #include <fmt/format.h>
 
-#include "planner/internal/byte_codec.h"
+#include "world/byte_codec.h"
 
 namespace ferret::perception {
 
@@ -55,7 +55,7 @@ std::size_t VoxelMap::Insert(const std::vector<Eigen::Vector3d>& points,
   return dropped;
 }
 
-std::size_t VoxelMap::Carve(const planner::object_search::Camera& camera, const PointCloud& cloud) {
+std::size_t VoxelMap::Carve(const world::Camera& camera, const PointCloud& cloud) {
   if (!cloud.organized()) return 0;
   std::size_t removed = 0;
   const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height);
@@ -108,7 +108,7 @@ std::size_t VoxelMap::memory_bytes() const {
 }
 
 std::string VoxelMap::Serialize() const {
-  planner::internal::ByteWriter w;
+  world::ByteWriter w;
   w.Put<std::uint64_t>(voxels_.size());
   w.Put<std::uint8_t>(saturated_ ? 1 : 0);
   for (const auto& [key, v] : voxels_) {
@@ -119,7 +119,7 @@ std::string VoxelMap::Serialize() const {
 }
 
 absl::Status VoxelMap::Deserialize(std::string_view bytes) {
-  planner::internal::ByteReader r(bytes);
+  world::ByteReader r(bytes);
   std::uint64_t n = 0;
   std::uint8_t saturated = 0;
   if (!r.GetCount(&n, sizeof(std::int64_t) + sizeof(Voxel)) || !r.Get(&saturated)) {

@@ -14,7 +14,8 @@
 
 #include "absl/status/status.h"
 #include "perception/point_cloud.h"
-#include "planner/object_search/geometry.h"
+#include "world/camera.h"
+#include "world/geometry.h"
 
 namespace ferret::perception {
 
@@ -36,7 +37,7 @@ class VoxelMap {
                      const std::vector<std::uint32_t>& rgb);
   // Removes the voxels the organized camera-frame `cloud`, taken by `camera`, sees through.
   // Returns how many were removed.
-  std::size_t Carve(const planner::object_search::Camera& camera, const PointCloud& cloud);
+  std::size_t Carve(const world::Camera& camera, const PointCloud& cloud);
   void Clear() { voxels_.clear(); }
 
   // The voxels' centroids and mean colours.

@@ -6,13 +6,11 @@
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
 
-#include "planner/rng.h"
+#include "world/rng.h"
 
 namespace ferret::perception {
 
-namespace os = planner::object_search;
-
-ReachModel ReachModel::For(const os::RobotModel& robot) {
+ReachModel ReachModel::For(const world::RobotModel& robot) {
   ReachModel r;
   if (robot.name == "stretch") {
     r.shoulder_in_base = Eigen::Vector3d(0.0, -0.1, 0.6);
@@ -35,14 +33,14 @@ absl::Status MoveabilityOptions::Validate() const {
 }
 
 MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points,
-                                      const os::Box& box, const std::vector<Pose2D>& visited,
+                                      const world::Box& box, const std::vector<Pose2D>& visited,
                                       const std::vector<double>& lift_heights,
                                       const ReachModel& reach, const MoveabilityOptions& options) {
   MoveabilityResult result;
   if (points.empty()) return result;
   const double opening = reach.gripper_max_opening - reach.grasp_margin;
   const Eigen::Vector3d h = box.extents / 2.0;
-  planner::Rng rng(options.seed);
+  world::Rng rng(options.seed);
   std::vector<cv::Point3f> centres;
   for (int s = 0; s < options.samples; ++s) {
     const Eigen::Vector3d& p = points[rng.UniformInt(static_cast<std::uint32_t>(points.size()))];

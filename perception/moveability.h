@@ -24,7 +24,7 @@
 
 #include "absl/status/status.h"
 #include "perception/frame.h"
-#include "planner/object_search/workspace.h"
+#include "world/workspace.h"
 
 namespace ferret::perception {
 
@@ -35,7 +35,7 @@ struct ReachModel {
   double grasp_margin = 0.01;  // opening left over on an antipodal grasp
   double approach = 0.4;       // metres driven ahead of a stand-off pose for a pick
 
-  static ReachModel For(const planner::object_search::RobotModel& robot);
+  static ReachModel For(const world::RobotModel& robot);
 };
 
 struct MoveabilityOptions {
@@ -54,8 +54,7 @@ struct MoveabilityResult {
 
 // `visited`: base poses the robot has been at, with the lift heights available.
 MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points,
-                                      const planner::object_search::Box& box,
-                                      const std::vector<Pose2D>& visited,
+                                      const world::Box& box, const std::vector<Pose2D>& visited,
                                       const std::vector<double>& lift_heights,
                                       const ReachModel& reach, const MoveabilityOptions& options);
 

@@ -9,10 +9,8 @@
 
 namespace ferret::perception {
 
-namespace os = planner::object_search;
-
-os::Box FitBox(const std::vector<Eigen::Vector3d>& points, double support_height) {
-  os::Box box;
+world::Box FitBox(const std::vector<Eigen::Vector3d>& points, double support_height) {
+  world::Box box;
   if (points.empty()) return box;
   std::vector<cv::Point2f> xy;
   xy.reserve(points.size());
@@ -56,11 +54,11 @@ Eigen::Isometry3d PlaneAlignedFrame(const Plane& plane) {
   return to_plane;
 }
 
-std::uint32_t VisibleOctants(const os::Box& box, const std::vector<Eigen::Vector3d>& points,
-                             const os::Camera& camera, const PointCloud& cloud,
+std::uint32_t VisibleOctants(const world::Box& box, const std::vector<Eigen::Vector3d>& points,
+                             const world::Camera& camera, const PointCloud& cloud,
                              const VisibilityOptions& options, std::vector<int>* seen_pixels) {
   if (!cloud.organized()) return 0;
-  std::array<int, os::kOctants> counts{};
+  std::array<int, world::kOctants> counts{};
   const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height);
   for (const Eigen::Vector3d& p : points) {
     double u = 0, v = 0, depth = 0;
@@ -77,7 +75,7 @@ std::uint32_t VisibleOctants(const os::Box& box, const std::vector<Eigen::Vector
     if (seen_pixels != nullptr) seen_pixels->push_back(pixel);
   }
   std::uint32_t mask = 0;
-  for (int i = 0; i < os::kOctants; ++i) {
+  for (int i = 0; i < world::kOctants; ++i) {
     if (counts[static_cast<std::size_t>(i)] >= options.min_points_per_octant) mask |= 1u << i;
   }
   return mask;

@@ -15,13 +15,13 @@
 
 #include "perception/point_cloud.h"
 #include "perception/segmentation.h"
-#include "planner/object_search/geometry.h"
+#include "world/camera.h"
+#include "world/geometry.h"
 
 namespace ferret::perception {
 
 // The upright box of `points` (map frame, z up). `support_height` NaN: from the lowest point.
-planner::object_search::Box FitBox(const std::vector<Eigen::Vector3d>& points,
-                                   double support_height);
+world::Box FitBox(const std::vector<Eigen::Vector3d>& points, double support_height);
 
 // A frame whose z axis is the plane's normal and whose origin lies on the plane: points
 // expressed in it stand upright on z = 0 (for clouds of unknown surroundings).
@@ -37,9 +37,8 @@ struct VisibilityOptions {
 // camera-frame `cloud` taken by `camera`: they project into the image and the measured depth
 // there agrees with theirs (not occluded, not out of range). `seen_pixels`, when not null,
 // receives the pixel indices of those points.
-std::uint32_t VisibleOctants(const planner::object_search::Box& box,
-                             const std::vector<Eigen::Vector3d>& points,
-                             const planner::object_search::Camera& camera, const PointCloud& cloud,
+std::uint32_t VisibleOctants(const world::Box& box, const std::vector<Eigen::Vector3d>& points,
+                             const world::Camera& camera, const PointCloud& cloud,
                              const VisibilityOptions& options,
                              std::vector<int>* seen_pixels = nullptr);
 

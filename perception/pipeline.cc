@@ -7,11 +7,9 @@
 
 #include <fmt/format.h>
 
-#include "planner/internal/byte_codec.h"
+#include "world/byte_codec.h"
 
 namespace ferret::perception {
-
-namespace os = planner::object_search;
 
 absl::Status PipelineOptions::Validate() const {
   if (absl::Status s = limits.Validate(); !s.ok()) return s;
@@ -32,8 +30,8 @@ absl::Status PipelineOptions::Validate() const {
   return absl::OkStatus();
 }
 
-std::vector<os::MeasuredObject> PipelineResult::Measurements() const {
-  std::vector<os::MeasuredObject> out;
+std::vector<world::MeasuredObject> PipelineResult::Measurements() const {
+  std::vector<world::MeasuredObject> out;
   out.reserve(objects.size());
   for (const PerceivedObject& o : objects) out.push_back(o.measurement);
   return out;
@@ -52,9 +50,9 @@ constexpr std::uint32_t kStateVersion = 1;
 }  // namespace
 
 struct Pipeline::Impl {
-  os::Workspace workspace;
+  world::Workspace workspace;
   PipelineOptions options;
-  std::vector<os::Box> static_map;
+  std::vector<world::Box> static_map;
   VoxelMap map;
   Tracker tracker;
   std::vector<Pose2D> visited;
@@ -65,7 +63,7 @@ struct Pipeline::Impl {
   ReachModel reach;
   std::vector<double> lift_heights;
 
-  Impl(const os::Workspace& w, const PipelineOptions& o)
+  Impl(const world::Workspace& w, const PipelineOptions& o)
       : workspace(w), options(o), map(o.fusion), tracker(o.association_distance) {}
 
   absl::Status Check(const Frame& frame) const;
@@ -78,7 +76,7 @@ absl::Status Pipeline::Impl::Check(const Frame& frame) const {
     return absl::InvalidArgumentError(
         "the perception pipeline needs an organized cloud (width x height on the image grid)");
   }
-  const os::Intrinsics& in = frame.intrinsics;
+  const world::Intrinsics& in = frame.intrinsics;
   if (!(in.fx > 0 && in.fy > 0 && std::isfinite(in.cx) && std::isfinite(in.cy))) {
     return absl::InvalidArgumentError(
         fmt::format("intrinsics fx = {}, fy = {} must be > 0 and cx, cy finite", in.fx, in.fy));
@@ -128,7 +126,7 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
       RegisterToMap(Downsample(in_base, options.registration.voxel_size), static_map, true,
                     frame.base_estimate, options.registration, landmarks.get());
   result.camera_to_map = result.registration.pose.ToIsometry() * frame.camera_in_base;
-  const os::Camera camera(result.camera_to_map, frame.intrinsics);
+  const world::Camera camera(result.camera_to_map, frame.intrinsics);
   const Clock::time_point t1 = Clock::now();
 
   // 3. Fusion: carve what this view sees through, then add its points in the workspace. A
@@ -175,10 +173,10 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
   const Clock::time_point t3 = Clock::now();
 
   // 5. Boxes.
-  std::vector<os::Box> boxes;
+  std::vector<world::Box> boxes;
   std::vector<const Cluster*> kept;
   for (const Cluster& c : *clusters) {
-    os::Box box = FitBox(c.points, c.support_height);
+    world::Box box = FitBox(c.points, c.support_height);
     const double diagonal = std::hypot(box.extents.x(), box.extents.y());
     if (diagonal > options.segmentation.max_object_size) continue;
     // Only the near face of an object may have been seen: its depth is at least
@@ -267,7 +265,7 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
 Pipeline::Pipeline(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Pipeline::~Pipeline() = default;
 
-absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const os::Workspace& workspace,
+absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const world::Workspace& workspace,
                                                            const PipelineOptions& options,
                                                            const std::vector<Image>& targets) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
@@ -286,8 +284,8 @@ absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const os::Workspace& 
     impl->semantic = std::move(*yolo);
     impl->target_class_id = static_cast<int>(it - names.begin());
   }
-  for (const os::Furniture& f : workspace.furniture) {
-    for (const os::Box& b : f.OccluderBoxes()) impl->static_map.push_back(b);
+  for (const world::Furniture& f : workspace.furniture) {
+    for (const world::Box& b : f.OccluderBoxes()) impl->static_map.push_back(b);
   }
   if (!targets.empty()) {
     auto detector = SiftDetector::Create(targets, options.sift);
@@ -295,7 +293,7 @@ absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const os::Workspace& 
     impl->detector = std::move(*detector);
   }
   impl->reach = ReachModel::For(workspace.robot);
-  for (const os::LiftLevel& l : workspace.lift_levels) impl->lift_heights.push_back(l.height);
+  for (const world::LiftLevel& l : workspace.lift_levels) impl->lift_heights.push_back(l.height);
   return std::unique_ptr<Pipeline>(new Pipeline(std::move(impl)));
 }
 
@@ -310,7 +308,7 @@ absl::StatusOr<PipelineResult> Pipeline::Process(const Frame& frame) {
 }
 
 std::string Pipeline::SaveState() const {
-  planner::internal::ByteWriter w;
+  world::ByteWriter w;
   w.Put(kStateMagic);
   w.Put(kStateVersion);
   w.Put<std::uint64_t>(impl_->tracker.next_id());
@@ -329,7 +327,7 @@ std::string Pipeline::SaveState() const {
 }
 
 absl::Status Pipeline::RestoreState(std::string_view bytes) {
-  planner::internal::ByteReader r(bytes);
+  world::ByteReader r(bytes);
   std::uint32_t magic = 0, version = 0;
   std::uint64_t next_id = 0, n = 0;
   if (!r.Get(&magic) || !r.Get(&version) || magic != kStateMagic || version != kStateVersion) {

@@ -36,8 +36,8 @@
 #include "perception/segmentation.h"
 #include "perception/sift_detector.h"
 #include "perception/yolo_detector.h"
-#include "planner/object_search/search_session.h"
-#include "planner/object_search/workspace.h"
+#include "world/measurement.h"
+#include "world/workspace.h"
 
 namespace ferret::perception {
 
@@ -68,7 +68,7 @@ struct StageTimings {
 };
 
 struct PerceivedObject {
-  planner::object_search::MeasuredObject measurement;  // track_id, box, octants, scores
+  world::MeasuredObject measurement;  // track_id, box, octants, scores
   DetectionScore detection;
   double semantic = -1.0;  // the semantic detector's score, -1 without one
   MoveabilityResult moveability;
@@ -84,16 +84,16 @@ struct PipelineResult {
   bool map_saturated = false;
   StageTimings timings;
 
-  std::vector<planner::object_search::MeasuredObject> Measurements() const;
+  std::vector<world::MeasuredObject> Measurements() const;
 };
 
 class Pipeline {
  public:
   // `targets`: the target's reference images (may be empty: no detector). INVALID_ARGUMENT for
   // bad options or unusable target images.
-  static absl::StatusOr<std::unique_ptr<Pipeline>> Create(
-      const planner::object_search::Workspace& workspace, const PipelineOptions& options,
-      const std::vector<Image>& targets);
+  static absl::StatusOr<std::unique_ptr<Pipeline>> Create(const world::Workspace& workspace,
+                                                          const PipelineOptions& options,
+                                                          const std::vector<Image>& targets);
   ~Pipeline();
 
   // See the file comment. INVALID_ARGUMENT (or RESOURCE_EXHAUSTED for a cloud beyond the

@@ -12,8 +12,6 @@
 
 namespace ferret::perception {
 
-namespace os = planner::object_search;
-
 std::vector<int> RealSceneResult::Pixels(const Cluster& c) const {
   std::vector<int> out;
   out.reserve(c.indices.size());
@@ -21,8 +19,8 @@ std::vector<int> RealSceneResult::Pixels(const Cluster& c) const {
   return out;
 }
 
-os::Intrinsics FitIntrinsics(const PointCloud& cloud) {
-  os::Intrinsics in;
+world::Intrinsics FitIntrinsics(const PointCloud& cloud) {
+  world::Intrinsics in;
   if (!cloud.organized()) return in;
   in.width = static_cast<int>(cloud.width);
   in.height = static_cast<int>(cloud.height);
@@ -77,7 +75,7 @@ RealSceneResult SegmentRealScene(const PointCloud& cloud, const SegmentationOpti
     std::vector<Eigen::Vector3d> local;
     local.reserve(c.points.size());
     for (const auto& p : c.points) local.push_back(to_plane * p);
-    const os::Box box = FitBox(local, 0.0);
+    const world::Box box = FitBox(local, 0.0);
     if (std::hypot(box.extents.x(), box.extents.y()) > options.max_object_size ||
         box.extents.z() > options.max_object_size ||
         static_cast<int>(c.points.size()) < min_points ||
@@ -160,7 +158,8 @@ Image ClusterCrop(const RealSceneResult& scene, int k, double scale, double degr
   return out;
 }
 
-Image ProjectToImage(const PointCloud& cloud, const os::Intrinsics& in, const Image* colours_from) {
+Image ProjectToImage(const PointCloud& cloud, const world::Intrinsics& in,
+                     const Image* colours_from) {
   cv::Mat canvas(in.height, in.width, CV_8UC3, cv::Scalar::all(0));
   cv::Mat filled(in.height, in.width, CV_8UC1, cv::Scalar::all(0));
   int u0 = in.width, v0 = in.height, u1 = -1, v1 = -1;

@@ -9,18 +9,19 @@
 #include "perception/image.h"
 #include "perception/point_cloud.h"
 #include "perception/segmentation.h"
-#include "planner/object_search/geometry.h"
+#include "world/camera.h"
+#include "world/geometry.h"
 
 namespace ferret::perception {
 
 struct RealSceneResult {
   absl::Status status;
-  Plane plane;                                     // camera frame
-  std::vector<Cluster> clusters;                   // camera frame; indices into the valid points
-  std::vector<planner::object_search::Box> boxes;  // in the plane's frame (PlaneAlignedFrame)
-  std::vector<int> pixel_of;                       // valid point index -> pixel index
-  Image image;                                     // the cloud's colours on its grid
-  planner::object_search::Intrinsics intrinsics;   // fitted to the organized cloud
+  Plane plane;                    // camera frame
+  std::vector<Cluster> clusters;  // camera frame; indices into the valid points
+  std::vector<world::Box> boxes;  // in the plane's frame (PlaneAlignedFrame)
+  std::vector<int> pixel_of;      // valid point index -> pixel index
+  Image image;                    // the cloud's colours on its grid
+  world::Intrinsics intrinsics;   // fitted to the organized cloud
   std::vector<int> Pixels(const Cluster& c) const;
 };
 
@@ -41,12 +42,12 @@ RealSceneResult SegmentRealScene(const PointCloud& cloud, const SegmentationOpti
 
 // Pinhole intrinsics of an organized cloud by least squares on u = fx x / z + cx (and v);
 // works whichever sign the file gives z.
-planner::object_search::Intrinsics FitIntrinsics(const PointCloud& cloud);
+world::Intrinsics FitIntrinsics(const PointCloud& cloud);
 
 // An image of an object from its cloud: the points projected with `intrinsics`, cropped to
 // where they fall, holes closed. The colours come from `colours_from` at the projected pixels
 // when given (a cloud cut from that image's frame), else from the cloud's own colours.
-Image ProjectToImage(const PointCloud& cloud, const planner::object_search::Intrinsics& intrinsics,
+Image ProjectToImage(const PointCloud& cloud, const world::Intrinsics& intrinsics,
                      const Image* colours_from = nullptr);
 
 }  // namespace ferret::perception

@@ -12,8 +12,6 @@
 
 namespace ferret::perception {
 
-namespace os = planner::object_search;
-
 absl::Status RegistrationOptions::Validate() const {
   if (!(voxel_size > 0.0)) {
     return absl::InvalidArgumentError(
@@ -109,7 +107,7 @@ bool Landmarks::Nearest(const Eigen::Vector3d& p, double max_distance, Eigen::Ve
 namespace {
 
 // The closest point on the surface of `box` to `p`, and the face's outward normal.
-void ClosestOnBox(const os::Box& box, const Eigen::Vector3d& p, Eigen::Vector3d* q,
+void ClosestOnBox(const world::Box& box, const Eigen::Vector3d& p, Eigen::Vector3d* q,
                   Eigen::Vector3d* normal_map) {
   const Eigen::Vector3d local = box.ToBox(p);
   const Eigen::Vector3d h = box.extents / 2.0;
@@ -145,8 +143,9 @@ void ClosestOnBox(const os::Box& box, const Eigen::Vector3d& p, Eigen::Vector3d*
 namespace {
 
 RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
-                         const std::vector<os::Box>& furniture, bool floor, const Pose2D& initial,
-                         const RegistrationOptions& options, const Landmarks* landmarks) {
+                         const std::vector<world::Box>& furniture, bool floor,
+                         const Pose2D& initial, const RegistrationOptions& options,
+                         const Landmarks* landmarks) {
   RegistrationResult result;
   result.pose = initial;
   if (!options.enabled || furniture.empty() || points_in_base.empty()) return result;
@@ -172,7 +171,7 @@ RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
         double best = floor ? std::abs(p.z()) : std::numeric_limits<double>::infinity();
         Eigen::Vector3d q_best = Eigen::Vector3d(p.x(), p.y(), 0.0);
         Eigen::Vector3d n_best = Eigen::Vector3d::UnitZ();
-        for (const os::Box& box : furniture) {
+        for (const world::Box& box : furniture) {
           Eigen::Vector3d q, n;
           ClosestOnBox(box, p, &q, &n);
           const double d = (p - q).norm();
@@ -230,7 +229,7 @@ RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
   for (const Eigen::Vector3d& pb : points_in_base) {
     const Eigen::Vector3d p = t * pb;
     double best = floor ? std::abs(p.z()) : std::numeric_limits<double>::infinity();
-    for (const os::Box& box : furniture) {
+    for (const world::Box& box : furniture) {
       Eigen::Vector3d q, n;
       ClosestOnBox(box, p, &q, &n);
       best = std::min(best, (p - q).norm());
@@ -255,7 +254,7 @@ RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
 }  // namespace
 
 RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
-                                 const std::vector<os::Box>& furniture, bool floor,
+                                 const std::vector<world::Box>& furniture, bool floor,
                                  const Pose2D& initial, const RegistrationOptions& options,
                                  const Landmarks* landmarks) {
   RegistrationResult result = Align(points_in_base, furniture, floor, initial, options, nullptr);

@@ -22,7 +22,7 @@
 
 #include "absl/status/statusor.h"
 #include "perception/frame.h"
-#include "planner/object_search/geometry.h"
+#include "world/geometry.h"
 
 namespace ferret::perception {
 
@@ -74,9 +74,8 @@ class Landmarks {
 // `points_in_base`: the frame's valid points in the base frame. `furniture`: the static map's
 // boxes; the floor is the plane z = 0 when `floor` is true.
 RegistrationResult RegisterToMap(const std::vector<Eigen::Vector3d>& points_in_base,
-                                 const std::vector<planner::object_search::Box>& furniture,
-                                 bool floor, const Pose2D& initial,
-                                 const RegistrationOptions& options,
+                                 const std::vector<world::Box>& furniture, bool floor,
+                                 const Pose2D& initial, const RegistrationOptions& options,
                                  const Landmarks* landmarks = nullptr);
 
 // Downsamples `points` with a voxel grid of `leaf` metres (one centroid per voxel).

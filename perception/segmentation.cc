@@ -15,8 +15,6 @@
 
 namespace ferret::perception {
 
-namespace os = planner::object_search;
-
 absl::Status SegmentationOptions::Validate() const {
   if (!(plane_search > 0) || !(plane_threshold > 0) || !(above_plane >= 0) ||
       !(plane_max_angle > 0) || !(cluster_tolerance > 0) || min_cluster_points < 1 ||
@@ -174,7 +172,7 @@ std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3
 }
 
 absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vector3d>& map_points,
-                                                    const os::Workspace& workspace,
+                                                    const world::Workspace& workspace,
                                                     const SegmentationOptions& options) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   const Eigen::Vector3d lo = workspace.bounds_min.array() - options.crop_margin;
@@ -186,7 +184,7 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
     keep[i] = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
   }
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  for (const os::Furniture& f : workspace.furniture) {
+  for (const world::Furniture& f : workspace.furniture) {
     const std::vector<double> heights = f.SupportHeights();
     // Inside this furniture's footprint, each point belongs to the highest support below it.
     for (std::size_t level = 0; level < heights.size(); ++level) {
@@ -223,7 +221,7 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
     // Whatever else is inside the furniture (a shelf's sides, a wall) is not an object.
     for (std::size_t i = 0; i < map_points.size(); ++i) {
       if (!keep[i] || !std::isnan(support[i])) continue;
-      for (const os::Box& b : f.OccluderBoxes()) {
+      for (const world::Box& b : f.OccluderBoxes()) {
         if (b.Contains(map_points[i], 0.01)) keep[i] = false;
       }
     }

@@ -18,7 +18,7 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
-#include "planner/object_search/workspace.h"
+#include "world/workspace.h"
 
 namespace ferret::perception {
 
@@ -49,9 +49,9 @@ struct Plane {
 };
 
 // Objects on the workspace's supports, from map-frame points.
-absl::StatusOr<std::vector<Cluster>> SegmentObjects(
-    const std::vector<Eigen::Vector3d>& map_points,
-    const planner::object_search::Workspace& workspace, const SegmentationOptions& options);
+absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vector3d>& map_points,
+                                                    const world::Workspace& workspace,
+                                                    const SegmentationOptions& options);
 
 // Objects in a cloud of unknown surroundings: the dominant plane (perpendicular to `up` when
 // given) and what lies beyond it from `viewpoint` are removed, the rest is clustered.

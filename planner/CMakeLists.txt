@@ -1,7 +1,6 @@
 # ferret_planner: the generic online POMDP engine (POMCP with tree reuse, root parallelism and
-# trajectory recording), its benchmark domains, and the object-search model. Depends on Eigen,
-# spdlog, fmt and abseil, and privately on yaml-cpp for the scene format (robot geometry is
-# data); never on gRPC or protobuf (checked by ferret_forbid_links).
+# trajectory recording), its benchmark domains, and the object-search model. Depends on world/,
+# Eigen, spdlog, fmt and abseil; never on gRPC or protobuf (checked by ferret_forbid_links).
 add_library(ferret_planner STATIC
   stop_condition.cc
   pomcp_options.cc
@@ -11,24 +10,19 @@ add_library(ferret_planner STATIC
   domains/rocksample.cc
   domains/tiger.cc
   domains/tag.cc
-  object_search/geometry.cc
-  object_search/workspace.cc
   object_search/grid_world.cc
   object_search/model_options.cc
   object_search/object_search_model.cc
-  object_search/scene.cc
-  object_search/scene_yaml.cc
   object_search/history_extension.cc
+  object_search/planner_variant.cc
   object_search/search_session.cc
-  object_search/sim/measurement_world.cc
-  object_search/sim/search_episode.cc
 )
 add_library(ferret::planner ALIAS ferret_planner)
 ferret_target_defaults(ferret_planner)
 target_include_directories(ferret_planner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ferret_planner
-  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map absl::hash fmt::fmt
+  PUBLIC ferret_world Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map absl::hash fmt::fmt
          Threads::Threads
-  PRIVATE spdlog::spdlog yaml-cpp)
+  PRIVATE spdlog::spdlog)
 
 add_subdirectory(bench)

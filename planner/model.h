@@ -17,9 +17,12 @@
 #include <cstdint>
 #include <utility>
 
-#include "planner/rng.h"
+#include "world/rng.h"
 
 namespace ferret::planner {
+
+// The engine's random generator, shared with perception and the simulator (world/rng.h).
+using world::Rng;
 
 // Actions are small integers in [0, NumActions()); their meaning is the model's.
 using Action = std::int32_t;

@@ -41,10 +41,10 @@
 #include "planner/observation_table.h"
 #include "planner/plan_result.h"
 #include "planner/pomcp_options.h"
-#include "planner/rng.h"
 #include "planner/search_tree.h"
 #include "planner/stop_condition.h"
 #include "planner/trajectory_store.h"
+#include "world/rng.h"
 
 namespace ferret::planner {
 

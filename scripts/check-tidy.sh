@@ -6,8 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
 [ -f "$build/compile_commands.json" ] || { echo "check-tidy: configure $build first" >&2; exit 1; }
-mapfile -t files < <(git ls-files 'planner/*.cc' 'perception/*.cc' 'server/*.cc' 'client/*.cc' \
-                                  'tests/*.cc')
+mapfile -t files < <(git ls-files 'world/*.cc' 'planner/*.cc' 'perception/*.cc' 'sim/*.cc' \
+                                  'server/*.cc' 'client/*.cc' 'tests/*.cc')
 [ ${#files[@]} -gt 0 ] || exit 0
 # clang-tidy 14 does not know two of g++ 12's flags; drop them from the compile commands.
 printf '%s\n' "${files[@]}" |

@@ -21,9 +21,12 @@ ferret_add_test(proto_test
   SOURCES proto/round_trip_test.cc
   LIBS ferret_proto)
 
+ferret_add_test(world_test
+  SOURCES world/rng_test.cc world/geometry_test.cc
+  LIBS ferret_world)
+
 ferret_add_test(planner_test
   SOURCES
-    planner/rng_test.cc
     planner/stats_test.cc
     planner/pomcp_options_test.cc
     planner/stop_condition_test.cc
@@ -33,20 +36,18 @@ ferret_add_test(planner_test
     planner/trajectory_store_test.cc
     planner/pomcp_test.cc
     planner/domains/domains_test.cc
-    planner/object_search/geometry_test.cc
     planner/object_search/object_search_model_test.cc
     planner/object_search/grid_world_test.cc
-    planner/object_search/scene_yaml_test.cc
     planner/object_search/search_session_test.cc
     planner/object_search/reuse_bound_test.cc
-  LIBS ferret_planner)
+  LIBS ferret_planner ferret_sim)
 target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(planner_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 ferret_add_test(perception_test
   SOURCES perception/point_cloud_test.cc perception/pipeline_test.cc perception/real_data_test.cc
           perception/yolo_detector_test.cc perception/moveability_association_test.cc
-  LIBS ferret_perception ferret_sim_render
+  LIBS ferret_perception ferret_sim
   FIXTURES test_data)
 target_compile_definitions(perception_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # pcl_bridge.h is meant for perception's own translation units; its test needs PCL's headers.
@@ -55,6 +56,7 @@ target_link_libraries(perception_test PRIVATE ${PCL_LIBRARIES})
 
 ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
+          server/convert/planner_kind_convert_test.cc
           server/store/snapshot_codec_test.cc server/store/sqlite_session_store_test.cc
           server/session/redo_record_test.cc server/session/server_session_test.cc
           server/work/checkpointer_test.cc
@@ -92,8 +94,8 @@ ferret_add_test(client_test
   LIBS ferret_client)
 
 ferret_add_test(sim_test
-  SOURCES client/sim/scene_renderer_test.cc
-  LIBS ferret_sim_render)
+  SOURCES sim/scene_renderer_test.cc sim/scene_yaml_test.cc
+  LIBS ferret_sim)
 target_compile_definitions(sim_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Links only the two gRPC-free libraries and checks at run time that no gRPC library was

@@ -28,12 +28,13 @@
 #include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
 #include "planner/bench/paired_report.h"
-#include "planner/object_search/scene_yaml.h"
+#include "planner/object_search/planner_variant.h"
 #include "planner/stats.h"
+#include "sim/scene_yaml.h"
 
 namespace {
 
-namespace os = ferret::planner::object_search;
+namespace sim = ferret::sim;
 using Clock = std::chrono::steady_clock;
 
 struct Job {
@@ -65,9 +66,9 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--token", connection.token, "bearer token (env FERRET_TOKEN)");
   app.add_option("--scenes", scene_files, "scene YAML files")->required();
-  app.add_option("--planners", planners, "gpomcp,gpomcp_ucb1,pomcp_f,pomcp")
+  app.add_option("--planners", planners, ferret::planner::object_search::PlannerVariantNames(","))
       ->delimiter(',')
-      ->check(CLI::IsMember({"gpomcp", "gpomcp_ucb1", "pomcp_f", "pomcp"}));
+      ->check(CLI::IsMember(ferret::planner::object_search::PlannerVariantNameList()));
   app.add_option("--trials", trials, "trials per scene and planner")->check(CLI::Range(1, 10000));
   app.add_option("--concurrency", concurrency, "sessions at once")->check(CLI::Range(1, 1024));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step (default 1)");
@@ -105,9 +106,9 @@ int main(int argc, char** argv) {
       (budget_sims > 0 ? fmt::format("{}sims", budget_sims) : fmt::format("{}s", budget_seconds)) +
       (mode == "sensor" ? "-sensor" : "");
 
-  std::vector<os::Scene> scenes;
+  std::vector<sim::Scene> scenes;
   for (const std::string& f : scene_files) {
-    auto s = os::LoadSceneFile(f);
+    auto s = sim::LoadSceneFile(f);
     if (!s.ok()) {
       std::fprintf(stderr, "ferret-bench: %s\n", std::string(s.status().message()).c_str());
       return 2;
@@ -179,7 +180,7 @@ int main(int argc, char** argv) {
       if (status.ok()) {
         const auto& x = (*e)->result();
         r["session_id"] = x.session_id;
-        r["outcome"] = std::string(os::ToString(x.outcome));
+        r["outcome"] = std::string(sim::ToString(x.outcome));
         r["steps"] = x.steps;
         r["discounted_reward"] = x.discounted_reward;
         r["planning_seconds_total"] = x.planning_seconds_total;
@@ -240,7 +241,7 @@ int main(int argc, char** argv) {
       v[static_cast<std::size_t>(j.trial)] = it->second["discounted_reward"].get<double>();
     }
   }
-  for (const os::Scene& scene : scenes) {
+  for (const sim::Scene& scene : scenes) {
     for (const std::string& p : planners) {
       std::vector<double> reward, steps;
       double plan = 0, update = 0, queue = 0, perception = 0, step_s = 0;
@@ -297,7 +298,7 @@ int main(int argc, char** argv) {
   if (!baseline.empty()) {
     md += ferret::planner::bench::PairedTableHeader(baseline);
     std::size_t row = 0;
-    for (const os::Scene& scene : scenes) {
+    for (const sim::Scene& scene : scenes) {
       const std::vector<double>& theirs = by_trial[{scene.name, baseline}];
       for (const std::string& p : planners) {
         nlohmann::json& entry = report[row++];

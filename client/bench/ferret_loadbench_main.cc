@@ -20,11 +20,11 @@
 
 #include "client/connection.h"
 #include "client/sim/remote_episode.h"
-#include "planner/object_search/scene_yaml.h"
+#include "sim/scene_yaml.h"
 
 namespace {
 
-namespace os = ferret::planner::object_search;
+namespace sim = ferret::sim;
 using Clock = std::chrono::steady_clock;
 
 double Quantile(std::vector<double> v, double q) {
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
     sessions = std::min(sessions, 4);
     duration = 3.0;
   }
-  auto scene = os::LoadSceneFile(scene_file);
+  auto scene = sim::LoadSceneFile(scene_file);
   if (!scene.ok()) {
     std::fprintf(stderr, "ferret-loadbench: %s\n", std::string(scene.status().message()).c_str());
     return 2;

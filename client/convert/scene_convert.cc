@@ -18,7 +18,7 @@ void SetVector(const Eigen::Vector3d& v, v1::Vector3* out) {
   out->set_z(v.z());
 }
 
-void SetBox(const os::Box& b, v1::OrientedBox* out) {
+void SetBox(const world::Box& b, v1::OrientedBox* out) {
   SetVector(b.center, out->mutable_center());
   out->set_yaw(b.yaw);
   SetVector(b.extents, out->mutable_extents());
@@ -26,26 +26,26 @@ void SetBox(const os::Box& b, v1::OrientedBox* out) {
 
 }  // namespace
 
-v1::SessionConfig SessionConfigFor(const os::Scene& scene) {
+v1::SessionConfig SessionConfigFor(const sim::Scene& scene) {
   v1::SessionConfig c;
-  const os::Workspace& w = scene.workspace;
+  const world::Workspace& w = scene.workspace;
   v1::Workspace* pw = c.mutable_workspace();
   SetVector(w.bounds_min, pw->mutable_bounds()->mutable_min());
   SetVector(w.bounds_max, pw->mutable_bounds()->mutable_max());
-  for (const os::Furniture& f : w.furniture) {
+  for (const world::Furniture& f : w.furniture) {
     v1::Furniture* pf = pw->add_furniture();
     pf->set_name(f.name);
     switch (f.kind) {
-      case os::Furniture::Kind::kTable:
+      case world::Furniture::Kind::kTable:
         pf->set_kind(v1::Furniture::KIND_TABLE);
         break;
-      case os::Furniture::Kind::kShelf:
+      case world::Furniture::Kind::kShelf:
         pf->set_kind(v1::Furniture::KIND_SHELF);
         break;
-      case os::Furniture::Kind::kWall:
+      case world::Furniture::Kind::kWall:
         pf->set_kind(v1::Furniture::KIND_WALL);
         break;
-      case os::Furniture::Kind::kObstacle:
+      case world::Furniture::Kind::kObstacle:
         pf->set_kind(v1::Furniture::KIND_OBSTACLE);
         break;
     }
@@ -53,20 +53,20 @@ v1::SessionConfig SessionConfigFor(const os::Scene& scene) {
     for (double h : f.shelf_levels) pf->add_shelf_levels(h);
     pf->set_board_thickness(f.board_thickness);
   }
-  for (const os::BasePose& b : w.base_poses) {
+  for (const world::BasePose& b : w.base_poses) {
     v1::BasePose* pb = pw->add_base_poses();
     pb->set_name(b.name);
     pb->mutable_pose()->set_x(b.x);
     pb->mutable_pose()->set_y(b.y);
     pb->mutable_pose()->set_yaw(b.yaw);
   }
-  for (const os::HeadPreset& h : w.head_presets) {
+  for (const world::HeadPreset& h : w.head_presets) {
     v1::HeadPreset* ph = pw->add_head_presets();
     ph->set_name(h.name);
     ph->set_pan(h.pan);
     ph->set_tilt(h.tilt);
   }
-  for (const os::LiftLevel& l : w.lift_levels) {
+  for (const world::LiftLevel& l : w.lift_levels) {
     v1::LiftLevel* pl = pw->add_lift_levels();
     pl->set_name(l.name);
     pl->set_height(l.height);
@@ -75,7 +75,7 @@ v1::SessionConfig SessionConfigFor(const os::Scene& scene) {
   pw->set_initial_head_preset(static_cast<std::uint32_t>(w.initial.head));
   pw->set_initial_lift_level(static_cast<std::uint32_t>(w.initial.lift));
 
-  const os::RobotModel& r = w.robot;
+  const world::RobotModel& r = w.robot;
   v1::RobotModel* pr = c.mutable_robot();
   pr->set_name(r.name);
   v1::CameraIntrinsics* cam = pr->mutable_camera();
@@ -97,11 +97,11 @@ v1::SessionConfig SessionConfigFor(const os::Scene& scene) {
   return c;
 }
 
-v1::Observation ToObservation(const os::Measurement& m, const os::Workspace& w,
+v1::Observation ToObservation(const world::Measurement& m, const world::Workspace& w,
                               std::uint64_t last_action_id) {
   v1::Observation o;
   v1::RobotState* r = o.mutable_robot();
-  const os::BasePose& b = w.base_poses[static_cast<std::size_t>(m.config.base)];
+  const world::BasePose& b = w.base_poses[static_cast<std::size_t>(m.config.base)];
   r->mutable_base_pose()->set_x(b.x);
   r->mutable_base_pose()->set_y(b.y);
   r->mutable_base_pose()->set_yaw(b.yaw);
@@ -110,16 +110,16 @@ v1::Observation ToObservation(const os::Measurement& m, const os::Workspace& w,
   r->set_lift_height(w.lift_levels[static_cast<std::size_t>(m.config.lift)].height);
   r->set_last_action_id(last_action_id);
   switch (m.last_action_outcome) {
-    case os::ActionOutcome::kUnspecified:
+    case world::ActionOutcome::kUnspecified:
       r->set_last_action_outcome(v1::ACTION_OUTCOME_UNSPECIFIED);
       break;
-    case os::ActionOutcome::kSucceeded:
+    case world::ActionOutcome::kSucceeded:
       r->set_last_action_outcome(v1::ACTION_OUTCOME_SUCCEEDED);
       break;
-    case os::ActionOutcome::kFailed:
+    case world::ActionOutcome::kFailed:
       r->set_last_action_outcome(v1::ACTION_OUTCOME_FAILED);
       break;
-    case os::ActionOutcome::kNotExecuted:
+    case world::ActionOutcome::kNotExecuted:
       r->set_last_action_outcome(v1::ACTION_OUTCOME_NOT_EXECUTED);
       break;
   }
@@ -132,7 +132,7 @@ v1::Observation ToObservation(const os::Measurement& m, const os::Workspace& w,
   pq->set_x(q.x());
   pq->set_y(q.y());
   pq->set_z(q.z());
-  for (const os::MeasuredObject& mo : m.objects) {
+  for (const world::MeasuredObject& mo : m.objects) {
     v1::ObjectMeasurement* p = ms->add_objects();
     p->set_track_id(mo.track_id);
     SetBox(mo.box, p->mutable_box());
@@ -143,7 +143,8 @@ v1::Observation ToObservation(const os::Measurement& m, const os::Workspace& w,
   return o;
 }
 
-os::ActionChoice FromProto(const v1::Action& action, const os::Scene& scene, std::uint64_t* track) {
+os::ActionChoice FromProto(const v1::Action& action, const sim::Scene& scene,
+                           std::uint64_t* track) {
   os::ActionChoice c;
   c.done = action.done();
   *track = 0;
@@ -206,7 +207,7 @@ bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out) {
   return true;
 }
 
-std::string ActionName(const v1::Action& a, const planner::object_search::Workspace& w) {
+std::string ActionName(const v1::Action& a, const world::Workspace& w) {
   auto name = [](const auto& list, std::uint32_t i) -> std::string {
     return i < list.size() ? list[i].name : fmt::format("#{}", i);
   };

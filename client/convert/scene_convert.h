@@ -10,26 +10,24 @@
 #include "ferret/v1/action.pb.h"
 #include "ferret/v1/observation.pb.h"
 #include "ferret/v1/session.pb.h"
-#include "planner/object_search/scene.h"
 #include "planner/object_search/search_session.h"
+#include "sim/scene.h"
 
 namespace ferret::client {
 
 // The workspace, robot and target size of `scene`; planner, options and budget left unset.
-v1::SessionConfig SessionConfigFor(const planner::object_search::Scene& scene);
+v1::SessionConfig SessionConfigFor(const sim::Scene& scene);
 
 // A measurement taken in configuration m.config of `workspace`, as the robot reports it: the
 // configuration's base pose, head angles and lift height, the camera pose in the map, and the
 // objects. `last_action_id` is the id of the action this observation follows (0 at first).
-v1::Observation ToObservation(const planner::object_search::Measurement& m,
-                              const planner::object_search::Workspace& workspace,
+v1::Observation ToObservation(const world::Measurement& m, const world::Workspace& workspace,
                               std::uint64_t last_action_id);
 
 // The server's action as the measurement world executes it. *track is the scene's track id
 // (index + 1) of the object a remove/declare names, found as the scene object whose centre is
 // nearest the action's box (0 for a declaration of the unseen guess).
-planner::object_search::ActionChoice FromProto(const v1::Action& action,
-                                               const planner::object_search::Scene& scene,
+planner::object_search::ActionChoice FromProto(const v1::Action& action, const sim::Scene& scene,
                                                std::uint64_t* track);
 
 }  // namespace ferret::client
@@ -42,7 +40,6 @@ bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out);
 
 // "move_base front", "move_head left", "move_lift high", "remove object 3", "declare object 4",
 // "declare guess", or "none".
-std::string ActionName(const v1::Action& action,
-                       const planner::object_search::Workspace& workspace);
+std::string ActionName(const v1::Action& action, const world::Workspace& workspace);
 
 }  // namespace ferret::client

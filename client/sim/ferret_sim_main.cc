@@ -11,11 +11,13 @@
 #include "client/connection.h"
 #include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
-#include "planner/object_search/scene_yaml.h"
+#include "planner/object_search/planner_variant.h"
+#include "sim/scene_yaml.h"
 
 namespace {
 
 namespace os = ferret::planner::object_search;
+namespace sim = ferret::sim;
 
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "ferret-sim: %s\n", message.c_str());
@@ -38,8 +40,8 @@ int main(int argc, char** argv) {
   app.add_option("--scene", scene_file, "scene YAML file")->required();
   app.add_option("--mode", mode, "sensor | measurement")
       ->check(CLI::IsMember({"sensor", "measurement"}));
-  app.add_option("--planner", planner, "gpomcp | gpomcp_ucb1 | pomcp_f | pomcp")
-      ->check(CLI::IsMember({"gpomcp", "gpomcp_ucb1", "pomcp_f", "pomcp"}));
+  app.add_option("--planner", planner, os::PlannerVariantNames(" | "))
+      ->check(CLI::IsMember(os::PlannerVariantNameList()));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step (default 1)");
   app.add_option("--budget-sims", budget_sims, "simulations per step (instead of seconds)");
   app.add_option("--seed", seed, "seed of the world and of the session");
@@ -56,7 +58,7 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no per-step lines");
   CLI11_PARSE(app, argc, argv);
 
-  auto scene = os::LoadSceneFile(scene_file);
+  auto scene = sim::LoadSceneFile(scene_file);
   if (!scene.ok()) return Fail(std::string(scene.status().message()), 2);
   auto channel = ferret::client::MakeChannel(connection);
   if (!channel.ok()) return Fail(std::string(channel.status().message()), 2);
@@ -109,7 +111,7 @@ int main(int argc, char** argv) {
     if (!*more) break;
   }
   const auto& r = e.result();
-  std::string outcome = status.ok() ? std::string(os::ToString(r.outcome)) : "error";
+  std::string outcome = status.ok() ? std::string(sim::ToString(r.outcome)) : "error";
   if (!png_file.empty() && !r.session_id.empty()) {
     grpc::ClientContext ctx;
     ferret::client::Authorize(connection, &ctx);

@@ -12,11 +12,11 @@ namespace ferret::client {
 namespace os = planner::object_search;
 
 absl::StatusOr<std::unique_ptr<RemoteEpisode>> RemoteEpisode::Start(
-    v1::Ferret::StubInterface* stub, const os::Scene& scene, const RemoteEpisodeOptions& options) {
+    v1::Ferret::StubInterface* stub, const sim::Scene& scene, const RemoteEpisodeOptions& options) {
   std::unique_ptr<RemoteEpisode> e(new RemoteEpisode());
   e->scene_ = scene;
   e->options_ = options;
-  auto world = os::MeasurementWorld::Create(scene, options.world, options.world_seed);
+  auto world = sim::MeasurementWorld::Create(scene, options.world, options.world_seed);
   if (!world.ok()) return world.status();
   e->world_ = *std::move(world);
   v1::SessionConfig config = SessionConfigFor(scene);
@@ -24,7 +24,7 @@ absl::StatusOr<std::unique_ptr<RemoteEpisode>> RemoteEpisode::Start(
     auto renderer = sim::SceneRenderer::Create(scene, options.render);
     if (!renderer.ok()) return renderer.status();
     e->renderer_ = *std::move(renderer);
-    e->sensor_rng_ = planner::Rng(options.world_seed ^ 0x5EB5EB5EULL);
+    e->sensor_rng_ = world::Rng(options.world_seed ^ 0x5EB5EB5EULL);
     for (const perception::Image& im : e->renderer_->TargetImages(options.target_images, 0.45)) {
       config.mutable_target()->add_images(perception::EncodePng(im));
     }
@@ -44,15 +44,15 @@ absl::StatusOr<std::unique_ptr<RemoteEpisode>> RemoteEpisode::Start(
 }
 
 v1::Observation RemoteEpisode::SensorObservation(const v1::Observation& measured) {
-  const os::Configuration c = world_->config();
-  const os::Camera camera = scene_.workspace.CameraAt(c);
+  const world::Configuration c = world_->config();
+  const world::Camera camera = scene_.workspace.CameraAt(c);
   std::vector<bool> present(scene_.objects.size());
   for (std::size_t i = 0; i < present.size(); ++i)
     present[i] = !world_->removed(static_cast<int>(i));
   sim::RenderedFrame frame = renderer_->Render(camera, present, &sensor_rng_);
   v1::Observation o;
   *o.mutable_robot() = measured.robot();
-  const os::BasePose& b = scene_.workspace.base_poses[static_cast<std::size_t>(c.base)];
+  const world::BasePose& b = scene_.workspace.base_poses[static_cast<std::size_t>(c.base)];
   const Eigen::Isometry3d base =
       Eigen::Translation3d(b.x, b.y, 0.0) * Eigen::AngleAxisd(b.yaw, Eigen::Vector3d::UnitZ());
   auto normal = [this] { return sensor_rng_.Normal(); };
@@ -67,7 +67,7 @@ v1::Observation RemoteEpisode::SensorObservation(const v1::Observation& measured
   image->set_width(static_cast<std::uint32_t>(frame.image.width));
   image->set_height(static_cast<std::uint32_t>(frame.image.height));
   image->set_data(std::string(frame.image.bgr.begin(), frame.image.bgr.end()));
-  const os::Intrinsics& in = camera.intrinsics();
+  const world::Intrinsics& in = camera.intrinsics();
   v1::CameraIntrinsics* ci = f->mutable_intrinsics();
   ci->set_width(static_cast<std::uint32_t>(in.width));
   ci->set_height(static_cast<std::uint32_t>(in.height));
@@ -89,9 +89,9 @@ v1::Observation RemoteEpisode::SensorObservation(const v1::Observation& measured
 }
 
 absl::StatusOr<bool> RemoteEpisode::Advance() {
-  if (result_.outcome != os::EpisodeOutcome::kRunning) return false;
+  if (result_.outcome != sim::EpisodeOutcome::kRunning) return false;
   if (!pending_) {
-    const os::Measurement m = world_->Observe();
+    const world::Measurement m = world_->Observe();
     last_detections_ = static_cast<int>(m.objects.size());
     pending_ = ToObservation(m, scene_.workspace, last_action_id_);
     if (renderer_) pending_ = SensorObservation(*pending_);
@@ -114,7 +114,7 @@ absl::StatusOr<bool> RemoteEpisode::Advance() {
   result_.replayed_histories += st.simulations_replayed();
   const v1::Action& action = reply->action();
   if (action.kind_case() == v1::Action::KIND_NOT_SET) {
-    result_.outcome = os::EpisodeOutcome::kOutOfSteps;
+    result_.outcome = sim::EpisodeOutcome::kOutOfSteps;
     return false;
   }
   last_action_id_ = action.action_id();
@@ -125,22 +125,22 @@ absl::StatusOr<bool> RemoteEpisode::Advance() {
   result_.actions.push_back(ActionName(action, scene_.workspace));
   // The reward of what really happened, with the session's rewards and discount.
   double reward = rewards_.reward_step();
-  if (world_->outcome() == os::EpisodeOutcome::kFound) reward = rewards_.reward_declare();
-  if (world_->outcome() == os::EpisodeOutcome::kWrongDeclaration) {
+  if (world_->outcome() == sim::EpisodeOutcome::kFound) reward = rewards_.reward_declare();
+  if (world_->outcome() == sim::EpisodeOutcome::kWrongDeclaration) {
     reward = -rewards_.reward_declare();
   }
   if (choice.kind == os::ObjectSearchModel::Kind::kRemove &&
-      world_->last_outcome() == os::ActionOutcome::kFailed) {
+      world_->last_outcome() == world::ActionOutcome::kFailed) {
     reward += rewards_.reward_failed_remove();
   }
   result_.discounted_reward += discount_ * reward;
   discount_ *= rewards_.discount();
-  if (world_->outcome() != os::EpisodeOutcome::kRunning) {
+  if (world_->outcome() != sim::EpisodeOutcome::kRunning) {
     result_.outcome = world_->outcome();
     return false;
   }
   if (action.done()) {
-    result_.outcome = os::EpisodeOutcome::kOutOfSteps;
+    result_.outcome = sim::EpisodeOutcome::kOutOfSteps;
     return false;
   }
   return true;

@@ -17,10 +17,10 @@
 
 #include "absl/status/statusor.h"
 #include "client/robot_session.h"
-#include "client/sim/render/scene_renderer.h"
 #include "ferret/v1/service.grpc.pb.h"
-#include "planner/object_search/scene.h"
-#include "planner/object_search/sim/measurement_world.h"
+#include "sim/measurement_world.h"
+#include "sim/render/scene_renderer.h"
+#include "sim/scene.h"
 
 namespace ferret::client {
 
@@ -30,7 +30,7 @@ struct RemoteEpisodeOptions {
   v1::PlanningBudget budget;       // per step; zero: the session default (1 s)
   std::uint64_t session_seed = 0;  // 0: the server draws one
   std::uint64_t world_seed = 1;
-  planner::object_search::WorldOptions world;
+  sim::WorldOptions world;
   std::map<std::string, std::string> labels;
   RobotSessionOptions session;
   std::string request_id;  // for an idempotent CreateSession
@@ -38,7 +38,7 @@ struct RemoteEpisodeOptions {
   // session config, and localization error on the reported base pose (metres / radians, the
   // standard deviation of each component).
   bool sensor_frames = false;
-  client::sim::RenderOptions render;
+  sim::RenderOptions render;
   int target_images = 4;
   double localization_sd = 0.0;
   double localization_yaw_sd = 0.0;
@@ -49,7 +49,7 @@ struct RemoteEpisodeOptions {
 
 struct RemoteEpisodeResult {
   std::string session_id;
-  planner::object_search::EpisodeOutcome outcome = planner::object_search::EpisodeOutcome::kRunning;
+  sim::EpisodeOutcome outcome = sim::EpisodeOutcome::kRunning;
   int steps = 0;
   double discounted_reward = 0.0;
   double planning_seconds_total = 0.0;  // server-side, from the step statistics
@@ -66,9 +66,9 @@ struct RemoteEpisodeResult {
 class RemoteEpisode {
  public:
   // Creates the session on the server (its config from the scene) and the world.
-  static absl::StatusOr<std::unique_ptr<RemoteEpisode>> Start(
-      v1::Ferret::StubInterface* stub, const planner::object_search::Scene& scene,
-      const RemoteEpisodeOptions& options);
+  static absl::StatusOr<std::unique_ptr<RemoteEpisode>> Start(v1::Ferret::StubInterface* stub,
+                                                              const sim::Scene& scene,
+                                                              const RemoteEpisodeOptions& options);
 
   // One sense -> step -> execute. Returns true while the episode goes on. A failed step
   // changes nothing here (the same observation is sent again by the next call).
@@ -91,11 +91,11 @@ class RemoteEpisode {
   // The measured observation's robot state with a rendered frame instead of the measurements.
   v1::Observation SensorObservation(const v1::Observation& measured);
 
-  planner::object_search::Scene scene_;
+  sim::Scene scene_;
   RemoteEpisodeOptions options_;
-  std::unique_ptr<planner::object_search::MeasurementWorld> world_;
-  std::unique_ptr<client::sim::SceneRenderer> renderer_;  // sensor level only
-  planner::Rng sensor_rng_{1};
+  std::unique_ptr<sim::MeasurementWorld> world_;
+  std::unique_ptr<sim::SceneRenderer> renderer_;  // sensor level only
+  world::Rng sensor_rng_{1};
   std::unique_ptr<RobotSession> session_;
   v1::PlannerOptions rewards_;  // the completed options: rewards and discount in force
   std::optional<v1::Observation> pending_;

@@ -19,20 +19,20 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "client/sim/render/scene_renderer.h"
 #include "perception/object_box.h"
 #include "perception/pcd_io.h"
 #include "perception/pipeline.h"
 #include "perception/real_scene.h"
 #include "perception/segmentation.h"
 #include "perception/sift_detector.h"
-#include "planner/object_search/scene_yaml.h"
+#include "sim/render/scene_renderer.h"
+#include "sim/scene_yaml.h"
 
 namespace {
 
-namespace os = ferret::planner::object_search;
 namespace pc = ferret::perception;
-namespace sim = ferret::client::sim;
+namespace sim = ferret::sim;
+namespace world = ferret::world;
 
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
@@ -72,7 +72,7 @@ struct Figures {
 };
 
 int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figures* f) {
-  auto scene = os::LoadSceneFile(path);
+  auto scene = sim::LoadSceneFile(path);
   if (!scene.ok()) {
     std::fprintf(stderr, "ferret-perfbench: %s\n", std::string(scene.status().message()).c_str());
     return 2;
@@ -89,17 +89,17 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
                  std::string(pipeline.status().message()).c_str());
     return 1;
   }
-  ferret::planner::Rng rng(seed);
-  const os::Workspace& w = scene->workspace;
+  ferret::world::Rng rng(seed);
+  const world::Workspace& w = scene->workspace;
   const int target = scene->TargetIndex();
   int frames = 0;
   for (int b = 0; b < static_cast<int>(w.base_poses.size()); ++b) {
     for (int h = 0; h < static_cast<int>(w.head_presets.size()); ++h) {
       for (int l = 0; l < static_cast<int>(w.lift_levels.size()); ++l) {
         if (frames++ >= max_frames) return 0;
-        const os::Configuration c{b, h, l};
-        const os::Camera camera = w.CameraAt(c);
-        const os::BasePose& bp = w.base_poses[static_cast<std::size_t>(b)];
+        const world::Configuration c{b, h, l};
+        const world::Camera camera = w.CameraAt(c);
+        const world::BasePose& bp = w.base_poses[static_cast<std::size_t>(b)];
         const pc::Pose2D truth{bp.x, bp.y, bp.yaw};
         const auto r0 = std::chrono::steady_clock::now();
         sim::RenderedFrame rendered = (*renderer)->Render(camera, {}, &rng);
@@ -151,7 +151,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         const std::vector<int> alone = (*renderer)->UnoccludedPixels(camera, 320);
         std::vector<bool> used(result->objects.size(), false);
         for (std::size_t i = 0; i < scene->objects.size(); ++i) {
-          const os::SceneObject& o = scene->objects[i];
+          const sim::SceneObject& o = scene->objects[i];
           const int seen = static_cast<int>(
               std::count(rendered.labels.begin(), rendered.labels.end(), static_cast<int>(i)));
           int best = -1;
@@ -183,7 +183,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
             ++f->expected;
             ++f->recalled;
             f->center_error.push_back((po.measurement.box.center - o.box.center).norm());
-            if (o.shape == os::SceneObject::Shape::kBox) {
+            if (o.shape == sim::SceneObject::Shape::kBox) {
               f->yaw_error_deg.push_back(QuarterWrap(po.measurement.box.yaw - o.box.yaw) * 180 /
                                          std::numbers::pi);
             }

@@ -8,6 +8,6 @@ if(FERRET_BUILD_BENCHMARKS)
   # ferret-searchbench: GPOMCP and its baselines on the measurement-level world.
   add_executable(ferret-searchbench searchbench_main.cc)
   ferret_target_defaults(ferret-searchbench)
-  target_link_libraries(ferret-searchbench PRIVATE ferret_planner CLI11::CLI11
+  target_link_libraries(ferret-searchbench PRIVATE ferret_planner ferret_sim CLI11::CLI11
                         nlohmann_json::nlohmann_json)
 endif()

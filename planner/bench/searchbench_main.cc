@@ -20,13 +20,14 @@
 #include <nlohmann/json.hpp>
 
 #include "planner/bench/paired_report.h"
-#include "planner/object_search/scene_yaml.h"
-#include "planner/object_search/sim/search_episode.h"
 #include "planner/stats.h"
+#include "sim/scene_yaml.h"
+#include "sim/search_episode.h"
 
 namespace {
 
 using namespace ferret::planner::object_search;  // NOLINT(google-build-using-namespace)
+using namespace ferret::sim;                     // NOLINT(google-build-using-namespace)
 
 using Summary = ferret::planner::MeanCi;
 inline Summary Summarise(const std::vector<double>& v) { return ferret::planner::MeanWithCi95(v); }
@@ -50,8 +51,7 @@ int main(int argc, char** argv) {
   std::string json_path;
   std::string baseline_arg;
   app.add_option("--scenes", scene_paths, "scene YAML files")->required()->check(CLI::ExistingFile);
-  app.add_option("--planners", planners_arg,
-                 "comma-separated: gpomcp, gpomcp_ucb1, pomcp_f, pomcp");
+  app.add_option("--planners", planners_arg, "comma-separated: " + PlannerVariantNames());
   app.add_option("--trials", trials, "trials per scene and planner")->check(CLI::Range(1, 10000));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step");
   app.add_option("--budget-sims", budget_sims, "simulations per step (default 2000)");
@@ -93,8 +93,8 @@ int main(int argc, char** argv) {
     PlannerKind k;
     const std::string name = planners_arg.substr(b, e - b);
     if (!ParsePlannerKind(name, &k)) {
-      std::cerr << "ferret-searchbench: unknown planner '" << name
-                << "' (gpomcp, gpomcp_ucb1, pomcp_f, pomcp)\n";
+      std::cerr << "ferret-searchbench: unknown planner '" << name << "' (" << PlannerVariantNames()
+                << ")\n";
       return 2;
     }
     planners.push_back(k);

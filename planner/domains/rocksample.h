@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "planner/model.h"
-#include "planner/rng.h"
+#include "world/rng.h"
 
 namespace ferret::planner::domains {
 

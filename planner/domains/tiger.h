@@ -8,7 +8,7 @@
 #include <cstdint>
 
 #include "planner/model.h"
-#include "planner/rng.h"
+#include "world/rng.h"
 
 namespace ferret::planner::domains {
 

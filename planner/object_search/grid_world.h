@@ -24,9 +24,7 @@
 #include <Eigen/Core>
 
 #include "absl/status/status.h"
-#include "planner/object_search/geometry.h"
-#include "planner/object_search/workspace.h"
-#include "planner/rng.h"
+#include "planner/object_search/world_types.h"
 
 namespace ferret::planner::object_search {
 

@@ -8,7 +8,7 @@
 #pragma once
 
 #include "planner/object_search/object_search_model.h"
-#include "planner/rng.h"
+#include "planner/object_search/world_types.h"
 
 namespace ferret::planner::object_search {
 

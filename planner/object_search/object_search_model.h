@@ -41,10 +41,8 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "planner/model.h"
-#include "planner/object_search/geometry.h"
 #include "planner/object_search/model_options.h"
-#include "planner/object_search/workspace.h"
-#include "planner/rng.h"
+#include "planner/object_search/world_types.h"
 
 namespace ferret::planner::object_search {
 

@@ -7,35 +7,10 @@
 
 #include <fmt/format.h>
 
-#include "planner/internal/byte_codec.h"
 #include "planner/object_search/history_extension.h"
+#include "world/byte_codec.h"
 
 namespace ferret::planner::object_search {
-
-std::string_view ToString(PlannerKind k) {
-  switch (k) {
-    case PlannerKind::kGpomcp:
-      return "gpomcp";
-    case PlannerKind::kGpomcpUcb1:
-      return "gpomcp_ucb1";
-    case PlannerKind::kPomcpF:
-      return "pomcp_f";
-    case PlannerKind::kPomcp:
-      return "pomcp";
-  }
-  return "unknown";
-}
-
-bool ParsePlannerKind(std::string_view text, PlannerKind* out) {
-  for (PlannerKind k : {PlannerKind::kGpomcp, PlannerKind::kGpomcpUcb1, PlannerKind::kPomcpF,
-                        PlannerKind::kPomcp}) {
-    if (text == ToString(k)) {
-      *out = k;
-      return true;
-    }
-  }
-  return false;
-}
 
 PomcpOptions SessionOptions::DefaultPomcpOptions() {
   PomcpOptions o;
@@ -86,11 +61,10 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Create(const Works
 SearchSession::SearchSession(const Workspace& workspace, const SessionOptions& options,
                              std::uint64_t seed)
     : workspace_(workspace), options_(options), rng_(seed), planner_seed_(rng_()) {
-  const bool gpomcp =
-      options_.planner == PlannerKind::kGpomcp || options_.planner == PlannerKind::kGpomcpUcb1;
+  const PlannerVariant& variant = Variant(options_.planner);
   PomcpOptions& p = options_.pomcp;
   if (p.exploration < 0.0) p.exploration = options_.model.reward_declare;
-  if (options_.planner == PlannerKind::kGpomcp) {
+  if (variant.belief_distance_term) {
     if (p.belief_distance_weight < 0.0) p.belief_distance_weight = p.exploration;
   } else {
     p.belief_distance_weight = 0.0;
@@ -100,8 +74,8 @@ SearchSession::SearchSession(const Workspace& workspace, const SessionOptions& o
   p.record_trajectories = true;
   p.compact_rollouts = true;
   p.record_states = false;  // histories are rebuilt with the model's ReplayStep
-  replays_on_growth_ = gpomcp;
-  options_.model.use_guess = options_.planner != PlannerKind::kPomcp;
+  replays_on_growth_ = variant.replays_on_growth;
+  options_.model.use_guess = variant.uses_guess;
   config_ = workspace_.initial;
   grid_ = std::make_unique<GridWorld>(workspace_, options_.grid, options_.model.target_size);
 }
@@ -565,13 +539,13 @@ constexpr std::uint32_t kSnapshotVersion = 3;
 static_assert(std::is_trivially_copyable_v<SearchState>);
 static_assert(std::is_trivially_copyable_v<SearchObservation>);
 
-void PutBox(internal::ByteWriter& w, const Box& b) {
+void PutBox(world::ByteWriter& w, const Box& b) {
   for (int i = 0; i < 3; ++i) w.Put(b.center[i]);
   w.Put(b.yaw);
   for (int i = 0; i < 3; ++i) w.Put(b.extents[i]);
 }
 
-bool GetBox(internal::ByteReader& r, Box* b) {
+bool GetBox(world::ByteReader& r, Box* b) {
   bool ok = true;
   for (int i = 0; i < 3; ++i) ok = ok && r.Get(&b->center[i]);
   ok = ok && r.Get(&b->yaw);
@@ -588,7 +562,7 @@ std::string SearchSession::Snapshot() const {
 }
 
 void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) const {
-  internal::ByteWriter w(sink);
+  world::ByteWriter w(sink);
   w.Put(kSnapshotMagic);
   w.Put(kSnapshotVersion);
   w.Put(static_cast<std::int32_t>(steps_));
@@ -649,7 +623,7 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
   auto created = Create(workspace, options, seed);
   if (!created.ok()) return created.status();
   std::unique_ptr<SearchSession> s = *std::move(created);
-  internal::ByteReader r(bytes);
+  world::ByteReader r(bytes);
   const auto corrupt = [](const char* what) {
     return absl::InvalidArgumentError(fmt::format("not a session snapshot: {}", what));
   };

@@ -22,13 +22,13 @@
 //  6. draws the particles: the target from that posterior, each object's move-ability from
 //     r_move (re-drawn every step, as the appendix does), the guessed object from the grid
 //     world (log-odds reset);
-//  7. when new objects were detected, by planner:
-//       gpomcp, gpomcp_ucb1: the recorded histories through the new root are extended with the
-//         new objects (their move-ability drawn, the target moving to one of them with the
-//         posterior's odds; old objects occlude the new ones, not the reverse; steps whose old
-//         observations the new objects would have changed are marked approximate) and the
-//         tree is rebuilt from them (Algorithms 2, 3, 5);
-//       pomcp_f, pomcp: the tree restarts from scratch;
+//  7. when new objects were detected, by the planner's variant (planner_variant.h):
+//       replays_on_growth (gpomcp, gpomcp_ucb1): the recorded histories through the new root
+//         are extended with the new objects (their move-ability drawn, the target moving to
+//         one of them with the posterior's odds; old objects occlude the new ones, not the
+//         reverse; steps whose old observations the new objects would have changed are marked
+//         approximate) and the tree is rebuilt from them (Algorithms 2, 3, 5);
+//       otherwise (pomcp_f, pomcp): the tree restarts from scratch;
 //  8. plans within the stop condition and returns the action with statistics.
 // The first Step has no executed action: it only sets up the belief from what is seen.
 //
@@ -47,31 +47,11 @@
 #include "absl/status/statusor.h"
 #include "planner/object_search/grid_world.h"
 #include "planner/object_search/object_search_model.h"
-#include "planner/object_search/workspace.h"
+#include "planner/object_search/planner_variant.h"
+#include "planner/object_search/world_types.h"
 #include "planner/pomcp.h"
 
 namespace ferret::planner::object_search {
-
-enum class PlannerKind { kGpomcp, kGpomcpUcb1, kPomcpF, kPomcp };
-std::string_view ToString(PlannerKind k);
-// "gpomcp", "gpomcp_ucb1", "pomcp_f" or "pomcp".
-bool ParsePlannerKind(std::string_view text, PlannerKind* out);
-
-enum class ActionOutcome { kUnspecified, kSucceeded, kFailed, kNotExecuted };
-
-struct MeasuredObject {
-  std::uint64_t track_id = 0;  // the robot's id, 0 when it does not track
-  Box box;
-  std::uint32_t visible_octants = 0;
-  double detection_probability = 0.0;  // the detector's score that this is the target
-  double moveability = 0.0;            // r_move
-};
-
-struct Measurement {
-  Configuration config;  // the configuration the robot is in now
-  ActionOutcome last_action_outcome = ActionOutcome::kUnspecified;
-  std::vector<MeasuredObject> objects;
-};
 
 struct TrackedObject {
   std::uint64_t id = 0;  // session object id, from 1, never reused
@@ -210,7 +190,7 @@ class SearchSession {
   Action last_action_ = kNoAction;
   int steps_ = 0;
   bool done_ = false;
-  bool replays_on_growth_ = false;  // gpomcp, gpomcp_ucb1
+  bool replays_on_growth_ = false;  // the variant's
 };
 
 }  // namespace ferret::planner::object_search

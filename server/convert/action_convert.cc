@@ -26,7 +26,7 @@ void SetPose(double x, double y, double z, double yaw, double pitch, v1::Pose* o
 }
 
 // The grid world's most likely cell, as a box of the target's size on its support.
-os::Box MostLikelyGuess(const os::SearchSession& session) {
+world::Box MostLikelyGuess(const os::SearchSession& session) {
   const os::GridWorld& g = session.grid();
   const std::vector<float> p = g.Probabilities();
   std::size_t best = 0;
@@ -36,10 +36,10 @@ os::Box MostLikelyGuess(const os::SearchSession& session) {
   const int r = static_cast<int>(best) / g.cols();
   const int c = static_cast<int>(best) % g.cols();
   const Eigen::Vector2d xy = g.CellCenter(r, c);
-  os::Box b;
+  world::Box b;
   b.extents = session.options().model.target_size;
   double support = session.workspace().bounds_min.z();
-  for (const os::Furniture& f : session.workspace().furniture) {
+  for (const world::Furniture& f : session.workspace().furniture) {
     if (!f.box.FootprintContains(xy.x(), xy.y())) continue;
     for (double h : f.SupportHeights()) support = std::max(support, h);
   }
@@ -55,7 +55,7 @@ v1::Action ToProto(const os::ActionChoice& choice, const os::SearchSession& sess
   a.set_action_id(action_id);
   a.set_done(choice.done);
   if (choice.action == planner::kNoAction) return a;
-  const os::Workspace& w = session.workspace();
+  const world::Workspace& w = session.workspace();
   const auto i = static_cast<std::size_t>(choice.index);
   switch (choice.kind) {
     case Kind::kMoveBase: {
@@ -119,7 +119,7 @@ absl::StatusOr<std::pair<Kind, int>> OverrideFromProto(const v1::Action& action,
     }
     return -1;
   };
-  const os::Workspace& w = session.workspace();
+  const world::Workspace& w = session.workspace();
   auto check = [](std::uint32_t index, std::size_t n, const char* what) -> absl::StatusOr<int> {
     if (index >= n) {
       return absl::InvalidArgumentError(

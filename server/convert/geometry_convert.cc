@@ -16,12 +16,11 @@ bool IsFinite(const v1::Pose& p) {
          std::isfinite(q.y()) && std::isfinite(q.z());
 }
 
-absl::StatusOr<planner::object_search::Box> BoxFromProto(const v1::OrientedBox& b,
-                                                         std::string_view field) {
+absl::StatusOr<world::Box> BoxFromProto(const v1::OrientedBox& b, std::string_view field) {
   if (!IsFinite(b.center()) || !std::isfinite(b.yaw()) || !IsFinite(b.extents())) {
     return absl::InvalidArgumentError(fmt::format("{} must be finite", field));
   }
-  planner::object_search::Box box;
+  world::Box box;
   box.center = {b.center().x(), b.center().y(), b.center().z()};
   box.yaw = b.yaw();
   box.extents = {b.extents().x(), b.extents().y(), b.extents().z()};
@@ -31,7 +30,7 @@ absl::StatusOr<planner::object_search::Box> BoxFromProto(const v1::OrientedBox& 
   return box;
 }
 
-void BoxToProto(const planner::object_search::Box& b, v1::OrientedBox* out) {
+void BoxToProto(const world::Box& b, v1::OrientedBox* out) {
   out->mutable_center()->set_x(b.center.x());
   out->mutable_center()->set_y(b.center.y());
   out->mutable_center()->set_z(b.center.z());

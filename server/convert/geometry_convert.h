@@ -7,7 +7,7 @@
 
 #include "absl/status/statusor.h"
 #include "ferret/v1/geometry.pb.h"
-#include "planner/object_search/geometry.h"
+#include "world/geometry.h"
 
 namespace ferret::server {
 
@@ -15,8 +15,7 @@ bool IsFinite(const v1::Vector3& v);
 bool IsFinite(const v1::Pose& p);
 
 // INVALID_ARGUMENT naming `field` for non-finite numbers or extents that are not all > 0.
-absl::StatusOr<planner::object_search::Box> BoxFromProto(const v1::OrientedBox& box,
-                                                         std::string_view field);
-void BoxToProto(const planner::object_search::Box& box, v1::OrientedBox* out);
+absl::StatusOr<world::Box> BoxFromProto(const v1::OrientedBox& box, std::string_view field);
+void BoxToProto(const world::Box& box, v1::OrientedBox* out);
 
 }  // namespace ferret::server

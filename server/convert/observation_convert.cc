@@ -21,8 +21,8 @@ double AngleDiff(double a, double b) {
   return std::abs(d);
 }
 
-absl::Status MatchConfiguration(const v1::RobotState& r, const os::Workspace& w,
-                                const ObservationLimits& limits, os::Configuration* out) {
+absl::Status MatchConfiguration(const v1::RobotState& r, const world::Workspace& w,
+                                const ObservationLimits& limits, world::Configuration* out) {
   const v1::Pose2D& b = r.base_pose();
   if (!std::isfinite(b.x()) || !std::isfinite(b.y()) || !std::isfinite(b.yaw())) {
     return Bad(
@@ -88,27 +88,27 @@ absl::Status MatchConfiguration(const v1::RobotState& r, const os::Workspace& w,
 
 }  // namespace
 
-absl::StatusOr<os::Measurement> RobotFromProto(const v1::Observation& observation,
-                                               const os::Workspace& workspace,
-                                               const ObservationLimits& limits) {
+absl::StatusOr<world::Measurement> RobotFromProto(const v1::Observation& observation,
+                                                  const world::Workspace& workspace,
+                                                  const ObservationLimits& limits) {
   if (!observation.has_robot()) return Bad("observation.robot is required");
-  os::Measurement m;
+  world::Measurement m;
   if (absl::Status s = MatchConfiguration(observation.robot(), workspace, limits, &m.config);
       !s.ok()) {
     return s;
   }
   switch (observation.robot().last_action_outcome()) {
     case v1::ACTION_OUTCOME_UNSPECIFIED:
-      m.last_action_outcome = os::ActionOutcome::kUnspecified;
+      m.last_action_outcome = world::ActionOutcome::kUnspecified;
       break;
     case v1::ACTION_OUTCOME_SUCCEEDED:
-      m.last_action_outcome = os::ActionOutcome::kSucceeded;
+      m.last_action_outcome = world::ActionOutcome::kSucceeded;
       break;
     case v1::ACTION_OUTCOME_FAILED:
-      m.last_action_outcome = os::ActionOutcome::kFailed;
+      m.last_action_outcome = world::ActionOutcome::kFailed;
       break;
     case v1::ACTION_OUTCOME_NOT_EXECUTED:
-      m.last_action_outcome = os::ActionOutcome::kNotExecuted;
+      m.last_action_outcome = world::ActionOutcome::kNotExecuted;
       break;
     default:
       return Bad(fmt::format("robot.last_action_outcome = {}, unknown",
@@ -117,9 +117,9 @@ absl::StatusOr<os::Measurement> RobotFromProto(const v1::Observation& observatio
   return m;
 }
 
-absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
-                                          const os::Workspace& workspace,
-                                          const ObservationLimits& limits) {
+absl::StatusOr<world::Measurement> FromProto(const v1::Observation& observation,
+                                             const world::Workspace& workspace,
+                                             const ObservationLimits& limits) {
   if (observation.has_sensor_frame()) {
     return absl::InvalidArgumentError(
         "a sensor frame goes through the session's perception pipeline, not this conversion "
@@ -130,7 +130,7 @@ absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
   }
   auto robot = RobotFromProto(observation, workspace, limits);
   if (!robot.ok()) return robot.status();
-  os::Measurement m = *std::move(robot);
+  world::Measurement m = *std::move(robot);
   const v1::ObjectMeasurements& ms = observation.measurements();
   if (!ms.has_camera_pose_in_map() || !IsFinite(ms.camera_pose_in_map())) {
     return Bad("measurements.camera_pose_in_map is required and must be finite");
@@ -166,7 +166,7 @@ absl::StatusOr<os::Measurement> FromProto(const v1::Observation& observation,
                         i, name, score));
       }
     }
-    os::MeasuredObject mo;
+    world::MeasuredObject mo;
     mo.track_id = o.track_id();
     mo.box = *box;
     mo.visible_octants = o.visible_octants();

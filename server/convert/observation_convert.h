@@ -1,4 +1,4 @@
-// ferret.v1.Observation (the measurement form) -> planner::object_search::Measurement.
+// ferret.v1.Observation (the measurement form) -> world::Measurement.
 //
 // The robot reports its continuous state; the session plans over the workspace's discrete
 // configurations, so the base pose, head angles and lift height are matched to the nearest
@@ -9,7 +9,7 @@
 #include "absl/status/statusor.h"
 #include "ferret/v1/observation.pb.h"
 #include "planner/object_search/search_session.h"
-#include "planner/object_search/workspace.h"
+#include "world/workspace.h"
 
 namespace ferret::server {
 
@@ -24,14 +24,14 @@ struct ObservationLimits {
 // octant masks above 8 bits, non-positive box extents, too many objects, a missing camera pose
 // or a robot state far from every configuration. Sensor frames are refused here: they go
 // through SensorFrameFromProto and the session's perception pipeline.
-absl::StatusOr<planner::object_search::Measurement> FromProto(
-    const v1::Observation& observation, const planner::object_search::Workspace& workspace,
-    const ObservationLimits& limits = {});
+absl::StatusOr<world::Measurement> FromProto(const v1::Observation& observation,
+                                             const world::Workspace& workspace,
+                                             const ObservationLimits& limits = {});
 
 // The robot part alone (configuration matched as above, the last action's outcome), with no
 // objects: what a sensor frame's measurement starts from.
-absl::StatusOr<planner::object_search::Measurement> RobotFromProto(
-    const v1::Observation& observation, const planner::object_search::Workspace& workspace,
-    const ObservationLimits& limits = {});
+absl::StatusOr<world::Measurement> RobotFromProto(const v1::Observation& observation,
+                                                  const world::Workspace& workspace,
+                                                  const ObservationLimits& limits = {});
 
 }  // namespace ferret::server

@@ -45,7 +45,7 @@ absl::StatusOr<perception::Image> ImageFromProto(const v1::Image& image,
 }
 
 absl::StatusOr<SensorObservation> SensorFrameFromProto(
-    const v1::Observation& observation, const os::Workspace& workspace,
+    const v1::Observation& observation, const world::Workspace& workspace,
     const ObservationLimits& limits, const perception::CloudLimits& cloud_limits,
     const perception::ImageLimits& image_limits) {
   if (!observation.has_sensor_frame()) {
@@ -77,7 +77,7 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
     }
     out.frame.image = *std::move(image);
   }
-  os::Intrinsics in = workspace.robot.camera;
+  world::Intrinsics in = workspace.robot.camera;
   if (f.has_intrinsics()) {
     const v1::CameraIntrinsics& ci = f.intrinsics();
     for (const double v : {ci.fx(), ci.fy(), ci.cx(), ci.cy(), ci.min_range(), ci.max_range()}) {

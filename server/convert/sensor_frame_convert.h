@@ -10,22 +10,23 @@
 #include "perception/image.h"
 #include "perception/point_cloud.h"
 #include "planner/object_search/search_session.h"
-#include "planner/object_search/workspace.h"
 #include "server/convert/observation_convert.h"
+#include "world/workspace.h"
 
 namespace ferret::server {
 
 struct SensorObservation {
-  planner::object_search::Measurement measurement;  // configuration and outcome, no objects yet
+  world::Measurement measurement;  // configuration and outcome, no objects yet
   perception::Frame frame;
 };
 
 // INVALID_ARGUMENT naming the field (RESOURCE_EXHAUSTED for a cloud beyond `cloud_limits`).
 // Zero intrinsics take the robot model's camera. Nothing is partially converted on error.
-absl::StatusOr<SensorObservation> SensorFrameFromProto(
-    const v1::Observation& observation, const planner::object_search::Workspace& workspace,
-    const ObservationLimits& limits, const perception::CloudLimits& cloud_limits,
-    const perception::ImageLimits& image_limits);
+absl::StatusOr<SensorObservation> SensorFrameFromProto(const v1::Observation& observation,
+                                                       const world::Workspace& workspace,
+                                                       const ObservationLimits& limits,
+                                                       const perception::CloudLimits& cloud_limits,
+                                                       const perception::ImageLimits& image_limits);
 
 // One wire image (ferret.v1.Image) decoded, with the same checks.
 absl::StatusOr<perception::Image> ImageFromProto(const v1::Image& image,

@@ -1,7 +1,10 @@
 #include "server/convert/session_config_convert.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -16,7 +19,7 @@ absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
 
-absl::Status WorkspaceFromProto(const v1::Workspace& w, os::Workspace* out) {
+absl::Status WorkspaceFromProto(const v1::Workspace& w, world::Workspace* out) {
   if (!w.has_bounds() || !IsFinite(w.bounds().min()) || !IsFinite(w.bounds().max())) {
     return Bad("workspace.bounds is required and must be finite");
   }
@@ -24,20 +27,20 @@ absl::Status WorkspaceFromProto(const v1::Workspace& w, os::Workspace* out) {
   out->bounds_max = ToEigen(w.bounds().max());
   for (int i = 0; i < w.furniture_size(); ++i) {
     const v1::Furniture& f = w.furniture(i);
-    os::Furniture g;
+    world::Furniture g;
     g.name = f.name();
     switch (f.kind()) {
       case v1::Furniture::KIND_TABLE:
-        g.kind = os::Furniture::Kind::kTable;
+        g.kind = world::Furniture::Kind::kTable;
         break;
       case v1::Furniture::KIND_SHELF:
-        g.kind = os::Furniture::Kind::kShelf;
+        g.kind = world::Furniture::Kind::kShelf;
         break;
       case v1::Furniture::KIND_WALL:
-        g.kind = os::Furniture::Kind::kWall;
+        g.kind = world::Furniture::Kind::kWall;
         break;
       case v1::Furniture::KIND_OBSTACLE:
-        g.kind = os::Furniture::Kind::kObstacle;
+        g.kind = world::Furniture::Kind::kObstacle;
         break;
       default:
         return Bad(
@@ -66,8 +69,8 @@ absl::Status WorkspaceFromProto(const v1::Workspace& w, os::Workspace* out) {
   return absl::OkStatus();
 }
 
-absl::Status RobotFromProto(const v1::RobotModel& r, os::RobotModel* out) {
-  auto base = os::RobotModelByName(r.name().empty() ? "fetch" : r.name());
+absl::Status RobotFromProto(const v1::RobotModel& r, world::RobotModel* out) {
+  auto base = world::RobotModelByName(r.name().empty() ? "fetch" : r.name());
   if (!base.ok()) return Bad(fmt::format("robot.name: {}", std::string(base.status().message())));
   *out = *base;
   const v1::CameraIntrinsics& c = r.camera();
@@ -115,31 +118,32 @@ absl::Status Take(double value, const char* name, double* field) {
 
 }  // namespace
 
-os::PlannerKind FromProto(v1::PlannerKind kind) {
-  switch (kind) {
-    case v1::PLANNER_KIND_GPOMCP_UCB1:
-      return os::PlannerKind::kGpomcpUcb1;
-    case v1::PLANNER_KIND_POMCP_F:
-      return os::PlannerKind::kPomcpF;
-    case v1::PLANNER_KIND_POMCP:
-      return os::PlannerKind::kPomcp;
-    default:
-      return os::PlannerKind::kGpomcp;
+// The wire enum and the planner table (planner_variant.h) meet by name: PLANNER_KIND_GPOMCP_UCB1
+// is the row "gpomcp_ucb1".
+constexpr std::string_view kPlannerPrefix = "PLANNER_KIND_";
+
+absl::StatusOr<os::PlannerKind> FromProto(v1::PlannerKind kind) {
+  if (kind == v1::PLANNER_KIND_UNSPECIFIED) return os::PlannerKind::kGpomcp;
+  std::string name = v1::PlannerKind_Name(kind);
+  if (name.rfind(kPlannerPrefix, 0) == 0) name.erase(0, kPlannerPrefix.size());
+  std::transform(name.begin(), name.end(), name.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const os::PlannerVariant* variant = os::FindPlannerVariant(name);
+  if (variant == nullptr) {
+    return Bad(fmt::format("planner = {} ({}), not a planner of this server ({})",
+                           static_cast<int>(kind), v1::PlannerKind_Name(kind),
+                           os::PlannerVariantNames()));
   }
+  return variant->kind;
 }
 
 v1::PlannerKind ToProto(os::PlannerKind kind) {
-  switch (kind) {
-    case os::PlannerKind::kGpomcp:
-      return v1::PLANNER_KIND_GPOMCP;
-    case os::PlannerKind::kGpomcpUcb1:
-      return v1::PLANNER_KIND_GPOMCP_UCB1;
-    case os::PlannerKind::kPomcpF:
-      return v1::PLANNER_KIND_POMCP_F;
-    case os::PlannerKind::kPomcp:
-      return v1::PLANNER_KIND_POMCP;
-  }
-  return v1::PLANNER_KIND_GPOMCP;
+  std::string name(kPlannerPrefix);
+  for (char c : os::ToString(kind))
+    name += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  v1::PlannerKind out = v1::PLANNER_KIND_UNSPECIFIED;
+  (void)v1::PlannerKind_Parse(name, &out);  // every row has its wire value (the test checks)
+  return out;
 }
 
 absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
@@ -173,7 +177,9 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
   if (!v1::PlannerKind_IsValid(config.planner())) {
     return Bad(fmt::format("planner = {}, unknown", static_cast<int>(config.planner())));
   }
-  o.planner = FromProto(config.planner());
+  auto planner = FromProto(config.planner());
+  if (!planner.ok()) return planner.status();
+  o.planner = *planner;
 
   const v1::PlannerOptions& p = config.planner_options();
   absl::Status s;

@@ -9,12 +9,12 @@
 #include "absl/status/statusor.h"
 #include "ferret/v1/session.pb.h"
 #include "planner/object_search/search_session.h"
-#include "planner/object_search/workspace.h"
+#include "world/workspace.h"
 
 namespace ferret::server {
 
 struct DomainConfig {
-  planner::object_search::Workspace workspace;
+  world::Workspace workspace;
   planner::object_search::SessionOptions options;
   double default_budget_seconds = 1.0;
   std::uint64_t default_budget_simulations = 0;
@@ -29,7 +29,10 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config);
 // Precondition: FromProto(config) is OK.
 v1::SessionConfig Complete(const v1::SessionConfig& config, const DomainConfig& domain);
 
-planner::object_search::PlannerKind FromProto(v1::PlannerKind kind);
+// The planner variant of a wire value, by name (planner_variant.h); UNSPECIFIED is gpomcp.
+// INVALID_ARGUMENT for a wire value without a row.
+absl::StatusOr<planner::object_search::PlannerKind> FromProto(v1::PlannerKind kind);
+// The wire value of a variant (every row has one; UNSPECIFIED were one missing).
 v1::PlannerKind ToProto(planner::object_search::PlannerKind kind);
 
 }  // namespace ferret::server

@@ -9,7 +9,8 @@
 #include <gtest/gtest.h>
 
 #include "perception/point_cloud.h"
-#include "planner/rng.h"
+#include "planner/stop_condition.h"
+#include "world/rng.h"
 
 namespace {
 
@@ -27,7 +28,9 @@ std::vector<std::string> LoadedObjects() {
 
 TEST(LayeringTest, PlannerAndPerceptionLoadNoGrpc) {
   // Touch both libraries so that the linker keeps them.
-  ferret::planner::Rng rng(1);
+  ferret::world::Rng rng(1);
+  const ferret::planner::StopCondition stop = ferret::planner::StopCondition::Simulations(1);
+  EXPECT_FALSE(stop.ShouldStop(0));
   ferret::perception::PointCloud cloud;
   cloud.points.emplace_back(0.f, 0.f, static_cast<float>(rng.Uniform01()));
   ASSERT_TRUE(cloud.Validate({}).ok());

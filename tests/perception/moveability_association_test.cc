@@ -7,10 +7,8 @@
 namespace ferret::perception {
 namespace {
 
-namespace os = planner::object_search;
-
 // Points on the visible faces (front and top) of `box`.
-std::vector<Eigen::Vector3d> FacePoints(const os::Box& box) {
+std::vector<Eigen::Vector3d> FacePoints(const world::Box& box) {
   std::vector<Eigen::Vector3d> out;
   const Eigen::Vector3d h = box.extents / 2.0;
   for (int i = 0; i <= 10; ++i) {
@@ -24,22 +22,22 @@ std::vector<Eigen::Vector3d> FacePoints(const os::Box& box) {
 }
 
 TEST(MoveabilityTest, GraspableReachableObjectsScoreAndOthersDoNot) {
-  const ReachModel reach = ReachModel::For(os::FetchLike());
+  const ReachModel reach = ReachModel::For(world::FetchLike());
   const std::vector<double> lifts = {0.0, 0.3};
   const std::vector<Pose2D> front = {{0.0, 0.0, 0.0}};
-  const os::Box can{Eigen::Vector3d(0.9, 0.0, 0.76), 0.0, Eigen::Vector3d(0.066, 0.066, 0.12)};
+  const world::Box can{Eigen::Vector3d(0.9, 0.0, 0.76), 0.0, Eigen::Vector3d(0.066, 0.066, 0.12)};
   const MoveabilityResult near = EstimateMoveability(FacePoints(can), can, front, lifts, reach, {});
   EXPECT_GT(near.candidates, 0);
   EXPECT_GT(near.r_move, 0.9);
 
   // Wider than the gripper on both horizontal axes: no antipodal grasp at all.
-  const os::Box big{Eigen::Vector3d(0.9, 0.0, 0.8), 0.0, Eigen::Vector3d(0.2, 0.3, 0.2)};
+  const world::Box big{Eigen::Vector3d(0.9, 0.0, 0.8), 0.0, Eigen::Vector3d(0.2, 0.3, 0.2)};
   const MoveabilityResult wide = EstimateMoveability(FacePoints(big), big, front, lifts, reach, {});
   EXPECT_EQ(wide.candidates, 0);
   EXPECT_EQ(wide.r_move, 0.0);
 
   // Graspable, but 3 m beyond every visited pose.
-  os::Box far = can;
+  world::Box far = can;
   far.center.x() = 3.5;
   EXPECT_EQ(EstimateMoveability(FacePoints(far), far, front, lifts, reach, {}).r_move, 0.0);
   // Seen from nowhere yet: nothing is reachable.
@@ -48,16 +46,16 @@ TEST(MoveabilityTest, GraspableReachableObjectsScoreAndOthersDoNot) {
 
 TEST(AssociationTest, KeepsIdsWhileBoxesGrowAndStartsNewOnesForNewObjects) {
   Tracker tracker(0.05);
-  os::Box a{Eigen::Vector3d(1.0, 0.0, 0.8), 0.0, Eigen::Vector3d(0.02, 0.2, 0.3)};
-  os::Box b{Eigen::Vector3d(1.0, 0.4, 0.8), 0.0, Eigen::Vector3d(0.06, 0.06, 0.1)};
+  world::Box a{Eigen::Vector3d(1.0, 0.0, 0.8), 0.0, Eigen::Vector3d(0.02, 0.2, 0.3)};
+  world::Box b{Eigen::Vector3d(1.0, 0.4, 0.8), 0.0, Eigen::Vector3d(0.06, 0.06, 0.1)};
   const auto first = tracker.Associate({a, b});
   ASSERT_EQ(first.size(), 2u);
   EXPECT_NE(first[0], first[1]);
   // The first object seen more fully: its centre moves 6 cm back, its box holds the old one.
-  os::Box a_full = a;
+  world::Box a_full = a;
   a_full.center.x() = 1.06;
   a_full.extents.x() = 0.14;
-  os::Box c{Eigen::Vector3d(0.7, -0.3, 0.75), 0.0, Eigen::Vector3d(0.05, 0.05, 0.1)};
+  world::Box c{Eigen::Vector3d(0.7, -0.3, 0.75), 0.0, Eigen::Vector3d(0.05, 0.05, 0.1)};
   const auto second = tracker.Associate({c, a_full, b});
   EXPECT_EQ(second[1], first[0]);
   EXPECT_EQ(second[2], first[1]);

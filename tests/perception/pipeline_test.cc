@@ -8,42 +8,40 @@
 
 #include <gtest/gtest.h>
 
-#include "client/sim/render/scene_renderer.h"
 #include "perception/fusion.h"
 #include "perception/image.h"
 #include "perception/object_box.h"
 #include "perception/registration.h"
 #include "perception/segmentation.h"
 #include "perception/sift_detector.h"
-#include "planner/object_search/scene_yaml.h"
+#include "sim/render/scene_renderer.h"
+#include "sim/scene_yaml.h"
 
 namespace ferret::perception {
 namespace {
 
-namespace os = planner::object_search;
-
-os::Scene Suite(const std::string& name) {
-  auto scene = os::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+sim::Scene Suite(const std::string& name) {
+  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
   EXPECT_TRUE(scene.ok()) << scene.status();
   return *scene;
 }
 
 struct Rendered {
-  os::Scene scene;
-  std::unique_ptr<client::sim::SceneRenderer> renderer;
-  os::Camera camera;
+  sim::Scene scene;
+  std::unique_ptr<sim::SceneRenderer> renderer;
+  world::Camera camera;
   Frame frame;
   Pose2D truth;
 };
 
-Rendered RenderAt(const std::string& name, os::Configuration c, std::uint64_t seed = 1) {
+Rendered RenderAt(const std::string& name, world::Configuration c, std::uint64_t seed = 1) {
   Rendered r;
   r.scene = Suite(name);
-  r.renderer = *client::sim::SceneRenderer::Create(r.scene, {});
+  r.renderer = *sim::SceneRenderer::Create(r.scene, {});
   r.camera = r.scene.workspace.CameraAt(c);
-  planner::Rng rng(seed);
-  client::sim::RenderedFrame f = r.renderer->Render(r.camera, {}, &rng);
-  const os::BasePose& b = r.scene.workspace.base_poses[static_cast<std::size_t>(c.base)];
+  world::Rng rng(seed);
+  sim::RenderedFrame f = r.renderer->Render(r.camera, {}, &rng);
+  const world::BasePose& b = r.scene.workspace.base_poses[static_cast<std::size_t>(c.base)];
   r.truth = {b.x, b.y, b.yaw};
   r.frame.cloud = std::move(f.cloud);
   r.frame.image = std::move(f.image);
@@ -67,7 +65,7 @@ TEST(RegistrationTest, RemovesAnInjectedBaseError) {
   for (const auto& p : r.frame.cloud.points) {
     if (p.allFinite()) in_base.push_back(r.frame.camera_in_base * p.cast<double>());
   }
-  std::vector<os::Box> furniture;
+  std::vector<world::Box> furniture;
   for (const auto& f : r.scene.workspace.furniture) {
     for (const auto& b : f.OccluderBoxes()) furniture.push_back(b);
   }
@@ -87,7 +85,7 @@ TEST(RegistrationTest, ReportsAViewThatCannotFixThePose) {
   for (int i = 0; i < 40; ++i) {
     for (int j = 0; j < 40; ++j) floor.emplace_back(0.05 * i, 0.05 * j, 0.0);
   }
-  const os::Box table{Eigen::Vector3d(10, 10, 0.35), 0.0, Eigen::Vector3d(0.8, 1.2, 0.7)};
+  const world::Box table{Eigen::Vector3d(10, 10, 0.35), 0.0, Eigen::Vector3d(0.8, 1.2, 0.7)};
   const Pose2D start{0.1, 0.2, 0.3};
   const RegistrationResult result = RegisterToMap(floor, {table}, true, start, {});
   EXPECT_FALSE(result.converged);
@@ -123,9 +121,9 @@ TEST(SegmentationTest, FindsEachObjectOnTheTableWithAnAccurateBox) {
   auto clusters = SegmentObjects(MapPoints(r), r.scene.workspace, {});
   ASSERT_TRUE(clusters.ok()) << clusters.status();
   int matched = 0;
-  for (const os::SceneObject& o : r.scene.objects) {
+  for (const sim::SceneObject& o : r.scene.objects) {
     for (const Cluster& c : *clusters) {
-      const os::Box box = FitBox(c.points, c.support_height);
+      const world::Box box = FitBox(c.points, c.support_height);
       if ((box.center - o.box.center).head<2>().norm() > 0.04) continue;
       ++matched;
       EXPECT_NEAR(box.extents.z(), o.box.extents.z(), 0.015) << o.name;
@@ -152,14 +150,14 @@ TEST(SegmentationTest, SplitsAClusterWiderThanAnObjectInsteadOfDroppingIt) {
 }
 
 TEST(BoxTest, MinimumAreaRectangleRecoversYaw) {
-  const os::Box truth{Eigen::Vector3d(1, 2, 0.1), 0.3, Eigen::Vector3d(0.2, 0.1, 0.2)};
+  const world::Box truth{Eigen::Vector3d(1, 2, 0.1), 0.3, Eigen::Vector3d(0.2, 0.1, 0.2)};
   std::vector<Eigen::Vector3d> points;
   for (int i = 0; i <= 20; ++i) {
     for (int j = 0; j <= 10; ++j) {
       points.push_back(truth.ToMap(Eigen::Vector3d(-0.1 + 0.01 * i, -0.05 + 0.01 * j, 0.1)));
     }
   }
-  const os::Box box = FitBox(points, 0.0);
+  const world::Box box = FitBox(points, 0.0);
   EXPECT_NEAR(box.center.x(), 1.0, 1e-3);
   EXPECT_NEAR(box.center.y(), 2.0, 1e-3);
   EXPECT_NEAR(box.extents.z(), 0.2, 1e-6);
@@ -169,7 +167,7 @@ TEST(BoxTest, MinimumAreaRectangleRecoversYaw) {
 TEST(VisibilityTest, OccludedObjectShowsNoOctant) {
   // table_4 from the front: the cereal box hides the cup.
   Rendered r = RenderAt("table_4", {0, 0, 0});
-  const os::SceneObject& cup = r.scene.objects[0];
+  const sim::SceneObject& cup = r.scene.objects[0];
   std::vector<Eigen::Vector3d> cup_surface;
   for (int i = 0; i < 36; ++i) {
     const double a = i * std::numbers::pi / 18;
@@ -179,7 +177,7 @@ TEST(VisibilityTest, OccludedObjectShowsNoOctant) {
     }
   }
   EXPECT_EQ(VisibleOctants(cup.box, cup_surface, r.camera, r.frame.cloud, {}), 0u);
-  const os::SceneObject& mug = r.scene.objects[2];
+  const sim::SceneObject& mug = r.scene.objects[2];
   std::vector<Eigen::Vector3d> mug_front;
   for (double z : {-0.04, -0.02, 0.02, 0.04}) {
     for (double y : {-0.02, -0.01, 0.0, 0.01, 0.02}) {
@@ -195,7 +193,7 @@ TEST(DetectorTest, TheTargetScoresAboveTheOtherObjectsFromAStandOffPose) {
   Rendered r = RenderAt("table_4", {3, 0, 1});
   auto detector = SiftDetector::Create(r.renderer->TargetImages(4, 0.45), {});
   ASSERT_TRUE(detector.ok()) << detector.status();
-  const client::sim::RenderedFrame f = r.renderer->Render(r.camera, {}, nullptr);
+  const sim::RenderedFrame f = r.renderer->Render(r.camera, {}, nullptr);
   auto score_of = [&](int label) {
     std::vector<int> pixels;
     for (std::size_t i = 0; i < f.labels.size(); ++i) {

@@ -12,7 +12,7 @@
 #include "client/cli/render.h"
 #include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
-#include "planner/object_search/scene_yaml.h"
+#include "sim/scene_yaml.h"
 #include "tests/server/integration/ferretd_process.h"
 
 namespace ferret::testing {
@@ -45,8 +45,7 @@ TEST(FerretWatchTest, ScreenFollowsTheSessionLive) {
   FerretdProcess server;
   ASSERT_TRUE(server.Start()) << server.log();
   auto stub = server.Stub();
-  auto scene = planner::object_search::LoadSceneFile(std::string(FERRET_SOURCE_DIR) +
-                                                     "/scenes/table_4.yaml");
+  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/table_4.yaml");
   ASSERT_TRUE(scene.ok());
   client::RemoteEpisodeOptions o;
   o.budget.set_simulations(300);

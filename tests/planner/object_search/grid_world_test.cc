@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "planner/object_search/object_search_model.h"
-#include "tests/planner/object_search/test_workspace.h"
+#include "tests/world/test_workspace.h"
 
 namespace ferret::planner::object_search {
 namespace {

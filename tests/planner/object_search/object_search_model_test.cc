@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "planner/pomcp.h"
-#include "tests/planner/object_search/test_workspace.h"
+#include "tests/world/test_workspace.h"
 
 namespace ferret::planner::object_search {
 namespace {

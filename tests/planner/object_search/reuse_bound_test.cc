@@ -22,7 +22,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "planner/object_search/history_extension.h"
 #include "planner/object_search/object_search_model.h"
-#include "tests/planner/object_search/test_workspace.h"
+#include "tests/world/test_workspace.h"
 
 namespace ferret::planner::object_search {
 namespace {

@@ -7,9 +7,9 @@
 
 #include <gtest/gtest.h>
 
-#include "planner/object_search/scene_yaml.h"
-#include "planner/object_search/sim/search_episode.h"
-#include "tests/planner/object_search/test_workspace.h"
+#include "sim/scene_yaml.h"
+#include "sim/search_episode.h"
+#include "tests/world/test_workspace.h"
 
 namespace ferret::planner::object_search {
 namespace {
@@ -243,16 +243,16 @@ TEST_F(SearchSessionTest, NewObjectsInFrontMarkReplaysApproximate) {
 
 TEST(SearchEpisodeTest, EveryPlannerFindsTheTargetOnTheSuite) {
   for (const char* name : {"table_4", "hidden_1"}) {
-    auto scene = LoadSceneFile(kSuite + name + ".yaml");
+    auto scene = sim::LoadSceneFile(kSuite + name + ".yaml");
     ASSERT_TRUE(scene.ok()) << scene.status();
     for (PlannerKind k : {PlannerKind::kGpomcp, PlannerKind::kGpomcpUcb1, PlannerKind::kPomcpF,
                           PlannerKind::kPomcp}) {
       SessionOptions o;
       o.planner = k;
       o.pomcp.particles = 300;
-      const auto r = RunSearchEpisode(*scene, o, WorldOptions{}, {0.0, 1500}, 11);
+      const auto r = sim::RunSearchEpisode(*scene, o, sim::WorldOptions{}, {0.0, 1500}, 11);
       ASSERT_TRUE(r.ok()) << r.status();
-      EXPECT_EQ(r->outcome, EpisodeOutcome::kFound) << name << " " << ToString(k);
+      EXPECT_EQ(r->outcome, sim::EpisodeOutcome::kFound) << name << " " << ToString(k);
       EXPECT_LE(r->steps, 30) << name << " " << ToString(k);
       if (k == PlannerKind::kGpomcp && std::string(name) == "hidden_1") {
         EXPECT_GT(r->replayed_histories, 0u);
@@ -270,13 +270,13 @@ namespace {
 // A session restored from a snapshot takes the same next decision, with the same statistics,
 // as the one that kept running: the server's crash recovery rests on this.
 TEST(SearchSessionSnapshotTest, RestoredSessionTakesTheSameNextStep) {
-  auto scene = LoadSceneFile(kSuite + "hidden_1.yaml");
+  auto scene = sim::LoadSceneFile(kSuite + "hidden_1.yaml");
   ASSERT_TRUE(scene.ok()) << scene.status();
   for (PlannerKind kind : {PlannerKind::kGpomcp, PlannerKind::kPomcpF}) {
     SessionOptions o;
     o.planner = kind;
     o.pomcp.particles = 200;
-    auto world = MeasurementWorld::Create(*scene, WorldOptions{}, 5);
+    auto world = sim::MeasurementWorld::Create(*scene, sim::WorldOptions{}, 5);
     ASSERT_TRUE(world.ok());
     auto running = SearchSession::Create(scene->workspace, o, 99);
     ASSERT_TRUE(running.ok());

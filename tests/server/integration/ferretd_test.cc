@@ -24,7 +24,7 @@
 #include "client/sensor_frame_packing.h"
 #include "client/sim/remote_episode.h"
 #include "grpc/health/v1/health.grpc.pb.h"
-#include "planner/object_search/scene_yaml.h"
+#include "sim/scene_yaml.h"
 #include "tests/server/integration/ferretd_process.h"
 
 namespace ferret::testing {
@@ -34,8 +34,8 @@ namespace os = planner::object_search;
 using client::RemoteEpisode;
 using client::RemoteEpisodeOptions;
 
-os::Scene LoadScene(const std::string& name) {
-  auto scene = os::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+sim::Scene LoadScene(const std::string& name) {
+  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
   EXPECT_TRUE(scene.ok()) << scene.status();
   return *scene;
 }
@@ -59,12 +59,12 @@ v1::Session GetSession(v1::Ferret::Stub& stub, const std::string& id) {
 }
 
 // The first observation a robot in `scene` would send.
-v1::Observation FirstObservation(const os::Scene& scene, std::uint64_t seed = 1) {
-  auto world = os::MeasurementWorld::Create(scene, {}, seed);
+v1::Observation FirstObservation(const sim::Scene& scene, std::uint64_t seed = 1) {
+  auto world = sim::MeasurementWorld::Create(scene, {}, seed);
   return client::ToObservation((*world)->Observe(), scene.workspace, 0);
 }
 
-v1::Session CreateSession(v1::Ferret::Stub& stub, const os::Scene& scene, std::uint64_t seed,
+v1::Session CreateSession(v1::Ferret::Stub& stub, const sim::Scene& scene, std::uint64_t seed,
                           const std::string& token = "") {
   grpc::ClientContext ctx;
   if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
@@ -119,7 +119,7 @@ TEST_F(FerretdTest, SimulatedRobotFindsTheTarget) {
   ASSERT_TRUE(episode.ok()) << episode.status();
   ASSERT_TRUE((*episode)->Run().ok());
   const auto& r = (*episode)->result();
-  EXPECT_EQ(r.outcome, os::EpisodeOutcome::kFound) << ::testing::PrintToString(r.actions);
+  EXPECT_EQ(r.outcome, sim::EpisodeOutcome::kFound) << ::testing::PrintToString(r.actions);
   EXPECT_GT(r.steps, 1);
   // The budget covers the belief update too; the reply says how long it took.
   EXPECT_GT((*episode)->last_reply().stats().belief_update_seconds(), 0.0);
@@ -139,7 +139,7 @@ TEST_F(FerretdTest, SimulatedRobotFindsTheTarget) {
 
 TEST_F(FerretdTest, ResentObservationGetsTheStoredAnswer) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_4");
+  const sim::Scene scene = LoadScene("table_4");
   const v1::Session s = CreateSession(*stub, scene, 11);
   const v1::Observation o = FirstObservation(scene);
   v1::StepReply first, again;
@@ -161,7 +161,7 @@ TEST_F(FerretdTest, ResentObservationGetsTheStoredAnswer) {
 
 TEST_F(FerretdTest, BadInputIsRefusedAndChangesNothing) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_4");
+  const sim::Scene scene = LoadScene("table_4");
   const v1::Session reference = CreateSession(*stub, scene, 21);
   const v1::Session tested = CreateSession(*stub, scene, 21);
   const v1::Observation good = FirstObservation(scene);
@@ -270,7 +270,7 @@ TEST_F(FerretdTest, BadInputIsRefusedAndChangesNothing) {
 
 TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_2");
+  const sim::Scene scene = LoadScene("table_2");
   auto create = [&](const std::function<void(v1::SessionConfig&)>& spoil) {
     grpc::ClientContext ctx;
     v1::CreateSessionRequest request;
@@ -304,7 +304,7 @@ TEST(FerretdLimitsTest, HistoryBudgetFollowsTheServersLimit) {
   FerretdProcess server({"--config", config});
   ASSERT_TRUE(server.Start()) << server.log();
   auto stub = server.Stub();
-  const os::Scene scene = LoadScene("table_2");
+  const sim::Scene scene = LoadScene("table_2");
   auto create = [&](std::uint64_t bytes, std::uint32_t threads, v1::Session* s) {
     grpc::ClientContext ctx;
     v1::CreateSessionRequest request;
@@ -325,7 +325,7 @@ TEST(FerretdLimitsTest, HistoryBudgetFollowsTheServersLimit) {
 
 TEST_F(FerretdTest, CreateWithARequestIdIsIdempotent) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_2");
+  const sim::Scene scene = LoadScene("table_2");
   auto create = [&](double discount, v1::Session* out) {
     grpc::ClientContext ctx;
     v1::CreateSessionRequest request;
@@ -342,7 +342,7 @@ TEST_F(FerretdTest, CreateWithARequestIdIsIdempotent) {
 }
 
 TEST_F(FerretdTest, KilledServerResumesTheEpisodeWhereItStood) {
-  const os::Scene scene = LoadScene("hidden_2");
+  const sim::Scene scene = LoadScene("hidden_2");
   // The reference: one uninterrupted episode.
   std::vector<std::string> expected;
   {
@@ -375,7 +375,7 @@ TEST_F(FerretdTest, KilledServerResumesTheEpisodeWhereItStood) {
 // killed after two steps; the restarted one continues with the stored perception state (fused
 // map, tracks), so the episode takes the same actions as an uninterrupted one.
 TEST_F(FerretdTest, SensorLevelRobotFindsTheTargetAcrossARestart) {
-  const os::Scene scene = LoadScene("hidden_1");
+  const sim::Scene scene = LoadScene("hidden_1");
   RemoteEpisodeOptions options = Deterministic(1, 2000);
   options.sensor_frames = true;
   options.localization_sd = 0.01;
@@ -386,7 +386,7 @@ TEST_F(FerretdTest, SensorLevelRobotFindsTheTargetAcrossARestart) {
     auto e = RemoteEpisode::Start(stub.get(), scene, options);
     ASSERT_TRUE(e.ok()) << e.status();
     ASSERT_TRUE((*e)->Run().ok());
-    EXPECT_EQ((*e)->result().outcome, os::EpisodeOutcome::kFound)
+    EXPECT_EQ((*e)->result().outcome, sim::EpisodeOutcome::kFound)
         << ::testing::PrintToString((*e)->result().actions);
     EXPECT_GT((*e)->last_reply().stats().perception_seconds(), 0.0);
     EXPECT_GE((*e)->last_reply().belief().objects(), 4u);  // the cup and the three boxes
@@ -407,7 +407,7 @@ TEST_F(FerretdTest, SensorLevelRobotFindsTheTargetAcrossARestart) {
 
 TEST_F(FerretdTest, AnswerLostOnACutStreamIsReplayed) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_4");
+  const sim::Scene scene = LoadScene("table_4");
   const v1::Session s = CreateSession(*stub, scene, 31);
   auto session = client::RobotSession::Attach(stub.get(), s.id());
   ASSERT_TRUE(session.ok());
@@ -424,7 +424,7 @@ TEST_F(FerretdTest, AnswerLostOnACutStreamIsReplayed) {
 
 TEST_F(FerretdTest, AStepPastTheRobotsTimeoutIsCancelledAndTheNextOneIsAnswered) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_4");
+  const sim::Scene scene = LoadScene("table_4");
   const v1::Session s = CreateSession(*stub, scene, 32);
   client::RobotSessionOptions options;
   options.step_timeout_seconds = 0.3;
@@ -472,7 +472,7 @@ TEST_F(FerretdTest, SixteenConcurrentSessionsFinish) {
         errors[static_cast<std::size_t>(i)] = std::string(s.message());
         return;
       }
-      if ((*e)->result().outcome != os::EpisodeOutcome::kRunning) ++finished;
+      if ((*e)->result().outcome != sim::EpisodeOutcome::kRunning) ++finished;
     });
   }
   for (auto& t : robots) t.join();
@@ -482,7 +482,7 @@ TEST_F(FerretdTest, SixteenConcurrentSessionsFinish) {
 
 TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_4");
+  const sim::Scene scene = LoadScene("table_4");
   const v1::Session s = CreateSession(*stub, scene, 41);
 
   std::vector<v1::SessionEvent> events;
@@ -574,7 +574,7 @@ TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
 
 TEST_F(FerretdTest, ListsPageByPageAndCloses) {
   auto stub = server_.Stub();
-  const os::Scene scene = LoadScene("table_2");
+  const sim::Scene scene = LoadScene("table_2");
   std::vector<std::string> ids;
   ids.reserve(3);
   for (int i = 0; i < 3; ++i) ids.push_back(CreateSession(*stub, scene, 50 + i).id());
@@ -661,7 +661,7 @@ TEST(FerretdAuthTest, TokensSeparateRobotsAndLetOperatorsSeeAll) {
   FerretdProcess server({"--token-file", tokens});
   ASSERT_TRUE(server.Start()) << server.log();
   auto stub = server.Stub();
-  const os::Scene scene = LoadScene("table_2");
+  const sim::Scene scene = LoadScene("table_2");
 
   grpc::ClientContext anonymous;
   v1::CreateSessionRequest request;
@@ -799,7 +799,7 @@ TEST(FerretdSemanticTest, SessionsNamingAClassOfTheModelUseIt) {
   ASSERT_TRUE(server.Start()) << server.log();
   EXPECT_NE(server.log().find("semantic detector"), std::string::npos) << server.log();
 
-  const os::Scene scene = LoadScene("hidden_1");
+  const sim::Scene scene = LoadScene("hidden_1");
   RemoteEpisodeOptions options = Deterministic(1, 300);
   options.sensor_frames = true;
   options.target_class = "mug";

@@ -18,12 +18,12 @@
 #include <gtest/gtest.h>
 
 #include "client/convert/scene_convert.h"
-#include "planner/object_search/scene_yaml.h"
-#include "planner/object_search/sim/measurement_world.h"
 #include "server/session/redo_record.h"
 #include "server/session/session_registry.h"
 #include "server/store/sqlite_session_store.h"
 #include "server/work/planning_pool.h"
+#include "sim/measurement_world.h"
+#include "sim/scene_yaml.h"
 
 namespace ferret::server {
 namespace {
@@ -50,10 +50,10 @@ void ExpectSameStep(const v1::StepReply& a, const v1::StepReply& b) {
 class DeferredSnapshotTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto scene = os::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/hidden_1.yaml");
+    auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/hidden_1.yaml");
     ASSERT_TRUE(scene.ok()) << scene.status();
     scene_ = *std::move(scene);
-    auto world = os::MeasurementWorld::Create(scene_, {}, 5);
+    auto world = sim::MeasurementWorld::Create(scene_, {}, 5);
     ASSERT_TRUE(world.ok());
     world_ = *std::move(world);
     budget_.set_simulations(400);
@@ -126,8 +126,8 @@ class DeferredSnapshotTest : public ::testing::Test {
     if (log_writer_) log_writer_->Flush();
   }
 
-  os::Scene scene_;
-  std::unique_ptr<os::MeasurementWorld> world_;
+  sim::Scene scene_;
+  std::unique_ptr<sim::MeasurementWorld> world_;
   std::unique_ptr<SqliteSessionStore> store_;
   std::unique_ptr<SessionRegistry> registry_;
   std::shared_ptr<ServerSession> session_;

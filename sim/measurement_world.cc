@@ -1,4 +1,4 @@
-#include "planner/object_search/sim/measurement_world.h"
+#include "sim/measurement_world.h"
 
 #include <algorithm>
 #include <bit>
@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 absl::Status WorldOptions::Validate() const {
   const auto prob = [](double p) { return p >= 0.0 && p <= 1.0; };
@@ -40,11 +40,12 @@ absl::StatusOr<std::unique_ptr<MeasurementWorld>> MeasurementWorld::Create(
   if (absl::Status s = scene.Validate(); !s.ok()) return s;
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   std::unique_ptr<MeasurementWorld> w(new MeasurementWorld(scene, options, seed));
-  std::vector<KnownObject> truth;
+  std::vector<planner::object_search::KnownObject> truth;
   for (const SceneObject& o : w->scene_.objects) truth.push_back({o.box, o.movable ? 1.0 : 0.0});
-  auto model = ObjectSearchModel::Create(w->scene_.workspace, std::move(truth), {});
+  auto model =
+      planner::object_search::ObjectSearchModel::Create(w->scene_.workspace, std::move(truth), {});
   if (!model.ok()) return model.status();
-  w->truth_ = std::make_unique<ObjectSearchModel>(*std::move(model));
+  w->truth_ = std::make_unique<planner::object_search::ObjectSearchModel>(*std::move(model));
   return w;
 }
 
@@ -58,7 +59,7 @@ MeasurementWorld::MeasurementWorld(const Scene& scene, const WorldOptions& optio
   }
   reported_.resize(scene_.objects.size());
   for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
-    Box b = scene_.objects[i].box;
+    world::Box b = scene_.objects[i].box;
     b.center += Eigen::Vector3d(Normal(), Normal(), 0.0) * options_.center_noise;
     b.yaw += Normal() * options_.yaw_noise;
     reported_[i] = b;
@@ -71,8 +72,8 @@ double MeasurementWorld::Normal() {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
 }
 
-Measurement MeasurementWorld::Observe() {
-  Measurement m;
+world::Measurement MeasurementWorld::Observe() {
+  world::Measurement m;
   m.config = config_;
   m.last_action_outcome = last_outcome_;
   state_.base = static_cast<std::int8_t>(config_.base);
@@ -82,7 +83,7 @@ Measurement MeasurementWorld::Observe() {
     const std::uint32_t mask = truth_->VisibleOctants(state_, i);
     if (std::popcount(mask) < options_.min_visible_octants) continue;
     if (rng_.Bernoulli(options_.miss_probability)) continue;
-    MeasuredObject o;
+    world::MeasuredObject o;
     o.track_id = options_.report_track_ids ? static_cast<std::uint64_t>(i) + 1 : 0;
     o.box = reported_[static_cast<std::size_t>(i)];
     o.visible_octants = mask;
@@ -98,20 +99,21 @@ Measurement MeasurementWorld::Observe() {
   return m;
 }
 
-void MeasurementWorld::Execute(const ActionChoice& a, std::uint64_t target_track) {
-  last_outcome_ = ActionOutcome::kSucceeded;
+void MeasurementWorld::Execute(const planner::object_search::ActionChoice& a,
+                               std::uint64_t target_track) {
+  last_outcome_ = world::ActionOutcome::kSucceeded;
   const int object = static_cast<int>(target_track) - 1;
   switch (a.kind) {
-    case ObjectSearchModel::Kind::kMoveBase:
+    case planner::object_search::ObjectSearchModel::Kind::kMoveBase:
       config_.base = a.index;
       break;
-    case ObjectSearchModel::Kind::kMoveHead:
+    case planner::object_search::ObjectSearchModel::Kind::kMoveHead:
       config_.head = a.index;
       break;
-    case ObjectSearchModel::Kind::kMoveLift:
+    case planner::object_search::ObjectSearchModel::Kind::kMoveLift:
       config_.lift = a.index;
       break;
-    case ObjectSearchModel::Kind::kRemove: {
+    case planner::object_search::ObjectSearchModel::Kind::kRemove: {
       const bool ok = object >= 0 && object < static_cast<int>(scene_.objects.size()) &&
                       scene_.objects[static_cast<std::size_t>(object)].movable &&
                       !(scene_.objects[static_cast<std::size_t>(object)].heavy &&
@@ -119,16 +121,16 @@ void MeasurementWorld::Execute(const ActionChoice& a, std::uint64_t target_track
       if (ok) {
         state_.removed |= 1u << object;
       } else {
-        last_outcome_ = ActionOutcome::kFailed;
+        last_outcome_ = world::ActionOutcome::kFailed;
       }
       break;
     }
-    case ObjectSearchModel::Kind::kDeclare:
-    case ObjectSearchModel::Kind::kDeclareGuess:
+    case planner::object_search::ObjectSearchModel::Kind::kDeclare:
+    case planner::object_search::ObjectSearchModel::Kind::kDeclareGuess:
       outcome_ = object == scene_.TargetIndex() ? EpisodeOutcome::kFound
                                                 : EpisodeOutcome::kWrongDeclaration;
       break;
   }
 }
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

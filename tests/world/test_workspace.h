@@ -1,4 +1,4 @@
-// A small hand-made workspace for the object-search tests: a 0.8 x 1.2 m table whose top is at
+// A small hand-made workspace for the world and planner tests: a 0.8 x 1.2 m table whose top is at
 // 0.7 m, centred at (1, 0); four stand-off poses around it (front, left, right, back), three
 // head presets and two lift levels of a Fetch-like robot.
 #pragma once
@@ -6,9 +6,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "planner/object_search/workspace.h"
+#include "world/workspace.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::world {
 
 inline Workspace TableWorkspace() {
   Workspace w;
@@ -40,4 +40,10 @@ inline Box OnTable(double x, double y, double sx, double sy, double sz, double y
   return b;
 }
 
+}  // namespace ferret::world
+
+// The object-search tests name them as the model's own world types.
+namespace ferret::planner::object_search {
+using world::OnTable;
+using world::TableWorkspace;
 }  // namespace ferret::planner::object_search

@@ -8,11 +8,11 @@
 
 #include "perception/image.h"
 
-namespace ferret::client::sim {
+namespace ferret::sim {
 
 enum class TextureStyle { kRich, kPlain };
 
 // A square BGR texture of `size` pixels; the same seed gives the same texture.
 perception::Image MakeTexture(std::uint64_t seed, TextureStyle style, int size);
 
-}  // namespace ferret::client::sim
+}  // namespace ferret::sim

@@ -11,9 +11,10 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "planner/object_search/geometry.h"
+#include "world/camera.h"
+#include "world/geometry.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::world {
 
 struct Furniture {
   enum class Kind { kTable, kShelf, kWall, kObstacle };
@@ -98,4 +99,4 @@ struct Workspace {
   Camera CameraAt(const Configuration& c) const;
 };
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::world

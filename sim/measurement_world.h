@@ -1,7 +1,7 @@
 // MeasurementWorld: a scene's ground truth producing what a perception stack would report, for
-// the planner's experiments and tests without rendering (the sensor-level simulator lives in
-// client/sim). Visibility uses the same geometry as the model; on top of it the world draws
-// detection scores from configurable distributions, box noise, missed detections, and
+// the planner's experiments and tests without rendering (the sensor-level renderer is
+// render/scene_renderer.h). Visibility uses the same geometry as the model; on top of it the world
+// draws detection scores from configurable distributions, box noise, missed detections, and
 // removals that fail for heavy objects.
 //
 // Object track ids are the scene index + 1 (a robot that tracks objects perfectly); with
@@ -14,11 +14,12 @@
 
 #include "absl/status/statusor.h"
 #include "planner/object_search/object_search_model.h"
-#include "planner/object_search/scene.h"
 #include "planner/object_search/search_session.h"
-#include "planner/rng.h"
+#include "sim/scene.h"
+#include "world/measurement.h"
+#include "world/rng.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 struct WorldOptions {
   double target_score_mean = 0.8;  // detection scores, clamped to [0, 1]
@@ -46,15 +47,15 @@ class MeasurementWorld {
                                                                   std::uint64_t seed);
 
   // What the robot perceives in its current configuration.
-  Measurement Observe();
+  world::Measurement Observe();
   // Executes a session's action (moves always succeed; removals of immovable objects fail,
   // of heavy ones with heavy_failure; a declaration ends the episode). `target_track` is the
   // track id of the object a remove/declare refers to (0 for the guess, which is not real).
-  void Execute(const ActionChoice& action, std::uint64_t target_track);
+  void Execute(const planner::object_search::ActionChoice& action, std::uint64_t target_track);
 
   EpisodeOutcome outcome() const { return outcome_; }
-  ActionOutcome last_outcome() const { return last_outcome_; }
-  Configuration config() const { return config_; }
+  world::ActionOutcome last_outcome() const { return last_outcome_; }
+  world::Configuration config() const { return config_; }
   const Scene& scene() const { return scene_; }
   bool removed(int i) const { return (state_.removed >> i) & 1u; }
 
@@ -64,13 +65,14 @@ class MeasurementWorld {
 
   Scene scene_;
   WorldOptions options_;
-  Rng rng_;
-  std::unique_ptr<ObjectSearchModel> truth_;  // the true objects, for visibility
-  SearchState state_;
-  Configuration config_;
-  ActionOutcome last_outcome_ = ActionOutcome::kUnspecified;
+  world::Rng rng_;
+  std::unique_ptr<planner::object_search::ObjectSearchModel>
+      truth_;  // the true objects, for visibility
+  planner::object_search::SearchState state_;
+  world::Configuration config_;
+  world::ActionOutcome last_outcome_ = world::ActionOutcome::kUnspecified;
   EpisodeOutcome outcome_ = EpisodeOutcome::kRunning;
-  std::vector<Box> reported_;  // the box each object was first reported with
+  std::vector<world::Box> reported_;  // the box each object was first reported with
 };
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

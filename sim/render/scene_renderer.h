@@ -14,11 +14,11 @@
 #include "absl/status/statusor.h"
 #include "perception/image.h"
 #include "perception/point_cloud.h"
-#include "planner/object_search/geometry.h"
-#include "planner/object_search/scene.h"
-#include "planner/rng.h"
+#include "sim/scene.h"
+#include "world/geometry.h"
+#include "world/rng.h"
 
-namespace ferret::client::sim {
+namespace ferret::sim {
 
 struct RenderOptions {
   double depth_noise_base = 0.0012;       // a, metres
@@ -44,26 +44,25 @@ struct RenderedFrame {
 
 class SceneRenderer {
  public:
-  static absl::StatusOr<std::unique_ptr<SceneRenderer>> Create(
-      const planner::object_search::Scene& scene, const RenderOptions& options);
+  static absl::StatusOr<std::unique_ptr<SceneRenderer>> Create(const Scene& scene,
+                                                               const RenderOptions& options);
   ~SceneRenderer();
 
   // `present[i]` says whether scene object i is still there (empty: all are). Noise is drawn
   // from `rng` when it is not null.
-  RenderedFrame Render(const planner::object_search::Camera& camera,
-                       const std::vector<bool>& present, planner::Rng* rng) const;
+  RenderedFrame Render(const world::Camera& camera, const std::vector<bool>& present,
+                       world::Rng* rng) const;
 
   // For each scene object, the pixels it would cover in `camera`'s image with nothing in front
   // of it (to tell how much of it a frame shows), counted on an image grown by `margin` pixels
   // on every side, so that an object mostly outside the frame counts its whole area.
-  std::vector<int> UnoccludedPixels(const planner::object_search::Camera& camera,
-                                    int margin = 0) const;
+  std::vector<int> UnoccludedPixels(const world::Camera& camera, int margin = 0) const;
 
   // Reference images of the target as a user would photograph it: the target alone, from
   // `count` directions around it at `distance` metres, slightly from above, cropped to it.
   std::vector<perception::Image> TargetImages(int count, double distance) const;
 
-  const planner::object_search::Scene& scene() const;
+  const Scene& scene() const;
 
  private:
   struct Impl;
@@ -71,4 +70,4 @@ class SceneRenderer {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace ferret::client::sim
+}  // namespace ferret::sim

@@ -16,7 +16,7 @@
 #include <cstdint>
 #include <limits>
 
-namespace ferret::planner {
+namespace ferret::world {
 
 class Rng {
  public:
@@ -95,4 +95,4 @@ class Rng {
   std::uint64_t s_[4];
 };
 
-}  // namespace ferret::planner
+}  // namespace ferret::world

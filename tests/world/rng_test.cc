@@ -1,11 +1,11 @@
-#include "planner/rng.h"
+#include "world/rng.h"
 
 #include <array>
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-namespace ferret::planner {
+namespace ferret::world {
 namespace {
 
 TEST(RngTest, SameSeedSameStream) {
@@ -50,4 +50,4 @@ TEST(RngTest, ForkGivesAnIndependentReproducibleStream) {
 }
 
 }  // namespace
-}  // namespace ferret::planner
+}  // namespace ferret::world

@@ -7,11 +7,11 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "planner/object_search/scene.h"
 #include "planner/object_search/search_session.h"
-#include "planner/object_search/sim/measurement_world.h"
+#include "sim/measurement_world.h"
+#include "sim/scene.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 struct EpisodeBudget {
   double seconds = 0.0;           // per step; used when > 0
@@ -30,10 +30,12 @@ struct SearchEpisodeResult {
 };
 
 // Called after every step with the session's statistics and the world's state.
-using EpisodeTrace = std::function<void(const SessionStep&, const SearchSession&)>;
+using EpisodeTrace = std::function<void(const planner::object_search::SessionStep&,
+                                        const planner::object_search::SearchSession&)>;
 
 absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
-    const Scene& scene, const SessionOptions& session, const WorldOptions& world,
-    const EpisodeBudget& budget, std::uint64_t seed, const EpisodeTrace& trace = {});
+    const Scene& scene, const planner::object_search::SessionOptions& session,
+    const WorldOptions& world, const EpisodeBudget& budget, std::uint64_t seed,
+    const EpisodeTrace& trace = {});
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

@@ -1,13 +1,13 @@
-#include "planner/object_search/geometry.h"
+#include "world/geometry.h"
 
 #include <cmath>
 #include <numbers>
 
 #include <gtest/gtest.h>
 
-#include "tests/planner/object_search/test_workspace.h"
+#include "tests/world/test_workspace.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::world {
 namespace {
 
 void ExpectNear(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -123,4 +123,4 @@ TEST(GeometryTest, AnOctantFacesAnEyeBeyondOneOfItsOuterFaces) {
 }
 
 }  // namespace
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::world

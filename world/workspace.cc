@@ -1,10 +1,10 @@
-#include "planner/object_search/workspace.h"
+#include "world/workspace.h"
 
 #include <cmath>
 
 #include <fmt/format.h>
 
-namespace ferret::planner::object_search {
+namespace ferret::world {
 
 std::vector<double> Furniture::SupportHeights() const {
   switch (kind) {
@@ -148,4 +148,4 @@ Camera Workspace::CameraAt(const Configuration& c) const {
   return Camera(base * head * to_optical, robot.camera);
 }
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::world

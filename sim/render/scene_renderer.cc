@@ -1,4 +1,4 @@
-#include "client/sim/render/scene_renderer.h"
+#include "sim/render/scene_renderer.h"
 
 #include <algorithm>
 #include <array>
@@ -9,11 +9,9 @@
 
 #include <fmt/format.h>
 
-#include "client/sim/render/texture.h"
+#include "sim/render/texture.h"
 
-namespace ferret::client::sim {
-
-namespace os = planner::object_search;
+namespace ferret::sim {
 
 absl::Status RenderOptions::Validate() const {
   if (!(depth_noise_base >= 0.0) || !(depth_noise_quadratic >= 0.0)) {
@@ -37,7 +35,7 @@ constexpr double kEps = 1e-9;
 
 // A textured solid: an upright box or an upright cylinder inscribed in its box.
 struct Primitive {
-  os::Box box;
+  world::Box box;
   bool cylinder = false;
   int label = kPixelNothing;
   Eigen::Matrix3d to_map = Eigen::Matrix3d::Identity();
@@ -139,23 +137,24 @@ std::uint64_t NameSeed(const std::string& name, std::uint64_t seed) {
 }  // namespace
 
 struct SceneRenderer::Impl {
-  os::Scene scene;
+  Scene scene;
   RenderOptions options;
   std::vector<Primitive> furniture;
   std::vector<Primitive> objects;  // scene order
   perception::Image floor_texture;
 
   // Fills the z-buffer with one primitive over the pixels its box can cover.
-  void Draw(const Primitive& p, const os::Camera& camera, const std::vector<Eigen::Vector3d>& rays,
-            std::vector<Hit>& hits, std::vector<const Primitive*>& owner) const;
-  RenderedFrame Render(const os::Camera& camera, const std::vector<bool>& present,
-                       planner::Rng* rng, bool with_floor, bool with_furniture) const;
+  void Draw(const Primitive& p, const world::Camera& camera,
+            const std::vector<Eigen::Vector3d>& rays, std::vector<Hit>& hits,
+            std::vector<const Primitive*>& owner) const;
+  RenderedFrame Render(const world::Camera& camera, const std::vector<bool>& present,
+                       world::Rng* rng, bool with_floor, bool with_furniture) const;
 };
 
-void SceneRenderer::Impl::Draw(const Primitive& p, const os::Camera& camera,
+void SceneRenderer::Impl::Draw(const Primitive& p, const world::Camera& camera,
                                const std::vector<Eigen::Vector3d>& rays, std::vector<Hit>& hits,
                                std::vector<const Primitive*>& owner) const {
-  const os::Intrinsics& in = camera.intrinsics();
+  const world::Intrinsics& in = camera.intrinsics();
   int u0 = 0, u1 = in.width - 1, v0 = 0, v1 = in.height - 1;
   double umin = 1e18, umax = -1e18, vmin = 1e18, vmax = -1e18;
   bool bounded = true;
@@ -194,10 +193,10 @@ void SceneRenderer::Impl::Draw(const Primitive& p, const os::Camera& camera,
   }
 }
 
-RenderedFrame SceneRenderer::Impl::Render(const os::Camera& camera,
-                                          const std::vector<bool>& present, planner::Rng* rng,
+RenderedFrame SceneRenderer::Impl::Render(const world::Camera& camera,
+                                          const std::vector<bool>& present, world::Rng* rng,
                                           bool with_floor, bool with_furniture) const {
-  const os::Intrinsics& in = camera.intrinsics();
+  const world::Intrinsics& in = camera.intrinsics();
   const std::size_t n = static_cast<std::size_t>(in.width) * in.height;
   std::vector<Eigen::Vector3d> rays(n);  // unit directions, camera frame
   for (int v = 0; v < in.height; ++v) {
@@ -286,14 +285,14 @@ RenderedFrame SceneRenderer::Impl::Render(const os::Camera& camera,
 SceneRenderer::SceneRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SceneRenderer::~SceneRenderer() = default;
 
-absl::StatusOr<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const os::Scene& scene,
+absl::StatusOr<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const Scene& scene,
                                                                      const RenderOptions& options) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   if (absl::Status s = scene.Validate(); !s.ok()) return s;
   auto impl = std::make_unique<Impl>();
   impl->scene = scene;
   impl->options = options;
-  auto make = [&](const os::Box& box, bool cylinder, int label, const std::string& name,
+  auto make = [&](const world::Box& box, bool cylinder, int label, const std::string& name,
                   TextureStyle style) {
     Primitive p;
     p.box = box;
@@ -306,14 +305,14 @@ absl::StatusOr<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const os::S
     }
     return p;
   };
-  for (const os::Furniture& f : scene.workspace.furniture) {
-    for (const os::Box& b : f.OccluderBoxes()) {
+  for (const world::Furniture& f : scene.workspace.furniture) {
+    for (const world::Box& b : f.OccluderBoxes()) {
       impl->furniture.push_back(make(b, false, kPixelFurniture, f.name, TextureStyle::kPlain));
     }
   }
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-    const os::SceneObject& o = scene.objects[i];
-    impl->objects.push_back(make(o.box, o.shape == os::SceneObject::Shape::kCylinder,
+    const SceneObject& o = scene.objects[i];
+    impl->objects.push_back(make(o.box, o.shape == SceneObject::Shape::kCylinder,
                                  static_cast<int>(i), o.name, TextureStyle::kRich));
   }
   impl->floor_texture =
@@ -321,8 +320,8 @@ absl::StatusOr<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const os::S
   return std::unique_ptr<SceneRenderer>(new SceneRenderer(std::move(impl)));
 }
 
-RenderedFrame SceneRenderer::Render(const os::Camera& camera, const std::vector<bool>& present,
-                                    planner::Rng* rng) const {
+RenderedFrame SceneRenderer::Render(const world::Camera& camera, const std::vector<bool>& present,
+                                    world::Rng* rng) const {
   return impl_->Render(camera, present, rng, true, true);
 }
 
@@ -330,7 +329,7 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
   std::vector<perception::Image> out;
   const int target = impl_->scene.TargetIndex();
   if (target < 0 || count <= 0) return out;
-  const os::Box& box = impl_->scene.objects[static_cast<std::size_t>(target)].box;
+  const world::Box& box = impl_->scene.objects[static_cast<std::size_t>(target)].box;
   std::vector<bool> only(impl_->objects.size(), false);
   only[static_cast<std::size_t>(target)] = true;
   const double elevation = 0.35;
@@ -348,7 +347,7 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
     pose.linear().col(1) = y;
     pose.linear().col(2) = z;
     pose.translation() = eye;
-    const os::Camera camera(pose, impl_->scene.workspace.robot.camera);
+    const world::Camera camera(pose, impl_->scene.workspace.robot.camera);
     const RenderedFrame frame = impl_->Render(camera, only, nullptr, false, false);
     int u0 = frame.image.width, v0 = frame.image.height, u1 = -1, v1 = -1;
     for (int v = 0; v < frame.image.height; ++v) {
@@ -380,14 +379,14 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
   return out;
 }
 
-std::vector<int> SceneRenderer::UnoccludedPixels(const os::Camera& camera, int margin) const {
+std::vector<int> SceneRenderer::UnoccludedPixels(const world::Camera& camera, int margin) const {
   std::vector<int> out(impl_->objects.size(), 0);
-  os::Intrinsics wide = camera.intrinsics();
+  world::Intrinsics wide = camera.intrinsics();
   wide.width += 2 * margin;
   wide.height += 2 * margin;
   wide.cx += margin;
   wide.cy += margin;
-  const os::Camera grown(camera.camera_to_map(), wide);
+  const world::Camera grown(camera.camera_to_map(), wide);
   for (std::size_t k = 0; k < impl_->objects.size(); ++k) {
     std::vector<bool> only(impl_->objects.size(), false);
     only[k] = true;
@@ -397,6 +396,6 @@ std::vector<int> SceneRenderer::UnoccludedPixels(const os::Camera& camera, int m
   return out;
 }
 
-const os::Scene& SceneRenderer::scene() const { return impl_->scene; }
+const Scene& SceneRenderer::scene() const { return impl_->scene; }
 
-}  // namespace ferret::client::sim
+}  // namespace ferret::sim

@@ -1,4 +1,4 @@
-#include "client/sim/render/scene_renderer.h"
+#include "sim/render/scene_renderer.h"
 
 #include <cmath>
 #include <cstdlib>
@@ -6,15 +6,13 @@
 
 #include <gtest/gtest.h>
 
-#include "planner/object_search/scene_yaml.h"
+#include "sim/scene_yaml.h"
 
-namespace ferret::client::sim {
+namespace ferret::sim {
 namespace {
 
-namespace os = planner::object_search;
-
-os::Scene LoadSuiteScene(const std::string& name) {
-  auto scene = os::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
+Scene LoadSuiteScene(const std::string& name) {
+  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
   EXPECT_TRUE(scene.ok()) << scene.status();
   return *scene;
 }
@@ -31,10 +29,10 @@ void MaybeDump(const RenderedFrame& f, const std::string& name) {
 }
 
 TEST(SceneRendererTest, FrameHasTheCameraSizeAndShowsTheVisibleObjects) {
-  const os::Scene scene = LoadSuiteScene("table_4");
+  const sim::Scene scene = LoadSuiteScene("table_4");
   auto renderer = SceneRenderer::Create(scene, {});
   ASSERT_TRUE(renderer.ok()) << renderer.status();
-  const os::Camera camera = scene.workspace.CameraAt(scene.workspace.initial);
+  const world::Camera camera = scene.workspace.CameraAt(scene.workspace.initial);
   const RenderedFrame f = (*renderer)->Render(camera, {}, nullptr);
   MaybeDump(f, "table_4_initial");
   ASSERT_EQ(f.image.width, 640);
@@ -48,13 +46,13 @@ TEST(SceneRendererTest, FrameHasTheCameraSizeAndShowsTheVisibleObjects) {
 }
 
 TEST(SceneRendererTest, DepthMatchesTheGeometryWithoutNoise) {
-  const os::Scene scene = LoadSuiteScene("table_4");
+  const sim::Scene scene = LoadSuiteScene("table_4");
   auto renderer = SceneRenderer::Create(scene, {});
   ASSERT_TRUE(renderer.ok());
-  const os::Camera camera = scene.workspace.CameraAt(scene.workspace.initial);
+  const world::Camera camera = scene.workspace.CameraAt(scene.workspace.initial);
   const RenderedFrame f = (*renderer)->Render(camera, {}, nullptr);
   // Every table pixel lies on the table's surface: inside the box, on one of its faces.
-  const os::Box& table = scene.workspace.furniture[0].box;
+  const world::Box& table = scene.workspace.furniture[0].box;
   int checked = 0;
   for (std::size_t i = 0; i < f.labels.size(); i += 97) {
     if (f.labels[i] != kPixelFurniture || !std::isfinite(f.cloud.points[i].x())) continue;
@@ -67,11 +65,11 @@ TEST(SceneRendererTest, DepthMatchesTheGeometryWithoutNoise) {
 }
 
 TEST(SceneRendererTest, NoiseGrowsWithDepthAndRemovedObjectsDisappear) {
-  const os::Scene scene = LoadSuiteScene("table_4");
+  const sim::Scene scene = LoadSuiteScene("table_4");
   auto renderer = SceneRenderer::Create(scene, {});
   ASSERT_TRUE(renderer.ok());
-  const os::Camera camera = scene.workspace.CameraAt(scene.workspace.initial);
-  planner::Rng rng(3);
+  const world::Camera camera = scene.workspace.CameraAt(scene.workspace.initial);
+  world::Rng rng(3);
   const RenderedFrame clean = (*renderer)->Render(camera, {}, nullptr);
   const RenderedFrame noisy = (*renderer)->Render(camera, {}, &rng);
   double near_sq = 0, far_sq = 0;
@@ -101,7 +99,7 @@ TEST(SceneRendererTest, NoiseGrowsWithDepthAndRemovedObjectsDisappear) {
 }
 
 TEST(SceneRendererTest, TargetImagesShowTheTargetAlone) {
-  const os::Scene scene = LoadSuiteScene("table_4");
+  const sim::Scene scene = LoadSuiteScene("table_4");
   auto renderer = SceneRenderer::Create(scene, {});
   ASSERT_TRUE(renderer.ok());
   const auto images = (*renderer)->TargetImages(4, 0.45);
@@ -121,4 +119,4 @@ TEST(SceneRendererTest, RefusesBadOptions) {
 }
 
 }  // namespace
-}  // namespace ferret::client::sim
+}  // namespace ferret::sim

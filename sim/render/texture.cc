@@ -1,4 +1,4 @@
-#include "client/sim/render/texture.h"
+#include "sim/render/texture.h"
 
 #include <array>
 #include <string>
@@ -6,19 +6,19 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "planner/rng.h"
+#include "world/rng.h"
 
-namespace ferret::client::sim {
+namespace ferret::sim {
 namespace {
 
-cv::Scalar RandomColour(planner::Rng& rng, int lo, int hi) {
+cv::Scalar RandomColour(world::Rng& rng, int lo, int hi) {
   auto c = [&] {
     return lo + static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(hi - lo)));
   };
   return {static_cast<double>(c()), static_cast<double>(c()), static_cast<double>(c())};
 }
 
-cv::Point RandomPoint(planner::Rng& rng, int size) {
+cv::Point RandomPoint(world::Rng& rng, int size) {
   return {static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(size))),
           static_cast<int>(rng.UniformInt(static_cast<std::uint32_t>(size)))};
 }
@@ -30,7 +30,7 @@ constexpr std::array<const char*, 12> kWords = {"FERRET", "Oats",    "CEREAL", "
 }  // namespace
 
 perception::Image MakeTexture(std::uint64_t seed, TextureStyle style, int size) {
-  planner::Rng rng(seed * 0x9E3779B97F4A7C15ULL + 17);
+  world::Rng rng(seed * 0x9E3779B97F4A7C15ULL + 17);
   cv::Mat tex(size, size, CV_8UC3);
   if (style == TextureStyle::kPlain) {
     const cv::Scalar base = RandomColour(rng, 110, 170);
@@ -81,4 +81,4 @@ perception::Image MakeTexture(std::uint64_t seed, TextureStyle style, int size) 
   return out;
 }
 
-}  // namespace ferret::client::sim
+}  // namespace ferret::sim

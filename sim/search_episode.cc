@@ -1,23 +1,26 @@
-#include "planner/object_search/sim/search_episode.h"
+#include "sim/search_episode.h"
 
 #include <algorithm>
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
-    const Scene& scene, const SessionOptions& session_options, const WorldOptions& world_options,
-    const EpisodeBudget& budget, std::uint64_t seed, const EpisodeTrace& trace) {
+    const Scene& scene, const planner::object_search::SessionOptions& session_options,
+    const WorldOptions& world_options, const EpisodeBudget& budget, std::uint64_t seed,
+    const EpisodeTrace& trace) {
   auto world = MeasurementWorld::Create(scene, world_options, seed * 2 + 1);
   if (!world.ok()) return world.status();
-  auto session = SearchSession::Create(scene.workspace, session_options, seed * 2 + 2);
+  auto session =
+      planner::object_search::SearchSession::Create(scene.workspace, session_options, seed * 2 + 2);
   if (!session.ok()) return session.status();
   SearchEpisodeResult r;
-  const ModelOptions& mo = (*session)->options().model;
+  const planner::object_search::ModelOptions& mo = (*session)->options().model;
   double discount = 1.0;
   while (true) {
-    const Measurement m = (*world)->Observe();
-    const StopCondition stop = budget.seconds > 0 ? StopCondition::Seconds(budget.seconds)
-                                                  : StopCondition::Simulations(budget.simulations);
+    const world::Measurement m = (*world)->Observe();
+    const planner::StopCondition stop =
+        budget.seconds > 0 ? planner::StopCondition::Seconds(budget.seconds)
+                           : planner::StopCondition::Simulations(budget.simulations);
     auto st = (*session)->Step(m, stop);
     if (!st.ok()) return st.status();
     r.planning_seconds += st->plan.elapsed_seconds;
@@ -25,7 +28,7 @@ absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
     r.fresh_simulations += st->plan.simulations;
     r.replayed_histories += st->replayed;
     r.max_objects = std::max(r.max_objects, static_cast<int>((*session)->objects().size()));
-    if (st->action.action == kNoAction) break;
+    if (st->action.action == planner::kNoAction) break;
     std::uint64_t track = 0;
     if (st->action.object_id != 0) {
       track = (*session)->objects()[static_cast<std::size_t>(st->action.index)].track_id;
@@ -36,8 +39,8 @@ absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
     double reward = mo.reward_step;
     if ((*world)->outcome() == EpisodeOutcome::kFound) reward = mo.reward_declare;
     if ((*world)->outcome() == EpisodeOutcome::kWrongDeclaration) reward = -mo.reward_declare;
-    if (st->action.kind == ObjectSearchModel::Kind::kRemove &&
-        (*world)->last_outcome() == ActionOutcome::kFailed) {
+    if (st->action.kind == planner::object_search::ObjectSearchModel::Kind::kRemove &&
+        (*world)->last_outcome() == world::ActionOutcome::kFailed) {
       reward += mo.reward_failed_remove;
     }
     r.discounted_reward += discount * reward;
@@ -51,4 +54,4 @@ absl::StatusOr<SearchEpisodeResult> RunSearchEpisode(
   return r;
 }
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

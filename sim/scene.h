@@ -8,17 +8,17 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "planner/object_search/geometry.h"
-#include "planner/object_search/workspace.h"
+#include "world/geometry.h"
+#include "world/workspace.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 struct SceneObject {
   enum class Shape { kBox, kCylinder };
   std::string name;
   Shape shape = Shape::kBox;
   // The object's upright box; a cylinder's is its bounding box (extents x = y = diameter).
-  Box box;
+  world::Box box;
   std::string class_name;
   bool movable = true;  // the robot can pick it at all
   bool heavy = false;   // a pick may fail (the world decides how often)
@@ -26,7 +26,7 @@ struct SceneObject {
 
 struct Scene {
   std::string name;
-  Workspace workspace;
+  world::Workspace workspace;
   std::vector<SceneObject> objects;
   std::string target;  // name of the target object
 
@@ -37,4 +37,4 @@ struct Scene {
   absl::Status Validate() const;
 };
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

@@ -1,11 +1,11 @@
-#include "planner/object_search/scene.h"
+#include "sim/scene.h"
 
 #include <cmath>
 #include <set>
 
 #include <fmt/format.h>
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 int Scene::TargetIndex() const {
   for (std::size_t i = 0; i < objects.size(); ++i) {
@@ -25,7 +25,7 @@ absl::Status Scene::Validate() const {
       return absl::InvalidArgumentError(
           fmt::format("objects[{}]: name '{}' is used twice", i, o.name));
     }
-    const Box& b = o.box;
+    const world::Box& b = o.box;
     if (!b.center.allFinite() || !std::isfinite(b.yaw) || !b.extents.allFinite() ||
         (b.extents.array() <= 0.0).any()) {
       return absl::InvalidArgumentError(
@@ -45,4 +45,4 @@ absl::Status Scene::Validate() const {
   return absl::OkStatus();
 }
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

@@ -1,5 +1,5 @@
 // Little helpers to write and read snapshots as flat bytes: trivially copyable values appended
-// in order, read back with bounds checks. Internal to the domain libraries, planner/ and
+// in order, read back with bounds checks. For the domain libraries, planner/ and
 // perception/ (the server stores the bytes opaquely); the format carries its own magic and
 // version where it is used.
 #pragma once
@@ -11,7 +11,7 @@
 #include <string_view>
 #include <type_traits>
 
-namespace ferret::planner::internal {
+namespace ferret::world {
 
 class ByteWriter {
  public:
@@ -98,4 +98,4 @@ class ByteReader {
   std::size_t pos_ = 0;
 };
 
-}  // namespace ferret::planner::internal
+}  // namespace ferret::world

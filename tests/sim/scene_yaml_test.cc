@@ -1,4 +1,4 @@
-#include "planner/object_search/scene_yaml.h"
+#include "sim/scene_yaml.h"
 
 #include <string>
 
@@ -6,7 +6,7 @@
 
 #include "planner/object_search/object_search_model.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 namespace {
 
 const std::string kSuite = std::string(FERRET_SOURCE_DIR) + "/scenes/";
@@ -32,7 +32,7 @@ TEST(SceneYamlTest, ParsesEveryField) {
   EXPECT_EQ(scene->name, "tiny");
   EXPECT_EQ(scene->workspace.robot.name, "stretch");
   ASSERT_EQ(scene->workspace.furniture.size(), 1u);
-  EXPECT_EQ(scene->workspace.furniture[0].kind, Furniture::Kind::kShelf);
+  EXPECT_EQ(scene->workspace.furniture[0].kind, world::Furniture::Kind::kShelf);
   EXPECT_EQ(scene->workspace.furniture[0].SupportHeights(), (std::vector<double>{0.4, 0.8}));
   ASSERT_EQ(scene->objects.size(), 1u);
   EXPECT_EQ(scene->objects[0].shape, SceneObject::Shape::kCylinder);
@@ -57,22 +57,23 @@ TEST(SceneYamlTest, ErrorsNameTheKeyPath) {
 
 // The suite is what the benchmarks run: every scene loads, and each is the kind of problem it
 // claims to be, checked with the model's own visibility.
-std::vector<KnownObject> AsKnown(const Scene& scene) {
-  std::vector<KnownObject> known;
+std::vector<planner::object_search::KnownObject> AsKnown(const Scene& scene) {
+  std::vector<planner::object_search::KnownObject> known;
   for (const SceneObject& o : scene.objects) known.push_back({o.box, o.movable ? 0.9 : 0.0});
   return known;
 }
 
 // Configurations from which the target shows at least one octant, with `removed` picked away.
 int ConfigurationsSeeingTarget(const Scene& scene, std::uint32_t removed) {
-  auto model = ObjectSearchModel::Create(scene.workspace, AsKnown(scene), {});
+  auto model =
+      planner::object_search::ObjectSearchModel::Create(scene.workspace, AsKnown(scene), {});
   EXPECT_TRUE(model.ok()) << model.status();
-  const Workspace& w = scene.workspace;
+  const world::Workspace& w = scene.workspace;
   int count = 0;
   for (int b = 0; b < static_cast<int>(w.base_poses.size()); ++b) {
     for (int h = 0; h < static_cast<int>(w.head_presets.size()); ++h) {
       for (int l = 0; l < static_cast<int>(w.lift_levels.size()); ++l) {
-        SearchState s;
+        planner::object_search::SearchState s;
         s.base = static_cast<std::int8_t>(b);
         s.head = static_cast<std::int8_t>(h);
         s.lift = static_cast<std::int8_t>(l);
@@ -95,8 +96,9 @@ TEST(SceneSuiteTest, ObjectCountScenesHideTheTargetFromTheStart) {
     EXPECT_GT(seeing, 0) << n << " objects: the target must be findable without removals";
     EXPECT_LT(seeing, total) << n << " objects: the target must not be visible from everywhere";
     // Not from the starting configuration: the robot has to search.
-    auto model = ObjectSearchModel::Create(scene->workspace, AsKnown(*scene), {});
-    SearchState start;
+    auto model =
+        planner::object_search::ObjectSearchModel::Create(scene->workspace, AsKnown(*scene), {});
+    planner::object_search::SearchState start;
     start.target = static_cast<std::int8_t>(scene->TargetIndex());
     EXPECT_EQ(model->VisibleOctants(start, scene->TargetIndex()), 0u) << n;
   }
@@ -113,4 +115,4 @@ TEST(SceneSuiteTest, HiddenScenesNeedARemovalFirst) {
 }
 
 }  // namespace
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

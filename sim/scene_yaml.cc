@@ -1,4 +1,4 @@
-#include "planner/object_search/scene_yaml.h"
+#include "sim/scene_yaml.h"
 
 #include <fstream>
 #include <sstream>
@@ -7,7 +7,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 namespace {
 
 // A parse error that carries the key path; caught at the module edge.
@@ -59,18 +59,18 @@ YAML::Node Sequence(const YAML::Node& n, const std::string& path) {
   return n;
 }
 
-Furniture::Kind FurnitureKind(const std::string& s, const std::string& path) {
-  if (s == "table") return Furniture::Kind::kTable;
-  if (s == "shelf") return Furniture::Kind::kShelf;
-  if (s == "wall") return Furniture::Kind::kWall;
-  if (s == "obstacle") return Furniture::Kind::kObstacle;
+world::Furniture::Kind FurnitureKind(const std::string& s, const std::string& path) {
+  if (s == "table") return world::Furniture::Kind::kTable;
+  if (s == "shelf") return world::Furniture::Kind::kShelf;
+  if (s == "wall") return world::Furniture::Kind::kWall;
+  if (s == "obstacle") return world::Furniture::Kind::kObstacle;
   Fail(path, "unknown kind '" + s + "' (table, shelf, wall, obstacle)");
 }
 
-RobotModel Robot(const YAML::Node& n) {
-  if (!n) return FetchLike();
+world::RobotModel Robot(const YAML::Node& n) {
+  if (!n) return world::FetchLike();
   const std::string name = n.IsScalar() ? n.Scalar() : Text(n["model"], "robot.model");
-  auto robot = RobotModelByName(name);
+  auto robot = world::RobotModelByName(name);
   if (!robot.ok()) Fail("robot", std::string(robot.status().message()));
   if (n.IsMap()) {
     robot->arm_reach = NumberOr(n, "arm_reach", robot->arm_reach, "robot");
@@ -81,9 +81,9 @@ RobotModel Robot(const YAML::Node& n) {
   return *robot;
 }
 
-Workspace ParseWorkspace(const YAML::Node& n) {
+world::Workspace ParseWorkspace(const YAML::Node& n) {
   if (!n || !n.IsMap()) Fail("workspace", "needs a mapping");
-  Workspace w;
+  world::Workspace w;
   const YAML::Node bounds = n["bounds"];
   if (!bounds || !bounds.IsMap()) Fail("workspace.bounds", "needs {min: [x,y,z], max: [x,y,z]}");
   w.bounds_min = Vec3(bounds["min"], "workspace.bounds.min");
@@ -93,7 +93,7 @@ Workspace ParseWorkspace(const YAML::Node& n) {
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string p = fmt::format("workspace.furniture[{}]", i);
       const YAML::Node& e = list[i];
-      Furniture item;
+      world::Furniture item;
       item.name = Text(e["name"], p + ".name");
       item.kind = FurnitureKind(Text(e["kind"], p + ".kind"), p + ".kind");
       item.box.center = Vec3(e["center"], p + ".center");
@@ -106,7 +106,7 @@ Workspace ParseWorkspace(const YAML::Node& n) {
           item.shelf_levels.push_back(Number(l[k], fmt::format("{}.levels[{}]", p, k)));
         }
       }
-      if (item.kind == Furniture::Kind::kShelf && item.shelf_levels.empty()) {
+      if (item.kind == world::Furniture::Kind::kShelf && item.shelf_levels.empty()) {
         Fail(p + ".levels", "a shelf needs at least one level");
       }
       w.furniture.push_back(std::move(item));
@@ -199,4 +199,4 @@ absl::StatusOr<Scene> LoadSceneFile(const std::string& path) {
   return scene;
 }
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

@@ -24,13 +24,13 @@
 #include <string_view>
 
 #include "absl/status/statusor.h"
-#include "planner/object_search/scene.h"
+#include "sim/scene.h"
 
-namespace ferret::planner::object_search {
+namespace ferret::sim {
 
 // Parses and validates (Scene::Validate) a scene. INVALID_ARGUMENT with the key path on error.
 absl::StatusOr<Scene> ParseSceneYaml(std::string_view text);
 // Reads `path` and parses it; NOT_FOUND when the file cannot be read.
 absl::StatusOr<Scene> LoadSceneFile(const std::string& path);
 
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::sim

@@ -1,10 +1,10 @@
-#include "planner/object_search/geometry.h"
+#include "world/geometry.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace ferret::planner::object_search {
+namespace ferret::world {
 
 Eigen::Vector3d Box::ToMap(const Eigen::Vector3d& p) const { return PreparedBox(*this).ToMap(p); }
 
@@ -76,20 +76,4 @@ bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
   return RayHitsBox(origin, direction, max_t, PreparedBox(box), t_enter);
 }
 
-bool Camera::Project(const Eigen::Vector3d& p, double* u, double* v, double* depth) const {
-  const Eigen::Vector3d q = map_to_camera_ * p;
-  if (q.z() <= 1e-9) return false;
-  *u = intrinsics_.fx * q.x() / q.z() + intrinsics_.cx;
-  *v = intrinsics_.fy * q.y() / q.z() + intrinsics_.cy;
-  *depth = q.z();
-  return true;
-}
-
-bool Camera::InFrustum(const Eigen::Vector3d& p) const {
-  double u, v, depth;
-  if (!Project(p, &u, &v, &depth)) return false;
-  return depth >= intrinsics_.min_range && depth <= intrinsics_.max_range && u >= 0.0 && v >= 0.0 &&
-         u < intrinsics_.width && v < intrinsics_.height;
-}
-
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::world

@@ -1,5 +1,6 @@
-// Geometry of the object-search model: boxes whose vertical axis is the map's z axis, their
-// octants, ray casting against them, and the pinhole camera's frustum.
+// Geometry of the world the planner, perception and the simulator share: boxes whose vertical
+// axis is the map's z axis, their octants, and ray casting against them (the camera is in
+// camera.h).
 //
 // Frames and units as in the wire API (ferret/v1/geometry.proto): metres, radians, right-handed
 // map frame with z up; the camera's optical frame has z forward, x right, y down.
@@ -11,7 +12,7 @@
 
 #include <Eigen/Geometry>
 
-namespace ferret::planner::object_search {
+namespace ferret::world {
 
 // An upright box: centre (map frame), yaw about +z, full side lengths along its own axes.
 struct Box {
@@ -70,39 +71,4 @@ bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
 bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
                 const PreparedBox& box, double* t_enter = nullptr);
 
-// Pinhole intrinsics of an undistorted image.
-struct Intrinsics {
-  int width = 640;
-  int height = 480;
-  double fx = 554.0;  // 60 degree horizontal field of view at 640 px
-  double fy = 554.0;
-  double cx = 319.5;
-  double cy = 239.5;
-  double min_range = 0.3;
-  double max_range = 4.0;
-};
-
-// A camera: its optical frame in the map frame, and its intrinsics.
-class Camera {
- public:
-  Camera() = default;
-  Camera(const Eigen::Isometry3d& camera_to_map, const Intrinsics& intrinsics)
-      : camera_to_map_(camera_to_map),
-        map_to_camera_(camera_to_map.inverse()),
-        intrinsics_(intrinsics) {}
-
-  const Eigen::Isometry3d& camera_to_map() const { return camera_to_map_; }
-  const Intrinsics& intrinsics() const { return intrinsics_; }
-  Eigen::Vector3d position() const { return camera_to_map_.translation(); }
-  // Whether map point `p` projects inside the image and lies within the valid depth range.
-  bool InFrustum(const Eigen::Vector3d& p) const;
-  // Pixel (u, v) and depth of map point `p`; false when behind the camera.
-  bool Project(const Eigen::Vector3d& p, double* u, double* v, double* depth) const;
-
- private:
-  Eigen::Isometry3d camera_to_map_ = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d map_to_camera_ = Eigen::Isometry3d::Identity();
-  Intrinsics intrinsics_;
-};
-
-}  // namespace ferret::planner::object_search
+}  // namespace ferret::world

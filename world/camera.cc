@@ -1,0 +1,21 @@
+#include "world/camera.h"
+
+namespace ferret::world {
+
+bool Camera::Project(const Eigen::Vector3d& p, double* u, double* v, double* depth) const {
+  const Eigen::Vector3d q = map_to_camera_ * p;
+  if (q.z() <= 1e-9) return false;
+  *u = intrinsics_.fx * q.x() / q.z() + intrinsics_.cx;
+  *v = intrinsics_.fy * q.y() / q.z() + intrinsics_.cy;
+  *depth = q.z();
+  return true;
+}
+
+bool Camera::InFrustum(const Eigen::Vector3d& p) const {
+  double u, v, depth;
+  if (!Project(p, &u, &v, &depth)) return false;
+  return depth >= intrinsics_.min_range && depth <= intrinsics_.max_range && u >= 0.0 && v >= 0.0 &&
+         u < intrinsics_.width && v < intrinsics_.height;
+}
+
+}  // namespace ferret::world
