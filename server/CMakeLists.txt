@@ -9,6 +9,8 @@ add_library(ferret_service STATIC
   convert/sensor_frame_convert.cc
   convert/action_convert.cc
   convert/belief_convert.cc
+  convert/plan_stats_convert.cc
+  convert/budget_convert.cc
   store/sqlite_session_store.cc
   store/snapshot_codec.cc
   work/latency_recorder.cc
@@ -18,6 +20,15 @@ add_library(ferret_service STATIC
   work/commit_lead.cc
   auth/authenticator.cc
   session/server_session.cc
+  session/session_step.cc
+  session/step_commit.cc
+  session/session_recovery.cc
+  session/session_snapshot.cc
+  session/session_perception.cc
+  session/step_override.cc
+  session/step_record.cc
+  session/event_feed.cc
+  session/redo_log.cc
   session/redo_record.cc
   session/session_registry.cc
   ferret_service.cc
@@ -30,7 +41,8 @@ target_include_directories(ferret_service PUBLIC ${PROJECT_SOURCE_DIR})
 # OpenCV's headers stay private: only belief_convert.cc draws the heat map.
 target_include_directories(ferret_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_service
-  PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor gRPC::grpc++
+  PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor
+         absl::synchronization gRPC::grpc++
   PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 zstd::libzstd_shared yaml-cpp gRPC::grpc++_reflection
           opencv_core opencv_imgproc opencv_imgcodecs)
 

@@ -1,0 +1,35 @@
+#include "server/session/event_feed.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/time/time.h"
+
+namespace ferret::server {
+
+void EventFeed::Publish(v1::SessionEvent event) {
+  absl::MutexLock lock(&mu_);
+  events_.push_back(std::move(event));
+  ++last_event_;
+  if (events_.size() > kMaxEvents) events_.pop_front();
+  cv_.SignalAll();
+}
+
+std::uint64_t EventFeed::Wait(std::uint64_t after, std::chrono::milliseconds timeout,
+                              std::vector<v1::SessionEvent>* out) const {
+  absl::MutexLock lock(&mu_);
+  const absl::Time deadline = absl::Now() + absl::FromChrono(timeout);
+  while (last_event_ <= after) {
+    if (cv_.WaitWithDeadline(&mu_, deadline)) break;  // timed out
+  }
+  if (out == nullptr) return last_event_;
+  const std::uint64_t first = last_event_ - events_.size() + 1;
+  for (std::uint64_t n = std::max(after + 1, first); n <= last_event_; ++n) {
+    out->push_back(events_[n - first]);
+  }
+  return last_event_;
+}
+
+void EventFeed::Wake() const { cv_.SignalAll(); }
+
+}  // namespace ferret::server

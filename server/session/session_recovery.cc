@@ -1,0 +1,276 @@
+// Recovery of ServerSession: the snapshot of a session, its restore from the store (the last
+// snapshot and the steps after it re-executed from their redo records), the rollback of a step
+// that could not be stored, and the background checkpoint.
+#include <chrono>
+#include <deque>
+#include <limits>
+#include <utility>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "server/convert/plan_stats_convert.h"
+#include "server/session/redo_record.h"
+#include "server/session/server_session.h"
+#include "server/session/session_snapshot.h"
+#include "server/session/step_record.h"
+#include "server/store/snapshot_codec.h"
+
+namespace ferret::server {
+
+namespace os = planner::object_search;
+
+absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
+    StoredSession row, SessionStore* store, const PerceptionSetup& setup) {
+  v1::SessionConfig config;
+  if (!config.ParseFromString(row.config)) {
+    return absl::DataLossError(fmt::format("session {}: unparsable config", row.id));
+  }
+  auto domain = FromProto(config);
+  if (!domain.ok()) return domain.status();
+  if (row.state == v1::SESSION_STATE_PLANNING || row.state == v1::SESSION_STATE_RESTORING) {
+    row.state = v1::SESSION_STATE_WAITING;
+  }
+  std::unique_ptr<ServerSession> session(new ServerSession(row, config, *domain, store, setup));
+  auto last = store->LoadLastStep(row.id);
+  if (!last.ok()) return last.status();
+  // A last step without its reply was stored with its redo record only (the commitment).
+  const bool incomplete = last->has_value() && (*last)->action.empty();
+  if (last->has_value() && !incomplete) {
+    v1::StepReply reply;
+    if (!reply.ParseFromString((*last)->reply)) {
+      return absl::DataLossError(fmt::format("session {}: unparsable stored reply", row.id));
+    }
+    absl::MutexLock lock(&session->mu_);
+    session->last_action_ = reply.action();
+    session->last_reply_ = std::move(reply);
+  }
+  const DomainLock domain_lock(*session);
+  if (row.state != v1::SESSION_STATE_CLOSED) {
+    std::vector<RebuiltStep> rebuilt;
+    if (absl::Status s = session->LoadFromStore(&rebuilt); !s.ok()) return s;
+    if (static_cast<std::uint32_t>(session->domain_->steps()) != row.steps) {
+      return absl::DataLossError(
+          fmt::format("session {}: the store holds {} steps, its row says {}", row.id,
+                      session->domain_->steps(), row.steps));
+    }
+    if (incomplete && (rebuilt.empty() || rebuilt.back().row.sequence != (*last)->sequence)) {
+      // Its complete row failed to be written and a snapshot covers it (checkpoints wait for
+      // the rows being written): the belief is whole, only a resend of that step cannot be
+      // answered again.
+      spdlog::warn("session {}: step {} has no stored reply; a resend of it is refused", row.id,
+                   (*last)->sequence);
+    }
+    session->CompleteRebuiltSteps(rebuilt);
+  }
+  absl::MutexLock lock(&session->mu_);
+  session->RefreshBeliefLocked();
+  return session;
+}
+
+void ServerSession::CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt) {
+  if (rebuilt.empty()) return;
+  absl::MutexLock row_lock(&row_write_mu_);
+  absl::MutexLock lock(&mu_);
+  const RebuiltStep& newest = rebuilt.back();
+  if (newest.row.sequence + 1 == row_.next_sequence) {
+    last_reply_ = newest.reply;
+    last_action_ = newest.reply.action();
+    if (newest.done) {
+      row_.state = v1::SESSION_STATE_DONE;
+      row_.outcome = newest.outcome;
+    }
+  }
+  for (const RebuiltStep& step : rebuilt) {
+    if (absl::Status s = store_->CommitStep(row_, step.row, std::nullopt); !s.ok()) {
+      spdlog::warn("session {}: step {} row not completed: {}", id_, step.row.sequence,
+                   std::string(s.message()));
+      continue;
+    }
+    spdlog::info("session {}: step {} completed from its redo record ({})", id_, step.row.sequence,
+                 step.row.action);
+  }
+}
+
+absl::Status ServerSession::RollBack() { return LoadFromStore(); }
+
+absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete) {
+  auto stored = store_->LoadSnapshot(id_);
+  if (!stored.ok()) return stored.status();
+  std::uint64_t after = 0;
+  std::string perception_state;
+  std::unique_ptr<os::SearchSession> search;
+  std::uint64_t seed = 0;
+  std::uint64_t next_action_id = 0;
+  {
+    absl::MutexLock lock(&mu_);
+    seed = row_.seed;
+    next_action_id = row_.next_action_id;
+  }
+  if (stored->has_value()) {
+    after = (*stored)->sequence;
+    auto bytes = DecompressSnapshot((*stored)->bytes);
+    if (!bytes.ok()) return bytes.status();
+    std::string_view domain;
+    if (absl::Status s = SplitSessionSnapshot(id_, *bytes, &perception_state, &domain); !s.ok()) {
+      return s;
+    }
+    auto restored =
+        os::SearchSession::Restore(domain_config_.workspace, domain_config_.options, seed, domain);
+    if (!restored.ok()) return restored.status();
+    search = *std::move(restored);
+  } else {
+    auto created =
+        os::SearchSession::Create(domain_config_.workspace, domain_config_.options, seed);
+    if (!created.ok()) return created.status();
+    search = *std::move(created);
+  }
+  auto perception = MakePerception(config_, domain_config_, perception_setup_);
+  if (!perception.ok()) return perception.status();
+  if (!perception_state.empty()) {
+    if (absl::Status s = (*perception)->RestoreState(perception_state); !s.ok()) {
+      return absl::DataLossError(
+          fmt::format("session {}: perception state: {}", id_, std::string(s.message())));
+    }
+  }
+  perception_used_ = !perception_state.empty();
+
+  // Re-execute the steps after the snapshot: the same observation, simulation count and
+  // override give the same step (redo_record.h). The limits of the time they were accepted
+  // no longer matter.
+  auto steps = store_->LoadStepsAfter(id_, after);
+  if (!steps.ok()) return steps.status();
+  ObservationLimits any;
+  any.base_tolerance = any.angle_tolerance = any.lift_tolerance =
+      std::numeric_limits<double>::infinity();
+  any.max_objects = std::numeric_limits<int>::max();
+  std::deque<RedoLog::Entry> redo_log;
+  for (const StoredStep& step : *steps) {
+    if (step.redo.empty()) {
+      return absl::DataLossError(fmt::format(
+          "session {}: step {} has neither a snapshot nor a redo record", id_, step.sequence));
+    }
+    auto record = DecodeRedo(step.redo);
+    if (!record.ok()) {
+      return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
+                                             std::string(record.status().message())));
+    }
+    auto measurement = FromProto(record->observation, domain_config_.workspace, any);
+    if (!measurement.ok()) {
+      return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
+                                             std::string(measurement.status().message())));
+    }
+    auto result =
+        search->Step(*measurement, planner::StopCondition::Simulations(record->simulations));
+    if (!result.ok()) {
+      return absl::DataLossError(fmt::format("session {}: step {} re-executed: {}", id_,
+                                             step.sequence,
+                                             std::string(result.status().message())));
+    }
+    // Applied as the step applied it: an override that had become impossible was dropped.
+    const AppliedAction applied = ApplyOverride(record->override_action, result->action, *search);
+    const os::ActionChoice& choice = applied.choice;
+    if (incomplete != nullptr && step.action.empty()) {
+      // Action ids count one per step up to the row's next one.
+      RebuiltStep r;
+      r.row = step;
+      r.row.observation = ObservationSummary(*measurement, *result, domain_config_.workspace);
+      r.row.action = search->ActionName(choice);
+      r.row.planning_seconds = result->plan.elapsed_seconds;
+      r.reply =
+          ToStepReply(id_, *search, step.sequence,
+                      next_action_id - 1 - (steps->back().sequence - step.sequence), choice,
+                      applied.overridden, *result, step.queue_seconds, 0.0, record->simulations);
+      r.row.reply = r.reply.SerializeAsString();
+      r.done = choice.done;
+      if (choice.done) r.outcome = OutcomeOf(choice);
+      incomplete->push_back(std::move(r));
+    }
+    // An empty action: the step was stored with its redo record only (the commitment) and
+    // the server stopped before its complete row was written.
+    if (const std::string name = search->ActionName(choice);
+        !step.action.empty() && name != step.action) {
+      // Determinism is the contract this rests on; a break is a bug to report, and the
+      // re-executed session is still a valid belief to continue from.
+      spdlog::error("session {}: step {} re-executed to '{}', the log says '{}'", id_,
+                    step.sequence, name, step.action);
+    }
+    redo_log.emplace_back(
+        step.sequence, step.action.empty() ? result->plan.elapsed_seconds : step.planning_seconds);
+  }
+  domain_ = std::move(search);
+  perception_ = *std::move(perception);
+  redo_log_.Replace(std::move(redo_log));
+  return absl::OkStatus();
+}
+
+std::optional<std::string> ServerSession::SnapshotBytes(const std::function<bool()>& yield) const {
+  return EncodeSessionSnapshot(perception_used_ ? perception_.get() : nullptr, *domain_, yield);
+}
+
+absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield) {
+  {
+    // A snapshot must not cover a step whose complete row is still being written: a restore
+    // would then neither re-execute the step nor find its reply.
+    // The row follows its step by ~20 ms: worth waiting for on this background thread.
+    absl::MutexLock lock(&mu_);
+    const absl::Condition written(
+        +[](int* pending) { return *pending == 0; }, &pending_writes_);
+    if (!may_yield) {
+      mu_.Await(written);
+    } else if (!mu_.AwaitWithTimeout(written, absl::Milliseconds(200))) {
+      return absl::AbortedError("a step's row is still being written");
+    }
+  }
+  if (may_yield) {
+    // A step under way (waiting for a worker, or planning) will schedule the checkpoint
+    // again; taking it now costs store writes that step commits wait for, worth it only once
+    // a restart would have much to re-execute.
+    if (step_mu_.TryLock()) {
+      step_mu_.Unlock();
+    } else if (redo_log_.Below(0.25)) {
+      return absl::AbortedError("a step is under way and little is left to redo");
+    }
+  }
+  if (!may_yield) {
+    LockDomain();
+  } else {
+    if (domain_waiters_.load() > 0)
+      return absl::AbortedError("a step is planning or being committed");
+    if (!domain_mu_.TryLock()) return absl::AbortedError("a step is planning or being committed");
+  }
+  std::uint64_t sequence = 0;
+  absl::StatusOr<std::optional<std::string>> bytes = CheckpointBytesLocked(may_yield, &sequence);
+  domain_mu_.Unlock();
+  if (!bytes.ok()) return bytes.status();
+  if (!bytes->has_value()) return false;
+  // Stored without step_mu_, so that a step arriving meanwhile does not wait for the write:
+  // the store keeps the newest snapshot whatever the order.
+  if (absl::Status s = store_->SaveSnapshot(id_, sequence, **bytes); !s.ok()) {
+    return absl::Status(s.code(), fmt::format("session {}: {}", id_, std::string(s.message())));
+  }
+  if (closed()) {
+    // Closed meanwhile: its snapshot is dropped after this one was written.
+    (void)store_->DropSnapshot(id_);
+  }
+  redo_log_.DropThrough(sequence);
+  return true;
+}
+
+absl::StatusOr<std::optional<std::string>> ServerSession::CheckpointBytesLocked(
+    bool may_yield, std::uint64_t* sequence) {
+  // Between a step's planning and its commit the session is ahead of the store.
+  if (uncommitted_) return absl::AbortedError("a step is being committed");
+  if (redo_log_.empty() || !domain_) return std::optional<std::string>();
+  {
+    absl::MutexLock lock(&mu_);
+    *sequence = row_.next_sequence - 1;
+  }
+  std::function<bool()> yield;
+  if (may_yield) yield = [this] { return domain_waiters_.load() > 0; };
+  std::optional<std::string> bytes = SnapshotBytes(yield);
+  if (!bytes) return absl::AbortedError("a step arrived");
+  return bytes;
+}
+
+}  // namespace ferret::server

@@ -1,0 +1,242 @@
+// ServerSession::Step as its phases: admit, perceive, plan, override, commit (step_commit.cc),
+// publish.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "server/convert/sensor_frame_convert.h"
+#include "server/session/server_session.h"
+
+namespace ferret::server {
+
+namespace os = planner::object_search;
+
+absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
+                                                  const v1::Observation& observation,
+                                                  const v1::PlanningBudget& budget,
+                                                  const StepContext& ctx) {
+  absl::MutexLock step_lock(&step_mu_);
+  StepInFlight step(*this);
+  auto admitted = Admit(sequence, observation, step);
+  if (!admitted.ok()) return admitted.status();
+  if (admitted->has_value()) return **admitted;  // the last reply again
+  if (absl::Status s = Perceive(observation, budget, ctx, step); !s.ok()) return s;
+  if (absl::Status s = Plan(ctx, step); !s.ok()) return s;
+  domain_mu_.AssertHeld();  // Plan returns holding it; ~StepInFlight releases it
+  ApplyPendingOverride(step);
+  return Commit(ctx, step);  // and publish
+}
+
+ServerSession::StepInFlight::~StepInFlight() {
+  // Runs while domain_mu_ is held (when it is), as the step's own code did.
+  if (!committed && !perception_before.empty()) {
+    if (absl::Status s = session.perception_->RestoreState(perception_before); !s.ok()) {
+      spdlog::error("session {}: perception state not restored: {}", session.id_,
+                    std::string(s.message()));
+    }
+  }
+  if (holds_domain) {
+    session.uncommitted_ = false;  // committed, or put back
+    session.domain_mu_.Unlock();
+  }
+}
+
+absl::StatusOr<std::optional<v1::StepReply>> ServerSession::Admit(
+    std::uint64_t sequence, const v1::Observation& observation, StepInFlight& step) {
+  absl::MutexLock lock(&mu_);
+  if (row_.state == v1::SESSION_STATE_CLOSED) {
+    return absl::FailedPreconditionError(fmt::format("session {} is closed", id_));
+  }
+  if (last_reply_ && sequence + 1 == row_.next_sequence) {
+    v1::StepReply replay = *last_reply_;
+    replay.set_replayed(true);
+    return std::optional<v1::StepReply>(std::move(replay));
+  }
+  if (sequence != row_.next_sequence) {
+    return absl::AbortedError(fmt::format("sequence {} out of order: session {} expects {}",
+                                          sequence, id_, row_.next_sequence));
+  }
+  if (row_.state == v1::SESSION_STATE_PAUSED) {
+    return absl::FailedPreconditionError(
+        fmt::format("session {} is paused by an operator; steps resume after ResumeSession", id_));
+  }
+  if (row_.state == v1::SESSION_STATE_DONE) {
+    return absl::FailedPreconditionError(
+        fmt::format("session {} is done after {} steps", id_, row_.steps));
+  }
+  const std::uint64_t echoed = observation.robot().last_action_id();
+  if (echoed != 0 && echoed != last_action_.action_id()) {
+    return absl::InvalidArgumentError(
+        fmt::format("robot.last_action_id = {}, but the last action sent was {}", echoed,
+                    last_action_.action_id()));
+  }
+  step.sequence = sequence;
+  step.observation = &observation;
+  step.row = row_;
+  if (!row_.pending_override.empty()) step.pending_override.ParseFromString(row_.pending_override);
+  return std::optional<v1::StepReply>();
+}
+
+// The domain lock (file comment of the header): a sensor step takes it before perception and
+// keeps it; a measurement step takes it only in the planning job and after it, so that a
+// background checkpoint can run while the step waits for a worker. The analysis cannot follow a
+// lock taken on one branch only.
+absl::Status ServerSession::Perceive(const v1::Observation& observation,
+                                     const v1::PlanningBudget& budget, const StepContext& ctx,
+                                     StepInFlight& step) ABSL_NO_THREAD_SAFETY_ANALYSIS {
+  // Validate and convert before touching anything. A sensor frame then goes through
+  // perception, whose state is put back unless the step is committed (~StepInFlight).
+  step.sensor = observation.has_sensor_frame();
+  if (step.sensor) {
+    auto frame = SensorFrameFromProto(observation, domain_config_.workspace, ctx.observation_limits,
+                                      ctx.cloud_limits, ctx.image_limits);
+    if (!frame.ok()) return frame.status();
+    LockDomain();
+    step.holds_domain = true;
+    uncommitted_ = true;
+    step.perception_before = perception_->SaveState();
+    perception_used_ = true;
+    auto perceived = perception_->Process(frame->frame);
+    if (!perceived.ok()) return perceived.status();
+    frame->measurement.objects = perceived->Measurements();
+    step.perception_seconds = perceived->timings.total_ms / 1000.0;
+    if (ctx.metrics) ctx.metrics->Record("perception", step.perception_seconds);
+    step.measurement = std::move(frame->measurement);
+  } else {
+    step.measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
+  }
+  if (!step.measurement.ok()) return step.measurement.status();
+  auto converted = FromProto(budget, domain_config_);
+  if (!converted.ok()) return converted.status();
+  step.budget = *converted;
+  if (ctx.deadline) {
+    const double left =
+        std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now()).count() -
+        ctx.deadline_margin;
+    if (left <= 0.0) {
+      return absl::DeadlineExceededError(
+          "the call's deadline leaves no time to plan; give the call at least the step's "
+          "planning budget plus a margin");
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Returns with domain_mu_ held in every case (see Perceive for why the analysis is off).
+absl::Status ServerSession::Plan(const StepContext& ctx,
+                                 StepInFlight& step) ABSL_NO_THREAD_SAFETY_ANALYSIS {
+  {
+    absl::MutexLock lock(&mu_);
+    planning_ = true;
+  }
+  std::atomic<bool> cancel{false};
+  // The commitment (file comment): a measurement step that may be re-executed from its redo
+  // record stores that record while its search finishes.
+  step.may_redo =
+      ctx.redo_limit_seconds > 0.0 && !step.sensor && domain_config_.options.pomcp.threads == 1;
+  step.may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
+  const absl::Status ran = ctx.pool->Run(
+      [&] {
+        // The stop condition starts when a worker does: queue wait does not eat the budget,
+        // only the call's deadline.
+        planner::StopCondition stop;
+        if (step.budget.simulations > 0) stop.SetMaxSimulations(step.budget.simulations);
+        double limit = step.budget.seconds > 0.0 ? step.budget.seconds
+                                                 : std::numeric_limits<double>::infinity();
+        if (ctx.deadline) {
+          limit = std::min(
+              limit, std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now())
+                             .count() -
+                         ctx.deadline_margin);
+        }
+        if (std::isfinite(limit)) stop.SetDeadline(std::max(0.0, limit));
+        stop.SetCancelFlag(&cancel);
+        const auto domain_start = std::chrono::steady_clock::now();
+        if (step.may_commit) {
+          const double lead = ctx.commit_lead != nullptr ? ctx.commit_lead->Seconds(limit)
+                                                         : ctx.commit_lead_seconds;
+          if (ctx.metrics) ctx.metrics->Record("commit_lead", lead);
+          stop.SetCommitment(lead, [&](const planner::StopCondition::CommitPoint& point) {
+            const double elapsed =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - domain_start)
+                    .count();
+            return CommitIntent(point, elapsed, ctx, step);
+          });
+        }
+        // Locked and unlocked on this worker thread (a sensor step holds the lock already).
+        if (!step.sensor) LockDomain();
+        step.result = domain_->Step(*step.measurement, stop);
+        step.domain_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - domain_start).count();
+        if (step.result.ok()) uncommitted_ = true;
+        if (!step.sensor) domain_mu_.Unlock();
+      },
+      ctx.cancelled, &cancel, &step.queue_seconds);
+  if (!step.sensor) {
+    LockDomain();
+    step.holds_domain = true;
+  }
+  // The reply waits for the stored redo record; the search did not.
+  if (step.intent) {
+    const auto wait_start = std::chrono::steady_clock::now();
+    step.intent_stored = step.intent->get();
+    if (ctx.metrics) {
+      ctx.metrics->Record(
+          "store_commit",
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wait_start).count(),
+          !step.intent_stored->ok());
+    }
+  }
+  if (!ran.ok() || !step.result.ok()) {
+    {
+      absl::MutexLock lock(&mu_);
+      planning_ = false;
+    }
+    if (step.intent_stored && step.intent_stored->ok()) {
+      // Cannot happen (a committed search runs to its count, and the domain step fails only
+      // before searching); were it to, the store holds a step memory does not.
+      spdlog::error("session {}: step {} stored but not completed: {}", id_, step.sequence,
+                    std::string((ran.ok() ? step.result.status() : ran).message()));
+    }
+    return ran.ok() ? step.result.status() : ran;
+  }
+  if (step.intent_stored && !step.intent_stored->ok()) {
+    return FailCommit(step.sequence, *step.intent_stored);
+  }
+  if (ctx.metrics) {
+    ctx.metrics->Record("planning", step.result->plan.elapsed_seconds);
+    ctx.metrics->Record("queue_wait", step.queue_seconds);
+    ctx.metrics->Record("belief_update", step.result->update_seconds);
+    ctx.metrics->Record("domain_step", step.domain_seconds);
+  }
+  return absl::OkStatus();
+}
+
+void ServerSession::ApplyPendingOverride(StepInFlight& step) {
+  step.applied = ApplyOverride(step.pending_override, step.result->action, *domain_);
+  if (!step.applied.dropped.ok()) {
+    spdlog::warn("session {}: override dropped: {}", id_,
+                 std::string(step.applied.dropped.message()));
+  }
+}
+
+void ServerSession::PublishLocked(const v1::StepReply& reply, std::size_t detected,
+                                  const os::SessionStep& result) {
+  last_reply_ = reply;
+  last_action_ = reply.action();
+  RefreshBeliefLocked();
+  v1::SessionEvent event;
+  event.set_kind(v1::SessionEvent::KIND_STEP);
+  *event.mutable_session() = DescribeLocked();
+  *event.mutable_step() = reply;
+  event.set_detected_objects(static_cast<std::uint32_t>(detected));
+  event.set_best_target_probability(result.best_target_probability);
+  events_.Publish(std::move(event));
+}
+
+}  // namespace ferret::server
