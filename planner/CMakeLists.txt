@@ -21,7 +21,8 @@ add_library(ferret::planner ALIAS ferret_planner)
 ferret_target_defaults(ferret_planner)
 target_include_directories(ferret_planner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ferret_planner
-  PUBLIC ferret_world Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map absl::hash fmt::fmt
+  PUBLIC ferret_world Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map absl::hash
+         absl::synchronization fmt::fmt
          Threads::Threads
   PRIVATE spdlog::spdlog)
 

@@ -30,8 +30,8 @@ packages=(
   tmux
   # the TLS test makes its certificate
   openssl
-  # formatting and static checks
-  clang-format clang-tidy
+  # formatting and static checks (clang: the thread-safety analysis of the annotated locks)
+  clang-format clang-tidy clang
 )
 
 mode=install

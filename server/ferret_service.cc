@@ -65,24 +65,27 @@ FerretService::FerretService(SessionRegistry* registry, PlanningPool* pool,
 
 void FerretService::StartDraining() {
   {
-    std::lock_guard lock(steps_mu_);
+    absl::MutexLock lock(&steps_mu_);
     draining_.store(true);
   }
   for (const auto& s : registry_->All()) s->WakeWatchers();
   // Streams waiting for the robot's next message end now; those in a step end after it.
-  std::lock_guard lock(streams_mu_);
+  absl::MutexLock lock(&streams_mu_);
   for (const auto& [ctx, stepping] : streams_) {
     if (!stepping) ctx->TryCancel();
   }
 }
 
 bool FerretService::WaitForSteps(std::chrono::system_clock::time_point deadline) {
-  std::unique_lock lock(steps_mu_);
-  return steps_cv_.wait_until(lock, deadline, [this] { return steps_running_ == 0; });
+  absl::MutexLock lock(&steps_mu_);
+  return steps_mu_.AwaitWithDeadline(
+      absl::Condition(
+          +[](int* running) { return *running == 0; }, &steps_running_),
+      absl::FromChrono(deadline));
 }
 
 bool FerretService::SetStreamStepping(grpc::ServerContext* ctx, bool stepping) {
-  std::lock_guard lock(streams_mu_);
+  absl::MutexLock lock(&streams_mu_);
   streams_[ctx] = stepping;
   return !draining_.load();
 }
@@ -174,16 +177,15 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   {
     // Counted under the lock StartDraining sets the flag under: a drain waits for every step
     // that began, and none begins after it.
-    std::lock_guard lock(steps_mu_);
+    absl::MutexLock lock(&steps_mu_);
     if (draining_.load()) {
       return absl::UnavailableError("the server is shutting down; reconnect and resend");
     }
     ++steps_running_;
   }
   const absl::Cleanup done = [this] {
-    std::lock_guard lock(steps_mu_);
+    absl::MutexLock lock(&steps_mu_);
     --steps_running_;
-    steps_cv_.notify_all();
   };
   const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<v1::StepReply> reply =
@@ -239,7 +241,7 @@ grpc::Status FerretService::Connect(
   }
   // Registered so that a drain can end the stream while it waits for the robot.
   const absl::Cleanup forget = [this, ctx] {
-    std::lock_guard lock(streams_mu_);
+    absl::MutexLock lock(&streams_mu_);
     streams_.erase(ctx);
   };
   std::shared_ptr<ServerSession> session;

@@ -9,13 +9,13 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "ferret/v1/service.grpc.pb.h"
 #include "server/auth/authenticator.h"
 #include "server/session/session_registry.h"
@@ -98,11 +98,11 @@ class FerretService final : public v1::Ferret::Service {
   const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   std::atomic<bool> ready_{false};
   std::atomic<bool> draining_{false};
-  std::mutex streams_mu_;
-  std::map<grpc::ServerContext*, bool> streams_;  // open Connect streams: in a step?
-  std::mutex steps_mu_;
-  std::condition_variable steps_cv_;
-  int steps_running_ = 0;
+  absl::Mutex streams_mu_;
+  // Open Connect streams: in a step?
+  std::map<grpc::ServerContext*, bool> streams_ ABSL_GUARDED_BY(streams_mu_);
+  absl::Mutex steps_mu_;
+  int steps_running_ ABSL_GUARDED_BY(steps_mu_) = 0;
 };
 
 }  // namespace ferret::server

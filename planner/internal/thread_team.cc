@@ -11,39 +11,39 @@ ThreadTeam::ThreadTeam(int helpers) {
 
 ThreadTeam::~ThreadTeam() {
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     stop_ = true;
   }
-  start_cv_.notify_all();
+  start_cv_.SignalAll();
   for (std::thread& t : threads_) t.join();
 }
 
 void ThreadTeam::Run(const std::function<void(std::size_t)>& job) {
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     job_ = &job;
     running_ = static_cast<int>(threads_.size());
     ++round_;
   }
-  start_cv_.notify_all();
+  start_cv_.SignalAll();
   job(0);
-  std::unique_lock lock(mu_);
-  done_cv_.wait(lock, [this] { return running_ == 0; });
+  absl::MutexLock lock(&mu_);
+  while (running_ != 0) done_cv_.Wait(&mu_);
   job_ = nullptr;
 }
 
 void ThreadTeam::Loop(std::size_t index) {
   std::uint64_t seen = 0;
-  std::unique_lock lock(mu_);
+  absl::MutexLock lock(&mu_);
   while (true) {
-    start_cv_.wait(lock, [&] { return stop_ || round_ != seen; });
+    while (!stop_ && round_ == seen) start_cv_.Wait(&mu_);
     if (stop_) return;
     seen = round_;
     const std::function<void(std::size_t)>* job = job_;
-    lock.unlock();
+    mu_.Unlock();
     (*job)(index);
-    lock.lock();
-    if (--running_ == 0) done_cv_.notify_one();
+    mu_.Lock();
+    if (--running_ == 0) done_cv_.Signal();
   }
 }
 

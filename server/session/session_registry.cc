@@ -45,7 +45,7 @@ absl::StatusOr<int> SessionRegistry::RestoreAll() {
       continue;
     }
     std::shared_ptr<ServerSession> s = *std::move(session);
-    std::unique_lock lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
     by_id_[s->id()] = s;
     in_order_.push_back(std::move(s));
@@ -93,7 +93,7 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
   std::string config_bytes;
   completed.SerializeToString(&config_bytes);
 
-  std::unique_lock lock(mu_);
+  absl::MutexLock lock(&mu_);
   if (!request.request_id().empty()) {
     auto it = by_request_.find({who.name, request.request_id()});
     if (it != by_request_.end()) {
@@ -142,7 +142,7 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
 
 absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Principal& who,
                                                                      const std::string& id) const {
-  std::shared_lock lock(mu_);
+  absl::ReaderMutexLock lock(&mu_);
   auto it = by_id_.find(id);
   if (it == by_id_.end()) {
     return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
@@ -158,7 +158,7 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
         fmt::format("page_size = {}, at most 1000", request.page_size()));
   }
   const std::size_t page = request.page_size() == 0 ? 50 : request.page_size();
-  std::shared_lock lock(mu_);
+  absl::ReaderMutexLock lock(&mu_);
   std::size_t start = 0;
   if (!request.page_token().empty()) {
     // The token is the id of the last session of the previous page.
@@ -189,12 +189,12 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
 }
 
 std::vector<std::shared_ptr<ServerSession>> SessionRegistry::All() const {
-  std::shared_lock lock(mu_);
+  absl::ReaderMutexLock lock(&mu_);
   return in_order_;
 }
 
 int SessionRegistry::open_sessions() const {
-  std::shared_lock lock(mu_);
+  absl::ReaderMutexLock lock(&mu_);
   int n = 0;
   for (const auto& s : in_order_) n += s->closed() ? 0 : 1;
   return n;

@@ -9,11 +9,12 @@
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <shared_mutex>
 #include <string>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "ferret/v1/session.pb.h"
 #include "server/auth/authenticator.h"
 #include "server/session/server_session.h"
@@ -57,10 +58,11 @@ class SessionRegistry {
   SessionStore* const store_;
   const RegistryLimits limits_;
   const PerceptionSetup perception_;
-  mutable std::shared_mutex mu_;
-  std::map<std::string, std::shared_ptr<ServerSession>> by_id_;
-  std::vector<std::shared_ptr<ServerSession>> in_order_;                   // creation order
-  std::map<std::pair<std::string, std::string>, std::string> by_request_;  // (owner, rid) -> id
+  mutable absl::Mutex mu_;  // readers share it
+  std::map<std::string, std::shared_ptr<ServerSession>> by_id_ ABSL_GUARDED_BY(mu_);
+  std::vector<std::shared_ptr<ServerSession>> in_order_ ABSL_GUARDED_BY(mu_);  // creation order
+  // (owner, request id) -> session id
+  std::map<std::pair<std::string, std::string>, std::string> by_request_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace ferret::server

@@ -141,7 +141,7 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
       ctx.redo_limit_seconds > 0.0 && !step.sensor && domain_config_.options.pomcp.threads == 1;
   step.may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
   const absl::Status ran = ctx.pool->Run(
-      [&] {
+      [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
         // The stop condition starts when a worker does: queue wait does not eat the budget,
         // only the call's deadline.
         planner::StopCondition stop;

@@ -123,6 +123,9 @@ absl::StatusOr<std::unique_ptr<SqliteSessionStore>> SqliteSessionStore::Open(
   sqlite3* db = nullptr;
   if (absl::Status s = open(&db); !s.ok()) return s;
   std::unique_ptr<SqliteSessionStore> store(new SqliteSessionStore(db));
+  // Not shared yet; locked as every later use is.
+  absl::MutexLock lock(&store->mu_);
+  absl::MutexLock wal_lock(&store->wal_mu_);
   // WAL checkpoints are run by MaybeCheckpointWal, not by whichever commit crosses the
   // threshold (that commit would wait for the copy and a second fsync).
   for (const char* sql :
@@ -164,7 +167,7 @@ void SqliteSessionStore::Maintain() { MaybeCheckpointWal(kWalPages); }
 
 void SqliteSessionStore::MaybeCheckpointWal(int pages) {
   if (wal_pages_.load() < pages) return;
-  std::lock_guard lock(wal_mu_);
+  absl::MutexLock lock(&wal_mu_);
   // PASSIVE: copies what it can without blocking the writer; the WAL is then reused from its
   // start by the next commit.
   const int rc =
@@ -183,13 +186,14 @@ absl::Status SqliteSessionStore::Exec(const char* sql) {
 }
 
 absl::Status SqliteSessionStore::Migrate() {
-  auto has_column = [this](const char* table, const char* column) {
-    Statement st(db_, fmt::format("PRAGMA table_info({})", table).c_str());
-    while (st.Step() == SQLITE_ROW) {
-      if (st.Text(1) == column) return true;
-    }
-    return false;
-  };
+  auto has_column = [this](const char* table, const char* column)
+                        ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+                          Statement st(db_, fmt::format("PRAGMA table_info({})", table).c_str());
+                          while (st.Step() == SQLITE_ROW) {
+                            if (st.Text(1) == column) return true;
+                          }
+                          return false;
+                        };
   if (!has_column("steps", "redo")) {
     if (absl::Status s = Exec("ALTER TABLE steps ADD COLUMN redo BLOB NOT NULL DEFAULT x'';");
         !s.ok()) {
@@ -258,12 +262,12 @@ absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool inser
 }
 
 absl::Status SqliteSessionStore::CreateSession(const StoredSession& session) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   return WriteSession(session, true);
 }
 
 absl::Status SqliteSessionStore::UpdateSession(const StoredSession& session) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   return WriteSession(session, false);
 }
 
@@ -272,9 +276,9 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
   if (!snapshot && step.redo.empty()) {
     return absl::InvalidArgumentError("a step committed without a snapshot needs its redo record");
   }
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
-  auto body = [&]() -> absl::Status {
+  auto body = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) -> absl::Status {
     if (absl::Status s = WriteSession(session, false); !s.ok()) return s;
     Statement st(db_,
                  "INSERT OR REPLACE INTO steps (session_id, sequence, completed_at, observation, "
@@ -307,7 +311,7 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
 }
 
 absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   Statement st(db_,
                "SELECT id, owner, request_id, config, seed, state, outcome, created_at, "
                "updated_at, next_sequence, steps, next_action_id, pending_override FROM sessions "
@@ -338,13 +342,13 @@ absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
 
 absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64_t sequence,
                                               std::string_view snapshot) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   return WriteSnapshot(id, sequence, snapshot);
 }
 
 absl::StatusOr<std::optional<StoredSnapshot>> SqliteSessionStore::LoadSnapshot(
     const std::string& id) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   Statement st(db_, "SELECT sequence, bytes FROM snapshots WHERE session_id = ?1");
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, id);
@@ -358,7 +362,7 @@ absl::StatusOr<std::optional<StoredSnapshot>> SqliteSessionStore::LoadSnapshot(
 }
 
 absl::StatusOr<std::optional<StoredStep>> SqliteSessionStore::LoadLastStep(const std::string& id) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   Statement st(
       db_,
       fmt::format("{} WHERE session_id = ?1 ORDER BY sequence DESC LIMIT 1", kSelectStep).c_str());
@@ -372,7 +376,7 @@ absl::StatusOr<std::optional<StoredStep>> SqliteSessionStore::LoadLastStep(const
 
 absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadStepsAfter(const std::string& id,
                                                                            std::uint64_t sequence) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   Statement st(
       db_, fmt::format("{} WHERE session_id = ?1 AND sequence > ?2 ORDER BY sequence", kSelectStep)
                .c_str());
@@ -387,7 +391,7 @@ absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadStepsAfter(const
 }
 
 absl::Status SqliteSessionStore::DropSnapshot(const std::string& id) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   Statement st(db_, "DELETE FROM snapshots WHERE session_id = ?1");
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, id);

@@ -8,9 +8,10 @@
 
 #include <atomic>
 #include <memory>
-#include <mutex>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "server/store/session_store.h"
 
 struct sqlite3;
@@ -43,20 +44,20 @@ class SqliteSessionStore final : public SessionStore {
 
  private:
   explicit SqliteSessionStore(sqlite3* db) : db_(db) {}
-  absl::Status Exec(const char* sql);
-  absl::Status WriteSession(const StoredSession& s, bool insert);
+  absl::Status Exec(const char* sql) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  absl::Status WriteSession(const StoredSession& s, bool insert) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status WriteSnapshot(const std::string& id, std::uint64_t sequence,
-                             std::string_view snapshot);
+                             std::string_view snapshot) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Adds the columns a store written by an older ferretd lacks.
-  absl::Status Migrate();
+  absl::Status Migrate() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // A passive WAL checkpoint when the WAL holds at least `pages` pages.
-  void MaybeCheckpointWal(int pages);
+  void MaybeCheckpointWal(int pages) ABSL_LOCKS_EXCLUDED(wal_mu_);
 
   static constexpr int kWalPages = 1000;  // SQLite's own default threshold
-  std::mutex mu_;
-  sqlite3* db_;
-  std::mutex wal_mu_;
-  sqlite3* wal_db_ = nullptr;
+  absl::Mutex mu_ ABSL_ACQUIRED_BEFORE(wal_mu_);
+  sqlite3* db_ ABSL_GUARDED_BY(mu_);
+  absl::Mutex wal_mu_;
+  sqlite3* wal_db_ ABSL_GUARDED_BY(wal_mu_) = nullptr;
   std::atomic<int> wal_pages_{0};
 };
 

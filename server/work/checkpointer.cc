@@ -10,6 +10,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "server/work/steady_deadline.h"
+
 namespace ferret::server {
 
 Checkpointer::Checkpointer(LatencyRecorder* metrics, std::function<void()> maintain,
@@ -23,13 +25,12 @@ Checkpointer::~Checkpointer() { Flush(); }
 
 void Checkpointer::Schedule(const std::shared_ptr<Checkpointable>& target) {
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (!stopping_) {
       const bool queued = std::any_of(queue_.begin(), queue_.end(), [&](const Entry& e) {
         return !e.target.owner_before(target) && !target.owner_before(e.target);
       });
       if (!queued) queue_.push_back({target, std::chrono::steady_clock::now() + delay_});
-      cv_.notify_one();
       return;
     }
   }
@@ -39,14 +40,13 @@ void Checkpointer::Schedule(const std::shared_ptr<Checkpointable>& target) {
 void Checkpointer::Flush() {
   std::deque<Entry> left;
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (stopping_ && !thread_.joinable()) return;
     stopping_ = true;
-    cv_.notify_all();
   }
   if (thread_.joinable()) thread_.join();
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     left.swap(queue_);
   }
   for (const Entry& e : left) {
@@ -57,17 +57,18 @@ void Checkpointer::Flush() {
 void Checkpointer::Loop() {
   // Background work: below the threads that answer robots and plan (Linux: per-thread nice).
   (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10);
-  std::unique_lock lock(mu_);
+  absl::MutexLock lock(&mu_);
   while (true) {
-    cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+    mu_.Await(absl::Condition(this, &Checkpointer::StoppingOrQueued));
     if (stopping_) return;  // Flush() runs what is left, without yielding
-    if (cv_.wait_until(lock, queue_.front().due, [this] { return stopping_; })) return;
+    if (mu_.AwaitWithDeadline(absl::Condition(&stopping_), AbslDeadline(queue_.front().due)))
+      return;
     std::shared_ptr<Checkpointable> target = queue_.front().target.lock();
     queue_.pop_front();
     if (!target) continue;
-    lock.unlock();
+    mu_.Unlock();
     Run(target, true);
-    lock.lock();
+    mu_.Lock();
   }
 }
 

@@ -8,14 +8,14 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <thread>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "server/work/latency_recorder.h"
 
 namespace ferret::server {
@@ -48,8 +48,11 @@ class Checkpointer {
   void Flush();
 
  private:
-  void Loop();
-  void Run(const std::shared_ptr<Checkpointable>& target, bool may_yield);
+  void Loop() ABSL_LOCKS_EXCLUDED(mu_);
+  void Run(const std::shared_ptr<Checkpointable>& target, bool may_yield) ABSL_LOCKS_EXCLUDED(mu_);
+  bool StoppingOrQueued() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return stopping_ || !queue_.empty();
+  }
 
   struct Entry {
     std::weak_ptr<Checkpointable> target;
@@ -58,10 +61,9 @@ class Checkpointer {
   LatencyRecorder* const metrics_;
   const std::function<void()> maintain_;
   const std::chrono::milliseconds delay_;
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<Entry> queue_;  // in order of `due` (one delay for all)
-  bool stopping_ = false;
+  mutable absl::Mutex mu_;
+  std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);  // in order of `due` (one delay for all)
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::thread thread_;  // last: starts once the rest is built
 };
 

@@ -42,7 +42,7 @@ double CommitLead::Seconds(double planning_seconds) const {
 
 void CommitLead::Record(double post_to_stored_seconds) {
   if (!std::isfinite(post_to_stored_seconds)) return;
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   if (ring_.size() < options_.window) {
     ring_.push_back(post_to_stored_seconds);
   } else {

@@ -11,10 +11,11 @@
 
 #include <atomic>
 #include <cstddef>
-#include <mutex>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 
 namespace ferret::server {
 
@@ -41,9 +42,9 @@ class CommitLead {
 
  private:
   CommitLeadOptions options_;
-  std::mutex mu_;
-  std::vector<double> ring_;
-  std::size_t next_ = 0;
+  absl::Mutex mu_;
+  std::vector<double> ring_ ABSL_GUARDED_BY(mu_);
+  std::size_t next_ ABSL_GUARDED_BY(mu_) = 0;
   std::atomic<double> wanted_;  // max(floor, quantile + margin) over the ring
 };
 

@@ -6,7 +6,7 @@
 namespace ferret::server {
 
 void LatencyRecorder::Record(const std::string& name, double seconds, bool error) {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   Series& s = series_[name];
   ++s.count;
   if (error) ++s.errors;
@@ -38,13 +38,13 @@ LatencySummary LatencyRecorder::Summarize(const Series& s) {
 }
 
 LatencySummary LatencyRecorder::Summary(const std::string& name) const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   auto it = series_.find(name);
   return it == series_.end() ? LatencySummary{} : Summarize(it->second);
 }
 
 std::map<std::string, LatencySummary> LatencyRecorder::All() const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   std::map<std::string, LatencySummary> out;
   for (const auto& [name, s] : series_) out[name] = Summarize(s);
   return out;

@@ -6,9 +6,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
-#include <mutex>
 #include <string>
 #include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 
 namespace ferret::server {
 
@@ -37,8 +39,8 @@ class LatencyRecorder {
   static LatencySummary Summarize(const Series& s);
 
   std::size_t window_;
-  mutable std::mutex mu_;
-  std::map<std::string, Series> series_;
+  mutable absl::Mutex mu_;
+  std::map<std::string, Series> series_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace ferret::server

@@ -23,14 +23,14 @@ PlanningPool::~PlanningPool() {
 
 void PlanningPool::Shutdown() {
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     shutdown_ = true;
   }
-  work_cv_.notify_all();
+  work_cv_.SignalAll();
 }
 
 int PlanningPool::queued() const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   return static_cast<int>(queue_.size());
 }
 
@@ -44,15 +44,15 @@ void PlanningPool::PollWatchedLocked() {
 }
 
 void PlanningPool::WorkerLoop() {
-  std::unique_lock lock(mu_);
+  absl::MutexLock lock(&mu_);
   while (true) {
     if (queue_.empty() || running_ >= slots_) {
       // Stays while inline jobs run, even shut down: their cancellation is watched from here.
       if (shutdown_ && queue_.empty() && watched_.empty()) return;
       if (watched_.empty()) {
-        work_cv_.wait(lock);
+        work_cv_.Wait(&mu_);
       } else {
-        work_cv_.wait_for(lock, kPollInterval);
+        work_cv_.WaitWithTimeout(&mu_, absl::FromChrono(kPollInterval));
         PollWatchedLocked();
       }
       continue;
@@ -63,19 +63,19 @@ void PlanningPool::WorkerLoop() {
     job->started_at = std::chrono::steady_clock::now();
     ++running_;
     ++in_flight_;
-    lock.unlock();
+    mu_.Unlock();
     job->fn();
-    lock.lock();
+    mu_.Lock();
     --running_;
     --in_flight_;
     job->finished = true;
-    done_cv_.notify_all();
+    done_cv_.SignalAll();
   }
 }
 
 absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<bool()>& cancelled,
                                std::atomic<bool>* cancel_flag, double* queue_seconds) {
-  std::unique_lock lock(mu_);
+  absl::MutexLock lock(&mu_);
   if (shutdown_) return absl::UnavailableError("the server is shutting down");
   if (queue_.empty() && running_ < slots_) {
     // A free slot and nobody before us: run here.
@@ -86,16 +86,16 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
     if (watching) {
       watched_.push_back(&watch);
       // Idle workers wait without a timeout while nothing is watched: wake them to poll.
-      if (watched_.size() == 1) work_cv_.notify_all();
+      if (watched_.size() == 1) work_cv_.SignalAll();
     }
-    lock.unlock();
+    mu_.Unlock();
     fn();
-    lock.lock();
+    mu_.Lock();
     if (watching) watched_.erase(std::find(watched_.begin(), watched_.end(), &watch));
     --running_;
     --in_flight_;
     // The slot is free again for a queued job, or a shut-down worker may now leave.
-    if (!queue_.empty() || shutdown_) work_cv_.notify_all();
+    if (!queue_.empty() || shutdown_) work_cv_.SignalAll();
     if (queue_seconds) *queue_seconds = 0.0;
     return absl::OkStatus();
   }
@@ -108,9 +108,9 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
   job->fn = std::move(fn);
   job->enqueued = std::chrono::steady_clock::now();
   queue_.push_back(job);
-  work_cv_.notify_one();
+  work_cv_.Signal();
   while (!job->finished) {
-    done_cv_.wait_for(lock, kPollInterval);
+    done_cv_.WaitWithTimeout(&mu_, absl::FromChrono(kPollInterval));
     if (job->finished) break;
     if (cancelled && cancelled()) {
       if (!job->started) {

@@ -11,16 +11,16 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <thread>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 
 namespace ferret::server {
 
@@ -40,16 +40,17 @@ class PlanningPool {
   // `*queue_seconds` gets the time spent waiting for a slot (0 when it ran at once).
   // RESOURCE_EXHAUSTED when the queue is full, UNAVAILABLE after Shutdown().
   absl::Status Run(std::function<void()> job, const std::function<bool()>& cancelled,
-                   std::atomic<bool>* cancel_flag, double* queue_seconds);
+                   std::atomic<bool>* cancel_flag, double* queue_seconds) ABSL_LOCKS_EXCLUDED(mu_);
 
   // New jobs are refused; queued and running jobs finish.
   void Shutdown();
 
   int workers() const { return static_cast<int>(threads_.size()); }
   int in_flight() const { return in_flight_.load(); }
-  int queued() const;
+  int queued() const ABSL_LOCKS_EXCLUDED(mu_);
 
  private:
+  // Fields guarded by mu_ (the pool's), but for fn, which only the thread running it touches.
   struct Job {
     std::function<void()> fn;
     bool started = false;
@@ -62,19 +63,19 @@ class PlanningPool {
     const std::function<bool()>* cancelled;
     std::atomic<bool>* cancel_flag;
   };
-  void WorkerLoop();
-  void PollWatchedLocked();  // requires mu_
+  void WorkerLoop() ABSL_LOCKS_EXCLUDED(mu_);
+  void PollWatchedLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const int slots_;
   const int max_queued_;
-  mutable std::mutex mu_;
-  std::condition_variable work_cv_;
-  std::condition_variable done_cv_;
-  std::deque<std::shared_ptr<Job>> queue_;
-  std::vector<Watched*> watched_;
-  std::chrono::steady_clock::time_point last_poll_;
-  int running_ = 0;  // jobs holding a slot (worker or inline)
-  bool shutdown_ = false;
+  mutable absl::Mutex mu_;
+  absl::CondVar work_cv_;
+  absl::CondVar done_cv_;
+  std::deque<std::shared_ptr<Job>> queue_ ABSL_GUARDED_BY(mu_);
+  std::vector<Watched*> watched_ ABSL_GUARDED_BY(mu_);
+  std::chrono::steady_clock::time_point last_poll_ ABSL_GUARDED_BY(mu_);
+  int running_ ABSL_GUARDED_BY(mu_) = 0;  // jobs holding a slot (worker or inline)
+  bool shutdown_ ABSL_GUARDED_BY(mu_) = false;
   std::atomic<int> in_flight_{0};
   std::vector<std::thread> threads_;
 };

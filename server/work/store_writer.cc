@@ -5,6 +5,8 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include "server/work/steady_deadline.h"
+
 namespace ferret::server {
 
 StoreWriter::StoreWriter(int nice, std::chrono::milliseconds delay)
@@ -16,10 +18,9 @@ std::future<absl::Status> StoreWriter::Post(std::function<absl::Status()> write)
   Entry entry{std::move(write), {}, std::chrono::steady_clock::now() + delay_};
   std::future<absl::Status> done = entry.done.get_future();
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (!stopping_) {
       queue_.push_back(std::move(entry));
-      cv_.notify_one();
       return done;
     }
   }
@@ -29,33 +30,33 @@ std::future<absl::Status> StoreWriter::Post(std::function<absl::Status()> write)
 
 void StoreWriter::Flush() {
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     stopping_ = true;
-    cv_.notify_all();
   }
   if (thread_.joinable()) thread_.join();
 }
 
 std::size_t StoreWriter::pending() const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   return queue_.size() + running_;
 }
 
 void StoreWriter::Loop() {
   if (nice_ > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice_);
-  std::unique_lock lock(mu_);
+  absl::MutexLock lock(&mu_);
   while (true) {
-    cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+    mu_.Await(absl::Condition(this, &StoreWriter::StoppingOrQueued));
     if (queue_.empty()) return;  // stopping, and everything queued has run
-    if (!stopping_ && cv_.wait_until(lock, queue_.front().due, [this] { return stopping_; })) {
+    if (!stopping_ &&
+        mu_.AwaitWithDeadline(absl::Condition(&stopping_), AbslDeadline(queue_.front().due))) {
       continue;  // Flush(): the rest runs at once
     }
     Entry entry = std::move(queue_.front());
     queue_.pop_front();
     ++running_;
-    lock.unlock();
+    mu_.Unlock();
     absl::Status status = entry.write();
-    lock.lock();
+    mu_.Lock();
     --running_;
     // Reported once counted out, so that pending() is 0 when the last future is ready.
     entry.done.set_value(std::move(status));

@@ -8,14 +8,14 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <deque>
 #include <functional>
 #include <future>
-#include <mutex>
 #include <thread>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 
 namespace ferret::server {
 
@@ -40,7 +40,10 @@ class StoreWriter {
   std::size_t pending() const;
 
  private:
-  void Loop();
+  void Loop() ABSL_LOCKS_EXCLUDED(mu_);
+  bool StoppingOrQueued() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return stopping_ || !queue_.empty();
+  }
 
   struct Entry {
     std::function<absl::Status()> write;
@@ -49,11 +52,10 @@ class StoreWriter {
   };
   const int nice_;
   const std::chrono::milliseconds delay_;
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<Entry> queue_;  // in order of `due` (one delay for all)
-  std::size_t running_ = 0;
-  bool stopping_ = false;
+  mutable absl::Mutex mu_;
+  std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);  // in order of `due` (one delay for all)
+  std::size_t running_ ABSL_GUARDED_BY(mu_) = 0;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::thread thread_;  // last: starts once the rest is built
 };
 
