@@ -35,7 +35,7 @@ add_executable(ferret cli/ferret_main.cc)
 ferret_target_defaults(ferret)
 target_link_libraries(ferret PRIVATE ferret_client ferret_cli_render fmt::fmt CLI11::CLI11)
 
-add_executable(ferret-bench bench/ferret_bench_main.cc)
+add_executable(ferret-bench bench/ferret_bench_main.cc bench/bench_trials.cc bench/bench_report.cc)
 ferret_target_defaults(ferret-bench)
 target_compile_definitions(ferret-bench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(ferret-bench

@@ -34,7 +34,8 @@ class ActionList {
  public:
   static constexpr int kCapacity = 256;
   void clear() { size_ = 0; }
-  // Precondition: size() < kCapacity (checked in debug builds).
+  // Precondition: size() < kCapacity. Not checked in any build: the model bounds what it
+  // pushes (the object-search model pushes one per configuration and two per object).
   void push_back(Action a) { items_[static_cast<std::size_t>(size_++)] = a; }
   int size() const { return size_; }
   bool empty() const { return size_ == 0; }

@@ -5,36 +5,22 @@
 // world draws (seed + i), so the per-trial differences have a tighter interval than the two
 // means' intervals allow.
 #include <algorithm>
-#include <atomic>
-#include <cmath>
-#include <cstdio>
+#include <cstdint>
 #include <fstream>
 #include <iostream>
-#include <mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
-#include <fmt/format.h>
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 
-#include "planner/bench/paired_report.h"
-#include "planner/stats.h"
+#include "planner/bench/search_report.h"
+#include "planner/bench/search_trials.h"
+#include "planner/object_search/planner_variant.h"
 #include "sim/scene_yaml.h"
-#include "sim/search_episode.h"
 
 namespace {
 
 using namespace ferret::planner::object_search;  // NOLINT(google-build-using-namespace)
-using namespace ferret::sim;                     // NOLINT(google-build-using-namespace)
-
-using Summary = ferret::planner::MeanCi;
-inline Summary Summarise(const std::vector<double>& v) { return ferret::planner::MeanWithCi95(v); }
-
-struct Job {
-  int scene, planner, trial;
-};
 
 }  // namespace
 
@@ -117,16 +103,17 @@ int main(int argc, char** argv) {
     }
     baseline = static_cast<int>(it - planners.begin());
   }
-  std::vector<Scene> scenes;
+  namespace bench = ferret::planner::bench;
+  bench::SearchRun run;
   for (const std::string& p : scene_paths) {
-    auto s = LoadSceneFile(p);
+    auto s = ferret::sim::LoadSceneFile(p);
     if (!s.ok()) {
       std::cerr << "ferret-searchbench: " << s.status().message() << "\n";
       return 2;
     }
-    scenes.push_back(*std::move(s));
+    run.scenes.push_back(*std::move(s));
   }
-  SessionOptions base;
+  SessionOptions& base = run.base;
   base.max_steps = max_steps;
   base.pomcp.particles = particles;
   base.pomcp.max_particles_per_node = particles;
@@ -139,160 +126,20 @@ int main(int argc, char** argv) {
     std::cerr << "ferret-searchbench: " << s.message() << "\n";
     return 2;
   }
-  const EpisodeBudget budget{budget_seconds, budget_sims};
+  run.planners = planners;
+  run.trials = trials;
+  run.seed = seed;
+  run.budget = {budget_seconds, budget_sims};
+  run.jobs = jobs;
+  run.trace = trace;
+  run.progress = progress;
 
-  std::vector<Job> work;
-  for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
-    for (int p = 0; p < static_cast<int>(planners.size()); ++p) {
-      for (int t = 0; t < trials; ++t) work.push_back({s, p, t});
-    }
-  }
-  std::vector<SearchEpisodeResult> results(work.size());
-  std::vector<std::string> errors(work.size());
-  std::atomic<std::size_t> next{0};
-  std::atomic<int> done{0};
-  std::mutex print;
-  auto run = [&] {
-    for (std::size_t i = next++; i < work.size(); i = next++) {
-      const Job& j = work[i];
-      SessionOptions o = base;
-      o.planner = planners[static_cast<std::size_t>(j.planner)];
-      EpisodeTrace tracer;
-      if (trace) {
-        tracer = [&](const SessionStep& st, const SearchSession& session) {
-          std::string probs;
-          const std::vector<double> p = session.TargetProbabilities();
-          for (std::size_t k = 0; k < p.size(); ++k) {
-            probs += fmt::format(" {}:{:.2f}", session.objects()[k].id, p[k]);
-          }
-          std::lock_guard lock(print);
-          std::fprintf(
-              stderr,
-              "    step %2d: %-22s value %8.1f  objects %zu (+%d)  sims %llu, replayed %llu, "
-              "kept %llu, update %.1f ms, plan %.1f ms | P(target)%s\n",
-              session.steps(), session.ActionName(st.action).c_str(), st.plan.expected_value,
-              session.objects().size(), st.new_objects,
-              static_cast<unsigned long long>(st.plan.simulations),
-              static_cast<unsigned long long>(st.replayed),
-              static_cast<unsigned long long>(st.inherited_visits), 1e3 * st.update_seconds,
-              1e3 * st.plan.elapsed_seconds, probs.c_str());
-        };
-      }
-      auto r = RunSearchEpisode(scenes[static_cast<std::size_t>(j.scene)], o, WorldOptions{},
-                                budget, seed + static_cast<std::uint64_t>(j.trial), tracer);
-      if (r.ok()) {
-        results[i] = *r;
-      } else {
-        errors[i] = std::string(r.status().message());
-      }
-      const int d = ++done;
-      if (progress) {
-        std::lock_guard lock(print);
-        std::fprintf(stderr, "  %d/%zu %s %s trial %d: %s, %d steps, %.1f\n", d, work.size(),
-                     scenes[static_cast<std::size_t>(j.scene)].name.c_str(),
-                     std::string(ToString(o.planner)).c_str(), j.trial,
-                     errors[i].empty() ? std::string(ToString(results[i].outcome)).c_str()
-                                       : errors[i].c_str(),
-                     results[i].steps, results[i].discounted_reward);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int k = 1; k < jobs; ++k) pool.emplace_back(run);
-  run();
-  for (auto& t : pool) t.join();
-
-  nlohmann::json out = nlohmann::json::array();
-  std::cout << fmt::format("per-step budget: {}\n\n",
-                           budget_seconds > 0 ? fmt::format("{} s", budget_seconds)
-                                              : fmt::format("{} simulations", budget_sims));
-  std::cout << "| scene | planner | discounted reward (95% CI) | steps (95% CI) | success |\n"
-               "|---|---|---|---|---|\n";
-  int failures = 0;
-  // Per scene and planner, the discounted reward of each trial (NaN where it failed).
-  const auto np = static_cast<int>(planners.size());
-  std::vector<std::vector<double>> by_trial(
-      scenes.size() * planners.size(),
-      std::vector<double>(static_cast<std::size_t>(trials), std::nan("")));
-  for (std::size_t i = 0; i < work.size(); ++i) {
-    if (!errors[i].empty()) continue;
-    by_trial[static_cast<std::size_t>(work[i].scene * np + work[i].planner)]
-            [static_cast<std::size_t>(work[i].trial)] = results[i].discounted_reward;
-  }
-  for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
-    for (int p = 0; p < static_cast<int>(planners.size()); ++p) {
-      std::vector<double> reward, steps;
-      double plan_s = 0, replay_s = 0;
-      std::uint64_t fresh = 0, replayed = 0;
-      int success = 0, n = 0;
-      for (std::size_t i = 0; i < work.size(); ++i) {
-        if (work[i].scene != s || work[i].planner != p) continue;
-        if (!errors[i].empty()) {
-          ++failures;
-          std::cerr << "ferret-searchbench: trial failed: " << errors[i] << "\n";
-          continue;
-        }
-        const SearchEpisodeResult& r = results[i];
-        ++n;
-        reward.push_back(r.discounted_reward);
-        steps.push_back(r.steps);
-        success += r.outcome == EpisodeOutcome::kFound ? 1 : 0;
-        plan_s += r.planning_seconds;
-        replay_s += r.replay_seconds;
-        fresh += r.fresh_simulations;
-        replayed += r.replayed_histories;
-      }
-      const Summary rs = Summarise(reward), ss = Summarise(steps);
-      const std::string planner(ToString(planners[static_cast<std::size_t>(p)]));
-      const double rate = n > 0 ? static_cast<double>(success) / n : 0.0;
-      std::cout << fmt::format("| {} | {} | {:.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:.0f} % |\n",
-                               scenes[static_cast<std::size_t>(s)].name, planner, rs.mean, rs.ci95,
-                               ss.mean, ss.ci95, 100.0 * rate);
-      const double total_steps = std::max(1.0, ss.mean * n);
-      out.push_back({{"scene", scenes[static_cast<std::size_t>(s)].name},
-                     {"planner", planner},
-                     {"trials", n},
-                     {"success_rate", rate},
-                     {"mean_discounted_reward", rs.mean},
-                     {"ci95_discounted_reward", rs.ci95},
-                     {"mean_steps", ss.mean},
-                     {"ci95_steps", ss.ci95},
-                     {"mean_planning_seconds", plan_s / total_steps},
-                     {"replayed_simulation_share",
-                      fresh + replayed > 0
-                          ? static_cast<double>(replayed) / static_cast<double>(fresh + replayed)
-                          : 0.0},
-                     // Rebuilding by replay against simulating afresh, per history.
-                     {"replayed_histories", replayed},
-                     {"replay_seconds_total", replay_s},
-                     {"replayed_per_second", replay_s > 0 ? replayed / replay_s : 0.0},
-                     {"fresh_simulations", fresh},
-                     {"fresh_per_second", plan_s > 0 ? fresh / plan_s : 0.0}});
-      nlohmann::json& entry = out.back();
-      entry["discounted_rewards"] = nlohmann::json::array();
-      for (double v : by_trial[static_cast<std::size_t>(s * np + p)]) {
-        entry["discounted_rewards"].push_back(std::isnan(v) ? nlohmann::json(nullptr)
-                                                            : nlohmann::json(v));
-      }
-    }
-  }
-  if (baseline >= 0) {
-    const std::string base_name(ToString(planners[static_cast<std::size_t>(baseline)]));
-    std::cout << ferret::planner::bench::PairedTableHeader(base_name);
-    for (int s = 0; s < static_cast<int>(scenes.size()); ++s) {
-      const auto& theirs = by_trial[static_cast<std::size_t>(s * np + baseline)];
-      for (int p = 0; p < np; ++p) {
-        if (p == baseline) continue;
-        const ferret::planner::PairedDifference d =
-            ferret::planner::Paired(by_trial[static_cast<std::size_t>(s * np + p)], theirs);
-        std::cout << ferret::planner::bench::PairedTableRow(
-            scenes[static_cast<std::size_t>(s)].name,
-            ToString(planners[static_cast<std::size_t>(p)]), d);
-        out[static_cast<std::size_t>(s * np + p)]["paired"] =
-            ferret::planner::bench::PairedJson(base_name, d);
-      }
-    }
-  }
+  const bench::SearchTrials results = bench::RunSearchTrials(run);
+  const bench::SearchReport report = bench::MakeSearchReport(run, results, baseline);
+  std::cout << report.markdown;
+  std::cerr << report.failure_lines;
+  const nlohmann::json& out = report.json;
+  const int failures = report.failures;
   if (!json_path.empty()) {
     std::ofstream f(json_path);
     f << out.dump(2) << "\n";
