@@ -67,16 +67,9 @@ BenchReport MakeReport(const BenchRun& run, const std::vector<Job>& jobs,
           scene.name, scene.objects.size(), p, rs.mean, rs.ci95, ss.mean, ss.ci95, 100.0 * rate,
           plan / total_steps, queue / total_steps, perception / total_steps,
           1e3 * (step_s - plan - update - queue - perception) / total_steps);
-      report.push_back(
-          {{"scene", scene.name},
-           {"objects", scene.objects.size()},
-           {"planner", p},
-           {"trials", n},
-           {"success_rate", rate},
-           {"mean_discounted_reward", rs.mean},
-           {"ci95_discounted_reward", rs.ci95},
-           {"mean_steps", ss.mean},
-           {"ci95_steps", ss.ci95},
+      nlohmann::json row = planner::bench::OutcomeJson(scene.name, p, n, rate, rs, ss);
+      row.update(
+          {{"objects", scene.objects.size()},
            {"mean_planning_seconds", plan / total_steps},
            {"mean_update_seconds", update / total_steps},
            {"mean_queue_seconds", queue / total_steps},
@@ -86,6 +79,7 @@ BenchReport MakeReport(const BenchRun& run, const std::vector<Job>& jobs,
             fresh + replayed > 0 ? static_cast<double>(replayed) / (fresh + replayed) : 0.0},
            {"replayed_histories", replayed},
            {"fresh_simulations", fresh}});
+      report.push_back(std::move(row));
     }
   }
   if (!baseline.empty()) {

@@ -1,6 +1,6 @@
-// The paired comparison table and JSON object that ferret-searchbench and ferret-bench print
-// (planner/stats.h computes the figures), written once so that both keep the same format and
-// keys.
+// What ferret-searchbench and ferret-bench report alike, written once so that both keep the
+// same format and keys: a cell's outcome figures as JSON, and the paired comparison table and
+// JSON object (planner/stats.h computes the figures).
 #pragma once
 
 #include <string>
@@ -12,6 +12,20 @@
 #include "planner/stats.h"
 
 namespace ferret::planner::bench {
+
+// The keys every report row shares: a scene and planner's trials, success rate, and the 95 %
+// intervals of the discounted reward and of the steps. Each benchmark adds its own timings.
+inline nlohmann::json OutcomeJson(std::string_view scene, std::string_view planner, int trials,
+                                  double success_rate, const MeanCi& reward, const MeanCi& steps) {
+  return {{"scene", scene},
+          {"planner", planner},
+          {"trials", trials},
+          {"success_rate", success_rate},
+          {"mean_discounted_reward", reward.mean},
+          {"ci95_discounted_reward", reward.ci95},
+          {"mean_steps", steps.mean},
+          {"ci95_steps", steps.ci95}};
+}
 
 // The Markdown heading and header of the table, against `baseline`.
 inline std::string PairedTableHeader(std::string_view baseline) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -64,25 +65,19 @@ SearchReport MakeSearchReport(const SearchRun& run, const SearchTrials& trials, 
       md += fmt::format("| {} | {} | {:.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:.0f} % |\n",
                         scene.name, planner, rs.mean, rs.ci95, ss.mean, ss.ci95, 100.0 * rate);
       const double total_steps = std::max(1.0, ss.mean * n);
-      json.push_back({{"scene", scene.name},
-                      {"planner", planner},
-                      {"trials", n},
-                      {"success_rate", rate},
-                      {"mean_discounted_reward", rs.mean},
-                      {"ci95_discounted_reward", rs.ci95},
-                      {"mean_steps", ss.mean},
-                      {"ci95_steps", ss.ci95},
-                      {"mean_planning_seconds", plan_s / total_steps},
-                      {"replayed_simulation_share",
-                       fresh + replayed > 0
-                           ? static_cast<double>(replayed) / static_cast<double>(fresh + replayed)
-                           : 0.0},
-                      // Rebuilding by replay against simulating afresh, per history.
-                      {"replayed_histories", replayed},
-                      {"replay_seconds_total", replay_s},
-                      {"replayed_per_second", replay_s > 0 ? replayed / replay_s : 0.0},
-                      {"fresh_simulations", fresh},
-                      {"fresh_per_second", plan_s > 0 ? fresh / plan_s : 0.0}});
+      nlohmann::json row = OutcomeJson(scene.name, planner, n, rate, rs, ss);
+      row.update({{"mean_planning_seconds", plan_s / total_steps},
+                  {"replayed_simulation_share",
+                   fresh + replayed > 0
+                       ? static_cast<double>(replayed) / static_cast<double>(fresh + replayed)
+                       : 0.0},
+                  // Rebuilding by replay against simulating afresh, per history.
+                  {"replayed_histories", replayed},
+                  {"replay_seconds_total", replay_s},
+                  {"replayed_per_second", replay_s > 0 ? replayed / replay_s : 0.0},
+                  {"fresh_simulations", fresh},
+                  {"fresh_per_second", plan_s > 0 ? fresh / plan_s : 0.0}});
+      json.push_back(std::move(row));
       nlohmann::json& entry = json.back();
       entry["discounted_rewards"] = nlohmann::json::array();
       for (double v : by_trial[static_cast<std::size_t>(s * np + p)]) {
