@@ -15,6 +15,8 @@
 #include <array>
 #include <concepts>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <utility>
 
 #include "world/rng.h"
@@ -29,14 +31,21 @@ using Action = std::int32_t;
 inline constexpr Action kNoAction = -1;
 
 // A list of actions with a fixed capacity, filled by the model without allocating.
-// Capacity 256 covers the object-search model's largest workspaces (moves + 2 per object).
+// Capacity 256 covers the object-search model's largest workspaces (moves + 2 per object, checked
+// there at compile time).
 class ActionList {
  public:
   static constexpr int kCapacity = 256;
   void clear() { size_ = 0; }
-  // Precondition: size() < kCapacity. Not checked in any build: the model bounds what it
-  // pushes (the object-search model pushes one per configuration and two per object).
-  void push_back(Action a) { items_[static_cast<std::size_t>(size_++)] = a; }
+  // Precondition: size() < kCapacity, which the models guarantee by what they accept (the
+  // object-search model: Workspace's limits and kMaxObjects). Checked in every build: a push
+  // past the capacity is a broken invariant and aborts, it never writes past the array.
+  void push_back(Action a) {
+    if (size_ >= kCapacity) [[unlikely]] {
+      Overflow();
+    }
+    items_[static_cast<std::size_t>(size_++)] = a;
+  }
   int size() const { return size_; }
   bool empty() const { return size_ == 0; }
   Action operator[](int i) const { return items_[static_cast<std::size_t>(i)]; }
@@ -50,6 +59,12 @@ class ActionList {
   }
 
  private:
+  [[noreturn]] static void Overflow() {
+    std::fprintf(stderr, "ActionList: more than %d actions (a model accepted too many)\n",
+                 kCapacity);
+    std::abort();
+  }
+
   std::array<Action, kCapacity> items_;  // not zeroed: filled before read, on hot paths
   int size_ = 0;
 };

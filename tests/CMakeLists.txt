@@ -30,6 +30,7 @@ ferret_add_test(planner_test
     planner/stats_test.cc
     planner/pomcp_options_test.cc
     planner/stop_condition_test.cc
+    planner/action_list_test.cc
     planner/search_tree_test.cc
     planner/chunked_vector_test.cc
     planner/thread_team_test.cc

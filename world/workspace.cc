@@ -79,6 +79,24 @@ absl::Status Workspace::Validate() const {
   if (base_poses.empty()) return Check(false, "base_poses is empty, needs at least one");
   if (head_presets.empty()) return Check(false, "head_presets is empty, needs at least one");
   if (lift_levels.empty()) return Check(false, "lift_levels is empty, needs at least one");
+  const auto at_most = [](const char* field, std::size_t n, int limit) {
+    return Check(n <= static_cast<std::size_t>(limit),
+                 fmt::format("{} has {} entries, at most {}", field, n, limit));
+  };
+  if (absl::Status s = at_most("base_poses", base_poses.size(), kMaxBasePoses); !s.ok()) return s;
+  if (absl::Status s = at_most("head_presets", head_presets.size(), kMaxHeadPresets); !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = at_most("lift_levels", lift_levels.size(), kMaxLiftLevels); !s.ok()) {
+    return s;
+  }
+  const std::size_t configurations = base_poses.size() * head_presets.size() * lift_levels.size();
+  if (configurations > static_cast<std::size_t>(kMaxConfigurations)) {
+    return Check(false, fmt::format("configurations = {} base poses x {} head presets x {} lift "
+                                    "levels = {}, at most {}",
+                                    base_poses.size(), head_presets.size(), lift_levels.size(),
+                                    configurations, kMaxConfigurations));
+  }
   for (std::size_t i = 0; i < base_poses.size(); ++i) {
     const BasePose& b = base_poses[i];
     if (!std::isfinite(b.x) || !std::isfinite(b.y) || !std::isfinite(b.yaw)) {
@@ -106,6 +124,12 @@ absl::Status Workspace::Validate() const {
         (b.extents.array() <= 0.0).any()) {
       return Check(false, fmt::format("furniture[{}] ('{}') box must be finite with extents > 0", i,
                                       furniture[i].name));
+    }
+    const double t = furniture[i].board_thickness;
+    if (!std::isfinite(t) || t <= 0.0) {
+      return Check(false, fmt::format("furniture[{}] ('{}') board_thickness = {}, must be finite "
+                                      "and > 0",
+                                      i, furniture[i].name, t));
     }
   }
   const Intrinsics& k = robot.camera;

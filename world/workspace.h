@@ -75,6 +75,14 @@ struct Configuration {
 };
 
 struct Workspace {
+  // What the planner's types hold (the search state keeps each index in 8 bits, one action per
+  // pose, preset and level shares the model's action list with the objects' actions, and the
+  // model keeps a camera per configuration): Validate() refuses more.
+  static constexpr int kMaxBasePoses = 64;
+  static constexpr int kMaxHeadPresets = 16;
+  static constexpr int kMaxLiftLevels = 16;
+  static constexpr int kMaxConfigurations = 1024;  // base poses x head presets x lift levels
+
   Eigen::Vector3d bounds_min{-1.0, -1.0, 0.0};  // the searched region, map frame
   Eigen::Vector3d bounds_max{1.0, 1.0, 2.0};
   std::vector<Furniture> furniture;
@@ -84,7 +92,8 @@ struct Workspace {
   RobotModel robot;
   Configuration initial;
 
-  // Names the field, the value and the rule of the first violation.
+  // Names the field, the value and the rule of the first violation (INVALID_ARGUMENT), the
+  // limits above included.
   absl::Status Validate() const;
 
   int num_configurations() const {

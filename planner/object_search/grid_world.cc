@@ -26,6 +26,20 @@ absl::Status GridWorldOptions::Validate() const {
   return absl::OkStatus();
 }
 
+absl::Status GridWorld::CheckSize(const Workspace& workspace, const GridWorldOptions& options) {
+  // In doubles: the cell counts of a large workspace at a fine resolution overflow an int.
+  const Eigen::Vector2d span = (workspace.bounds_max - workspace.bounds_min).head<2>();
+  const double cols = std::max(1.0, std::ceil(span.x() / options.resolution - 1e-9));
+  const double rows = std::max(1.0, std::ceil(span.y() / options.resolution - 1e-9));
+  if (rows * cols > static_cast<double>(kMaxCells)) {
+    return absl::InvalidArgumentError(fmt::format(
+        "grid world of {:.0f} x {:.0f} cells ({:.2f} x {:.2f} m at resolution {} m), at most {} "
+        "cells: a coarser resolution or smaller workspace bounds",
+        rows, cols, span.y(), span.x(), options.resolution, kMaxCells));
+  }
+  return absl::OkStatus();
+}
+
 GridWorld::GridWorld(const Workspace& workspace, const GridWorldOptions& options,
                      const Eigen::Vector3d& target_size)
     : workspace_(workspace), options_(options), target_size_(target_size) {

@@ -48,7 +48,15 @@ struct GridObject {
 
 class GridWorld {
  public:
-  // Precondition: options.Validate() and workspace.Validate() are OK.
+  // The most cells a grid may have (20 x 20 m at 2 cm): a cell costs ~30 bytes in memory, and
+  // GetBelief sends 4 bytes per cell.
+  static constexpr std::int64_t kMaxCells = 1'000'000;
+
+  // OK when the grid of `workspace` at `options.resolution` has at most kMaxCells cells;
+  // INVALID_ARGUMENT naming its size otherwise. Precondition: both validate.
+  static absl::Status CheckSize(const Workspace& workspace, const GridWorldOptions& options);
+
+  // Precondition: options.Validate() and workspace.Validate() are OK, and CheckSize.
   GridWorld(const Workspace& workspace, const GridWorldOptions& options,
             const Eigen::Vector3d& target_size);
 

@@ -49,6 +49,14 @@ namespace ferret::planner::object_search {
 inline constexpr int kMaxObjects = 24;
 inline constexpr int kGuess = kMaxObjects;  // index of the guessed object in per-object arrays
 
+// The limits the workspace accepts fit the state's 8-bit indices and the action list: one move
+// per base pose, head preset and lift level, a remove and a declare per object, the guess's.
+static_assert(Workspace::kMaxBasePoses <= 127 && Workspace::kMaxHeadPresets <= 127 &&
+              Workspace::kMaxLiftLevels <= 127);
+static_assert(Workspace::kMaxBasePoses + Workspace::kMaxHeadPresets + Workspace::kMaxLiftLevels +
+                  2 * kMaxObjects + 1 <=
+              ActionList::kCapacity);
+
 // One detected object as the model sees it for a planning step.
 struct KnownObject {
   Box box;

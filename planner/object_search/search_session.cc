@@ -53,6 +53,7 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Create(const Works
                                                                      std::uint64_t seed) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   if (absl::Status s = workspace.Validate(); !s.ok()) return s;
+  if (absl::Status s = GridWorld::CheckSize(workspace, options.grid); !s.ok()) return s;
   std::unique_ptr<SearchSession> session(new SearchSession(workspace, options, seed));
   if (absl::Status s = session->RebuildModel(); !s.ok()) return s;
   return session;

@@ -1,6 +1,7 @@
 #include "world/geometry.h"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -97,6 +98,35 @@ TEST(WorkspaceTest, ValidateNamesTheProblem) {
   EXPECT_EQ(w.Validate().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_FALSE(RobotModelByName("roomba").ok());
   EXPECT_EQ(RobotModelByName("stretch")->name, "stretch");
+}
+
+// The planner's state keeps each configuration index in 8 bits and one move per pose, preset
+// and level in a 256-entry action list: a workspace beyond that must be refused, not planned.
+TEST(WorkspaceTest, RefusesMoreConfigurationsThanThePlannerHolds) {
+  Workspace w = TableWorkspace();
+  w.base_poses.resize(300, w.base_poses.front());
+  EXPECT_EQ(w.Validate().message(), "Workspace::base_poses has 300 entries, at most 64");
+  w = TableWorkspace();
+  w.head_presets.resize(17, w.head_presets.front());
+  EXPECT_EQ(w.Validate().message(), "Workspace::head_presets has 17 entries, at most 16");
+  w = TableWorkspace();
+  w.lift_levels.resize(17, w.lift_levels.front());
+  EXPECT_EQ(w.Validate().message(), "Workspace::lift_levels has 17 entries, at most 16");
+  w = TableWorkspace();
+  w.base_poses.resize(64, w.base_poses.front());
+  w.head_presets.resize(16, w.head_presets.front());
+  w.lift_levels.resize(1);
+  EXPECT_TRUE(w.Validate().ok()) << w.Validate();  // 1,024 configurations: the limit
+  w.lift_levels.resize(2, w.lift_levels.front());
+  EXPECT_NE(w.Validate().message().find("= 2048, at most 1024"), std::string::npos) << w.Validate();
+}
+
+TEST(WorkspaceTest, RefusesABoardThicknessThatIsNotPositive) {
+  for (double t : {std::nan(""), -0.01, 0.0, std::numeric_limits<double>::infinity()}) {
+    Workspace w = TableWorkspace();
+    w.furniture.front().board_thickness = t;
+    EXPECT_NE(w.Validate().message().find("board_thickness"), std::string::npos) << t;
+  }
 }
 
 TEST(GeometryTest, AnOctantFacesAnEyeBeyondOneOfItsOuterFaces) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "planner/object_search/object_search_model.h"
+#include "planner/object_search/search_session.h"
 #include "tests/world/test_workspace.h"
 
 namespace ferret::planner::object_search {
@@ -17,6 +18,27 @@ TEST(GridWorldTest, OptionsValidate) {
   GridWorldOptions o;
   o.resolution = 0.0;
   EXPECT_EQ(o.Validate().message(), "GridWorldOptions::resolution = 0, must be in (0, 1] m");
+}
+
+// An 8000 x 8000 grid once took 2.4 GB before the first step; 50000^2 overflowed an int.
+TEST(GridWorldTest, CheckSizeRefusesMoreCellsThanTheLimit) {
+  Workspace w = TableWorkspace();
+  GridWorldOptions o;
+  EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
+  for (double side : {160.0, 1000.0}) {  // 8000 and 50000 cells a side at 2 cm
+    w.bounds_max.x() = w.bounds_min.x() + side;
+    w.bounds_max.y() = w.bounds_min.y() + side;
+    const absl::Status s = GridWorld::CheckSize(w, o);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << side;
+    EXPECT_NE(std::string(s.message()).find("at most 1000000 cells"), std::string::npos) << s;
+  }
+  w.bounds_max.x() = w.bounds_min.x() + 20.0;  // 1000 x 1000 cells: the limit itself
+  w.bounds_max.y() = w.bounds_min.y() + 20.0;
+  EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
+  SessionOptions session;
+  w.bounds_max.y() += 0.05;
+  EXPECT_EQ(SearchSession::Create(w, session, 1).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(GridWorldTest, ShapeCoversTheFootprintAndOnlyTheTableSupports) {

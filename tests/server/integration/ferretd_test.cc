@@ -288,6 +288,27 @@ TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
             grpc::INVALID_ARGUMENT);
   EXPECT_EQ(create([](auto& c) { c.mutable_workspace()->clear_base_poses(); }),
             grpc::INVALID_ARGUMENT);
+  // More configurations than the planner's state holds: once a remote crash at the first Step.
+  EXPECT_EQ(create([](auto& c) {
+              for (int i = 0; i < 300; ++i) {
+                *c.mutable_workspace()->add_base_poses() = c.workspace().base_poses(0);
+              }
+            }),
+            grpc::INVALID_ARGUMENT);
+  // A 160 x 160 m workspace at 2 cm: 64 million cells.
+  EXPECT_EQ(create([](auto& c) {
+              c.mutable_workspace()->mutable_bounds()->mutable_max()->set_x(160.0);
+              c.mutable_workspace()->mutable_bounds()->mutable_max()->set_y(160.0);
+            }),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) {
+              c.mutable_workspace()->mutable_furniture(0)->set_board_thickness(std::nan(""));
+            }),
+            grpc::INVALID_ARGUMENT);
+  EXPECT_EQ(create([](auto& c) {
+              c.mutable_workspace()->mutable_furniture(0)->set_board_thickness(-0.02);
+            }),
+            grpc::INVALID_ARGUMENT);
   EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_node_budget(1ULL << 40); }),
             grpc::RESOURCE_EXHAUSTED);
   EXPECT_EQ(create([](auto& c) { c.mutable_planner_options()->set_threads(64); }),
