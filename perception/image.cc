@@ -1,5 +1,10 @@
 #include "perception/image.h"
 
+#include <cstdint>
+#include <optional>
+#include <string_view>
+#include <utility>
+
 #include <fmt/format.h>
 
 #include <opencv2/core.hpp>
@@ -16,6 +21,51 @@ absl::Status CheckSize(int width, int height, const ImageLimits& limits) {
                                                   limits.max_height));
   }
   return absl::OkStatus();
+}
+
+std::uint32_t BigEndian(std::string_view d, std::size_t at, int bytes) {
+  std::uint32_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | static_cast<unsigned char>(d[at + i]);
+  return v;
+}
+
+// The width and height an encoded PNG or JPEG file declares, read from its header before
+// anything is decoded (a small file can declare a huge image). nullopt for data that is neither.
+std::optional<std::pair<std::uint32_t, std::uint32_t>> DeclaredSize(std::string_view d) {
+  constexpr std::string_view kPng = "\x89PNG\r\n\x1a\n";
+  if (d.substr(0, kPng.size()) == kPng) {
+    // The first chunk is IHDR: length, "IHDR", width, height (big-endian).
+    if (d.size() < 24 || d.substr(12, 4) != "IHDR") return std::nullopt;
+    return std::make_pair(BigEndian(d, 16, 4), BigEndian(d, 20, 4));
+  }
+  if (d.size() < 4 || static_cast<unsigned char>(d[0]) != 0xFF ||
+      static_cast<unsigned char>(d[1]) != 0xD8) {
+    return std::nullopt;
+  }
+  // JPEG: walk the marker segments to the first start-of-frame (SOF0..SOF15 but DHT, JPG,
+  // DAC): length, precision, height, width.
+  std::size_t at = 2;
+  while (at + 4 <= d.size()) {
+    if (static_cast<unsigned char>(d[at]) != 0xFF) return std::nullopt;
+    const auto marker = static_cast<unsigned char>(d[at + 1]);
+    if (marker == 0xFF) {  // fill byte
+      ++at;
+      continue;
+    }
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD8)) {  // no length
+      at += 2;
+      continue;
+    }
+    const std::uint32_t length = BigEndian(d, at + 2, 2);
+    if (length < 2) return std::nullopt;
+    if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC) {
+      if (at + 9 > d.size()) return std::nullopt;
+      return std::make_pair(BigEndian(d, at + 7, 2), BigEndian(d, at + 5, 2));
+    }
+    if (marker == 0xDA || marker == 0xD9) return std::nullopt;  // scan data before any frame
+    at += 2 + length;
+  }
+  return std::nullopt;
 }
 
 Image FromMat(const cv::Mat& bgr) {
@@ -35,6 +85,21 @@ absl::StatusOr<Image> DecodeImage(std::string_view data, ImageEncoding encoding,
   if (data.empty()) return absl::InvalidArgumentError("image data is empty");
   try {
     if (encoding == ImageEncoding::kPng || encoding == ImageEncoding::kJpeg) {
+      // The size is checked before decoding: a 783 KB PNG once decoded to 16384^2 pixels
+      // (+800 MB, 4.6 s) before it was refused.
+      const auto declared = DeclaredSize(data);
+      if (!declared) {
+        return absl::InvalidArgumentError(fmt::format(
+            "image data ({} bytes) is not a PNG or JPEG file (no PNG signature and IHDR, no JPEG "
+            "frame header)",
+            data.size()));
+      }
+      if (declared->first > static_cast<std::uint32_t>(limits.max_width) ||
+          declared->second > static_cast<std::uint32_t>(limits.max_height)) {
+        return absl::InvalidArgumentError(fmt::format("image declares {}x{}, at most {}x{}",
+                                                      declared->first, declared->second,
+                                                      limits.max_width, limits.max_height));
+      }
       const cv::Mat buffer(1, static_cast<int>(data.size()), CV_8UC1,
                            const_cast<char*>(data.data()));
       const cv::Mat decoded = cv::imdecode(buffer, cv::IMREAD_COLOR);

@@ -297,5 +297,43 @@ TEST(ImageTest, CorruptOrMisSizedImagesAreRefused) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// A small file can declare a huge image (a 783 KB PNG once decoded to 16384^2 pixels, +800 MB,
+// before its size was checked): the declared size is refused before anything is decoded.
+TEST(ImageTest, ADeclaredSizeBeyondTheLimitIsRefusedBeforeDecoding) {
+  Image wide;
+  wide.width = 9000;
+  wide.height = 2;
+  wide.bgr.assign(static_cast<std::size_t>(9000 * 2 * 3), 7);
+  const auto refused = DecodeImage(EncodePng(wide), ImageEncoding::kPng, 0, 0);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(refused.status().message()).find("declares 9000x2, at most 8192x8192"),
+            std::string::npos)
+      << refused.status();
+
+  // A PNG whose header claims 16384 x 16384 (its checksum is never reached).
+  Image small;
+  small.width = 4;
+  small.height = 3;
+  small.bgr.assign(36, 9);
+  std::string bomb = EncodePng(small);
+  const std::string side("\0\0\x40\0", 4);                      // 16384, big-endian
+  for (std::size_t at : {16u, 20u}) bomb.replace(at, 4, side);  // IHDR's width and height
+  EXPECT_NE(std::string(DecodeImage(bomb, ImageEncoding::kPng, 0, 0).status().message())
+                .find("declares 16384x16384"),
+            std::string::npos);
+
+  // The same claim in a JPEG's frame header, after an APP0 segment.
+  const std::string jpeg =
+      std::string("\xFF\xD8\xFF\xE0\x00\x04JF", 8) +                // SOI, a 4-byte APP0
+      std::string("\xFF\xC0\x00\x11\x08\x40\x00\x40\x00\x03", 10);  // SOF0: 16384 x 16384
+  EXPECT_NE(std::string(DecodeImage(jpeg, ImageEncoding::kJpeg, 0, 0).status().message())
+                .find("declares 16384x16384"),
+            std::string::npos);
+  // Neither signature: refused as such, also before decoding.
+  EXPECT_NE(std::string(DecodeImage("GIF89a....", ImageEncoding::kPng, 0, 0).status().message())
+                .find("not a PNG or JPEG file"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace ferret::perception

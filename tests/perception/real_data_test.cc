@@ -85,6 +85,23 @@ TEST(RealDataTest, MilkCartonCropPicksTheCartonAmongTheClusters) {
   }
 }
 
+// Real JPEG files (opencv-doc's examples: baseline and progressive, of many sizes) get past the
+// header check that reads their declared size before decoding, and decode.
+TEST(RealDataTest, RealJpegFilesDeclareTheirSizeAndDecode) {
+  const char* root = std::getenv("FERRET_TEST_DATA");
+  ASSERT_NE(root, nullptr);
+  int decoded = 0;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(root)) {
+    if (entry.path().extension() != ".jpg" || decoded >= 60) continue;
+    auto image =
+        DecodeImage(Read(entry.path().string()), ImageEncoding::kJpeg, 0, 0, {16384, 16384});
+    ASSERT_TRUE(image.ok()) << entry.path() << ": " << image.status();
+    EXPECT_GT(image->width, 0);
+    ++decoded;
+  }
+  EXPECT_GE(decoded, 20);
+}
+
 TEST(RealDataTest, SiftFindsTheBoxInTheSceneAndRejectsAnUnrelatedImage) {
   const std::string box_path = RequireTestData("box.png");
   const std::string scene_path = RequireTestData("box_in_scene.png");
