@@ -13,6 +13,7 @@ add_library(ferret_service STATIC
   convert/budget_convert.cc
   store/sqlite_session_store.cc
   store/snapshot_codec.cc
+  store/store_lock.cc
   work/latency_recorder.cc
   work/planning_pool.cc
   work/checkpointer.cc

@@ -116,9 +116,13 @@ int main(int argc, char** argv) {
   ferret::server::Ferretd server(options);
   if (absl::Status s = server.Start(); !s.ok()) {
     spdlog::critical("{}", std::string(s.message()));
-    // A configuration that cannot work (a semantic model that does not load) is a usage
-    // error; a store or an address that cannot be had is not.
-    return s.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+    // A configuration that cannot work (a semantic model that does not load) and a store that
+    // another ferretd holds are usage errors (2); a store or an address that cannot be had
+    // right now is not (1).
+    return s.code() == absl::StatusCode::kInvalidArgument ||
+                   s.code() == absl::StatusCode::kFailedPrecondition
+               ? 2
+               : 1;
   }
   const std::string host = options.listen.substr(0, options.listen.rfind(':'));
   spdlog::info("ferretd listening on {}:{} ({}; {}), store {}, {} sessions restored", host,

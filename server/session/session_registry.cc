@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <mutex>
 #include <random>
 
 #include <fmt/format.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <spdlog/spdlog.h>
 
 namespace ferret::server {
@@ -106,7 +106,8 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
             fmt::format("request_id '{}' created session {} with another seed",
                         request.request_id(), existing->id()));
       }
-      if (a.SerializeAsString() != b.SerializeAsString()) {
+      // Compared as messages: the serialized order of a map (labels) varies between equal ones.
+      if (!google::protobuf::util::MessageDifferencer::Equals(a, b)) {
         return absl::AlreadyExistsError(
             fmt::format("request_id '{}' created session {} with another config",
                         request.request_id(), existing->id()));

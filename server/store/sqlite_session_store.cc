@@ -120,9 +120,11 @@ absl::StatusOr<std::unique_ptr<SqliteSessionStore>> SqliteSessionStore::Open(
     *db = nullptr;
     return absl::UnavailableError(fmt::format("cannot open store '{}': {}", path, message));
   };
+  auto held = StoreLock::Acquire(path);
+  if (!held.ok()) return held.status();
   sqlite3* db = nullptr;
   if (absl::Status s = open(&db); !s.ok()) return s;
-  std::unique_ptr<SqliteSessionStore> store(new SqliteSessionStore(db));
+  std::unique_ptr<SqliteSessionStore> store(new SqliteSessionStore(*std::move(held), db));
   // Not shared yet; locked as every later use is.
   absl::MutexLock lock(&store->mu_);
   absl::MutexLock wal_lock(&store->wal_mu_);

@@ -3,16 +3,19 @@
 // connection for everything, guarded by a mutex (SQLite serialises writers anyway), and a
 // second one that only checkpoints the WAL into the database file, from Maintain() (called off
 // the answer's path), so that step commits do not pay for it. A commit still checkpoints when
-// the WAL has grown past 16x that threshold (nobody calls Maintain).
+// the WAL has grown past 16x that threshold (nobody calls Maintain). The store is held by one
+// process at a time (store_lock.h).
 #pragma once
 
 #include <atomic>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
 #include "server/store/session_store.h"
+#include "server/store/store_lock.h"
 
 struct sqlite3;
 
@@ -21,7 +24,8 @@ namespace ferret::server {
 class SqliteSessionStore final : public SessionStore {
  public:
   // Opens (creating when missing) the file at `path` and its schema. UNAVAILABLE with SQLite's
-  // message when the file cannot be opened or is not a ferret store.
+  // message when the file cannot be opened or is not a ferret store; FAILED_PRECONDITION when
+  // another process holds it (StoreLock).
   static absl::StatusOr<std::unique_ptr<SqliteSessionStore>> Open(const std::string& path);
   ~SqliteSessionStore() override;
   SqliteSessionStore(const SqliteSessionStore&) = delete;
@@ -43,7 +47,7 @@ class SqliteSessionStore final : public SessionStore {
   void Maintain() override;
 
  private:
-  explicit SqliteSessionStore(sqlite3* db) : db_(db) {}
+  SqliteSessionStore(StoreLock lock, sqlite3* db) : lock_(std::move(lock)), db_(db) {}
   absl::Status Exec(const char* sql) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status WriteSession(const StoredSession& s, bool insert) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status WriteSnapshot(const std::string& id, std::uint64_t sequence,
@@ -54,6 +58,7 @@ class SqliteSessionStore final : public SessionStore {
   void MaybeCheckpointWal(int pages) ABSL_LOCKS_EXCLUDED(wal_mu_);
 
   static constexpr int kWalPages = 1000;  // SQLite's own default threshold
+  StoreLock lock_;                        // first: held until both connections are closed
   absl::Mutex mu_ ABSL_ACQUIRED_BEFORE(wal_mu_);
   sqlite3* db_ ABSL_GUARDED_BY(mu_);
   absl::Mutex wal_mu_;

@@ -344,6 +344,21 @@ TEST(FerretdLimitsTest, HistoryBudgetFollowsTheServersLimit) {
   EXPECT_EQ(create(40u << 20, 2, &s), grpc::RESOURCE_EXHAUSTED);
 }
 
+// A second server on the same store would restore its sessions and answer their sequence
+// numbers too: it must refuse to start, naming the first.
+TEST_F(FerretdTest, ASecondServerOnTheSameStoreRefusesToStart) {
+  std::string output;
+  const int code =
+      FerretdProcess::RunToExit({"--listen", "127.0.0.1:0", "--store", server_.store()}, &output);
+  EXPECT_EQ(code, 2) << output;
+  EXPECT_NE(output.find("is in use by another ferretd (pid "), std::string::npos) << output;
+  // The first one goes on serving.
+  grpc::ClientContext ctx;
+  v1::ListSessionsRequest request;
+  v1::ListSessionsResponse response;
+  EXPECT_TRUE(server_.Stub()->ListSessions(&ctx, request, &response).ok());
+}
+
 TEST_F(FerretdTest, CreateWithARequestIdIsIdempotent) {
   auto stub = server_.Stub();
   const sim::Scene scene = LoadScene("table_2");
@@ -360,6 +375,32 @@ TEST_F(FerretdTest, CreateWithARequestIdIsIdempotent) {
   ASSERT_TRUE(create(0.95, &b).ok());
   EXPECT_EQ(a.id(), b.id());
   EXPECT_EQ(create(0.9, &c).error_code(), grpc::ALREADY_EXISTS);
+}
+
+// Labels are a map, whose serialized order varies between equal messages: a retry with the
+// same 30 labels once got ALREADY_EXISTS "with another config".
+TEST_F(FerretdTest, ARetryWithManyLabelsGetsTheSameSession) {
+  auto stub = server_.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  auto create = [&](v1::Session* out) {
+    grpc::ClientContext ctx;
+    v1::CreateSessionRequest request;
+    *request.mutable_config() = client::SessionConfigFor(scene);
+    for (int i = 0; i < 30; ++i) {
+      (*request.mutable_config()->mutable_labels())[fmt::format("label-{}", i)] =
+          fmt::format("value {}", i);
+    }
+    request.set_request_id("robot-8/episode-1");
+    return stub->CreateSession(&ctx, request, out);
+  };
+  v1::Session first;
+  ASSERT_TRUE(create(&first).ok());
+  for (int retry = 0; retry < 5; ++retry) {
+    v1::Session again;
+    const grpc::Status st = create(&again);
+    ASSERT_TRUE(st.ok()) << retry << ": " << st.error_message();
+    EXPECT_EQ(again.id(), first.id());
+  }
 }
 
 TEST_F(FerretdTest, KilledServerResumesTheEpisodeWhereItStood) {

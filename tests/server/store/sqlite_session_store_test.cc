@@ -129,6 +129,22 @@ TEST(SqliteSessionStoreTest, AStoreWithoutRedoColumnsIsMigrated) {
   EXPECT_TRUE((*last)->redo.empty());
 }
 
+// Two servers on one store would both answer the same sequence numbers.
+TEST(SqliteSessionStoreTest, AStoreHeldByAnotherOpenIsRefusedUntilItCloses) {
+  const std::string path = TempStore("store-held.db");
+  auto first = SqliteSessionStore::Open(path);
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto second = SqliteSessionStore::Open(path);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(second.status().message())
+                .find("in use by another ferretd (pid " + std::to_string(::getpid()) + ")"),
+            std::string::npos)
+      << second.status();
+  first->reset();
+  auto third = SqliteSessionStore::Open(path);
+  EXPECT_TRUE(third.ok()) << third.status();
+}
+
 TEST(SqliteSessionStoreTest, UnopenableFileIsUnavailable) {
   auto store = SqliteSessionStore::Open("/nonexistent-dir/ferret.db");
   EXPECT_EQ(store.status().code(), absl::StatusCode::kUnavailable);
