@@ -31,7 +31,11 @@ int main(int argc, char** argv) {
       ferret::client::ConnectionOptions::FromEnvironment();
   CLI::App app{"ferret-bench: benchmark planners over many sessions against ferretd"};
   std::vector<std::string> servers, scene_files;
-  std::vector<std::string> planners = {"gpomcp", "pomcp_f"};
+  namespace os = ferret::planner::object_search;
+  // GPOMCP against its ablation without reuse, the appendix's comparison, by default.
+  const std::string gpomcp(os::ToString(os::PlannerKind::kGpomcp));
+  const std::string pomcp_f(os::ToString(os::PlannerKind::kPomcpF));
+  std::vector<std::string> planners = {gpomcp, pomcp_f};
   int trials = 5, concurrency = 4;
   double budget_seconds = 0.0;
   std::uint64_t budget_sims = 0, seed = 1;
@@ -40,9 +44,9 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--token", connection.token, "bearer token (env FERRET_TOKEN)");
   app.add_option("--scenes", scene_files, "scene YAML files")->required();
-  app.add_option("--planners", planners, ferret::planner::object_search::PlannerVariantNames(","))
+  app.add_option("--planners", planners, os::PlannerVariantNames(","))
       ->delimiter(',')
-      ->check(CLI::IsMember(ferret::planner::object_search::PlannerVariantNameList()));
+      ->check(CLI::IsMember(os::PlannerVariantNameList()));
   app.add_option("--trials", trials, "trials per scene and planner")->check(CLI::Range(1, 10000));
   app.add_option("--concurrency", concurrency, "sessions at once")->check(CLI::Range(1, 1024));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step (default 1)");
@@ -63,8 +67,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (servers.empty()) servers.push_back(connection.server);
   if (baseline.empty() && planners.size() > 1 &&
-      std::find(planners.begin(), planners.end(), "pomcp_f") != planners.end()) {
-    baseline = "pomcp_f";
+      std::find(planners.begin(), planners.end(), pomcp_f) != planners.end()) {
+    baseline = pomcp_f;
   }
   if (baseline == "none") baseline.clear();
   if (!baseline.empty() &&

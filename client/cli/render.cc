@@ -1,8 +1,10 @@
 #include "client/cli/render.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -46,18 +48,14 @@ std::string StateName(v1::SessionState s) {
 }
 
 std::string PlannerName(v1::PlannerKind k) {
-  switch (k) {
-    case v1::PLANNER_KIND_GPOMCP:
-      return "gpomcp";
-    case v1::PLANNER_KIND_GPOMCP_UCB1:
-      return "gpomcp_ucb1";
-    case v1::PLANNER_KIND_POMCP_F:
-      return "pomcp_f";
-    case v1::PLANNER_KIND_POMCP:
-      return "pomcp";
-    default:
-      return "default";
-  }
+  // The wire name without its prefix, in lower case: the planner table's name
+  // (planner/object_search/planner_variant.h), whatever variants the enum has.
+  constexpr std::string_view kPrefix = "PLANNER_KIND_";
+  if (k == v1::PLANNER_KIND_UNSPECIFIED || !v1::PlannerKind_IsValid(k)) return "default";
+  std::string name = v1::PlannerKind_Name(k);
+  if (name.rfind(kPrefix, 0) == 0) name.erase(0, kPrefix.size());
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
 }
 
 std::string DescribeAction(const v1::Action& a) {

@@ -34,8 +34,9 @@ planner::object_search::ActionChoice FromProto(const v1::Action& action, const s
 
 namespace ferret::client {
 
-// "gpomcp", "gpomcp_ucb1", "pomcp_f" or "pomcp" (the names of GPOMCP.md and the tools); false
-// for anything else.
+// The wire value of a planner's name as the tools spell it (a row of
+// planner/object_search/planner_variant.h, e.g. "gpomcp_ucb1" -> PLANNER_KIND_GPOMCP_UCB1);
+// false for a name with no wire value.
 bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out);
 
 // "move_base front", "move_head left", "move_lift high", "remove object 3", "declare object 4",

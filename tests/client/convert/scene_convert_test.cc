@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "client/cli/render.h"
+#include "planner/object_search/planner_variant.h"
+
 namespace ferret::client {
 namespace {
 
@@ -15,6 +18,17 @@ TEST(SceneConvertTest, PlannerNamesAreTheToolsNames) {
   EXPECT_FALSE(PlannerKindFromName("alphazero", &k));
   EXPECT_FALSE(PlannerKindFromName("", &k));
   EXPECT_EQ(k, v1::PLANNER_KIND_POMCP_F);  // untouched on failure
+}
+
+// The operator CLI names planners from the wire enum; every row of the planner table reads back
+// as its wire value, and that value is shown as the row's name.
+TEST(SceneConvertTest, EveryPlannerOfTheTableHasAWireValueTheCliNamesAlike) {
+  for (const auto& v : planner::object_search::kPlannerVariants) {
+    v1::PlannerKind k = v1::PLANNER_KIND_UNSPECIFIED;
+    ASSERT_TRUE(PlannerKindFromName(v.name, &k)) << v.name;
+    EXPECT_EQ(cli::PlannerName(k), v.name);
+  }
+  EXPECT_EQ(cli::PlannerName(v1::PLANNER_KIND_UNSPECIFIED), "default");
 }
 
 }  // namespace
