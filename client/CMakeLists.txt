@@ -29,7 +29,7 @@ target_link_libraries(ferret-loadbench
 # ferret: the operator CLI.
 add_library(ferret_cli_render STATIC cli/render.cc)
 ferret_target_defaults(ferret_cli_render)
-target_link_libraries(ferret_cli_render PUBLIC ferret_proto PRIVATE fmt::fmt)
+target_link_libraries(ferret_cli_render PUBLIC ferret_proto PRIVATE ferret_client fmt::fmt)
 target_include_directories(ferret_cli_render PUBLIC ${PROJECT_SOURCE_DIR})
 add_executable(ferret cli/ferret_main.cc)
 ferret_target_defaults(ferret)

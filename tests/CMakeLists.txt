@@ -92,7 +92,7 @@ add_dependencies(ferret_cli_test ferretd ferret ferret-bench ferret-sim ferret-l
 
 ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc client/convert/scene_convert_test.cc
-  LIBS ferret_client ferret_cli_render)
+  LIBS ferret_client)
 
 ferret_add_test(sim_test
   SOURCES sim/scene_renderer_test.cc sim/scene_yaml_test.cc

@@ -1,12 +1,12 @@
 #include "client/cli/render.h"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstring>
-#include <string_view>
 
 #include <fmt/format.h>
+
+#include "client/convert/scene_convert.h"
 
 namespace ferret::client::cli {
 namespace {
@@ -45,17 +45,6 @@ std::string StateName(v1::SessionState s) {
     default:
       return "unknown";
   }
-}
-
-std::string PlannerName(v1::PlannerKind k) {
-  // The wire name without its prefix, in lower case: the planner table's name
-  // (planner/object_search/planner_variant.h), whatever variants the enum has.
-  constexpr std::string_view kPrefix = "PLANNER_KIND_";
-  if (k == v1::PLANNER_KIND_UNSPECIFIED || !v1::PlannerKind_IsValid(k)) return "default";
-  std::string name = v1::PlannerKind_Name(k);
-  if (name.rfind(kPrefix, 0) == 0) name.erase(0, kPrefix.size());
-  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return name;
 }
 
 std::string DescribeAction(const v1::Action& a) {
@@ -100,9 +89,10 @@ std::string SessionTable(const std::vector<v1::Session>& sessions, bool wide, do
   }
   for (const v1::Session& s : sessions) {
     const std::string owner = s.owner().empty() ? "-" : s.owner();
-    const std::string base = fmt::format("{:<28} {:<9} {:<11} {:>5} {:>7} {:<10} {:>5} ", s.id(),
-                                         StateName(s.state()), PlannerName(s.config().planner()),
-                                         s.steps(), s.objects(), owner, Age(now - s.created_at()));
+    const std::string base =
+        fmt::format("{:<28} {:<9} {:<11} {:>5} {:>7} {:<10} {:>5} ", s.id(), StateName(s.state()),
+                    PlannerNameFromKind(s.config().planner()), s.steps(), s.objects(), owner,
+                    Age(now - s.created_at()));
     if (wide) {
       out += base + fmt::format("{:<28} {:>20} {:>8} {}\n", DescribeAction(s.last_action()),
                                 s.seed(), s.next_sequence(), Labels(s.config()));
@@ -126,7 +116,7 @@ std::string SessionDetails(const v1::Session& s, double now) {
   out += fmt::format("Created:     {} ago, last step {} ago\n", Age(now - s.created_at()),
                      Age(now - s.updated_at()));
   out += fmt::format("Planner:     {} (seed {}, {} particles, node budget {})\n",
-                     PlannerName(c.planner()), s.seed(), p.particles(), p.node_budget());
+                     PlannerNameFromKind(c.planner()), s.seed(), p.particles(), p.node_budget());
   out += fmt::format("Budget:      {} s, {} simulations per step (default)\n",
                      c.default_budget().seconds(), c.default_budget().simulations());
   out += fmt::format("Robot:       {}, {} base poses, {} head presets, {} lift levels\n",

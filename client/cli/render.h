@@ -24,8 +24,5 @@ std::string WatchScreen(const v1::Session& s, const std::vector<v1::SessionEvent
 // 256-colour backgrounds when `colour`, else a character ramp; objects listed below.
 std::string BeliefHeatMap(const v1::Belief& belief, int max_cols, bool colour);
 std::string StateName(v1::SessionState s);
-// The planner's name as the tools spell it ("gpomcp_ucb1"), from the wire enum's value name;
-// "default" for UNSPECIFIED.
-std::string PlannerName(v1::PlannerKind k);
 
 }  // namespace ferret::client::cli

@@ -197,14 +197,25 @@ os::ActionChoice FromProto(const v1::Action& action, const sim::Scene& scene,
 
 namespace ferret::client {
 
+// Wire value names are PLANNER_KIND_ + the tools' name in capitals.
+constexpr std::string_view kPlannerPrefix = "PLANNER_KIND_";
+
 bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out) {
   if (name.empty()) return false;
-  std::string upper = "PLANNER_KIND_";
+  std::string upper(kPlannerPrefix);
   for (char c : name) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   v1::PlannerKind kind = v1::PLANNER_KIND_UNSPECIFIED;
   if (!v1::PlannerKind_Parse(upper, &kind) || kind == v1::PLANNER_KIND_UNSPECIFIED) return false;
   *out = kind;
   return true;
+}
+
+std::string PlannerNameFromKind(v1::PlannerKind kind) {
+  if (kind == v1::PLANNER_KIND_UNSPECIFIED || !v1::PlannerKind_IsValid(kind)) return "default";
+  std::string name = v1::PlannerKind_Name(kind);
+  if (name.rfind(kPlannerPrefix, 0) == 0) name.erase(0, kPlannerPrefix.size());
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
 }
 
 std::string ActionName(const v1::Action& a, const world::Workspace& w) {

@@ -38,6 +38,9 @@ namespace ferret::client {
 // planner/object_search/planner_variant.h, e.g. "gpomcp_ucb1" -> PLANNER_KIND_GPOMCP_UCB1);
 // false for a name with no wire value.
 bool PlannerKindFromName(std::string_view name, v1::PlannerKind* out);
+// The other way: the tools' name of a wire value ("gpomcp_ucb1"); "default" for UNSPECIFIED or
+// a value the enum does not have.
+std::string PlannerNameFromKind(v1::PlannerKind kind);
 
 // "move_base front", "move_head left", "move_lift high", "remove object 3", "declare object 4",
 // "declare guess", or "none".

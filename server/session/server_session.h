@@ -218,10 +218,8 @@ class ServerSession final : public Checkpointable {
     double domain_seconds = 0.0;
     absl::StatusOr<planner::object_search::SessionStep> result =
         absl::InternalError("planning did not run");
-    // Whether the step may be re-executed from a redo record, and stored that way while its
-    // search finishes (the commitment).
+    // Whether the step may be re-executed from a redo record (Plan decides; Commit reads it).
     bool may_redo = false;
-    bool may_commit = false;
     std::optional<std::future<absl::Status>> intent;
     std::string intent_redo;
     std::optional<absl::Status> intent_stored;

@@ -139,7 +139,7 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   // record stores that record while its search finishes.
   step.may_redo =
       ctx.redo_limit_seconds > 0.0 && !step.sensor && domain_config_.options.pomcp.threads == 1;
-  step.may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
+  const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
   const absl::Status ran = ctx.pool->Run(
       [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
         // The stop condition starts when a worker does: queue wait does not eat the budget,
@@ -157,7 +157,7 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
         if (std::isfinite(limit)) stop.SetDeadline(std::max(0.0, limit));
         stop.SetCancelFlag(&cancel);
         const auto domain_start = std::chrono::steady_clock::now();
-        if (step.may_commit) {
+        if (may_commit) {
           const double lead = ctx.commit_lead != nullptr ? ctx.commit_lead->Seconds(limit)
                                                          : ctx.commit_lead_seconds;
           if (ctx.metrics) ctx.metrics->Record("commit_lead", lead);

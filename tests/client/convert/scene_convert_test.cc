@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "client/cli/render.h"
 #include "planner/object_search/planner_variant.h"
 
 namespace ferret::client {
@@ -26,9 +25,9 @@ TEST(SceneConvertTest, EveryPlannerOfTheTableHasAWireValueTheCliNamesAlike) {
   for (const auto& v : planner::object_search::kPlannerVariants) {
     v1::PlannerKind k = v1::PLANNER_KIND_UNSPECIFIED;
     ASSERT_TRUE(PlannerKindFromName(v.name, &k)) << v.name;
-    EXPECT_EQ(cli::PlannerName(k), v.name);
+    EXPECT_EQ(PlannerNameFromKind(k), v.name);
   }
-  EXPECT_EQ(cli::PlannerName(v1::PLANNER_KIND_UNSPECIFIED), "default");
+  EXPECT_EQ(PlannerNameFromKind(v1::PLANNER_KIND_UNSPECIFIED), "default");
 }
 
 }  // namespace
