@@ -26,6 +26,11 @@ struct Measurement {
   Configuration config;  // the configuration the robot is in now
   ActionOutcome last_action_outcome = ActionOutcome::kUnspecified;
   std::vector<MeasuredObject> objects;
+  // Tracks that ended since the last measurement because their object is gone: taken away
+  // with the object the robot removed (perception had seen it as part of that object, or
+  // inside its box). The session treats their objects as removed. Ids it does not know are
+  // ignored.
+  std::vector<std::uint64_t> gone_track_ids;
 };
 
 }  // namespace ferret::world

@@ -407,11 +407,23 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
 
   int new_count = 0;
   std::vector<int> assoc = Associate(m, &new_count);
-  if (objects_.size() + static_cast<std::size_t>(new_count) >
-      static_cast<std::size_t>(kMaxObjects)) {
-    return absl::ResourceExhaustedError(
-        fmt::format("{} objects known and {} new: a session tracks at most {}", objects_.size(),
-                    new_count, kMaxObjects));
+  // Beyond kMaxObjects the new objects most likely to be the target are kept; the others are
+  // left out of this step as if unseen (they come again with the next measurement).
+  constexpr int kLeftOut = -2;
+  if (const int room = kMaxObjects - static_cast<int>(objects_.size()); new_count > room) {
+    std::vector<int> fresh;
+    for (std::size_t k = 0; k < assoc.size(); ++k) {
+      if (assoc[k] < 0) fresh.push_back(static_cast<int>(k));
+    }
+    std::stable_sort(fresh.begin(), fresh.end(), [&m](int a, int b) {
+      return m.objects[static_cast<std::size_t>(a)].detection_probability >
+             m.objects[static_cast<std::size_t>(b)].detection_probability;
+    });
+    for (std::size_t i = static_cast<std::size_t>(std::max(room, 0)); i < fresh.size(); ++i) {
+      assoc[static_cast<std::size_t>(fresh[i])] = kLeftOut;
+    }
+    st.left_out_objects = new_count - std::max(room, 0);
+    new_count -= st.left_out_objects;
   }
   // From here on nothing fails: the session changes.
   config_ = m.config;
@@ -425,13 +437,22 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     objects_[static_cast<std::size_t>(last_index)].removed = true;
     knowledge_.removed |= 1u << last_index;
   }
+  for (const std::uint64_t gone : m.gone_track_ids) {
+    for (std::size_t j = 0; j < objects_.size(); ++j) {
+      if (gone == 0 || objects_[j].track_id != gone || objects_[j].removed) continue;
+      objects_[j].removed = true;
+      knowledge_.removed |= 1u << j;
+    }
+  }
 
   // New objects, with the grid world's mass under them (before this view) as their prior.
   const std::vector<float> mass = grid_->Probabilities();
   const int old_count = static_cast<int>(objects_.size());
   for (std::size_t k = 0; k < m.objects.size(); ++k) {
+    if (assoc[k] == kLeftOut) continue;
     if (assoc[k] >= 0) {
       TrackedObject& o = objects_[static_cast<std::size_t>(assoc[k])];
+      o.latest_box = m.objects[k].box;
       o.moveability = m.objects[k].moveability;
       ++o.times_seen;
       continue;
@@ -440,6 +461,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     o.id = next_object_id_++;
     o.track_id = m.objects[k].track_id;
     o.box = m.objects[k].box;
+    o.latest_box = o.box;
     o.moveability = m.objects[k].moveability;
     o.times_seen = 1;
     o.prior = std::clamp(grid_->MassUnder(mass, o.box), 1e-3, 0.999);
@@ -450,7 +472,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     std::vector<GridObject> seen;
     std::vector<int> measured(objects_.size(), -1);
     for (std::size_t k = 0; k < assoc.size(); ++k) {
-      measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
+      if (assoc[k] >= 0) measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
     }
     for (std::size_t j = 0; j < objects_.size(); ++j) {
       if (objects_[j].removed) continue;
@@ -535,7 +557,10 @@ namespace {
 constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
 // Version 3: the histories as the trajectory stores' flat arrays, copied as blocks (the layout
 // sizes are in the snapshot and checked), start states once per distinct state.
-constexpr std::uint32_t kSnapshotVersion = 3;
+// Version 4: each object's latest measured box after its first (version 3 is read with the
+// latest box taken to be the first).
+constexpr std::uint32_t kSnapshotVersion = 4;
+constexpr std::uint32_t kOldestSnapshotVersion = 3;
 
 static_assert(std::is_trivially_copyable_v<SearchState>);
 static_assert(std::is_trivially_copyable_v<SearchObservation>);
@@ -579,6 +604,7 @@ void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) 
     w.Put(o.id);
     w.Put(o.track_id);
     PutBox(w, o.box);
+    PutBox(w, o.latest_box);
     w.Put(o.moveability);
     w.Put(static_cast<std::int32_t>(o.times_seen));
     w.Put(static_cast<std::uint8_t>(o.removed));
@@ -631,7 +657,9 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
   std::uint64_t magic = 0;
   std::uint32_t version = 0;
   if (!r.Get(&magic) || magic != kSnapshotMagic) return corrupt("bad magic");
-  if (!r.Get(&version) || version != kSnapshotVersion) return corrupt("unknown version");
+  if (!r.Get(&version) || version < kOldestSnapshotVersion || version > kSnapshotVersion) {
+    return corrupt("unknown version");
+  }
   std::int32_t steps = 0, last_action = 0, base = 0, head = 0, lift = 0;
   std::uint8_t done = 0;
   Rng::StateWords rng_state{};
@@ -652,8 +680,12 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
     TrackedObject o;
     std::int32_t seen = 0;
     std::uint8_t removed = 0;
-    if (!r.Get(&o.id) || !r.Get(&o.track_id) || !GetBox(r, &o.box) || !r.Get(&o.moveability) ||
-        !r.Get(&seen) || !r.Get(&removed) || !r.Get(&o.prior) || !r.Get(&o.log_likelihood_ratio)) {
+    if (!r.Get(&o.id) || !r.Get(&o.track_id) || !GetBox(r, &o.box)) {
+      return corrupt("truncated object");
+    }
+    o.latest_box = o.box;
+    if ((version >= 4 && !GetBox(r, &o.latest_box)) || !r.Get(&o.moveability) || !r.Get(&seen) ||
+        !r.Get(&removed) || !r.Get(&o.prior) || !r.Get(&o.log_likelihood_ratio)) {
       return corrupt("truncated object");
     }
     o.times_seen = seen;

@@ -6,7 +6,11 @@
 //  2. associates the measured objects with the known ones (the robot's track id when given,
 //     else the nearest known centre within `association_distance`); the others are new and
 //     get the next object ids; a known object keeps its first box, so that the model's
-//     geometry (and with it the tree's observations) stays fixed;
+//     geometry (and with it the tree's observations) stays fixed, while the actions name the
+//     object by its latest box (a tracked object seen more fully, or partly taken away, has
+//     moved its centre; the robot acts where it is now). A session holds at most
+//     kMaxObjects objects, removed ones included: beyond that the new objects with the highest
+//     detection scores are kept and the rest left out of the step, never an error;
 //  3. updates the grid world of the guessed target from the view;
 //  4. moves the tree to the child of (executed action, observation of the known objects). The
 //     observation is the model's predicted octant masks for the real configuration with the
@@ -56,7 +60,8 @@ namespace ferret::planner::object_search {
 struct TrackedObject {
   std::uint64_t id = 0;  // session object id, from 1, never reused
   std::uint64_t track_id = 0;
-  Box box;
+  Box box;         // the first measured box: the model's geometry
+  Box latest_box;  // the latest measured box: where the robot finds the object to act on it
   double moveability = 0.0;
   int times_seen = 0;
   bool removed = false;
@@ -92,6 +97,9 @@ struct SessionStep {
   ActionChoice action;
   PlanStats plan;
   int new_objects = 0;
+  // New objects of the measurement left out because the session holds kMaxObjects already
+  // (those least likely to be the target; see Step).
+  int left_out_objects = 0;
   int particles = 0;
   double best_target_probability = 0.0;  // the highest P(target = j) over the known objects
   std::uint64_t kept_visits = 0;         // root visits of the subtree kept after the real step

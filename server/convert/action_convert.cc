@@ -82,11 +82,12 @@ v1::Action ToProto(const os::ActionChoice& choice, const os::SearchSession& sess
     case Kind::kRemove: {
       const os::TrackedObject& o = session.objects()[i];
       v1::RemoveObject* m = a.mutable_remove_object();
+      const os::Box& b = o.latest_box;
       m->set_object_id(o.id);
-      BoxToProto(o.box, m->mutable_box());
-      SetPose(o.box.center.x(), o.box.center.y(), o.box.center.z() + o.box.extents.z() / 2,
-              o.box.yaw, M_PI / 2, m->mutable_grasp_pose());
-      SetPose(w.bounds_max.x() + 0.3, o.box.center.y(), o.box.center.z(), o.box.yaw, 0.0,
+      BoxToProto(b, m->mutable_box());
+      SetPose(b.center.x(), b.center.y(), b.center.z() + b.extents.z() / 2, b.yaw, M_PI / 2,
+              m->mutable_grasp_pose());
+      SetPose(w.bounds_max.x() + 0.3, b.center.y(), b.center.z(), b.yaw, 0.0,
               m->mutable_place_pose());
       break;
     }
@@ -94,7 +95,7 @@ v1::Action ToProto(const os::ActionChoice& choice, const os::SearchSession& sess
       const os::TrackedObject& o = session.objects()[i];
       v1::DeclareTarget* m = a.mutable_declare_target();
       m->set_object_id(o.id);
-      BoxToProto(o.box, m->mutable_box());
+      BoxToProto(o.latest_box, m->mutable_box());
       m->set_probability(session.TargetProbabilities()[i]);
       break;
     }

@@ -22,11 +22,16 @@ v1::SessionOutcome OutcomeOf(const os::ActionChoice& choice) {
 
 std::string ObservationSummary(const os::Measurement& m, const os::SessionStep& st,
                                const os::Workspace& w) {
-  return fmt::format("base {}, head {}, lift {}; {} objects ({} new); best p = {:.3f}",
-                     w.base_poses[static_cast<std::size_t>(m.config.base)].name,
-                     w.head_presets[static_cast<std::size_t>(m.config.head)].name,
-                     w.lift_levels[static_cast<std::size_t>(m.config.lift)].name, m.objects.size(),
-                     st.new_objects, st.best_target_probability);
+  std::string s = fmt::format("base {}, head {}, lift {}; {} objects ({} new); best p = {:.3f}",
+                              w.base_poses[static_cast<std::size_t>(m.config.base)].name,
+                              w.head_presets[static_cast<std::size_t>(m.config.head)].name,
+                              w.lift_levels[static_cast<std::size_t>(m.config.lift)].name,
+                              m.objects.size(), st.new_objects, st.best_target_probability);
+  if (st.left_out_objects > 0) {
+    s += fmt::format("; {} new objects left out (a session holds at most {})", st.left_out_objects,
+                     os::kMaxObjects);
+  }
+  return s;
 }
 
 }  // namespace ferret::server

@@ -74,23 +74,64 @@ TEST_F(SearchSessionTest, MalformedMeasurementsAreRejectedAndChangeNothing) {
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("same track_id"), std::string::npos) << r.status();
 
-  // More objects than a session tracks: a limit, not a malformed request.
-  bad = good;
-  for (int i = 0; i < kMaxObjects; ++i) {
-    bad.objects.push_back(Seen(static_cast<std::uint64_t>(10 + i),
-                               OnTable(0.65 + 0.03 * (i % 24), -0.5 + 0.04 * i, 0.02, 0.02, 0.05),
-                               0.1));
-  }
-  r = session->Step(bad, StopCondition::Simulations(300));
-  EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted);
-  EXPECT_NE(r.status().message().find("at most 24"), std::string::npos) << r.status();
-
   EXPECT_EQ(session->objects().size(), 1u);
   EXPECT_EQ(session->steps(), 1);
   // And the session goes on.
   const absl::StatusOr<SessionStep> next = session->Step(good, StopCondition::Simulations(300));
   ASSERT_TRUE(next.ok()) << next.status();
   EXPECT_EQ(session->steps(), 2);
+}
+
+// Perception ended a track with an object the robot took away: the session's object of that
+// track is gone too, and the planner never acts on it again.
+TEST_F(SearchSessionTest, TracksPerceptionEndedAreRemovedObjects) {
+  auto session = Make(PlannerKind::kGpomcp);
+  Measurement m;
+  m.objects.push_back(Seen(1, mug_, 0.2));
+  m.objects.push_back(Seen(2, OnTable(1.2, 0.3, 0.08, 0.08, 0.12), 0.1));
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  Measurement next;
+  next.config = m.config;
+  // Whatever the first step chose, it took nothing away itself.
+  next.last_action_outcome = ActionOutcome::kFailed;
+  next.objects.push_back(m.objects[0]);
+  next.gone_track_ids = {2, 77};  // 77: a track the session never had
+  const absl::StatusOr<SessionStep> r = session->Step(next, StopCondition::Simulations(500));
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(session->objects().size(), 2u);
+  EXPECT_FALSE(session->objects()[0].removed);
+  EXPECT_TRUE(session->objects()[1].removed);
+  EXPECT_FALSE(r->action.kind == ObjectSearchModel::Kind::kRemove && r->action.index == 1);
+  EXPECT_FALSE(r->action.kind == ObjectSearchModel::Kind::kDeclare && r->action.index == 1);
+}
+
+// Perception that over-counts (an object split, or seen twice) must not end a search: beyond
+// kMaxObjects the new objects that look most like the target are kept, the rest left out.
+TEST_F(SearchSessionTest, MoreObjectsThanTrackedKeepTheLikeliestTargets) {
+  auto session = Make(PlannerKind::kGpomcp);
+  Measurement m;
+  m.objects.push_back(Seen(1, mug_, 0.2));
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  const std::uint64_t likely_track = 10 + kMaxObjects - 1;  // the last one measured
+  for (int i = 0; i < kMaxObjects; ++i) {
+    const std::uint64_t track = static_cast<std::uint64_t>(10 + i);
+    m.objects.push_back(Seen(track,
+                             OnTable(0.65 + 0.03 * (i % 24), -0.5 + 0.04 * i, 0.02, 0.02, 0.05),
+                             track == likely_track ? 0.95 : 0.1));
+  }
+  const absl::StatusOr<SessionStep> r = session->Step(m, StopCondition::Simulations(300));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->left_out_objects, 1);
+  EXPECT_EQ(r->new_objects, kMaxObjects - 1);
+  ASSERT_EQ(session->objects().size(), static_cast<std::size_t>(kMaxObjects));
+  EXPECT_TRUE(std::any_of(session->objects().begin(), session->objects().end(),
+                          [&](const TrackedObject& o) { return o.track_id == likely_track; }));
+  // Full: the next step's measurement (the same objects and one more) still plans.
+  m.objects.push_back(Seen(99, OnTable(1.3, 0.4, 0.05, 0.05, 0.1), 0.9));
+  const absl::StatusOr<SessionStep> again = session->Step(m, StopCondition::Simulations(300));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->left_out_objects, 2);  // the one left out before, and the new one
+  EXPECT_EQ(session->objects().size(), static_cast<std::size_t>(kMaxObjects));
 }
 
 TEST_F(SearchSessionTest, AssociationKeepsIdsStable) {
@@ -108,7 +149,13 @@ TEST_F(SearchSessionTest, AssociationKeepsIdsStable) {
   EXPECT_EQ(session->objects()[0].id, 1u);
   EXPECT_EQ(session->objects()[0].times_seen, 2);
   EXPECT_EQ(session->objects()[0].box.center.x(), mug_.center.x());  // the first box is kept
+  EXPECT_EQ(session->objects()[0].latest_box.center.x(), moved.center.x());  // acted on here
   EXPECT_EQ(session->objects()[1].id, 2u);
+  // Both boxes survive a snapshot.
+  auto restored = SearchSession::Restore(workspace_, session->options(), 7, session->Snapshot());
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ((*restored)->objects()[0].box.center.x(), mug_.center.x());
+  EXPECT_EQ((*restored)->objects()[0].latest_box.center.x(), moved.center.x());
 }
 
 TEST_F(SearchSessionTest, DetectionsMoveTheTargetPosterior) {
