@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <tuple>
 
+#include <Eigen/Core>
+
 namespace ferret::perception {
 
 std::vector<std::uint64_t> Tracker::Associate(const std::vector<world::Box>& boxes) {
@@ -27,12 +29,32 @@ std::vector<std::uint64_t> Tracker::Associate(const std::vector<world::Box>& box
     tracks_[t].box = boxes[b];
     ++tracks_[t].frames_seen;
   }
+  // New tracks in the order of their boxes' centres, not of the boxes: the clusters come in
+  // the fused map's hash order, which a restored map does not share, and the ids must not
+  // depend on it.
+  std::vector<std::size_t> fresh;
   for (std::size_t b = 0; b < boxes.size(); ++b) {
-    if (ids[b] != 0) continue;
+    if (ids[b] == 0) fresh.push_back(b);
+  }
+  std::sort(fresh.begin(), fresh.end(), [&boxes](std::size_t a, std::size_t b) {
+    const Eigen::Vector3d& p = boxes[a].center;
+    const Eigen::Vector3d& q = boxes[b].center;
+    return std::tie(p.x(), p.y(), p.z()) < std::tie(q.x(), q.y(), q.z());
+  });
+  for (const std::size_t b : fresh) {
     ids[b] = next_id_++;
     tracks_.push_back(Track{ids[b], boxes[b], 1});
   }
   return ids;
+}
+
+std::optional<world::Box> Tracker::Retire(std::uint64_t id) {
+  const auto it =
+      std::find_if(tracks_.begin(), tracks_.end(), [id](const Track& t) { return t.id == id; });
+  if (it == tracks_.end()) return std::nullopt;
+  const world::Box box = it->box;
+  tracks_.erase(it);
+  return box;
 }
 
 }  // namespace ferret::perception

@@ -2,11 +2,14 @@
 // stable ids, greedily by the distance between box centres (closest pairs first). A pair is a
 // candidate when the centres are within `max_distance`, or when either box's footprint holds
 // the other's centre (an object seen more fully grows its box and moves its centre); an
-// unmatched cluster starts a new track. Ids start at `first_id` and are
-// never reused.
+// unmatched cluster starts a new track (new ids in the order of the boxes' centres, so that
+// they do not depend on the order the boxes come in). Ids start at `first_id` and are
+// never reused. A retired track (the robot took its object away) is matched no more: what is
+// seen where it stood afterwards is another object and starts a track of its own.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "world/geometry.h"
@@ -26,6 +29,9 @@ class Tracker {
 
   // The track id of each box, in order.
   std::vector<std::uint64_t> Associate(const std::vector<world::Box>& boxes);
+
+  // Ends track `id`; returns its last box, or nullopt for an id that is not a live track.
+  std::optional<world::Box> Retire(std::uint64_t id);
 
   const std::vector<Track>& tracks() const { return tracks_; }
   std::uint64_t next_id() const { return next_id_; }

@@ -82,6 +82,21 @@ std::size_t VoxelMap::Carve(const world::Camera& camera, const PointCloud& cloud
   return removed;
 }
 
+std::size_t VoxelMap::EraseInside(const world::Box& box, double margin) {
+  std::size_t removed = 0;
+  for (auto it = voxels_.begin(); it != voxels_.end();) {
+    const Voxel& vx = it->second;
+    if (box.Contains(Eigen::Vector3d(vx.sx, vx.sy, vx.sz) / vx.count, margin)) {
+      it = voxels_.erase(it);
+      ++removed;
+    } else {
+      ++it;
+    }
+  }
+  if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
+  return removed;
+}
+
 std::vector<Eigen::Vector3d> VoxelMap::Points() const {
   std::vector<Eigen::Vector3d> out;
   out.reserve(voxels_.size());

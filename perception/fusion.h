@@ -38,6 +38,9 @@ class VoxelMap {
   // Removes the voxels the organized camera-frame `cloud`, taken by `camera`, sees through.
   // Returns how many were removed.
   std::size_t Carve(const world::Camera& camera, const PointCloud& cloud);
+  // Removes the voxels whose centroid lies within `margin` of `box` (an object taken away:
+  // its unseen back would otherwise stay in the map). Returns how many were removed.
+  std::size_t EraseInside(const world::Box& box, double margin);
   void Clear() { voxels_.clear(); }
 
   // The voxels' centroids and mean colours.

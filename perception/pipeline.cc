@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -250,6 +251,11 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
     moveability_ms += Ms(d1, d2);
     result.objects.push_back(std::move(o));
   }
+  // In track order: the session numbers new objects in the order they are measured.
+  std::sort(result.objects.begin(), result.objects.end(),
+            [](const PerceivedObject& a, const PerceivedObject& b) {
+              return a.measurement.track_id < b.measurement.track_id;
+            });
   const Clock::time_point t6 = Clock::now();
   result.timings.registration_ms = Ms(t0, t1);
   result.timings.fusion_ms = Ms(t1, t2);
@@ -305,6 +311,24 @@ absl::StatusOr<PipelineResult> Pipeline::Process(const Frame& frame) {
   } catch (const std::exception& e) {
     return absl::InternalError(fmt::format("perception failed: {}", e.what()));
   }
+}
+
+absl::StatusOr<std::vector<std::uint64_t>> Pipeline::ObjectRemoved(std::uint64_t track_id) {
+  const std::optional<world::Box> box = impl_->tracker.Retire(track_id);
+  if (!box) {
+    return absl::NotFoundError(fmt::format("track {} is not a live track", track_id));
+  }
+  std::vector<std::uint64_t> ended = {track_id};
+  std::vector<std::uint64_t> inside;
+  for (const Track& t : impl_->tracker.tracks()) {
+    if (box->Contains(t.box.center) || t.box.Contains(box->center)) inside.push_back(t.id);
+  }
+  for (const std::uint64_t id : inside) {
+    impl_->tracker.Retire(id);
+    ended.push_back(id);
+  }
+  impl_->map.EraseInside(*box, impl_->options.fusion.voxel_size / 2.0);
+  return ended;
 }
 
 std::string Pipeline::SaveState() const {

@@ -100,6 +100,15 @@ class Pipeline {
   // limit) leaves the pipeline's state untouched.
   absl::StatusOr<PipelineResult> Process(const Frame& frame);
 
+  // The robot took away the object of track `track_id` (a successful removal): the track ends,
+  // so that whatever stood behind or inside its box is a new object with a new id, and the
+  // object's voxels leave the fused map, its unseen back included. Live tracks whose centre
+  // lies in that box, or whose box holds its centre, end too (perception had seen them as
+  // parts of the object before they merged into it, or this track as a part of theirs). The next
+  // frame then shows what is there now. Returns the ended track ids, `track_id` first; NOT_FOUND
+  // for an id that is not a live track (nothing changes).
+  absl::StatusOr<std::vector<std::uint64_t>> ObjectRemoved(std::uint64_t track_id);
+
   // The state that persists between frames (tracks, visited poses, the fused map) as bytes,
   // and back into a pipeline created with the same workspace and options.
   std::string SaveState() const;

@@ -207,6 +207,9 @@ class ServerSession final : public Checkpointable {
     const v1::Observation* observation = nullptr;  // the request's, borrowed
     StoredSession row;                             // the session row as the step will store it
     v1::Action pending_override;
+    // The object the robot reports it took away since the last step (the last action was its
+    // removal and it succeeded), 0 for none: perception retires its track.
+    std::uint64_t removed_object = 0;
     bool sensor = false;
     bool holds_domain = false;  // this thread holds domain_mu_ for the step
     absl::StatusOr<planner::object_search::Measurement> measurement =
@@ -238,6 +241,12 @@ class ServerSession final : public Checkpointable {
   absl::Status Perceive(const v1::Observation& observation, const v1::PlanningBudget& budget,
                         const StepContext& ctx, StepInFlight& step)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(step_mu_);
+  // Tells perception that the robot took session object `object_id` away (0: nothing), so
+  // that its track ends (Pipeline::ObjectRemoved); returns the tracks that ended with it
+  // (Measurement::gone_track_ids). An object without a track, or one whose track perception
+  // no longer follows, ends nothing.
+  std::vector<std::uint64_t> RetireRemovedTrack(std::uint64_t object_id)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
   // Phase 3: the domain step on a worker of the pool, with the commitment; afterwards the
   // step holds domain_mu_ and, when committed early, knows whether its record was stored.
   absl::Status Plan(const StepContext& ctx, StepInFlight& step)

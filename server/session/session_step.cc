@@ -75,6 +75,10 @@ absl::StatusOr<std::optional<v1::StepReply>> ServerSession::Admit(
         fmt::format("robot.last_action_id = {}, but the last action sent was {}", echoed,
                     last_action_.action_id()));
   }
+  if (last_action_.has_remove_object() &&
+      observation.robot().last_action_outcome() == v1::ACTION_OUTCOME_SUCCEEDED) {
+    step.removed_object = last_action_.remove_object().object_id();
+  }
   step.sequence = sequence;
   step.observation = &observation;
   step.row = row_;
@@ -101,9 +105,11 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     uncommitted_ = true;
     step.perception_before = perception_->SaveState();
     perception_used_ = true;
+    std::vector<std::uint64_t> gone = RetireRemovedTrack(step.removed_object);
     auto perceived = perception_->Process(frame->frame);
     if (!perceived.ok()) return perceived.status();
     frame->measurement.objects = perceived->Measurements();
+    frame->measurement.gone_track_ids = std::move(gone);
     step.perception_seconds = perceived->timings.total_ms / 1000.0;
     if (ctx.metrics) ctx.metrics->Record("perception", step.perception_seconds);
     step.measurement = std::move(frame->measurement);
@@ -125,6 +131,21 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     }
   }
   return absl::OkStatus();
+}
+
+std::vector<std::uint64_t> ServerSession::RetireRemovedTrack(std::uint64_t object_id) {
+  if (object_id == 0 || perception_ == nullptr) return {};
+  for (const planner::object_search::TrackedObject& o : domain_->objects()) {
+    if (o.id != object_id || o.track_id == 0) continue;
+    auto ended = perception_->ObjectRemoved(o.track_id);
+    if (!ended.ok()) {
+      spdlog::debug("session {}: object {} removed: {}", id_, object_id,
+                    std::string(ended.status().message()));
+      return {};
+    }
+    return *std::move(ended);
+  }
+  return {};
 }
 
 // Returns with domain_mu_ held in every case (see Perceive for why the analysis is off).

@@ -2,6 +2,7 @@
 // behaviour.
 #include "perception/pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -34,13 +35,19 @@ struct Rendered {
   Pose2D truth;
 };
 
-Rendered RenderAt(const std::string& name, world::Configuration c, std::uint64_t seed = 1) {
+// `taken`: names of objects the robot has taken away (not rendered).
+Rendered RenderAt(const std::string& name, world::Configuration c, std::uint64_t seed = 1,
+                  const std::vector<std::string>& taken = {}) {
   Rendered r;
   r.scene = Suite(name);
   r.renderer = *sim::SceneRenderer::Create(r.scene, {});
   r.camera = r.scene.workspace.CameraAt(c);
   world::Rng rng(seed);
-  sim::RenderedFrame f = r.renderer->Render(r.camera, {}, &rng);
+  std::vector<bool> present;
+  for (const sim::SceneObject& o : r.scene.objects) {
+    present.push_back(std::find(taken.begin(), taken.end(), o.name) == taken.end());
+  }
+  sim::RenderedFrame f = r.renderer->Render(r.camera, present, &rng);
   const world::BasePose& b = r.scene.workspace.base_poses[static_cast<std::size_t>(c.base)];
   r.truth = {b.x, b.y, b.yaw};
   r.frame.cloud = std::move(f.cloud);
@@ -234,6 +241,56 @@ TEST(PipelineTest, ReportsStableTracksAcrossFrames) {
   ASSERT_TRUE((*restored)->RestoreState(state).ok());
   EXPECT_EQ((*restored)->tracker().tracks().size(), tracks_at_save);
   EXPECT_FALSE((*restored)->RestoreState("not a state").ok());
+}
+
+// The robot takes the box in front of the cup's pocket away: what perception then sees there
+// (the pocket's walls, the cup) must be new objects, not the box's old track, and the box's
+// unseen back must leave the map.
+TEST(PipelineTest, AnObjectTakenAwayEndsItsTrackAndFreesItsPlace) {
+  const world::Configuration front{0, 0, 0};
+  const Rendered before = RenderAt("pockets_3", front);
+  const Rendered after = RenderAt("pockets_3", front, 2, {"front_b"});
+  const Eigen::Vector3d front_b(1.24, 0.0, 0.85);  // on its near half (the face seen)
+  auto track_at = [&](const PipelineResult& r) -> std::uint64_t {
+    for (const PerceivedObject& o : r.objects) {
+      if (o.measurement.box.FootprintContains(front_b.x(), front_b.y())) {
+        return o.measurement.track_id;
+      }
+    }
+    return 0;
+  };
+  auto pipeline = Pipeline::Create(before.scene.workspace, {}, {});
+  ASSERT_TRUE(pipeline.ok());
+  auto first = (*pipeline)->Process(before.frame);
+  ASSERT_TRUE(first.ok()) << first.status();
+  const std::uint64_t taken_track = track_at(*first);
+  ASSERT_NE(taken_track, 0u);
+  const std::size_t voxels = (*pipeline)->map().size();
+  auto ended = (*pipeline)->ObjectRemoved(taken_track);
+  ASSERT_TRUE(ended.ok()) << ended.status();
+  ASSERT_FALSE(ended->empty());
+  EXPECT_EQ(ended->front(), taken_track);
+  EXPECT_LT((*pipeline)->map().size(), voxels);
+  for (const Track& t : (*pipeline)->tracker().tracks()) EXPECT_NE(t.id, taken_track);
+  auto second = (*pipeline)->Process(after.frame);
+  ASSERT_TRUE(second.ok());
+  for (const PerceivedObject& o : second->objects) {
+    for (const std::uint64_t gone : *ended) EXPECT_NE(o.measurement.track_id, gone);
+  }
+  // What the box hid (the pocket's walls and the cup) is there, under new tracks.
+  bool behind = false;
+  for (const PerceivedObject& o : second->objects) {
+    if ((o.measurement.box.center.head<2>() - Eigen::Vector2d(1.34, 0.0)).norm() < 0.08) {
+      behind = true;
+      EXPECT_GT(o.measurement.track_id, taken_track);
+    }
+  }
+  EXPECT_TRUE(behind);
+  // Twice, or an id never given: NOT_FOUND, nothing changes.
+  const std::string state = (*pipeline)->SaveState();
+  EXPECT_EQ((*pipeline)->ObjectRemoved(taken_track).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ((*pipeline)->ObjectRemoved(9999).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ((*pipeline)->SaveState(), state);
 }
 
 TEST(PipelineTest, BadInputIsRefusedAndChangesNothing) {
