@@ -99,6 +99,45 @@ world::Measurement MeasurementWorld::Observe() {
   return m;
 }
 
+std::uint64_t MeasurementWorld::TrackAt(const world::Box& box, double reach) const {
+  // The share of the box each object fills, from a 10 x 10 x 10 grid of points in the box.
+  constexpr int kGrid = 10;
+  const Eigen::Matrix3d rotation =
+      Eigen::AngleAxisd(box.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  std::vector<int> filled(scene_.objects.size(), 0);
+  for (int i = 0; i < kGrid; ++i) {
+    for (int j = 0; j < kGrid; ++j) {
+      for (int k = 0; k < kGrid; ++k) {
+        const Eigen::Vector3d unit((i + 0.5) / kGrid - 0.5, (j + 0.5) / kGrid - 0.5,
+                                   (k + 0.5) / kGrid - 0.5);
+        const Eigen::Vector3d p = box.center + rotation * unit.cwiseProduct(box.extents);
+        for (std::size_t o = 0; o < scene_.objects.size(); ++o) {
+          if (!removed(static_cast<int>(o)) && scene_.objects[o].box.Contains(p)) ++filled[o];
+        }
+      }
+    }
+  }
+  std::uint64_t best = 0;
+  int most = 0;
+  for (std::size_t o = 0; o < filled.size(); ++o) {
+    if (filled[o] > most) {
+      most = filled[o];
+      best = o + 1;
+    }
+  }
+  if (best != 0) return best;
+  double nearest = reach;
+  for (std::size_t o = 0; o < scene_.objects.size(); ++o) {
+    if (removed(static_cast<int>(o))) continue;
+    const double d = (scene_.objects[o].box.center - box.center).norm();
+    if (d <= nearest) {
+      nearest = d;
+      best = o + 1;
+    }
+  }
+  return best;
+}
+
 void MeasurementWorld::Execute(const planner::object_search::ActionChoice& a,
                                std::uint64_t target_track) {
   last_outcome_ = world::ActionOutcome::kSucceeded;

@@ -53,6 +53,12 @@ class MeasurementWorld {
   // track id of the object a remove/declare refers to (0 for the guess, which is not real).
   void Execute(const planner::object_search::ActionChoice& action, std::uint64_t target_track);
 
+  // The track id (scene index + 1) of the object still standing that a robot acting on
+  // `box` (a perceived object's box) takes hold of: the one filling most of the box, else the
+  // one whose centre is nearest the box's within `reach` metres; 0 when there is none (a box
+  // over empty space, or over an object already taken away).
+  std::uint64_t TrackAt(const world::Box& box, double reach = 0.1) const;
+
   EpisodeOutcome outcome() const { return outcome_; }
   world::ActionOutcome last_outcome() const { return last_outcome_; }
   world::Configuration config() const { return config_; }

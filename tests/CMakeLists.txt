@@ -95,7 +95,7 @@ ferret_add_test(client_test
   LIBS ferret_client)
 
 ferret_add_test(sim_test
-  SOURCES sim/scene_renderer_test.cc sim/scene_yaml_test.cc
+  SOURCES sim/scene_renderer_test.cc sim/scene_yaml_test.cc sim/measurement_world_test.cc
   LIBS ferret_sim)
 target_compile_definitions(sim_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -143,23 +143,17 @@ v1::Observation ToObservation(const world::Measurement& m, const world::Workspac
   return o;
 }
 
-os::ActionChoice FromProto(const v1::Action& action, const sim::Scene& scene,
+os::ActionChoice FromProto(const v1::Action& action, const sim::MeasurementWorld& world,
                            std::uint64_t* track) {
   os::ActionChoice c;
   c.done = action.done();
   *track = 0;
-  auto nearest = [&](const v1::OrientedBox& box) -> std::uint64_t {
-    const Eigen::Vector3d p(box.center().x(), box.center().y(), box.center().z());
-    double best = std::numeric_limits<double>::infinity();
-    std::uint64_t id = 0;
-    for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-      const double d = (scene.objects[i].box.center - p).norm();
-      if (d < best) {
-        best = d;
-        id = i + 1;
-      }
-    }
-    return id;
+  auto nearest = [&](const v1::OrientedBox& pb) -> std::uint64_t {
+    world::Box box;
+    box.center = Eigen::Vector3d(pb.center().x(), pb.center().y(), pb.center().z());
+    box.yaw = pb.yaw();
+    box.extents = Eigen::Vector3d(pb.extents().x(), pb.extents().y(), pb.extents().z());
+    return world.TrackAt(box);
   };
   using Kind = os::ObjectSearchModel::Kind;
   switch (action.kind_case()) {

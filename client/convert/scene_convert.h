@@ -11,6 +11,7 @@
 #include "ferret/v1/observation.pb.h"
 #include "ferret/v1/session.pb.h"
 #include "planner/object_search/search_session.h"
+#include "sim/measurement_world.h"
 #include "sim/scene.h"
 
 namespace ferret::client {
@@ -24,10 +25,11 @@ v1::SessionConfig SessionConfigFor(const sim::Scene& scene);
 v1::Observation ToObservation(const world::Measurement& m, const world::Workspace& workspace,
                               std::uint64_t last_action_id);
 
-// The server's action as the measurement world executes it. *track is the scene's track id
-// (index + 1) of the object a remove/declare names, found as the scene object whose centre is
-// nearest the action's box (0 for a declaration of the unseen guess).
-planner::object_search::ActionChoice FromProto(const v1::Action& action, const sim::Scene& scene,
+// The server's action as `world` executes it. *track is the scene's track id (index + 1) of
+// the object a remove/declare takes hold of, MeasurementWorld::TrackAt of the action's box (0
+// for a declaration of the unseen guess, or a box over nothing still standing).
+planner::object_search::ActionChoice FromProto(const v1::Action& action,
+                                               const sim::MeasurementWorld& world,
                                                std::uint64_t* track);
 
 }  // namespace ferret::client

@@ -119,7 +119,7 @@ absl::StatusOr<bool> RemoteEpisode::Advance() {
   }
   last_action_id_ = action.action_id();
   std::uint64_t track = 0;
-  const os::ActionChoice choice = FromProto(action, scene_, &track);
+  const os::ActionChoice choice = FromProto(action, *world_, &track);
   world_->Execute(choice, track);
   ++result_.steps;
   result_.actions.push_back(ActionName(action, scene_.workspace));

@@ -91,7 +91,7 @@ class DeferredSnapshotTest : public ::testing::Test {
     ++sequence_;
     last_action_id_ = reply->action().action_id();
     std::uint64_t track = 0;
-    const os::ActionChoice choice = client::FromProto(reply->action(), scene_, &track);
+    const os::ActionChoice choice = client::FromProto(reply->action(), *world_, &track);
     world_->Execute(choice, track);
     return *reply;
   }
