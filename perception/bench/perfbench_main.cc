@@ -69,9 +69,30 @@ struct Figures {
   std::vector<double> center_error, yaw_error_deg, reg_error_m, reg_error_deg;
   std::vector<double> target_scores, other_scores;
   int registration_converged = 0;
+  // Frames showing at least half of the target, and how perception did on it there: one
+  // object with the target's box (centre within 3 cm, each extent within max(2 cm, 25 %)),
+  // that object scored >= 0.5; otherwise lost inside another object's box (merged) or missed.
+  int target_frames = 0, target_alone = 0, target_detected = 0, target_merged = 0,
+      target_missed = 0;
+  int max_tracks = 0;  // the most tracks the pipeline held (duplicates show here)
+  int scene_objects = 0;
 };
 
-int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figures* f) {
+// Whether `box` is `truth` as one object (the Figures comment).
+bool SameBox(const world::Box& box, const world::Box& truth) {
+  if ((box.center - truth.center).norm() > 0.03) return false;
+  // The footprint's sides in either order (a square or round one may be fitted turned).
+  const double a0 = std::min(box.extents.x(), box.extents.y());
+  const double a1 = std::max(box.extents.x(), box.extents.y());
+  const double b0 = std::min(truth.extents.x(), truth.extents.y());
+  const double b1 = std::max(truth.extents.x(), truth.extents.y());
+  auto close = [](double a, double b) { return std::abs(a - b) <= std::max(0.02, 0.25 * b); };
+  return close(a0, b0) && close(a1, b1) && close(box.extents.z(), truth.extents.z());
+}
+
+int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
+             const std::vector<std::string>& without, const pc::PipelineOptions& options,
+             Figures* f) {
   auto scene = sim::LoadSceneFile(path);
   if (!scene.ok()) {
     std::fprintf(stderr, "ferret-perfbench: %s\n", std::string(scene.status().message()).c_str());
@@ -83,7 +104,8 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
                  std::string(renderer.status().message()).c_str());
     return 2;
   }
-  auto pipeline = pc::Pipeline::Create(scene->workspace, {}, (*renderer)->TargetImages(4, 0.45));
+  auto pipeline =
+      pc::Pipeline::Create(scene->workspace, options, (*renderer)->TargetImages(4, 0.45));
   if (!pipeline.ok()) {
     std::fprintf(stderr, "ferret-perfbench: %s\n",
                  std::string(pipeline.status().message()).c_str());
@@ -92,6 +114,11 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
   ferret::world::Rng rng(seed);
   const world::Workspace& w = scene->workspace;
   const int target = scene->TargetIndex();
+  std::vector<bool> present(scene->objects.size(), true);
+  for (std::size_t i = 0; i < present.size(); ++i) {
+    present[i] = std::find(without.begin(), without.end(), scene->objects[i].name) == without.end();
+  }
+  f->scene_objects += static_cast<int>(std::count(present.begin(), present.end(), true));
   int frames = 0;
   for (int b = 0; b < static_cast<int>(w.base_poses.size()); ++b) {
     for (int h = 0; h < static_cast<int>(w.head_presets.size()); ++h) {
@@ -102,7 +129,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         const world::BasePose& bp = w.base_poses[static_cast<std::size_t>(b)];
         const pc::Pose2D truth{bp.x, bp.y, bp.yaw};
         const auto r0 = std::chrono::steady_clock::now();
-        sim::RenderedFrame rendered = (*renderer)->Render(camera, {}, &rng);
+        sim::RenderedFrame rendered = (*renderer)->Render(camera, present, &rng);
         f->render.push_back(
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - r0)
                 .count());
@@ -149,9 +176,37 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
         // Ground truth: objects >= 4 cm showing at least 30 % of their area (their unoccluded
         // projection, also where it falls outside the image).
         const std::vector<int> alone = (*renderer)->UnoccludedPixels(camera, 320);
+        f->max_tracks =
+            std::max(f->max_tracks, static_cast<int>((*pipeline)->tracker().tracks().size()));
+        if (target >= 0 && present[static_cast<std::size_t>(target)]) {
+          const sim::SceneObject& goal = scene->objects[static_cast<std::size_t>(target)];
+          const int seen =
+              static_cast<int>(std::count(rendered.labels.begin(), rendered.labels.end(), target));
+          if (alone[static_cast<std::size_t>(target)] > 0 &&
+              seen >= 0.5 * alone[static_cast<std::size_t>(target)]) {
+            ++f->target_frames;
+            const pc::PerceivedObject* hit = nullptr;
+            bool merged = false;
+            for (const pc::PerceivedObject& po : result->objects) {
+              if (SameBox(po.measurement.box, goal.box)) hit = &po;
+              if (po.measurement.box.FootprintContains(goal.box.center.x(), goal.box.center.y())) {
+                merged = true;
+              }
+            }
+            if (hit != nullptr) {
+              ++f->target_alone;
+              if (hit->measurement.detection_probability >= 0.5) ++f->target_detected;
+            } else if (merged) {
+              ++f->target_merged;
+            } else {
+              ++f->target_missed;
+            }
+          }
+        }
         std::vector<bool> used(result->objects.size(), false);
         for (std::size_t i = 0; i < scene->objects.size(); ++i) {
           const sim::SceneObject& o = scene->objects[i];
+          if (!present[i]) continue;
           const int seen = static_cast<int>(
               std::count(rendered.labels.begin(), rendered.labels.end(), static_cast<int>(i)));
           int best = -1;
@@ -197,6 +252,37 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed, Figure
   return 0;
 }
 
+void Append(const std::vector<double>& from, std::vector<double>* to) {
+  to->insert(to->end(), from.begin(), from.end());
+}
+
+// Adds one scene's figures to the pooled ones.
+void Pool(const Figures& s, Figures* f) {
+  f->frames += s.frames;
+  for (const auto& [from, to] :
+       {std::pair{&s.total, &f->total}, std::pair{&s.registration, &f->registration},
+        std::pair{&s.fusion, &f->fusion}, std::pair{&s.segmentation, &f->segmentation},
+        std::pair{&s.boxes, &f->boxes}, std::pair{&s.detection, &f->detection},
+        std::pair{&s.moveability, &f->moveability}, std::pair{&s.render, &f->render},
+        std::pair{&s.center_error, &f->center_error},
+        std::pair{&s.yaw_error_deg, &f->yaw_error_deg}, std::pair{&s.reg_error_m, &f->reg_error_m},
+        std::pair{&s.reg_error_deg, &f->reg_error_deg},
+        std::pair{&s.target_scores, &f->target_scores},
+        std::pair{&s.other_scores, &f->other_scores}}) {
+    Append(*from, to);
+  }
+  f->expected += s.expected;
+  f->recalled += s.recalled;
+  f->registration_converged += s.registration_converged;
+  f->target_frames += s.target_frames;
+  f->target_alone += s.target_alone;
+  f->target_detected += s.target_detected;
+  f->target_merged += s.target_merged;
+  f->target_missed += s.target_missed;
+  f->max_tracks = std::max(f->max_tracks, s.max_tracks);
+  f->scene_objects += s.scene_objects;
+}
+
 nlohmann::json Report(const Figures& f) {
   nlohmann::json j;
   j["frames"] = f.frames;
@@ -222,6 +308,13 @@ nlohmann::json Report(const Figures& f) {
   j["detection_auc"] = Auc(f.target_scores, f.other_scores);
   j["target_views"] = f.target_scores.size();
   j["distractor_views"] = f.other_scores.size();
+  j["target_half_visible_frames"] = f.target_frames;
+  j["target_segmented_alone"] = f.target_alone;
+  j["target_detected"] = f.target_detected;
+  j["target_merged"] = f.target_merged;
+  j["target_missed"] = f.target_missed;
+  j["max_tracks"] = f.max_tracks;
+  j["scene_objects"] = f.scene_objects;
   return j;
 }
 
@@ -320,16 +413,27 @@ int main(int argc, char** argv) {
   app.add_option("--real", real_dir, "also run on the real milk scene found under this directory");
   app.add_option("--seed", seed, "noise and injected pose errors");
   app.add_option("--scenes", scenes, "scene names in scenes/ or YAML paths");
+  std::vector<std::string> without;
+  app.add_option("--without", without,
+                 "objects taken away before the frames (by name, in every scene that has them), "
+                 "e.g. the occluders, so that the target shows");
+  pc::PipelineOptions options;
   CLI11_PARSE(app, argc, argv);
   if (quick) scenes = {"table_4", "hidden_1"};
   Figures f;
+  nlohmann::json per_scene = nlohmann::json::object();
   for (const std::string& s : scenes) {
     const std::string path = s.find('/') != std::string::npos || s.ends_with(".yaml")
                                  ? s
                                  : std::string(FERRET_SOURCE_DIR) + "/scenes/" + s + ".yaml";
-    if (int rc = RunScene(path, quick ? 6 : 1000, seed++, &f); rc != 0) return rc;
+    Figures one;
+    if (int rc = RunScene(path, quick ? 6 : 1000, seed++, without, options, &one); rc != 0)
+      return rc;
+    per_scene[std::filesystem::path(path).stem().string()] = Report(one);
+    Pool(one, &f);
   }
   nlohmann::json report = Report(f);
+  report["scenes"] = per_scene;
   if (!real_dir.empty()) {
     nlohmann::json real;
     if (int rc = RunReal(real_dir, &real); rc != 0) return rc;
@@ -341,8 +445,22 @@ int main(int argc, char** argv) {
   }
   std::printf("ferret-perfbench: %d rendered frames of %zu scenes\n", f.frames, scenes.size());
   for (const auto& [k, v] : report.items()) {
-    if (k == "real") continue;
+    if (k == "real" || k == "scenes") continue;
     std::printf("  %-28s %s\n", k.c_str(), v.dump().c_str());
+  }
+  std::printf(
+      "per scene (target: frames with half of it visible / one object with its box / "
+      "scored >= 0.5 / merged into another / missed):\n");
+  std::printf("  %-22s %7s %7s %6s %28s %12s\n", "scene", "recall", "auc", "frames",
+              "target half/alone/det/mrg/miss", "tracks/objs");
+  for (const auto& [name, s] : per_scene.items()) {
+    std::printf("  %-22s %7.3f %7.3f %6d %8d/%4d/%4d/%4d/%4d %7d/%4d\n", name.c_str(),
+                s["object_recall"].is_number() ? s["object_recall"].get<double>() : std::nan(""),
+                s["detection_auc"].is_number() ? s["detection_auc"].get<double>() : std::nan(""),
+                s["frames"].get<int>(), s["target_half_visible_frames"].get<int>(),
+                s["target_segmented_alone"].get<int>(), s["target_detected"].get<int>(),
+                s["target_merged"].get<int>(), s["target_missed"].get<int>(),
+                s["max_tracks"].get<int>(), s["scene_objects"].get<int>());
   }
   if (report.contains("real")) {
     std::printf("real milk scene:\n");
