@@ -57,51 +57,26 @@ std::size_t VoxelMap::Insert(const std::vector<Eigen::Vector3d>& points,
 
 std::size_t VoxelMap::Carve(const world::Camera& camera, const PointCloud& cloud) {
   if (!cloud.organized()) return 0;
-  std::size_t removed = 0;
   const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height);
-  for (auto it = voxels_.begin(); it != voxels_.end();) {
-    const Voxel& vx = it->second;
-    const Eigen::Vector3d p = Eigen::Vector3d(vx.sx, vx.sy, vx.sz) / vx.count;
+  return EraseWhere([&](const Eigen::Vector3d& p) {
     double u = 0, v = 0, depth = 0;
-    bool free = false;
-    if (camera.Project(p, &u, &v, &depth)) {
-      const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
-      if (iu >= 0 && iv >= 0 && iu < w && iv < h) {
-        const float measured = cloud.points[static_cast<std::size_t>(iv) * w + iu].z();
-        free = std::isfinite(measured) && measured > depth + options_.carve_margin;
-      }
-    }
-    if (free) {
-      it = voxels_.erase(it);
-      ++removed;
-    } else {
-      ++it;
-    }
-  }
-  if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
-  return removed;
+    if (!camera.Project(p, &u, &v, &depth)) return false;
+    const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+    if (iu < 0 || iv < 0 || iu >= w || iv >= h) return false;
+    const float measured = cloud.points[static_cast<std::size_t>(iv) * w + iu].z();
+    return std::isfinite(measured) && measured > depth + options_.carve_margin;
+  });
 }
 
 std::size_t VoxelMap::EraseInside(const world::Box& box, double margin) {
-  std::size_t removed = 0;
-  for (auto it = voxels_.begin(); it != voxels_.end();) {
-    const Voxel& vx = it->second;
-    if (box.Contains(Eigen::Vector3d(vx.sx, vx.sy, vx.sz) / vx.count, margin)) {
-      it = voxels_.erase(it);
-      ++removed;
-    } else {
-      ++it;
-    }
-  }
-  if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
-  return removed;
+  return EraseWhere([&](const Eigen::Vector3d& p) { return box.Contains(p, margin); });
 }
 
 std::vector<Eigen::Vector3d> VoxelMap::Points() const {
   std::vector<Eigen::Vector3d> out;
   out.reserve(voxels_.size());
   for (const auto& [key, v] : voxels_) {
-    out.emplace_back(Eigen::Vector3d(v.sx, v.sy, v.sz) / v.count);
+    out.push_back(Centroid(v));
   }
   return out;
 }

@@ -61,6 +61,17 @@ class VoxelMap {
     std::uint32_t r = 0, g = 0, b = 0;
   };
   std::int64_t Key(const Eigen::Vector3d& p) const;
+  static Eigen::Vector3d Centroid(const Voxel& v) {
+    return Eigen::Vector3d(v.sx, v.sy, v.sz) / v.count;
+  }
+  // Erases the voxels whose centroid `gone` holds; returns how many.
+  template <typename Gone>
+  std::size_t EraseWhere(const Gone& gone) {
+    const std::size_t removed =
+        std::erase_if(voxels_, [&gone](const auto& kv) { return gone(Centroid(kv.second)); });
+    if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
+    return removed;
+  }
 
   FusionOptions options_;
   std::unordered_map<std::int64_t, Voxel> voxels_;
