@@ -51,6 +51,12 @@ TEST(SceneYamlTest, ErrorsNameTheKeyPath) {
   bad.replace(bad.find("kind: shelf"), 11, "kind: sofa");
   EXPECT_NE(ParseSceneYaml(bad).status().message().find("workspace.furniture[0].kind"),
             std::string::npos);
+  bad = std::string(kMinimal) +
+        "  - {name: mug, shape: box, center: [1.02, 0.1, 0.46], size: [0.08, 0.08, 0.12]}\n";
+  bad.replace(bad.find("target: cup\n"), 12, "");
+  bad += "target: cup\n";
+  EXPECT_EQ(ParseSceneYaml(bad).status().message(),
+            "objects[0] ('cup') and objects[1] ('mug') cut into each other by more than 0.005 m");
   EXPECT_EQ(ParseSceneYaml("[1, 2").status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(LoadSceneFile("/nonexistent.yaml").status().code(), absl::StatusCode::kNotFound);
 }
@@ -63,14 +69,16 @@ std::vector<planner::object_search::KnownObject> AsKnown(const Scene& scene) {
   return known;
 }
 
-// Configurations from which the target shows at least one octant, with `removed` picked away.
-int ConfigurationsSeeingTarget(const Scene& scene, std::uint32_t removed) {
+// Configurations from which the target shows at least one octant, with `removed` picked away;
+// only those at base pose `base` when it is >= 0.
+int ConfigurationsSeeingTarget(const Scene& scene, std::uint32_t removed, int base = -1) {
   auto model =
       planner::object_search::ObjectSearchModel::Create(scene.workspace, AsKnown(scene), {});
   EXPECT_TRUE(model.ok()) << model.status();
   const world::Workspace& w = scene.workspace;
   int count = 0;
   for (int b = 0; b < static_cast<int>(w.base_poses.size()); ++b) {
+    if (base >= 0 && b != base) continue;
     for (int h = 0; h < static_cast<int>(w.head_presets.size()); ++h) {
       for (int l = 0; l < static_cast<int>(w.lift_levels.size()); ++l) {
         planner::object_search::SearchState s;
@@ -112,6 +120,88 @@ TEST(SceneSuiteTest, HiddenScenesNeedARemovalFirst) {
     // Removing the box in front (object 1) opens a view.
     EXPECT_GT(ConfigurationsSeeingTarget(*scene, 1u << 1), 0) << name;
   }
+}
+
+int IndexOf(const Scene& scene, const std::string& name) {
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    if (scene.objects[i].name == name) return static_cast<int>(i);
+  }
+  ADD_FAILURE() << scene.name << " has no object " << name;
+  return 0;
+}
+
+std::uint32_t Removed(const Scene& scene, std::initializer_list<const char*> names) {
+  std::uint32_t mask = 0;
+  for (const char* n : names) mask |= 1u << IndexOf(scene, n);
+  return mask;
+}
+
+Scene Load(const std::string& name) {
+  auto scene = LoadSceneFile(kSuite + name + ".yaml");
+  EXPECT_TRUE(scene.ok()) << name << ": " << scene.status();
+  return scene.ok() ? *scene : Scene{};
+}
+
+TEST(SceneSuiteTest, ShelvesHideTheTargetOnALowerBoard) {
+  for (const char* name : {"shelf_2", "shelf_3"}) {
+    const Scene scene = Load(name);
+    const world::Box& target = scene.objects[static_cast<std::size_t>(scene.TargetIndex())].box;
+    double lowest = 1e9;
+    for (const world::Furniture& f : scene.workspace.furniture) {
+      if (f.kind == world::Furniture::Kind::kShelf) lowest = std::min(lowest, f.shelf_levels[0]);
+    }
+    EXPECT_NEAR(target.center.z() - target.extents.z() / 2, lowest, 1e-6) << name;
+    // Hidden from the start and from most configurations: the robot has to look for it.
+    EXPECT_EQ(ConfigurationsSeeingTarget(scene, 0, 0), 0) << name;
+    EXPECT_LE(ConfigurationsSeeingTarget(scene, 0) * 4, scene.workspace.num_configurations())
+        << name;
+  }
+  // Taking the box in front of the cup away opens more views.
+  const Scene three = Load("shelf_3"), two = Load("shelf_2");
+  EXPECT_GT(ConfigurationsSeeingTarget(three, Removed(three, {"flour"})),
+            ConfigurationsSeeingTarget(three, 0));
+  EXPECT_GT(ConfigurationsSeeingTarget(two, Removed(two, {"rice"})),
+            ConfigurationsSeeingTarget(two, 0));
+}
+
+TEST(SceneSuiteTest, CrowdedTablesRevealTheTargetAfterRemovals) {
+  for (int n : {12, 16}) {
+    const Scene scene = Load("table_" + std::to_string(n));
+    EXPECT_EQ(scene.objects.size(), static_cast<std::size_t>(n));
+    EXPECT_EQ(ConfigurationsSeeingTarget(scene, 0), 0) << n;
+    EXPECT_EQ(ConfigurationsSeeingTarget(scene, Removed(scene, {"front_row"})), 0) << n;
+    EXPECT_GT(ConfigurationsSeeingTarget(scene, Removed(scene, {"front_row", "back_row"})), 0) << n;
+  }
+}
+
+TEST(SceneSuiteTest, HeavyWallIsSeenFromOneBasePoseOnly) {
+  const Scene scene = Load("heavy_wall");
+  const int seeing = ConfigurationsSeeingTarget(scene, 0);
+  EXPECT_GT(seeing, 0);
+  EXPECT_EQ(ConfigurationsSeeingTarget(scene, 0, 4), seeing);  // base pose "right"
+  for (const char* name : {"board", "crate", "pot"}) {
+    EXPECT_FALSE(scene.objects[static_cast<std::size_t>(IndexOf(scene, name))].movable);
+  }
+}
+
+TEST(SceneSuiteTest, CounterHidesTheTargetBehindTheFarBox) {
+  const Scene scene = Load("counter_l");
+  const int seeing = ConfigurationsSeeingTarget(scene, 0);
+  EXPECT_EQ(ConfigurationsSeeingTarget(scene, 0, 0), 0);
+  EXPECT_LE(seeing * 10, scene.workspace.num_configurations());
+  EXPECT_GT(ConfigurationsSeeingTarget(scene, Removed(scene, {"b_box0"})), seeing);
+}
+
+TEST(SceneSuiteTest, SmallTargetAndSameClassDistractors) {
+  const Scene eraser = Load("eraser");
+  const world::Box& e = eraser.objects[static_cast<std::size_t>(eraser.TargetIndex())].box;
+  EXPECT_LT(std::min(e.extents.x(), e.extents.y()), 0.04);
+  EXPECT_EQ(ConfigurationsSeeingTarget(eraser, 0, 0), 0);  // not from the start pose
+  const Scene cups = Load("cups_3");
+  int same_class = 0;
+  for (const SceneObject& o : cups.objects) same_class += o.class_name == "cup" ? 1 : 0;
+  EXPECT_EQ(same_class, 4);
+  EXPECT_EQ(ConfigurationsSeeingTarget(cups, 0, 0), 0);
 }
 
 }  // namespace
