@@ -187,6 +187,18 @@ std::string BeliefHeatMap(const v1::Belief& belief, int max_cols, bool colour) {
   }
   out += fmt::format("grid {} x {} cells of {:.0f} mm, one character = {} x {} cells\n", cols, rows,
                      g.resolution() * 1000, k, 2 * k);
+  // With several support levels (a shelf), the share of the guess on each.
+  if (g.levels_size() > 1) {
+    out += "guess by support level:";
+    for (const v1::GridLevel& level : g.levels()) {
+      std::vector<float> lp(level.probabilities().size() / sizeof(float));
+      std::memcpy(lp.data(), level.probabilities().data(), lp.size() * sizeof(float));
+      double mass = 0.0;
+      for (float v : lp) mass += v;
+      out += fmt::format("  {:.2f} m {:.0f} %", level.height(), mass * 100);
+    }
+    out += "\n";
+  }
   out += fmt::format("{:>6} {:>9} {:>8} {:>8}  {}\n", "OBJECT", "P(TARGET)", "R_MOVE", "SEEN",
                      "CENTRE");
   for (const v1::ObjectBelief& o : belief.objects()) {

@@ -40,6 +40,12 @@ absl::Status GridWorld::CheckSize(const Workspace& workspace, const GridWorldOpt
   return absl::OkStatus();
 }
 
+bool GridWorld::StandsOn(const Box& box, double level) {
+  const double bottom = box.center.z() - box.extents.z() * 0.5;
+  const double top = box.center.z() + box.extents.z() * 0.5;
+  return level >= bottom - kStandTolerance && level < top;
+}
+
 GridWorld::GridWorld(const Workspace& workspace, const GridWorldOptions& options,
                      const Eigen::Vector3d& target_size)
     : workspace_(workspace), options_(options), target_size_(target_size) {
@@ -47,21 +53,34 @@ GridWorld::GridWorld(const Workspace& workspace, const GridWorldOptions& options
   const Eigen::Vector2d span = (workspace.bounds_max - workspace.bounds_min).head<2>();
   cols_ = std::max(1, static_cast<int>(std::ceil(span.x() / options.resolution - 1e-9)));
   rows_ = std::max(1, static_cast<int>(std::ceil(span.y() / options.resolution - 1e-9)));
-  log_odds_.assign(static_cast<std::size_t>(rows_ * cols_), 0.0f);
-  supports_.resize(log_odds_.size());
+  first_.reserve(static_cast<std::size_t>(rows_ * cols_) + 1);
+  std::vector<float> cell_levels;
   for (int r = 0; r < rows_; ++r) {
     for (int c = 0; c < cols_; ++c) {
+      first_.push_back(static_cast<std::uint32_t>(heights_.size()));
       const Eigen::Vector2d p = CellCenter(r, c);
+      cell_levels.clear();
       for (const Furniture& f : workspace.furniture) {
         if (!f.box.FootprintContains(p.x(), p.y())) continue;
         for (double h : f.SupportHeights()) {
           if (h + target_size.z() <= workspace.bounds_max.z() && h >= workspace.bounds_min.z()) {
-            supports_[Index(r, c)].push_back(static_cast<float>(h));
+            cell_levels.push_back(static_cast<float>(h));
           }
         }
       }
+      // Bottom to top, one level cell per surface (two tables of the same height touching).
+      std::sort(cell_levels.begin(), cell_levels.end());
+      cell_levels.erase(std::unique(cell_levels.begin(), cell_levels.end(),
+                                    [](float a, float b) { return b - a < 1e-3f; }),
+                        cell_levels.end());
+      for (float h : cell_levels) {
+        heights_.push_back(h);
+        cell_of_.push_back(static_cast<std::uint32_t>(Index(r, c)));
+      }
     }
   }
+  first_.push_back(static_cast<std::uint32_t>(heights_.size()));
+  log_odds_.assign(heights_.size(), 0.0f);
   for (const Furniture& f : workspace.furniture) {
     for (const Box& b : f.OccluderBoxes()) occluders_.emplace_back(b);
   }
@@ -77,11 +96,15 @@ bool GridWorld::CellOf(double x, double y, int* r, int* c) const {
   return true;
 }
 
+void GridWorld::Locate(std::size_t i, int* r, int* c) const {
+  *r = static_cast<int>(cell_of_[i]) / cols_;
+  *c = static_cast<int>(cell_of_[i]) % cols_;
+}
+
 std::vector<float> GridWorld::Probabilities() const {
   std::vector<float> p(log_odds_.size(), 0.0f);
   double total = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (supports_[i].empty()) continue;
     const double v = 1.0 / (1.0 + std::exp(-static_cast<double>(log_odds_[i])));
     p[i] = static_cast<float>(v);
     total += v;
@@ -92,12 +115,21 @@ std::vector<float> GridWorld::Probabilities() const {
   return p;
 }
 
+std::vector<float> GridWorld::CellProbabilities(const std::vector<float>& probabilities) const {
+  std::vector<float> cells(static_cast<std::size_t>(rows_ * cols_), 0.0f);
+  for (std::size_t i = 0; i < probabilities.size() && i < cell_of_.size(); ++i) {
+    cells[cell_of_[i]] += probabilities[i];
+  }
+  return cells;
+}
+
 double GridWorld::MassUnder(const std::vector<float>& probabilities, const Box& box) const {
   double mass = 0.0;
-  for (int r = 0; r < rows_; ++r) {
-    for (int c = 0; c < cols_; ++c) {
-      const Eigen::Vector2d xy = CellCenter(r, c);
-      if (box.FootprintContains(xy.x(), xy.y())) mass += probabilities[Index(r, c)];
+  for (std::size_t i = 0; i < probabilities.size() && i < cell_of_.size(); ++i) {
+    const int r = static_cast<int>(cell_of_[i]) / cols_, c = static_cast<int>(cell_of_[i]) % cols_;
+    const Eigen::Vector2d xy = CellCenter(r, c);
+    if (StandsOn(box, heights_[i]) && box.FootprintContains(xy.x(), xy.y())) {
+      mass += probabilities[i];
     }
   }
   return mass;
@@ -111,35 +143,32 @@ void GridWorld::Update(const Camera& camera, const std::vector<GridObject>& obje
   constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
   for (int r = 0; r < rows_; ++r) {
     for (int c = 0; c < cols_; ++c) {
-      const std::size_t i = Index(r, c);
-      if (supports_[i].empty()) continue;
+      const std::size_t begin = first_[Index(r, c)], end = first_[Index(r, c) + 1];
+      if (begin == end) continue;
       const Eigen::Vector2d xy = CellCenter(r, c);
-      // Which object, if any, covers the cell (the first visible one whose footprint holds it).
-      std::size_t cover = kNone;
-      for (std::size_t k = 0; k < objects.size(); ++k) {
-        if (objects[k].visible && boxes[k].FootprintContains(xy.x(), xy.y())) {
-          cover = k;
-          break;
+      for (std::size_t i = begin; i < end; ++i) {
+        const double h = heights_[i];
+        // Which object, if any, covers this level cell: the first visible one standing on the
+        // level whose footprint holds the cell's centre.
+        std::size_t cover = kNone;
+        for (std::size_t k = 0; k < objects.size(); ++k) {
+          if (objects[k].visible && boxes[k].FootprintContains(xy.x(), xy.y()) &&
+              StandsOn(objects[k].box, h)) {
+            cover = k;
+            break;
+          }
         }
+        if (!PointSeen(camera, {xy.x(), xy.y(), h + half_height}, boxes, cover)) continue;
+        float& lo = log_odds_[i];
+        if (cover == kNone) {
+          lo -= static_cast<float>(options_.free_decrement);
+        } else {
+          lo += static_cast<float>(objects[cover].detected_target ? options_.target_increment
+                                                                  : -options_.object_decrement);
+        }
+        lo = std::clamp(lo, static_cast<float>(options_.min_log_odds),
+                        static_cast<float>(options_.max_log_odds));
       }
-      bool any_seen = false, all_seen = true;
-      for (float h : supports_[i]) {
-        const bool seen = PointSeen(camera, {xy.x(), xy.y(), h + half_height}, boxes, cover);
-        any_seen = any_seen || seen;
-        all_seen = all_seen && seen;
-      }
-      float& lo = log_odds_[i];
-      if (cover != kNone) {
-        if (!any_seen) continue;
-        lo += static_cast<float>(objects[cover].detected_target ? options_.target_increment
-                                                                : -options_.object_decrement);
-      } else if (all_seen) {
-        lo -= static_cast<float>(options_.free_decrement);
-      } else {
-        continue;
-      }
-      lo = std::clamp(lo, static_cast<float>(options_.min_log_odds),
-                      static_cast<float>(options_.max_log_odds));
     }
   }
   RebuildSampler();
@@ -163,46 +192,49 @@ bool GridWorld::PointSeen(const Camera& camera, const Eigen::Vector3d& p,
 }
 
 void GridWorld::RebuildSampler() {
-  cumulative_.clear();
-  cumulative_cell_.clear();
+  cumulative_.resize(log_odds_.size());
   double total = 0.0;
   for (std::size_t i = 0; i < log_odds_.size(); ++i) {
-    if (supports_[i].empty()) continue;
     total += 1.0 / (1.0 + std::exp(-static_cast<double>(log_odds_[i])));
-    cumulative_.push_back(total);
-    cumulative_cell_.push_back(static_cast<std::uint32_t>(i));
+    cumulative_[i] = total;
   }
 }
 
-Eigen::Vector3d GridWorld::SampleGuessCenter(Rng& rng, int* row, int* col) const {
+Eigen::Vector3d GridWorld::SampleGuessCenter(Rng& rng, std::size_t* level_cell) const {
   if (cumulative_.empty()) {
     // No support surface at all: the centre of the workspace.
-    if (row != nullptr) *row = rows_ / 2;
-    if (col != nullptr) *col = cols_ / 2;
+    if (level_cell != nullptr) *level_cell = 0;
     return (workspace_.bounds_min + workspace_.bounds_max) * 0.5;
   }
   const double u = rng.Uniform01() * cumulative_.back();
   const auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), u);
-  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative_.begin()),
+  const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative_.begin()),
                                               cumulative_.size() - 1);
-  const std::uint32_t cell = cumulative_cell_[k];
-  const int r = static_cast<int>(cell) / cols_, c = static_cast<int>(cell) % cols_;
-  if (row != nullptr) *row = r;
-  if (col != nullptr) *col = c;
+  if (level_cell != nullptr) *level_cell = i;
+  int r = 0, c = 0;
+  Locate(i, &r, &c);
   const Eigen::Vector2d corner =
       origin_ + Eigen::Vector2d(c * options_.resolution, r * options_.resolution);
-  const std::vector<float>& levels = supports_[cell];
-  const float h = levels[rng.UniformInt(static_cast<std::uint32_t>(levels.size()))];
   return {corner.x() + rng.Uniform01() * options_.resolution,
-          corner.y() + rng.Uniform01() * options_.resolution, h + target_size_.z() * 0.5};
+          corner.y() + rng.Uniform01() * options_.resolution, heights_[i] + target_size_.z() * 0.5};
 }
 
 absl::Status GridWorld::SetRawLogOdds(std::vector<float> values) {
   if (values.size() != log_odds_.size()) {
-    return absl::InvalidArgumentError(
-        fmt::format("grid world has {} cells, the snapshot {}", log_odds_.size(), values.size()));
+    return absl::InvalidArgumentError(fmt::format("grid world has {} level cells, the snapshot {}",
+                                                  log_odds_.size(), values.size()));
   }
   log_odds_ = std::move(values);
+  RebuildSampler();
+  return absl::OkStatus();
+}
+
+absl::Status GridWorld::SetCellLogOdds(const std::vector<float>& values) {
+  if (values.size() != static_cast<std::size_t>(rows_ * cols_)) {
+    return absl::InvalidArgumentError(
+        fmt::format("grid world has {} cells, the snapshot {}", rows_ * cols_, values.size()));
+  }
+  for (std::size_t i = 0; i < log_odds_.size(); ++i) log_odds_[i] = values[cell_of_[i]];
   RebuildSampler();
   return absl::OkStatus();
 }

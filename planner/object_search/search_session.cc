@@ -559,7 +559,9 @@ constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
 // sizes are in the snapshot and checked), start states once per distinct state.
 // Version 4: each object's latest measured box after its first (version 3 is read with the
 // latest box taken to be the first).
-constexpr std::uint32_t kSnapshotVersion = 4;
+// Version 5: the grid world's log-odds per (cell, support level); older snapshots hold one per
+// cell, which every level of the cell takes.
+constexpr std::uint32_t kSnapshotVersion = 5;
 constexpr std::uint32_t kOldestSnapshotVersion = 3;
 
 static_assert(std::is_trivially_copyable_v<SearchState>);
@@ -696,7 +698,9 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
   if (!r.GetCount(&n, sizeof(float))) return corrupt("grid size");
   std::vector<float> grid(n);
   for (float& v : grid) r.Get(&v);
-  if (absl::Status st = s->grid_->SetRawLogOdds(std::move(grid)); !st.ok()) {
+  if (absl::Status st =
+          version >= 5 ? s->grid_->SetRawLogOdds(std::move(grid)) : s->grid_->SetCellLogOdds(grid);
+      !st.ok()) {
     return corrupt("grid world of another workspace or resolution");
   }
   if (!r.Get(&s->knowledge_)) return corrupt("truncated knowledge");

@@ -1,5 +1,6 @@
 #include "server/convert/action_convert.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -25,25 +26,22 @@ void SetPose(double x, double y, double z, double yaw, double pitch, v1::Pose* o
   out->mutable_orientation()->set_z(sy * cp);
 }
 
-// The grid world's most likely cell, as a box of the target's size on its support.
+// The grid world's most likely level cell, as a box of the target's size standing on it.
 world::Box MostLikelyGuess(const os::SearchSession& session) {
   const os::GridWorld& g = session.grid();
   const std::vector<float> p = g.Probabilities();
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < p.size(); ++i) {
-    if (p[i] > p[best]) best = i;
-  }
-  const int r = static_cast<int>(best) / g.cols();
-  const int c = static_cast<int>(best) % g.cols();
-  const Eigen::Vector2d xy = g.CellCenter(r, c);
   world::Box b;
   b.extents = session.options().model.target_size;
-  double support = session.workspace().bounds_min.z();
-  for (const world::Furniture& f : session.workspace().furniture) {
-    if (!f.box.FootprintContains(xy.x(), xy.y())) continue;
-    for (double h : f.SupportHeights()) support = std::max(support, h);
+  if (p.empty()) {
+    b.center = (session.workspace().bounds_min + session.workspace().bounds_max) / 2;
+    return b;
   }
-  b.center = {xy.x(), xy.y(), support + b.extents.z() / 2};
+  const std::size_t best =
+      static_cast<std::size_t>(std::max_element(p.begin(), p.end()) - p.begin());
+  int r = 0, c = 0;
+  g.Locate(best, &r, &c);
+  const Eigen::Vector2d xy = g.CellCenter(r, c);
+  b.center = {xy.x(), xy.y(), g.height(best) + b.extents.z() / 2};
   return b;
 }
 

@@ -32,8 +32,39 @@ v1::Belief ToProto(const os::SearchSession& session) {
   grid->set_resolution(g.resolution());
   grid->mutable_origin()->set_x(g.origin().x());
   grid->mutable_origin()->set_y(g.origin().y());
-  grid->set_probabilities(PackFloats(g.Probabilities()));
-  grid->set_log_odds(PackFloats(g.raw_log_odds()));
+  const std::vector<float> level_p = g.Probabilities();
+  grid->set_probabilities(PackFloats(g.CellProbabilities(level_p)));
+  // Per cell the largest of its levels' log-odds, and each distinct support height's own.
+  const std::size_t cells = static_cast<std::size_t>(g.rows()) * g.cols();
+  std::vector<float> best(cells, 0.0f);
+  std::vector<bool> any(cells, false);
+  std::vector<float> heights;
+  for (std::size_t i = 0; i < g.num_level_cells(); ++i) {
+    int r = 0, c = 0;
+    g.Locate(i, &r, &c);
+    const std::size_t cell = static_cast<std::size_t>(r) * g.cols() + c;
+    best[cell] = any[cell] ? std::max(best[cell], g.log_odds(i)) : g.log_odds(i);
+    any[cell] = true;
+    heights.push_back(g.height(i));
+  }
+  grid->set_log_odds(PackFloats(best));
+  std::sort(heights.begin(), heights.end());
+  heights.erase(std::unique(heights.begin(), heights.end()), heights.end());
+  for (float h : heights) {
+    std::vector<float> p(cells, 0.0f), lo(cells, std::nanf(""));
+    for (std::size_t i = 0; i < g.num_level_cells(); ++i) {
+      if (g.height(i) != h) continue;
+      int r = 0, c = 0;
+      g.Locate(i, &r, &c);
+      const std::size_t cell = static_cast<std::size_t>(r) * g.cols() + c;
+      p[cell] = level_p[i];
+      lo[cell] = g.log_odds(i);
+    }
+    v1::GridLevel* level = grid->add_levels();
+    level->set_height(h);
+    level->set_probabilities(PackFloats(p));
+    level->set_log_odds(PackFloats(lo));
+  }
   const std::vector<double> p = session.TargetProbabilities();
   for (std::size_t i = 0; i < session.objects().size(); ++i) {
     const os::TrackedObject& o = session.objects()[i];

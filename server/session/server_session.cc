@@ -130,7 +130,10 @@ absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_
     }
     b = belief_;
   }
-  if (!include_log_odds) b.mutable_grid()->clear_log_odds();
+  if (!include_log_odds) {
+    b.mutable_grid()->clear_log_odds();
+    for (v1::GridLevel& level : *b.mutable_grid()->mutable_levels()) level.clear_log_odds();
+  }
   if (include_png) {
     auto png = RenderBeliefPng(b, png_scale);
     if (!png.ok()) return png.status();

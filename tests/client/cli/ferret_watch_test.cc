@@ -117,6 +117,18 @@ TEST(FerretRenderTest, TableAndHeatMap) {
   const std::string map = client::cli::BeliefHeatMap(b, 80, false);
   // Rows 0 and 1 pool into one text row (cells are twice as tall as wide): " @".
   EXPECT_EQ(map.substr(0, 3), " @\n") << map;
+  EXPECT_EQ(map.find("support level"), std::string::npos);  // one level: nothing to split
+  // On a shelf, the operator sees which board the guess is on.
+  const float low[4] = {0.0F, 0.0F, 0.0F, 0.75F}, high[4] = {0.0F, 0.0F, 0.0F, 0.25F};
+  for (const auto& [h, v] : {std::pair{0.35, low}, std::pair{0.75, high}}) {
+    v1::GridLevel* level = b.mutable_grid()->add_levels();
+    level->set_height(h);
+    level->set_probabilities(std::string(reinterpret_cast<const char*>(v), sizeof low));
+  }
+  EXPECT_NE(client::cli::BeliefHeatMap(b, 80, false)
+                .find("guess by support level:  0.35 m 75 %  0.75 m 25 %"),
+            std::string::npos)
+      << client::cli::BeliefHeatMap(b, 80, false);
 }
 
 }  // namespace

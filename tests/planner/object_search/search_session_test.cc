@@ -360,6 +360,32 @@ TEST(SearchSessionSnapshotTest, RestoredSessionTakesTheSameNextStep) {
   }
 }
 
+// Version 4 held the grid world as one log-odds per cell. On a table whose footprint is the
+// whole workspace every cell has exactly one level, so a version-5 snapshot relabelled as
+// version 4 is a genuine version-4 snapshot: it restores to the same belief.
+TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
+  const Workspace w = TableWorkspace();
+  SessionOptions o;
+  o.pomcp.particles = 50;
+  auto session = SearchSession::Create(w, o, 1);
+  ASSERT_TRUE(session.ok());
+  Measurement m;
+  m.objects.push_back(Seen(1, OnTable(1.0, 0.0, 0.1, 0.1, 0.1), 0.3));
+  ASSERT_TRUE((*session)->Step(m, StopCondition::Simulations(100)).ok());
+  ASSERT_EQ((*session)->grid().num_level_cells(),
+            static_cast<std::size_t>((*session)->grid().rows() * (*session)->grid().cols()));
+  std::string old = (*session)->Snapshot();
+  ASSERT_EQ(old[8], 5);  // the version follows the 8-byte magic, little-endian
+  old[8] = 4;
+  auto restored = SearchSession::Restore(w, o, 1, old);
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ((*restored)->grid().Probabilities(), (*session)->grid().Probabilities());
+  EXPECT_EQ((*restored)->TargetProbabilities(), (*session)->TargetProbabilities());
+  old[8] = 6;  // from the future
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST(SearchSessionSnapshotTest, DamagedSnapshotsAreRefused) {
   const Workspace w = TableWorkspace();
   SessionOptions o;

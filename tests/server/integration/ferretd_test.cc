@@ -622,6 +622,11 @@ TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
   EXPECT_EQ(belief.grid().probabilities().size(),
             std::size_t{belief.grid().rows()} * belief.grid().cols() * 4);
   EXPECT_EQ(belief.grid().png().substr(1, 3), "PNG");
+  // The table top is the one support level; its log-odds stay home unless asked for.
+  ASSERT_EQ(belief.grid().levels_size(), 1);
+  EXPECT_EQ(belief.grid().levels(0).probabilities(), belief.grid().probabilities());
+  EXPECT_TRUE(belief.grid().levels(0).log_odds().empty());
+  EXPECT_TRUE(belief.grid().log_odds().empty());
   grpc::ClientContext sctx;
   v1::ServerStats stats;
   ASSERT_TRUE(stub->GetServerStats(&sctx, {}, &stats).ok());
