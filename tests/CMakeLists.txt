@@ -124,6 +124,15 @@ if(FERRET_BUILD_BENCHMARKS)
                    --planners pomcp_f,gpomcp,pomcp_f --scenes ${PROJECT_SOURCE_DIR}/scenes/hidden_1.yaml)
   set_tests_properties(searchbench_pairs_trials_by_seed PROPERTIES PASS_REGULAR_EXPRESSION
                        "\\| hidden_1 \\| gpomcp \\| [-+][0-9.]+ \\+- [0-9.]+ \\| [0-9] / [0-9] / [0-9] \\|.*\\| hidden_1 \\| pomcp_f \\| \\+0\\.0 \\+- 0\\.0 \\| 0 / 0 / 4 \\|")
+  # The summary alone: one line per planner over both scenes; the same planner paired with
+  # itself differs by exactly zero, and no per-scene row is printed.
+  add_test(NAME searchbench_summary_pools_the_scenes
+           COMMAND ferret-searchbench --trials 2 --budget-sims 200 --jobs 2 --summary
+                   --planners pomcp_f,gpomcp,pomcp_f --scenes ${PROJECT_SOURCE_DIR}/scenes/hidden_1.yaml
+                   ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml)
+  set_tests_properties(searchbench_summary_pools_the_scenes PROPERTIES
+                       PASS_REGULAR_EXPRESSION "summary over 2 scenes.*\\| gpomcp \\| [0-9.]+ \\| [0-9.]+ % \\| [-+][0-9.]+ \\+- [0-9.]+ \\| [0-9] / [0-9] \\|.*\\| pomcp_f \\| [0-9.]+ \\| [0-9.]+ % \\| \\+0\\.0 \\+- 0\\.0 \\| 0 / 0 \\|"
+                       FAIL_REGULAR_EXPRESSION "\\| hidden_1 \\|")
   add_test(NAME searchbench_rejects_a_baseline_not_run
            COMMAND ferret-searchbench --quick --planners gpomcp --baseline pomcp
                    --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml)

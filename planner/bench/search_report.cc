@@ -35,6 +35,9 @@ SearchReport MakeSearchReport(const SearchRun& run, const SearchTrials& trials, 
     by_trial[static_cast<std::size_t>(work[i].scene * np + work[i].planner)]
             [static_cast<std::size_t>(work[i].trial)] = trials.results[i].discounted_reward;
   }
+  // Per planner, for the summary: each scene's mean steps, and all trials' outcomes.
+  std::vector<std::vector<double>> scene_steps(run.planners.size());
+  std::vector<int> found(run.planners.size(), 0), ran(run.planners.size(), 0);
   for (int s = 0; s < static_cast<int>(run.scenes.size()); ++s) {
     const sim::Scene& scene = run.scenes[static_cast<std::size_t>(s)];
     for (int p = 0; p < np; ++p) {
@@ -60,6 +63,9 @@ SearchReport MakeSearchReport(const SearchRun& run, const SearchTrials& trials, 
         replayed += r.replayed_histories;
       }
       const MeanCi rs = MeanWithCi95(reward), ss = MeanWithCi95(steps);
+      if (n > 0) scene_steps[static_cast<std::size_t>(p)].push_back(ss.mean);
+      found[static_cast<std::size_t>(p)] += success;
+      ran[static_cast<std::size_t>(p)] += n;
       const std::string planner(object_search::ToString(run.planners[static_cast<std::size_t>(p)]));
       const double rate = n > 0 ? static_cast<double>(success) / n : 0.0;
       md += fmt::format("| {} | {} | {:.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:.0f} % |\n",
@@ -86,21 +92,55 @@ SearchReport MakeSearchReport(const SearchRun& run, const SearchTrials& trials, 
       }
     }
   }
+  // Per planner, for the summary: every paired trial's difference, and the scenes whose own
+  // interval lies above or below zero.
+  std::vector<std::vector<double>> all_mine(run.planners.size()), all_theirs(run.planners.size());
+  std::vector<int> scenes_better(run.planners.size(), 0), scenes_worse(run.planners.size(), 0);
+  const std::string base_name =
+      baseline >= 0
+          ? std::string(object_search::ToString(run.planners[static_cast<std::size_t>(baseline)]))
+          : std::string();
   if (baseline >= 0) {
-    const std::string base_name(
-        object_search::ToString(run.planners[static_cast<std::size_t>(baseline)]));
     md += PairedTableHeader(base_name);
     for (int s = 0; s < static_cast<int>(run.scenes.size()); ++s) {
       const auto& theirs = by_trial[static_cast<std::size_t>(s * np + baseline)];
       for (int p = 0; p < np; ++p) {
         if (p == baseline) continue;
-        const PairedDifference d = Paired(by_trial[static_cast<std::size_t>(s * np + p)], theirs);
+        const auto& mine = by_trial[static_cast<std::size_t>(s * np + p)];
+        const PairedDifference d = Paired(mine, theirs);
+        const auto pp = static_cast<std::size_t>(p);
+        all_mine[pp].insert(all_mine[pp].end(), mine.begin(), mine.end());
+        all_theirs[pp].insert(all_theirs[pp].end(), theirs.begin(), theirs.end());
+        if (d.trials > 1 && d.difference.mean - d.difference.ci95 > 0) ++scenes_better[pp];
+        if (d.trials > 1 && d.difference.mean + d.difference.ci95 < 0) ++scenes_worse[pp];
         md += PairedTableRow(run.scenes[static_cast<std::size_t>(s)].name,
                              object_search::ToString(run.planners[static_cast<std::size_t>(p)]), d);
         json[static_cast<std::size_t>(s * np + p)]["paired"] = PairedJson(base_name, d);
       }
     }
   }
+  std::string& sum = out.summary;
+  sum += fmt::format(
+      "\nsummary over {} scenes{}\n\n| planner | mean steps | success |{}\n", run.scenes.size(),
+      baseline >= 0 ? fmt::format(", paired with {} over all trials", base_name) : std::string(),
+      baseline >= 0 ? " difference (95% CI) | scenes better / worse |" : "");
+  sum += baseline >= 0 ? "|---|---|---|---|---|\n" : "|---|---|---|\n";
+  for (int p = 0; p < np; ++p) {
+    const auto pp = static_cast<std::size_t>(p);
+    const double steps = MeanWithCi95(scene_steps[pp]).mean;
+    const double rate = ran[pp] > 0 ? static_cast<double>(found[pp]) / ran[pp] : 0.0;
+    const std::string name(object_search::ToString(run.planners[pp]));
+    sum += fmt::format("| {} | {:.1f} | {:.1f} % |", name, steps, 100.0 * rate);
+    if (baseline >= 0 && p != baseline) {
+      const PairedDifference d = Paired(all_mine[pp], all_theirs[pp]);
+      sum += fmt::format(" {:+.1f} +- {:.1f} | {} / {} |", d.difference.mean, d.difference.ci95,
+                         scenes_better[pp], scenes_worse[pp]);
+    } else if (baseline >= 0) {
+      sum += " (baseline) | |";
+    }
+    sum += "\n";
+  }
+  md += sum;
   return out;
 }
 

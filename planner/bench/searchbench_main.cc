@@ -61,6 +61,11 @@ int main(int argc, char** argv) {
                  "planner the others are compared with trial by trial (default pomcp_f when it "
                  "runs beside another planner; none: no comparison)");
   app.add_option("--json", json_path, "write the results as a JSON array to this file");
+  bool summary_only = false;
+  std::string markdown_path;
+  app.add_flag("--summary", summary_only,
+               "print only the summary: one line per planner across all scenes");
+  app.add_option("--markdown", markdown_path, "write the whole Markdown report to this file");
   CLI11_PARSE(app, argc, argv);
 
   if (budget_seconds > 0 && budget_sims > 0) {
@@ -136,8 +141,16 @@ int main(int argc, char** argv) {
 
   const bench::SearchTrials results = bench::RunSearchTrials(run);
   const bench::SearchReport report = bench::MakeSearchReport(run, results, baseline);
-  std::cout << report.markdown;
+  std::cout << (summary_only ? report.summary : report.markdown);
   std::cerr << report.failure_lines;
+  if (!markdown_path.empty()) {
+    std::ofstream f(markdown_path);
+    f << report.markdown;
+    if (!f) {
+      std::cerr << "ferret-searchbench: cannot write " << markdown_path << "\n";
+      return 1;
+    }
+  }
   const nlohmann::json& out = report.json;
   const int failures = report.failures;
   if (!json_path.empty()) {
