@@ -211,6 +211,8 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
         const Eigen::Vector3d& p = map_points[i];
         if (!keep[i] || !f.box.FootprintContains(p.x(), p.y())) continue;
         if (p.z() >= next - options.plane_search) continue;  // belongs to the level above
+        // Below this level's plane: an object on a lower level, assigned there already.
+        if (level > 0 && p.z() < h - options.plane_search) continue;
         if (p.z() < plane_z + options.above_plane) {
           keep[i] = false;
         } else {

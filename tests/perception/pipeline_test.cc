@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -139,6 +140,39 @@ TEST(SegmentationTest, FindsEachObjectOnTheTableWithAnAccurateBox) {
   }
   EXPECT_GE(matched, 3);
   EXPECT_LE(clusters->size(), r.scene.objects.size());
+}
+
+// On a shelf each board's objects stand on that board. The upper boards' pass once dropped
+// every point below them, so nothing on a lower board ever became an object.
+TEST(SegmentationTest, FindsObjectsOnEveryShelfBoard) {
+  // From the far pose, head centre, lift low (the lower boards) and high (the top board).
+  std::map<std::string, int> found;  // object name: the board it was found standing on
+  for (const world::Configuration c : {world::Configuration{0, 0, 0}, {0, 0, 1}}) {
+    Rendered r = RenderAt("shelf_3", c);
+    auto clusters = SegmentObjects(MapPoints(r), r.scene.workspace, {});
+    ASSERT_TRUE(clusters.ok()) << clusters.status();
+    const std::vector<double>& levels = r.scene.workspace.furniture[0].shelf_levels;
+    for (const sim::SceneObject& o : r.scene.objects) {
+      for (const Cluster& cluster : *clusters) {
+        const world::Box box = FitBox(cluster.points, cluster.support_height);
+        // In 3D: the boards stand objects above one another.
+        if ((box.center - o.box.center).head<2>().norm() > 0.04 ||
+            std::abs(box.center.z() - o.box.center.z()) > 0.05) {
+          continue;
+        }
+        const double bottom = o.box.center.z() - o.box.extents.z() / 2;
+        EXPECT_NEAR(cluster.support_height, bottom, 0.01) << o.name;
+        for (std::size_t k = 0; k < levels.size(); ++k) {
+          if (std::abs(bottom - levels[k]) < 1e-3) found[o.name] = static_cast<int>(k);
+        }
+      }
+    }
+  }
+  int on_board[3] = {0, 0, 0};
+  for (const auto& [name, board] : found) ++on_board[board];
+  EXPECT_GE(on_board[0], 2);  // the lowest board's front objects
+  EXPECT_GE(on_board[1], 2);
+  EXPECT_GE(on_board[2], 1);
 }
 
 TEST(SegmentationTest, SplitsAClusterWiderThanAnObjectInsteadOfDroppingIt) {
