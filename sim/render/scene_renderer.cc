@@ -333,6 +333,9 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
   std::vector<bool> only(impl_->objects.size(), false);
   only[static_cast<std::size_t>(target)] = true;
   const double elevation = 0.35;
+  world::Intrinsics photo = impl_->scene.workspace.robot.camera;
+  photo.min_range = 0.05;  // a phone focuses close
+  distance = std::min(distance, photo.fy * box.extents.maxCoeff() / kMinTargetPixels);
   for (int k = 0; k < count; ++k) {
     const double azimuth = box.yaw + std::numbers::pi + 2.0 * std::numbers::pi * k / count;
     const Eigen::Vector3d eye =
@@ -347,7 +350,7 @@ std::vector<perception::Image> SceneRenderer::TargetImages(int count, double dis
     pose.linear().col(1) = y;
     pose.linear().col(2) = z;
     pose.translation() = eye;
-    const world::Camera camera(pose, impl_->scene.workspace.robot.camera);
+    const world::Camera camera(pose, photo);
     const RenderedFrame frame = impl_->Render(camera, only, nullptr, false, false);
     int u0 = frame.image.width, v0 = frame.image.height, u1 = -1, v1 = -1;
     for (int v = 0; v < frame.image.height; ++v) {

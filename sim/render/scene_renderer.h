@@ -59,7 +59,10 @@ class SceneRenderer {
   std::vector<int> UnoccludedPixels(const world::Camera& camera, int margin = 0) const;
 
   // Reference images of the target as a user would photograph it: the target alone, from
-  // `count` directions around it at `distance` metres, slightly from above, cropped to it.
+  // `count` directions around it at `distance` metres, slightly from above, cropped to it. A
+  // target whose largest side would span fewer than kMinTargetPixels from there is
+  // photographed closer, as a phone would, until it does (less what a view foreshortens).
+  static constexpr double kMinTargetPixels = 120;
   std::vector<perception::Image> TargetImages(int count, double distance) const;
 
   const Scene& scene() const;

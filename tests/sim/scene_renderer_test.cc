@@ -109,6 +109,13 @@ TEST(SceneRendererTest, TargetImagesShowTheTargetAlone) {
     EXPECT_GT(im.height, 60);
     EXPECT_EQ(im.bgr.size(), static_cast<std::size_t>(im.width) * im.height * 3);
   }
+  // A 3.5 x 5 cm eraser is photographed closer (it was 54 x 52 pixels from 0.45 m, too few for
+  // SIFT): its largest side spans kMinTargetPixels, less what the view foreshortens.
+  auto small = SceneRenderer::Create(LoadSuiteScene("eraser"), {});
+  ASSERT_TRUE(small.ok());
+  for (const perception::Image& im : (*small)->TargetImages(4, 0.45)) {
+    EXPECT_GE(std::max(im.width, im.height), 0.8 * SceneRenderer::kMinTargetPixels) << im.width;
+  }
 }
 
 TEST(SceneRendererTest, RefusesBadOptions) {
