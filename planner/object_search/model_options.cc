@@ -29,6 +29,9 @@ absl::Status ModelOptions::Validate() const {
   if (!(reward_failed_remove <= 0.0)) {
     return bad("reward_failed_remove", reward_failed_remove, "must be <= 0");
   }
+  if (!(failed_removal_discount > 0.0 && failed_removal_discount <= 1.0)) {
+    return bad("failed_removal_discount", failed_removal_discount, "must be in (0, 1]");
+  }
   if (!(discount > 0.0 && discount < 1.0)) return bad("discount", discount, "must be in (0, 1)");
   if (!target_size.allFinite() || (target_size.array() <= 0.0).any()) {
     return bad("target_size.min", target_size.minCoeff(), "all extents must be finite and > 0");

@@ -19,6 +19,12 @@ struct ModelOptions {
   double reward_step = -20.0;       // R_min, every step (any of -1..-20 behaves alike)
   double reward_declare = 10000.0;  // +R_max for the true target, -R_max for a wrong one
   double reward_failed_remove = -100.0;  // extra cost of a removal that fails
+  // In (0, 1]: each real removal of an object that failed multiplies the move-ability the
+  // session believes of it (perception's r_move, or the world's) by this, so a robot that
+  // keeps failing on an object (stuck, too heavy, or nothing graspable where perception put
+  // a box) stops trying it; 1 learns nothing from failures. r_move is often reported as 1,
+  // which no Bayesian update with a fixed failure chance could lower.
+  double failed_removal_discount = 0.5;
   double discount = 0.95;
   // Whether the guessed target object exists (GPOMCP, POMCP_f). Without it (plain POMCP) a
   // particle whose target is not among the detected objects has no object standing for it:

@@ -84,7 +84,9 @@ SearchSession::SearchSession(const Workspace& workspace, const SessionOptions& o
 absl::Status SearchSession::RebuildModel() {
   std::vector<KnownObject> known;
   known.reserve(objects_.size());
-  for (const TrackedObject& o : objects_) known.push_back({o.box, o.moveability});
+  for (const TrackedObject& o : objects_) {
+    known.push_back({o.box, o.BelievedMoveability(options_.model.failed_removal_discount)});
+  }
   auto model = ObjectSearchModel::Create(workspace_, std::move(known), options_.model);
   if (!model.ok()) return model.status();
   auto next = std::make_unique<ObjectSearchModel>(*std::move(model));
@@ -225,6 +227,7 @@ std::vector<double> SearchSession::TargetProbabilities() const {
 }
 
 void SearchSession::DrawParticles(const std::vector<double>& weights) {
+  const double failure_discount = options_.model.failed_removal_discount;
   double total = 0.0;
   for (double v : weights) total += v;
   particles_.assign(static_cast<std::size_t>(options_.pomcp.particles), knowledge_);
@@ -240,7 +243,7 @@ void SearchSession::DrawParticles(const std::vector<double>& weights) {
     }
     s.movable = 0;
     for (std::size_t j = 0; j < objects_.size(); ++j) {
-      if (rng_.Bernoulli(objects_[j].moveability)) s.movable |= 1u << j;
+      if (rng_.Bernoulli(objects_[j].BelievedMoveability(failure_discount))) s.movable |= 1u << j;
     }
     s.set_guess_center(grid_->SampleGuessCenter(rng_));
     s.log_odds[kGuess].fill(0.0f);
@@ -252,7 +255,10 @@ void SearchSession::ExtendState(SearchState& s, int first_new, const SearchObser
   const int n = static_cast<int>(objects_.size());
   for (int j = first_new; j < n; ++j) {
     s.log_odds[static_cast<std::size_t>(j)].fill(0.0f);
-    if (rng.Bernoulli(objects_[static_cast<std::size_t>(j)].moveability)) s.movable |= 1u << j;
+    if (rng.Bernoulli(objects_[static_cast<std::size_t>(j)].BelievedMoveability(
+            options_.model.failed_removal_discount))) {
+      s.movable |= 1u << j;
+    }
   }
   if (s.target == kGuess) {
     // The target was not among the old objects: it is one of the new ones, or still
@@ -436,6 +442,10 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
       m.last_action_outcome == ActionOutcome::kSucceeded) {
     objects_[static_cast<std::size_t>(last_index)].removed = true;
     knowledge_.removed |= 1u << last_index;
+  } else if (last_action_ != kNoAction &&
+             model_->Decode(last_action_, &last_index) == ObjectSearchModel::Kind::kRemove &&
+             m.last_action_outcome == ActionOutcome::kFailed) {
+    ++objects_[static_cast<std::size_t>(last_index)].failed_removals;
   }
   for (const std::uint64_t gone : m.gone_track_ids) {
     for (std::size_t j = 0; j < objects_.size(); ++j) {
@@ -560,7 +570,8 @@ constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
 // Version 4: each object's latest measured box after its first (version 3 is read with the
 // latest box taken to be the first).
 // Version 5: the grid world's log-odds per (cell, support level); older snapshots hold one per
-// cell, which every level of the cell takes.
+// cell, which every level of the cell takes. At the end, each object's failed removals (0
+// before).
 constexpr std::uint32_t kSnapshotVersion = 5;
 constexpr std::uint32_t kOldestSnapshotVersion = 3;
 
@@ -642,6 +653,9 @@ void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) 
     w.Put(static_cast<std::uint64_t>(store.num_steps()));
     store.raw_steps().ForEachBlock([&](const auto* p, std::size_t k) { w.PutArray(p, k); });
   }
+  // Since version 5, after the histories: each object's failed removals.
+  w.Put(static_cast<std::uint64_t>(objects_.size()));
+  for (const TrackedObject& o : objects_) w.Put(static_cast<std::int32_t>(o.failed_removals));
   w.Flush();
 }
 
@@ -748,6 +762,16 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
         h.steps[k] = {st.observation, st.reward,   st.action,
                       st.in_tree,     st.terminal, st.approximate};
       }
+    }
+  }
+  if (version >= 5) {
+    if (!r.GetCount(&n, sizeof(std::int32_t)) || n != s->objects_.size()) {
+      return corrupt("failed-removal count");
+    }
+    for (TrackedObject& o : s->objects_) {
+      std::int32_t failed = 0;
+      if (!r.Get(&failed) || failed < 0) return corrupt("failed removals");
+      o.failed_removals = failed;
     }
   }
   if (!r.done()) return corrupt("trailing bytes");

@@ -39,6 +39,7 @@
 // Thread-safety: none (one Step at a time); Step itself uses PomcpOptions::threads threads.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -62,11 +63,18 @@ struct TrackedObject {
   std::uint64_t track_id = 0;
   Box box;         // the first measured box: the model's geometry
   Box latest_box;  // the latest measured box: where the robot finds the object to act on it
-  double moveability = 0.0;
+  double moveability = 0.0;  // r_move as last measured
+  int failed_removals = 0;   // real removals of it that failed
   int times_seen = 0;
   bool removed = false;
   double prior = 0.0;                 // P(target) when first seen: the grid world's mass under it
   double log_likelihood_ratio = 0.0;  // of its detections since: log P(d | target) / P(d | not)
+
+  // What the session believes of its move-ability: the measured r_move times `discount`
+  // (ModelOptions::failed_removal_discount) per failed removal.
+  double BelievedMoveability(double discount) const {
+    return moveability * std::pow(discount, failed_removals);
+  }
 };
 
 struct SessionOptions {

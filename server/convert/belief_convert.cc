@@ -73,7 +73,7 @@ v1::Belief ToProto(const os::SearchSession& session) {
     ob->set_track_id(o.track_id);
     BoxToProto(o.box, ob->mutable_box());
     ob->set_target_probability(i < p.size() ? p[i] : 0.0);
-    ob->set_moveability(o.moveability);
+    ob->set_moveability(o.BelievedMoveability(session.options().model.failed_removal_discount));
     ob->set_removed(o.removed);
     ob->set_times_seen(static_cast<std::uint32_t>(o.times_seen));
   }

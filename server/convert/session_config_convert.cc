@@ -200,6 +200,11 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
       !s.ok()) {
     return s;
   }
+  if (s = Take(p.failed_removal_discount(), "failed_removal_discount",
+               &o.model.failed_removal_discount);
+      !s.ok()) {
+    return s;
+  }
   if (s = Take(p.declare_threshold(), "declare_threshold", &o.model.declare_threshold); !s.ok()) {
     return s;
   }
@@ -292,6 +297,7 @@ v1::SessionConfig Complete(const v1::SessionConfig& config, const DomainConfig& 
   p->set_reward_step(o.model.reward_step);
   p->set_reward_declare(o.model.reward_declare);
   p->set_reward_failed_remove(o.model.reward_failed_remove);
+  p->set_failed_removal_discount(o.model.failed_removal_discount);
   p->set_n_odds(static_cast<std::uint32_t>(o.model.n_odds));
   p->set_declare_threshold(o.model.declare_threshold);
   p->set_remove_threshold(o.model.remove_threshold);

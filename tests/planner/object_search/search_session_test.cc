@@ -1,5 +1,6 @@
 #include "planner/object_search/search_session.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -308,6 +309,65 @@ TEST(SearchEpisodeTest, EveryPlannerFindsTheTargetOnTheSuite) {
   }
 }
 
+TEST(TrackedObjectTest, EachFailedRemovalLowersTheBelievedMoveability) {
+  TrackedObject o;
+  o.moveability = 1.0;  // perception's r_move is often exactly 1
+  EXPECT_DOUBLE_EQ(o.BelievedMoveability(0.5), 1.0);
+  o.failed_removals = 1;
+  EXPECT_DOUBLE_EQ(o.BelievedMoveability(0.5), 0.5);
+  EXPECT_DOUBLE_EQ(o.BelievedMoveability(1.0), 1.0);  // 1 learns nothing
+  o.failed_removals = 3;
+  EXPECT_DOUBLE_EQ(o.BelievedMoveability(0.5), 0.125);
+}
+
+// hidden_1 with the front box stuck (a pick of it always fails): the robot must open the view
+// another way. A session that learns nothing from failures keeps picking at the front box
+// (77 tries in these three episodes, two found); one that learns tried it 5 times.
+TEST(SearchEpisodeTest, ARemovalThatKeepsFailingIsGivenUp) {
+  auto scene = sim::LoadSceneFile(kSuite + "hidden_1.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  scene->objects[1].heavy = true;  // cereal, in front of the cup
+  sim::WorldOptions world;
+  world.heavy_failure = 1.0;
+  int attempts[2] = {0, 0}, found[2] = {0, 0};
+  for (int learn = 0; learn < 2; ++learn) {
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      SessionOptions o;
+      o.model.failed_removal_discount = learn ? 0.5 : 1.0;
+      int tries = 0;
+      std::string snapshot;
+      std::vector<int> failures;
+      const auto r = sim::RunSearchEpisode(
+          *scene, o, world, {0.0, 2000}, seed, [&](const SessionStep& st, const SearchSession& s) {
+            if (st.action.kind == ObjectSearchModel::Kind::kRemove &&
+                s.objects()[static_cast<std::size_t>(st.action.index)].track_id == 2) {
+              ++tries;
+            }
+            if (tries >= 2 && snapshot.empty()) {
+              snapshot = s.Snapshot();
+              for (const TrackedObject& t : s.objects()) failures.push_back(t.failed_removals);
+            }
+          });
+      ASSERT_TRUE(r.ok()) << r.status();
+      // What the session learnt survives a restart.
+      if (!snapshot.empty()) {
+        auto restored = SearchSession::Restore(scene->workspace, o, seed, snapshot);
+        ASSERT_TRUE(restored.ok()) << restored.status();
+        ASSERT_EQ((*restored)->objects().size(), failures.size());
+        for (std::size_t j = 0; j < failures.size(); ++j) {
+          EXPECT_EQ((*restored)->objects()[j].failed_removals, failures[j]) << j;
+        }
+        EXPECT_GT(*std::max_element(failures.begin(), failures.end()), 0);
+      }
+      attempts[learn] += tries;
+      found[learn] += r->outcome == sim::EpisodeOutcome::kFound ? 1 : 0;
+    }
+  }
+  EXPECT_LT(attempts[1], attempts[0]);
+  EXPECT_LE(attempts[1], 3 * 8) << "tries on the stuck box, 3 episodes";
+  EXPECT_EQ(found[1], 3);
+}
+
 }  // namespace
 }  // namespace ferret::planner::object_search
 
@@ -360,9 +420,10 @@ TEST(SearchSessionSnapshotTest, RestoredSessionTakesTheSameNextStep) {
   }
 }
 
-// Version 4 held the grid world as one log-odds per cell. On a table whose footprint is the
-// whole workspace every cell has exactly one level, so a version-5 snapshot relabelled as
-// version 4 is a genuine version-4 snapshot: it restores to the same belief.
+// Version 4 held the grid world as one log-odds per cell and no failed removals. On a table
+// whose footprint is the whole workspace every cell has exactly one level, so a version-5
+// snapshot relabelled as version 4, without its closing failed-removal counts (a count and one
+// int32 per object), is a genuine version-4 snapshot: it restores to the same belief.
 TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   const Workspace w = TableWorkspace();
   SessionOptions o;
@@ -377,10 +438,14 @@ TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   std::string old = (*session)->Snapshot();
   ASSERT_EQ(old[8], 5);  // the version follows the 8-byte magic, little-endian
   old[8] = 4;
+  old.resize(old.size() - 8 - 4 * (*session)->objects().size());
   auto restored = SearchSession::Restore(w, o, 1, old);
   ASSERT_TRUE(restored.ok()) << restored.status();
   EXPECT_EQ((*restored)->grid().Probabilities(), (*session)->grid().Probabilities());
   EXPECT_EQ((*restored)->TargetProbabilities(), (*session)->TargetProbabilities());
+  old[8] = 5;  // a version-5 snapshot without its closing counts is damaged
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
+            absl::StatusCode::kInvalidArgument);
   old[8] = 6;  // from the future
   EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
             absl::StatusCode::kInvalidArgument);
