@@ -18,10 +18,11 @@ namespace ferret::perception {
 absl::Status SegmentationOptions::Validate() const {
   if (!(plane_search > 0) || !(plane_threshold > 0) || !(above_plane >= 0) ||
       !(plane_max_angle > 0) || !(cluster_tolerance > 0) || min_cluster_points < 1 ||
-      !(max_object_size > 0) || ransac_iterations < 1 || !(crop_margin >= 0)) {
+      !(max_object_size > 0) || ransac_iterations < 1 || !(crop_margin >= 0) ||
+      !(furniture_margin >= 0)) {
     return absl::InvalidArgumentError(
-        "SegmentationOptions: distances, angles and counts must be > 0 (crop_margin and "
-        "above_plane >= 0)");
+        "SegmentationOptions: distances, angles and counts must be > 0 (crop_margin, "
+        "above_plane and furniture_margin >= 0)");
   }
   return absl::OkStatus();
 }
@@ -220,11 +221,19 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
         }
       }
     }
-    // Whatever else is inside the furniture (a shelf's sides, a wall) is not an object.
+    // Whatever else is inside the furniture (a shelf's sides, a wall) is not an object, nor
+    // what lies just beside or under a part of it (noise on a board's front edge). The grown
+    // box does not reach above the part's top: objects stand there.
+    std::vector<world::Box> parts = f.OccluderBoxes();
+    for (world::Box& b : parts) {
+      const double m = options.furniture_margin;
+      b.extents += Eigen::Vector3d(2 * m, 2 * m, m);
+      b.center.z() -= m / 2;
+    }
     for (std::size_t i = 0; i < map_points.size(); ++i) {
-      if (!keep[i] || !std::isnan(support[i])) continue;
-      for (const world::Box& b : f.OccluderBoxes()) {
-        if (b.Contains(map_points[i], 0.01)) keep[i] = false;
+      if (!keep[i]) continue;
+      for (const world::Box& b : parts) {
+        if (b.Contains(map_points[i], std::isnan(support[i]) ? 0.01 : 0.0)) keep[i] = false;
       }
     }
   }

@@ -23,10 +23,13 @@
 namespace ferret::perception {
 
 struct SegmentationOptions {
-  double crop_margin = 0.0;          // metres beyond the workspace bounds that are kept
-  double plane_search = 0.03;        // metres around a support height searched for its plane
-  double plane_threshold = 0.008;    // RANSAC inlier distance
-  double above_plane = 0.010;        // points this close above the plane belong to it
+  double crop_margin = 0.0;        // metres beyond the workspace bounds that are kept
+  double plane_search = 0.03;      // metres around a support height searched for its plane
+  double plane_threshold = 0.008;  // RANSAC inlier distance
+  double above_plane = 0.010;      // points this close above the plane belong to it
+  // Points this close to a piece of furniture's sides or underside (a shelf board's front
+  // edge, a table's side) are furniture: depth noise there made thin objects along the edge.
+  double furniture_margin = 0.015;
   double plane_max_angle = 0.087;    // radians between the plane's normal and the up axis
   double cluster_tolerance = 0.012;  // metres between neighbours of one object
   int min_cluster_points = 40;

@@ -147,11 +147,25 @@ TEST(SegmentationTest, FindsEachObjectOnTheTableWithAnAccurateBox) {
 TEST(SegmentationTest, FindsObjectsOnEveryShelfBoard) {
   // From the far pose, head centre, lift low (the lower boards) and high (the top board).
   std::map<std::string, int> found;  // object name: the board it was found standing on
+  int phantoms = 0;
   for (const world::Configuration c : {world::Configuration{0, 0, 0}, {0, 0, 1}}) {
     Rendered r = RenderAt("shelf_3", c);
     auto clusters = SegmentObjects(MapPoints(r), r.scene.workspace, {});
     ASSERT_TRUE(clusters.ok()) << clusters.status();
     const std::vector<double>& levels = r.scene.workspace.furniture[0].shelf_levels;
+    // Every cluster is (part of) an object: its points lie in some object's box.
+    for (const Cluster& cluster : *clusters) {
+      int inside = 0;
+      for (const Eigen::Vector3d& p : cluster.points) {
+        for (const sim::SceneObject& o : r.scene.objects) {
+          if (o.box.Contains(p, 0.02)) {
+            ++inside;
+            break;
+          }
+        }
+      }
+      phantoms += 2 * inside < static_cast<int>(cluster.points.size()) ? 1 : 0;
+    }
     for (const sim::SceneObject& o : r.scene.objects) {
       for (const Cluster& cluster : *clusters) {
         const world::Box box = FitBox(cluster.points, cluster.support_height);
@@ -170,6 +184,7 @@ TEST(SegmentationTest, FindsObjectsOnEveryShelfBoard) {
   }
   int on_board[3] = {0, 0, 0};
   for (const auto& [name, board] : found) ++on_board[board];
+  EXPECT_EQ(phantoms, 0) << "clusters with no object near them (a board's front edge?)";
   EXPECT_GE(on_board[0], 2);  // the lowest board's front objects
   EXPECT_GE(on_board[1], 2);
   EXPECT_GE(on_board[2], 1);
