@@ -13,6 +13,33 @@ double MassInside(const GridWorld& g, const Box& box) {
   return g.MassUnder(g.Probabilities(), box);
 }
 
+// A simulated run: `rounds` times the robot looks from every base pose, head preset and the
+// first `lifts` lift levels; the detector reports objects[1], the target, where it is visible.
+void LookFromEverywhere(GridWorld& grid, const Workspace& w,
+                        const std::vector<KnownObject>& objects, int rounds, int lifts) {
+  auto model = ObjectSearchModel::Create(w, objects, {});
+  ASSERT_TRUE(model.ok()) << model.status();
+  SearchState s;
+  s.target = 1;
+  for (int round = 0; round < rounds; ++round) {
+    for (int b = 0; b < static_cast<int>(w.base_poses.size()); ++b) {
+      for (int h = 0; h < static_cast<int>(w.head_presets.size()); ++h) {
+        for (int l = 0; l < lifts; ++l) {
+          s.base = static_cast<std::int8_t>(b);
+          s.head = static_cast<std::int8_t>(h);
+          s.lift = static_cast<std::int8_t>(l);
+          std::vector<GridObject> seen;
+          for (int i = 0; i < static_cast<int>(objects.size()); ++i) {
+            const bool visible = model->VisibleOctants(s, i) != 0;
+            seen.push_back({objects[static_cast<std::size_t>(i)].box, visible && i == 1, visible});
+          }
+          grid.Update(w.CameraAt(s.config()), seen);
+        }
+      }
+    }
+  }
+}
+
 TEST(GridWorldTest, OptionsValidate) {
   EXPECT_TRUE(GridWorldOptions{}.Validate().ok());
   GridWorldOptions o;
@@ -64,26 +91,9 @@ TEST(GridWorldTest, LogOddsConvergeToTheTargetCells) {
   const std::vector<KnownObject> objects = {{OnTable(0.85, 0.1, 0.1, 0.3, 0.3), 0.9},
                                             {target, 0.9},
                                             {OnTable(1.0, -0.3, 0.12, 0.12, 0.2), 0.9}};
-  auto model = ObjectSearchModel::Create(w, objects, {});
-  ASSERT_TRUE(model.ok()) << model.status();
   GridWorld grid(w, {}, {0.08, 0.08, 0.12});
   const double initial = MassInside(grid, target);
-  SearchState s;
-  s.target = 1;
-  for (int round = 0; round < 3; ++round) {
-    for (int b = 0; b < 4; ++b) {
-      for (int h = 0; h < 3; ++h) {
-        s.base = static_cast<std::int8_t>(b);
-        s.head = static_cast<std::int8_t>(h);
-        std::vector<GridObject> seen;
-        for (int i = 0; i < 3; ++i) {
-          const bool visible = model->VisibleOctants(s, i) != 0;
-          seen.push_back({objects[static_cast<std::size_t>(i)].box, visible && i == 1, visible});
-        }
-        grid.Update(w.CameraAt(s.config()), seen);
-      }
-    }
-  }
+  LookFromEverywhere(grid, w, objects, 3, 1);
   const double final_mass = MassInside(grid, target);
   EXPECT_GT(final_mass, 0.5) << "initial " << initial;
   EXPECT_GT(final_mass, 20 * initial);
@@ -205,29 +215,9 @@ TEST(GridWorldTest, LogOddsConvergePerLevelOnAShelf) {
   const std::vector<KnownObject> objects = {{OnLevel(0.7, 1.0, 0.2, 0.1, 0.3, 0.25), 0.9},
                                             {target, 0.9},
                                             {OnLevel(0.3, 0.8, -0.2, 0.12, 0.12, 0.2), 0.9}};
-  auto model = ObjectSearchModel::Create(w, objects, {});
-  ASSERT_TRUE(model.ok()) << model.status();
   GridWorld grid(w, {}, {0.08, 0.08, 0.12});
   const double initial = MassInside(grid, target);
-  SearchState s;
-  s.target = 1;
-  for (int round = 0; round < 6; ++round) {
-    for (int b = 0; b < 4; ++b) {
-      for (int h = 0; h < 3; ++h) {
-        for (int l = 0; l < 2; ++l) {
-          s.base = static_cast<std::int8_t>(b);
-          s.head = static_cast<std::int8_t>(h);
-          s.lift = static_cast<std::int8_t>(l);
-          std::vector<GridObject> seen;
-          for (int i = 0; i < 3; ++i) {
-            const bool visible = model->VisibleOctants(s, i) != 0;
-            seen.push_back({objects[static_cast<std::size_t>(i)].box, visible && i == 1, visible});
-          }
-          grid.Update(w.CameraAt(s.config()), seen);
-        }
-      }
-    }
-  }
+  LookFromEverywhere(grid, w, objects, 6, 2);
   // Among the level cells some view saw, the mass gathers on the target's; the cells no
   // configuration sees (under the boards' front and back edges, below the camera's view) keep
   // their prior, as they must.

@@ -420,6 +420,17 @@ TEST(SearchSessionSnapshotTest, RestoredSessionTakesTheSameNextStep) {
   }
 }
 
+// A session on `w` after one step that saw one object.
+absl::StatusOr<std::unique_ptr<SearchSession>> SteppedSession(const Workspace& w,
+                                                              const SessionOptions& o) {
+  auto session = SearchSession::Create(w, o, 1);
+  if (!session.ok()) return session.status();
+  Measurement m;
+  m.objects.push_back(Seen(1, OnTable(1.0, 0.0, 0.1, 0.1, 0.1), 0.3));
+  if (auto st = (*session)->Step(m, StopCondition::Simulations(100)); !st.ok()) return st.status();
+  return session;
+}
+
 // Version 4 held the grid world as one log-odds per cell and no failed removals. On a table
 // whose footprint is the whole workspace every cell has exactly one level, so a version-5
 // snapshot relabelled as version 4, without its closing failed-removal counts (a count and one
@@ -428,11 +439,8 @@ TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   const Workspace w = TableWorkspace();
   SessionOptions o;
   o.pomcp.particles = 50;
-  auto session = SearchSession::Create(w, o, 1);
-  ASSERT_TRUE(session.ok());
-  Measurement m;
-  m.objects.push_back(Seen(1, OnTable(1.0, 0.0, 0.1, 0.1, 0.1), 0.3));
-  ASSERT_TRUE((*session)->Step(m, StopCondition::Simulations(100)).ok());
+  auto session = SteppedSession(w, o);
+  ASSERT_TRUE(session.ok()) << session.status();
   ASSERT_EQ((*session)->grid().num_level_cells(),
             static_cast<std::size_t>((*session)->grid().rows() * (*session)->grid().cols()));
   std::string old = (*session)->Snapshot();
@@ -455,11 +463,8 @@ TEST(SearchSessionSnapshotTest, DamagedSnapshotsAreRefused) {
   const Workspace w = TableWorkspace();
   SessionOptions o;
   o.pomcp.particles = 50;
-  auto session = SearchSession::Create(w, o, 1);
-  ASSERT_TRUE(session.ok());
-  Measurement m;
-  m.objects.push_back(Seen(1, OnTable(1.0, 0.0, 0.1, 0.1, 0.1), 0.3));
-  ASSERT_TRUE((*session)->Step(m, StopCondition::Simulations(100)).ok());
+  auto session = SteppedSession(w, o);
+  ASSERT_TRUE(session.ok()) << session.status();
   const std::string good = (*session)->Snapshot();
   ASSERT_TRUE(SearchSession::Restore(w, o, 1, good).ok());
   EXPECT_EQ(SearchSession::Restore(w, o, 1, "").status().code(),
