@@ -84,6 +84,7 @@ absl::Status Workspace::Validate() const {
                  fmt::format("{} has {} entries, at most {}", field, n, limit));
   };
   if (absl::Status s = at_most("base_poses", base_poses.size(), kMaxBasePoses); !s.ok()) return s;
+  if (absl::Status s = at_most("furniture", furniture.size(), kMaxFurniture); !s.ok()) return s;
   if (absl::Status s = at_most("head_presets", head_presets.size(), kMaxHeadPresets); !s.ok()) {
     return s;
   }

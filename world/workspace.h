@@ -82,6 +82,8 @@ struct Workspace {
   static constexpr int kMaxHeadPresets = 16;
   static constexpr int kMaxLiftLevels = 16;
   static constexpr int kMaxConfigurations = 1024;  // base poses x head presets x lift levels
+  // Every grid cell and every view ray is tested against each piece of furniture.
+  static constexpr int kMaxFurniture = 64;
 
   Eigen::Vector3d bounds_min{-1.0, -1.0, 0.0};  // the searched region, map frame
   Eigen::Vector3d bounds_max{1.0, 1.0, 2.0};

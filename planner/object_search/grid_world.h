@@ -55,12 +55,18 @@ class GridWorld {
   // The most cells a grid may have (20 x 20 m at 2 cm): a cell costs ~30 bytes in memory, and
   // GetBelief sends 4 bytes per cell.
   static constexpr std::int64_t kMaxCells = 1'000'000;
+  // The most distinct support heights (GetBelief sends a map per height) and level cells (~20
+  // bytes each) a grid may have.
+  static constexpr int kMaxSupportHeights = 16;
+  static constexpr std::int64_t kMaxLevelCells = 4'000'000;
   // An object stands on a level when the level lies at most this far below its box's bottom
   // (perceived boxes float a little above their support) and below its top.
   static constexpr double kStandTolerance = 0.1;
 
-  // OK when the grid of `workspace` at `options.resolution` has at most kMaxCells cells;
-  // INVALID_ARGUMENT naming its size otherwise. Precondition: both validate.
+  // OK when the grid of `workspace` at `options.resolution` has at most kMaxCells cells, at
+  // most kMaxSupportHeights distinct support heights, and at most kMaxLevelCells level cells
+  // (bounded from the furniture's footprints, without building the grid); INVALID_ARGUMENT
+  // naming the size otherwise. Precondition: both validate.
   static absl::Status CheckSize(const Workspace& workspace, const GridWorldOptions& options);
 
   // Whether an object in `box` stands on the surface at map height `level`.

@@ -113,6 +113,9 @@ TEST(WorkspaceTest, RefusesMoreConfigurationsThanThePlannerHolds) {
   w.lift_levels.resize(17, w.lift_levels.front());
   EXPECT_EQ(w.Validate().message(), "Workspace::lift_levels has 17 entries, at most 16");
   w = TableWorkspace();
+  w.furniture.resize(65, w.furniture.front());
+  EXPECT_EQ(w.Validate().message(), "Workspace::furniture has 65 entries, at most 64");
+  w = TableWorkspace();
   w.base_poses.resize(64, w.base_poses.front());
   w.head_presets.resize(16, w.head_presets.front());
   w.lift_levels.resize(1);

@@ -68,6 +68,31 @@ TEST(GridWorldTest, CheckSizeRefusesMoreCellsThanTheLimit) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// A shelf of a thousand boards, or a thousand shelves stacked on one spot, would cost a level
+// cell per board and cell, and GetBelief a map per height.
+TEST(GridWorldTest, CheckSizeRefusesTooManySupportSurfaces) {
+  Workspace w = TableWorkspace();
+  GridWorldOptions o;
+  w.furniture[0].kind = world::Furniture::Kind::kShelf;
+  for (int k = 0; k < 17; ++k) w.furniture[0].shelf_levels.push_back(0.05 + 0.04 * k);
+  EXPECT_EQ(GridWorld::CheckSize(w, o).message(),
+            "the furniture has 17 distinct support heights, at most 16");
+  w.furniture[0].shelf_levels.resize(16);
+  EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
+  // 64 tables of the same height over the same 20 x 20 m: 64 x 1,000,000 level cells.
+  w = TableWorkspace();
+  w.bounds_max.x() = w.bounds_min.x() + 20.0;
+  w.bounds_max.y() = w.bounds_min.y() + 20.0;
+  w.furniture[0].box.center = {10.6, 9.4, 0.35};
+  w.furniture[0].box.extents = {20.0, 20.0, 0.7};
+  w.furniture.resize(64, w.furniture[0]);
+  const absl::Status s = GridWorld::CheckSize(w, o);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("at most 4000000"), std::string::npos) << s;
+  w.furniture.resize(3);
+  EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
+}
+
 TEST(GridWorldTest, ShapeCoversTheFootprintAndOnlyTheTableSupports) {
   const Workspace w = TableWorkspace();
   const GridWorld g(w, {}, {0.08, 0.08, 0.12});
