@@ -37,31 +37,28 @@ absl::Status GridWorld::CheckSize(const Workspace& workspace, const GridWorldOpt
         "cells: a coarser resolution or smaller workspace bounds",
         rows, cols, span.y(), span.x(), options.resolution, kMaxCells));
   }
-  // Each piece of furniture adds at most one level cell per support height to each cell of
-  // its footprint's bounding square (clipped to the grid).
+  // A cell has at most one level cell per distinct support height, and GetBelief sends a
+  // map of all cells per height: heights x cells bounds both.
   std::vector<double> heights;
-  double level_cells = 0.0;
   for (const Furniture& f : workspace.furniture) {
     const std::vector<double> hs = f.SupportHeights();
     heights.insert(heights.end(), hs.begin(), hs.end());
-    const double reach = f.box.extents.head<2>().norm();  // the footprint's diagonal
-    const double side = std::ceil(reach / options.resolution) + 1.0;
-    level_cells += std::min(side * side, rows * cols) * static_cast<double>(hs.size());
   }
   std::sort(heights.begin(), heights.end());
   heights.erase(
-      std::unique(heights.begin(), heights.end(), [](double a, double b) { return b - a < 1e-3; }),
+      std::unique(heights.begin(), heights.end(), [](double x, double y) { return y - x < 1e-3; }),
       heights.end());
   if (heights.size() > static_cast<std::size_t>(kMaxSupportHeights)) {
     return absl::InvalidArgumentError(
         fmt::format("the furniture has {} distinct support heights, at most {}", heights.size(),
                     kMaxSupportHeights));
   }
+  const double level_cells = static_cast<double>(heights.size()) * rows * cols;
   if (level_cells > static_cast<double>(kMaxLevelCells)) {
     return absl::InvalidArgumentError(fmt::format(
-        "the furniture's support surfaces cover up to {:.0f} grid cells (a cell per surface), at "
-        "most {}: fewer or smaller pieces of furniture, or a coarser resolution",
-        level_cells, kMaxLevelCells));
+        "{} support heights x {:.0f} grid cells = {:.0f} level cells, at most {}: fewer support "
+        "heights, smaller workspace bounds or a coarser resolution",
+        heights.size(), rows * cols, level_cells, kMaxLevelCells));
   }
   return absl::OkStatus();
 }

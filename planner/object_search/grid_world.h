@@ -55,8 +55,8 @@ class GridWorld {
   // The most cells a grid may have (20 x 20 m at 2 cm): a cell costs ~30 bytes in memory, and
   // GetBelief sends 4 bytes per cell.
   static constexpr std::int64_t kMaxCells = 1'000'000;
-  // The most distinct support heights (GetBelief sends a map per height) and level cells (~20
-  // bytes each) a grid may have.
+  // The most distinct support heights a workspace may have, and heights x cells (level cells
+  // cost ~20 bytes in memory, and GetBelief sends a map of 4 bytes per cell per height).
   static constexpr int kMaxSupportHeights = 16;
   static constexpr std::int64_t kMaxLevelCells = 4'000'000;
   // An object stands on a level when the level lies at most this far below its box's bottom
@@ -64,9 +64,9 @@ class GridWorld {
   static constexpr double kStandTolerance = 0.1;
 
   // OK when the grid of `workspace` at `options.resolution` has at most kMaxCells cells, at
-  // most kMaxSupportHeights distinct support heights, and at most kMaxLevelCells level cells
-  // (bounded from the furniture's footprints, without building the grid); INVALID_ARGUMENT
-  // naming the size otherwise. Precondition: both validate.
+  // most kMaxSupportHeights distinct support heights, and distinct heights x cells (a bound
+  // on the level cells, and what GetBelief's per-level maps hold) at most kMaxLevelCells;
+  // INVALID_ARGUMENT naming the size otherwise. Precondition: both validate.
   static absl::Status CheckSize(const Workspace& workspace, const GridWorldOptions& options);
 
   // Whether an object in `box` stands on the surface at map height `level`.

@@ -50,20 +50,25 @@ v1::Belief ToProto(const os::SearchSession& session) {
   grid->set_log_odds(PackFloats(best));
   std::sort(heights.begin(), heights.end());
   heights.erase(std::unique(heights.begin(), heights.end()), heights.end());
-  for (float h : heights) {
-    std::vector<float> p(cells, 0.0f), lo(cells, std::nanf(""));
-    for (std::size_t i = 0; i < g.num_level_cells(); ++i) {
-      if (g.height(i) != h) continue;
-      int r = 0, c = 0;
-      g.Locate(i, &r, &c);
-      const std::size_t cell = static_cast<std::size_t>(r) * g.cols() + c;
-      p[cell] = level_p[i];
-      lo[cell] = g.log_odds(i);
-    }
+  // One pass over the level cells fills every height's maps (GridWorld::CheckSize bounds
+  // heights x cells).
+  std::vector<std::vector<float>> level_maps(heights.size(), std::vector<float>(cells, 0.0f));
+  std::vector<std::vector<float>> level_odds(heights.size(),
+                                             std::vector<float>(cells, std::nanf("")));
+  for (std::size_t i = 0; i < g.num_level_cells(); ++i) {
+    const auto k = static_cast<std::size_t>(
+        std::lower_bound(heights.begin(), heights.end(), g.height(i)) - heights.begin());
+    int r = 0, c = 0;
+    g.Locate(i, &r, &c);
+    const std::size_t cell = static_cast<std::size_t>(r) * g.cols() + c;
+    level_maps[k][cell] = level_p[i];
+    level_odds[k][cell] = g.log_odds(i);
+  }
+  for (std::size_t k = 0; k < heights.size(); ++k) {
     v1::GridLevel* level = grid->add_levels();
-    level->set_height(h);
-    level->set_probabilities(PackFloats(p));
-    level->set_log_odds(PackFloats(lo));
+    level->set_height(heights[k]);
+    level->set_probabilities(PackFloats(level_maps[k]));
+    level->set_log_odds(PackFloats(level_odds[k]));
   }
   const std::vector<double> p = session.TargetProbabilities();
   for (std::size_t i = 0; i < session.objects().size(); ++i) {

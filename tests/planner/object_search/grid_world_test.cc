@@ -68,8 +68,8 @@ TEST(GridWorldTest, CheckSizeRefusesMoreCellsThanTheLimit) {
             absl::StatusCode::kInvalidArgument);
 }
 
-// A shelf of a thousand boards, or a thousand shelves stacked on one spot, would cost a level
-// cell per board and cell, and GetBelief a map per height.
+// Boards by the hundred, or a few over a large workspace, would cost a level cell per board and
+// cell, and GetBelief a map of every cell per height.
 TEST(GridWorldTest, CheckSizeRefusesTooManySupportSurfaces) {
   Workspace w = TableWorkspace();
   GridWorldOptions o;
@@ -79,17 +79,19 @@ TEST(GridWorldTest, CheckSizeRefusesTooManySupportSurfaces) {
             "the furniture has 17 distinct support heights, at most 16");
   w.furniture[0].shelf_levels.resize(16);
   EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
-  // 64 tables of the same height over the same 20 x 20 m: 64 x 1,000,000 level cells.
+  // A 20 x 20 m workspace (1,000,000 cells) holds four support heights, not five.
   w = TableWorkspace();
   w.bounds_max.x() = w.bounds_min.x() + 20.0;
   w.bounds_max.y() = w.bounds_min.y() + 20.0;
-  w.furniture[0].box.center = {10.6, 9.4, 0.35};
-  w.furniture[0].box.extents = {20.0, 20.0, 0.7};
+  w.furniture[0].kind = world::Furniture::Kind::kShelf;
+  w.furniture[0].shelf_levels = {0.2, 0.4, 0.6, 0.8, 1.0};
+  EXPECT_EQ(GridWorld::CheckSize(w, o).message(),
+            "5 support heights x 1000000 grid cells = 5000000 level cells, at most 4000000: fewer "
+            "support heights, smaller workspace bounds or a coarser resolution");
+  w.furniture[0].shelf_levels.pop_back();
+  EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
+  // Furniture of the same heights counts them once, however many pieces there are.
   w.furniture.resize(64, w.furniture[0]);
-  const absl::Status s = GridWorld::CheckSize(w, o);
-  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(std::string(s.message()).find("at most 4000000"), std::string::npos) << s;
-  w.furniture.resize(3);
   EXPECT_TRUE(GridWorld::CheckSize(w, o).ok());
 }
 
