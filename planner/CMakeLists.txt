@@ -16,6 +16,7 @@ add_library(ferret_planner STATIC
   object_search/history_extension.cc
   object_search/planner_variant.cc
   object_search/search_session.cc
+  object_search/search_session_snapshot.cc
 )
 add_library(ferret::planner ALIAS ferret_planner)
 ferret_target_defaults(ferret_planner)
