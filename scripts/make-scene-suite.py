@@ -144,6 +144,19 @@ def facing(x, y, tx, ty):
     return math.atan2(ty - y, tx - x)
 
 
+def table_poses(diagonal=0.9, side=1.3, right=False):
+    """Stand-off poses around a table centred at (1, 0): in front, front-left and front-right
+    (`diagonal` off the axis) facing its centre, at its left side (`side` off the axis), and
+    with `right` at its right side."""
+    poses = [("front", 0.0, 0.0, 0.0),
+             ("front_left", 0.1, -diagonal, facing(0.1, -diagonal, 1.0, 0.0)),
+             ("front_right", 0.1, diagonal, facing(0.1, diagonal, 1.0, 0.0)),
+             ("left", 1.0, -side, math.pi / 2)]
+    if right:
+        poses.append(("right", 1.0, side, -math.pi / 2))
+    return poses
+
+
 def main_hard():
     t = TABLE_TOP
     # shelf_2: a table and, beside it, a two-board shelf; the cup on the lower board at the
@@ -220,9 +233,7 @@ sides, and the boards above hide the back of the ones below from the near pose."
         write_scene(
             f"table_{n}", ([0.6, -0.8, 0.0], [1.4, 0.8, 1.5]),
             [table("table", 0.6, -0.8, 1.4, 0.8, t)],
-            [("front", 0.0, 0.0, 0.0), ("front_left", 0.1, -1.0, facing(0.1, -1.0, 1.0, 0.0)),
-             ("front_right", 0.1, 1.0, facing(0.1, 1.0, 1.0, 0.0)),
-             ("left", 1.0, -1.5, math.pi / 2), ("right", 1.0, 1.5, -math.pi / 2)],
+            table_poses(diagonal=1.0, side=1.5, right=True),
             [cup] + enclosure + clutter[: n - 1 - len(enclosure)], "cup", f"""
 table_{n}: {n} objects on a wide table; the cup at the back is boxed in by two boxes in front
 and heavy boxes on its sides, so that 2-4 removals reveal it.""")
@@ -262,9 +273,7 @@ behind the far box of the left arm, so objects keep appearing as the robot moves
     write_scene(
         "heavy_wall", ([0.6, -0.6, 0.0], [1.4, 0.6, 1.5]),
         [table("table", 0.6, -0.6, 1.4, 0.6, t)],
-        [("front", 0.0, 0.0, 0.0), ("front_left", 0.1, -0.9, facing(0.1, -0.9, 1.0, 0.0)),
-         ("front_right", 0.1, 0.9, facing(0.1, 0.9, 1.0, 0.0)),
-         ("left", 1.0, -1.3, math.pi / 2), ("right", 1.0, 1.3, -math.pi / 2)],
+        table_poses(right=True),
         [on(t, "cup", "cylinder", 1.25, 0.30, 0.07, 0.07, 0.12, "cup"),
          on(t, "board", "box", 1.05, 0.10, 0.05, 0.70, 0.35, "board", movable=False),
          on(t, "crate", "box", 1.25, -0.05, 0.22, 0.05, 0.35, "board", movable=False),
@@ -289,9 +298,7 @@ the view and must move its base.""")
     write_scene(
         "eraser", ([0.6, -0.6, 0.0], [1.4, 0.6, 1.5]),
         [table("table", 0.6, -0.6, 1.4, 0.6, t)],
-        [("front", 0.0, 0.0, 0.0), ("front_left", 0.1, -0.9, facing(0.1, -0.9, 1.0, 0.0)),
-         ("front_right", 0.1, 0.9, facing(0.1, 0.9, 1.0, 0.0)),
-         ("left", 1.0, -1.3, math.pi / 2)],
+        table_poses(),
         [on(t, "eraser", "box", 1.22, -0.22, 0.035, 0.05, 0.02, "eraser")] + clutter8,
         "eraser", """
 eraser: a 3.5 cm eraser lying behind a box among eight other objects.""")
@@ -301,9 +308,7 @@ eraser: a 3.5 cm eraser lying behind a box among eight other objects.""")
     write_scene(
         "cups_3", ([0.6, -0.6, 0.0], [1.4, 0.6, 1.5]),
         [table("table", 0.6, -0.6, 1.4, 0.6, t)],
-        [("front", 0.0, 0.0, 0.0), ("front_left", 0.1, -0.9, facing(0.1, -0.9, 1.0, 0.0)),
-         ("front_right", 0.1, 0.9, facing(0.1, 0.9, 1.0, 0.0)),
-         ("left", 1.0, -1.3, math.pi / 2)],
+        table_poses(),
         [on(t, "cup", "cylinder", 1.28, 0.20, 0.07, 0.07, 0.12, "cup"),
          on(t, "cup_red", "cylinder", 0.85, -0.25, 0.07, 0.07, 0.12, "cup"),
          on(t, "cup_green", "cylinder", 0.90, 0.05, 0.07, 0.07, 0.12, "cup"),
