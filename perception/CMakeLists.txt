@@ -2,6 +2,8 @@
 # appendix). Depends on world/, PCL, OpenCV and Eigen; never on the planner, gRPC or protobuf.
 add_library(ferret_perception STATIC
   association.cc
+  cluster_split.cc
+  euclidean_components.cc
   frame.cc
   fusion.cc
   image.cc

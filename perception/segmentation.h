@@ -9,7 +9,8 @@
 // points within `cluster_tolerance`), computed on a hash grid, with no upper size (PCL drops
 // clusters above its maximum instead of splitting them); a cluster wider than
 // `max_object_size` is clustered again with half the tolerance, so that touching objects are
-// separated rather than lost.
+// separated rather than lost. On the workspace's supports, a cluster wider than a gripper opens
+// is then checked for touching objects (cluster_split.h).
 #pragma once
 
 #include <optional>
@@ -18,6 +19,7 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
+#include "perception/cluster_split.h"
 #include "world/workspace.h"
 
 namespace ferret::perception {
@@ -35,6 +37,7 @@ struct SegmentationOptions {
   int min_cluster_points = 40;
   double max_object_size = 0.5;  // metres, footprint diagonal; larger clusters are split
   int ransac_iterations = 200;
+  SplitOptions split;  // touching objects in one cluster (SegmentObjects only)
 
   absl::Status Validate() const;
 };

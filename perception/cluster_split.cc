@@ -1,0 +1,218 @@
+#include "perception/cluster_split.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <numbers>
+#include <utility>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "perception/euclidean_components.h"
+
+namespace ferret::perception {
+
+absl::Status SplitOptions::Validate() const {
+  if (!(min_width >= 0) || !(tolerance >= 0) || !(cell > 0) || !(min_fill > 0 && min_fill <= 1) ||
+      !(min_part_side >= 0) || min_part_points < 1) {
+    return absl::InvalidArgumentError(fmt::format(
+        "SplitOptions: min_width = {} (>= 0), tolerance = {} (>= 0), cell = {} (> 0), min_fill "
+        "= {} (in (0, 1]), min_part_side = {} (>= 0), min_part_points = {} (>= 1)",
+        min_width, tolerance, cell, min_fill, min_part_side, min_part_points));
+  }
+  return absl::OkStatus();
+}
+
+namespace {
+
+using Parts = std::vector<std::vector<int>>;
+
+// The minimum-area rectangle of the members' footprint.
+cv::RotatedRect Footprint(const std::vector<Eigen::Vector3d>& points,
+                          const std::vector<int>& members) {
+  std::vector<cv::Point2f> xy;
+  xy.reserve(members.size());
+  for (int i : members) {
+    const Eigen::Vector3d& p = points[static_cast<std::size_t>(i)];
+    xy.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  }
+  return cv::minAreaRect(xy);
+}
+
+bool Narrow(const cv::RotatedRect& r, double min_width) {
+  return std::min(r.size.width, r.size.height) < min_width;
+}
+
+// Parts with fewer than `min_points` points join the large part nearest to their centroid;
+// with fewer than two large parts nothing is split.
+Parts AbsorbFragments(const std::vector<Eigen::Vector3d>& points, Parts parts, int min_points) {
+  Parts large, small;
+  for (auto& p : parts) {
+    (static_cast<int>(p.size()) >= min_points ? large : small).push_back(std::move(p));
+  }
+  if (large.size() < 2) {
+    std::vector<int> all;
+    for (const auto& p : large) all.insert(all.end(), p.begin(), p.end());
+    for (const auto& p : small) all.insert(all.end(), p.begin(), p.end());
+    return {std::move(all)};
+  }
+  for (const auto& fragment : small) {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (int i : fragment) centroid += points[static_cast<std::size_t>(i)];
+    centroid /= static_cast<double>(fragment.size());
+    std::size_t best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < large.size(); ++k) {
+      for (int i : large[k]) {
+        const double d = (points[static_cast<std::size_t>(i)] - centroid).squaredNorm();
+        if (d < best_d) {
+          best_d = d;
+          best = k;
+        }
+      }
+    }
+    large[best].insert(large[best].end(), fragment.begin(), fragment.end());
+  }
+  return large;
+}
+
+struct Rect {
+  int x = 0, y = 0, w = 0, h = 0;
+};
+
+// The largest rectangle of cells where `free` holds (nx x ny, row-major by y), by the
+// histogram-and-stack method, O(nx ny).
+Rect LargestRectangle(const std::vector<char>& free, int nx, int ny) {
+  Rect best;
+  std::vector<int> height(static_cast<std::size_t>(nx), 0);
+  std::vector<int> stack;
+  for (int y = 0; y < ny; ++y) {
+    for (int x = 0; x < nx; ++x) {
+      height[static_cast<std::size_t>(x)] =
+          free[static_cast<std::size_t>(y) * nx + x] ? height[static_cast<std::size_t>(x)] + 1 : 0;
+    }
+    stack.clear();
+    for (int x = 0; x <= nx; ++x) {
+      const int hx = x < nx ? height[static_cast<std::size_t>(x)] : 0;
+      while (!stack.empty() && height[static_cast<std::size_t>(stack.back())] >= hx) {
+        const int top = stack.back();
+        stack.pop_back();
+        const int h = height[static_cast<std::size_t>(top)];
+        const int left = stack.empty() ? 0 : stack.back() + 1;
+        const int w = x - left;
+        if (h * w > best.w * best.h) best = {left, y - h + 1, w, h};
+      }
+      stack.push_back(x);
+    }
+  }
+  return best;
+}
+
+// Cue 2 of the file comment on one part.
+Parts SplitByShape(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& members,
+                   const SplitOptions& options) {
+  const cv::RotatedRect r = Footprint(points, members);
+  if (options.min_part_side <= 0 || Narrow(r, options.min_width)) return {members};
+  const double yaw = r.angle * std::numbers::pi / 180.0;
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  std::vector<Eigen::Vector2d> local;
+  local.reserve(members.size());
+  Eigen::Vector2d lo(1e18, 1e18);
+  for (int i : members) {
+    const Eigen::Vector3d& p = points[static_cast<std::size_t>(i)];
+    const double dx = p.x() - r.center.x, dy = p.y() - r.center.y;
+    local.emplace_back(c * dx + s * dy, -s * dx + c * dy);
+    lo = lo.cwiseMin(local.back());
+  }
+  Eigen::Vector2i hi_cell(0, 0);
+  std::vector<Eigen::Vector2i> cells;
+  cells.reserve(local.size());
+  for (const Eigen::Vector2d& q : local) {
+    const Eigen::Vector2i cell(static_cast<int>((q.x() - lo.x()) / options.cell),
+                               static_cast<int>((q.y() - lo.y()) / options.cell));
+    cells.push_back(cell);
+    hi_cell = hi_cell.cwiseMax(cell);
+  }
+  const int nx = hi_cell.x() + 1, ny = hi_cell.y() + 1;
+  const int side = std::max(1, static_cast<int>(std::lround(options.min_part_side / options.cell)));
+  // A grid this size belongs to a cluster far beyond an object's size: left as it is.
+  if (static_cast<long>(nx) * ny > 250000 || (nx < 2 * side && ny < 2 * side)) return {members};
+  std::vector<char> occupied(static_cast<std::size_t>(nx) * ny, 0);
+  for (const Eigen::Vector2i& cell : cells) {
+    occupied[static_cast<std::size_t>(cell.y()) * nx + cell.x()] = 1;
+  }
+  const auto filled = std::count(occupied.begin(), occupied.end(), 1);
+  if (static_cast<double>(filled) >= options.min_fill * nx * ny) return {members};
+
+  // Rectangles, the largest first.
+  std::vector<int> label(occupied.size(), -1);
+  std::vector<char> free = occupied;
+  int rectangles = 0;
+  constexpr int kMaxParts = 16;
+  while (rectangles < kMaxParts) {
+    const Rect rect = LargestRectangle(free, nx, ny);
+    if (std::min(rect.w, rect.h) < side) break;
+    for (int y = rect.y; y < rect.y + rect.h; ++y) {
+      for (int x = rect.x; x < rect.x + rect.w; ++x) {
+        const std::size_t k = static_cast<std::size_t>(y) * nx + x;
+        label[k] = rectangles;
+        free[k] = 0;
+      }
+    }
+    ++rectangles;
+  }
+  if (rectangles < 2) return {members};
+  // Every other cell takes the label of the nearest rectangle (breadth first, 4-neighbours).
+  std::deque<int> queue;
+  for (int k = 0; k < nx * ny; ++k) {
+    if (label[static_cast<std::size_t>(k)] >= 0) queue.push_back(k);
+  }
+  while (!queue.empty()) {
+    const int k = queue.front();
+    queue.pop_front();
+    const int x = k % nx, y = k / nx;
+    const std::pair<int, int> next[] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+    for (const auto& [qx, qy] : next) {
+      if (qx < 0 || qy < 0 || qx >= nx || qy >= ny) continue;
+      const std::size_t q = static_cast<std::size_t>(qy) * nx + qx;
+      if (label[q] >= 0) continue;
+      label[q] = label[static_cast<std::size_t>(k)];
+      queue.push_back(static_cast<int>(q));
+    }
+  }
+  Parts parts(static_cast<std::size_t>(rectangles));
+  for (std::size_t m = 0; m < members.size(); ++m) {
+    const Eigen::Vector2i& cell = cells[m];
+    parts[static_cast<std::size_t>(label[static_cast<std::size_t>(cell.y()) * nx + cell.x()])]
+        .push_back(members[m]);
+  }
+  return AbsorbFragments(points, std::move(parts), options.min_part_points);
+}
+
+}  // namespace
+
+std::vector<std::vector<int>> SplitTouching(const std::vector<Eigen::Vector3d>& points,
+                                            const std::vector<int>& members,
+                                            const SplitOptions& options) {
+  if (members.size() < 2 * static_cast<std::size_t>(options.min_part_points) ||
+      Narrow(Footprint(points, members), options.min_width)) {
+    return {members};
+  }
+  Parts by_gaps = {members};
+  if (options.tolerance > 0) {
+    by_gaps = AbsorbFragments(points, EuclideanComponents(points, members, options.tolerance),
+                              options.min_part_points);
+  }
+  Parts out;
+  for (const auto& part : by_gaps) {
+    for (auto& p : SplitByShape(points, part, options)) out.push_back(std::move(p));
+  }
+  for (auto& p : out) std::sort(p.begin(), p.end());
+  std::sort(out.begin(), out.end(),
+            [](const std::vector<int>& a, const std::vector<int>& b) { return a[0] < b[0]; });
+  return out;
+}
+
+}  // namespace ferret::perception

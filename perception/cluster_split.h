@@ -1,0 +1,44 @@
+// Touching objects: Euclidean clustering joins objects whose surfaces come closer than its
+// tolerance (a box pushed against a row of others, a cup standing in a nook of boxes), and the
+// joined cluster is wider than any gripper opens, so the planner sees one object it can never
+// pick up. SplitTouching cuts such a cluster apart with two cues, each only where it applies:
+//  1. gaps: the cluster's points are clustered again at a tolerance just above the fused map's
+//     voxel size, so that a gap of a voxel or two separates; fragments too small to be an
+//     object (sparse or noisy surface) go back to the nearest part;
+//  2. shape: a part whose footprint, seen from above on a grid of `cell`, fills less than
+//     `min_fill` of its minimum-area rectangle (a U of three boxes, an L of two) is cut into
+//     rectangles, the largest filled one first, each at least `min_part_side` on both sides;
+//     what is left over goes to the nearest rectangle.
+// A single object keeps its cluster: a box or a cylinder seen from above fills its rectangle,
+// one seen from the side only is a thin line, and two faces of one box seen from a corner form
+// an L of lines no rectangle of `min_part_side` fits in.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+
+namespace ferret::perception {
+
+struct SplitOptions {
+  // Clusters narrower than this on either side of their footprint are left alone: a gripper
+  // can take them as they are. 0 checks every cluster.
+  double min_width = 0.09;
+  double tolerance = 0.007;      // metres: the re-clustering tolerance (cue 1); 0 turns it off
+  double cell = 0.01;            // metres: the footprint grid (cue 2)
+  double min_fill = 0.65;        // footprints filling at least this share are one object
+  double min_part_side = 0.025;  // metres; cue 2 is off when 0
+  int min_part_points = 40;      // fewer points are a fragment, not an object
+
+  absl::Status Validate() const;
+};
+
+// Parts of the cluster `members` (indices into `points`, map frame, z up): each index in
+// exactly one part, the parts in a deterministic order; one part when nothing splits.
+std::vector<std::vector<int>> SplitTouching(const std::vector<Eigen::Vector3d>& points,
+                                            const std::vector<int>& members,
+                                            const SplitOptions& options);
+
+}  // namespace ferret::perception

@@ -1,0 +1,157 @@
+// Touching objects in one cluster (cluster_split.h), on surfaces sampled as the fused map
+// holds them: 5 mm apart, with a millimetre of noise, only the faces a camera saw.
+#include "perception/cluster_split.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "perception/segmentation.h"
+#include "world/rng.h"
+
+namespace ferret::perception {
+namespace {
+
+constexpr double kStep = 0.005;
+
+struct Surfaces {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> owner;  // which object a point was sampled on
+
+  // The face of the axis-aligned box [lo, hi] that looks towards -x (the camera's side) unless
+  // another box hides it (`front` false), and its top when `top`.
+  void Box(int id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool top,
+           world::Rng* rng, bool front = true) {
+    auto add = [&](const Eigen::Vector3d& p) {
+      points.push_back(p + 0.001 * Eigen::Vector3d(rng->Normal(), rng->Normal(), rng->Normal()));
+      owner.push_back(id);
+    };
+    for (double y = lo.y(); y <= hi.y(); y += kStep) {
+      for (double z = lo.z(); front && z <= hi.z(); z += kStep) add({lo.x(), y, z});
+      if (top) {
+        for (double x = lo.x(); x <= hi.x(); x += kStep) add({x, y, hi.z()});
+      }
+    }
+  }
+
+  // An upright cylinder's near half and top disk.
+  void Cylinder(int id, const Eigen::Vector2d& c, double r, double z0, double z1, world::Rng* rng) {
+    for (double a = std::numbers::pi / 2; a <= 1.5 * std::numbers::pi; a += kStep / r) {
+      for (double z = z0; z <= z1; z += kStep) {
+        points.emplace_back(c.x() + r * std::cos(a), c.y() + r * std::sin(a),
+                            z + 0.001 * rng->Normal());
+        owner.push_back(id);
+      }
+    }
+    for (double x = -r; x <= r; x += kStep) {
+      for (double y = -r; y <= r; y += kStep) {
+        if (x * x + y * y > r * r) continue;
+        points.emplace_back(c.x() + x, c.y() + y, z1 + 0.001 * rng->Normal());
+        owner.push_back(id);
+      }
+    }
+  }
+
+  std::vector<int> All() const {
+    std::vector<int> all(points.size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    return all;
+  }
+
+  // Whether every part holds points of one object only (at most 2 % of another's) and the
+  // parts are `objects` in number.
+  ::testing::AssertionResult OnePartPerObject(const std::vector<std::vector<int>>& parts,
+                                              int objects) const {
+    if (static_cast<int>(parts.size()) != objects) {
+      return ::testing::AssertionFailure() << parts.size() << " parts for " << objects;
+    }
+    std::vector<bool> taken(static_cast<std::size_t>(objects), false);
+    for (const auto& part : parts) {
+      std::vector<int> count(static_cast<std::size_t>(objects), 0);
+      for (int i : part) ++count[static_cast<std::size_t>(owner[static_cast<std::size_t>(i)])];
+      std::size_t id = 0;
+      for (std::size_t k = 1; k < count.size(); ++k) {
+        if (count[k] > count[id]) id = k;
+      }
+      if (count[id] < 0.98 * static_cast<double>(part.size()) || taken[id]) {
+        return ::testing::AssertionFailure() << "a part of " << part.size() << " points holds "
+                                             << count[id] << " of object " << id;
+      }
+      taken[id] = true;
+    }
+    return ::testing::AssertionSuccess();
+  }
+};
+
+TEST(ClusterSplitTest, ThreeTouchingBoxesInAUAreThreeObjects) {
+  // A box in front and two boxes behind it at its ends, all touching and of one height: no
+  // gap separates them, only the shape of the footprint does.
+  world::Rng rng(1);
+  Surfaces s;
+  s.Box(0, {1.23, -0.09, 0.7}, {1.28, 0.09, 1.0}, true, &rng);
+  s.Box(1, {1.28, -0.09, 0.7}, {1.40, -0.06, 1.0}, true, &rng, false);
+  s.Box(2, {1.28, 0.06, 0.7}, {1.40, 0.09, 1.0}, true, &rng, false);
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 3));
+}
+
+TEST(ClusterSplitTest, ACupInANookOfBoxesIsAnObjectOfItsOwn) {
+  // Two boxes 5 mm from the cup on either side, nearer than segmentation's tolerance.
+  world::Rng rng(2);
+  Surfaces s;
+  s.Box(0, {1.28, -0.075, 0.7}, {1.40, -0.045, 1.0}, true, &rng);
+  s.Box(1, {1.28, 0.045, 0.7}, {1.40, 0.075, 1.0}, true, &rng);
+  s.Cylinder(2, {1.34, 0.0}, 0.035, 0.70, 0.82, &rng);
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 3));
+}
+
+TEST(ClusterSplitTest, SingleObjectsStayWhole) {
+  world::Rng rng(3);
+  {
+    Surfaces s;  // a wide box seen from the front and above
+    s.Box(0, {1.0, -0.15, 0.7}, {1.2, 0.15, 0.9}, true, &rng);
+    EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 1));
+  }
+  {
+    Surfaces s;  // a wide bowl: its near wall and its inside, lower than the rim
+    s.Cylinder(0, {1.1, 0.0}, 0.08, 0.70, 0.76, &rng);
+    EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 1));
+  }
+  {
+    Surfaces s;  // a box seen from a corner: two faces meeting in an L, no top
+    s.Box(0, {1.0, -0.15, 0.7}, {1.2, 0.15, 0.9}, false, &rng);
+    for (double x = 1.0; x <= 1.2; x += kStep) {
+      for (double z = 0.7; z <= 0.9; z += kStep) {
+        s.points.emplace_back(x, -0.15, z);
+        s.owner.push_back(0);
+      }
+    }
+    EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 1));
+  }
+}
+
+TEST(ClusterSplitTest, NarrowClustersAreLeftAlone) {
+  // Two thin boxes side by side, 8 cm deep together: a gripper takes the cluster as it is.
+  world::Rng rng(4);
+  Surfaces s;
+  s.Box(0, {1.0, -0.10, 0.7}, {1.04, 0.10, 0.9}, true, &rng);
+  s.Box(1, {1.05, -0.10, 0.7}, {1.08, 0.10, 0.9}, true, &rng);
+  EXPECT_EQ(SplitTouching(s.points, s.All(), {}).size(), 1u);
+  SplitOptions every;
+  every.min_width = 0;
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), every), 2));
+}
+
+TEST(ClusterSplitTest, OptionsAreValidated) {
+  SplitOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.min_fill = 0;
+  EXPECT_FALSE(o.Validate().ok());
+  SegmentationOptions seg;
+  seg.split.cell = -1;
+  EXPECT_FALSE(seg.Validate().ok());
+}
+
+}  // namespace
+}  // namespace ferret::perception
