@@ -6,6 +6,8 @@
 // with depth noise, while the reported base pose carries an injected error (5 cm in a random
 // direction, 5 degrees of random sign) that scan matching must remove.
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -61,6 +63,8 @@ double QuarterWrap(double a) {  // yaw difference of boxes, modulo a quarter tur
   return std::abs(a);
 }
 
+constexpr int kFractionBins = 4;
+
 struct Figures {
   int frames = 0;
   std::vector<double> total, registration, fusion, segmentation, boxes, detection, moveability,
@@ -75,6 +79,13 @@ struct Figures {
   int target_frames = 0, target_alone = 0, target_detected = 0, target_merged = 0,
       target_missed = 0;
   int max_tracks = 0;  // the most tracks the pipeline held (duplicates show here)
+  // The detector as the planner's model sees it: frames where the target shows a visible
+  // fraction in [k/4, (k+1)/4) of its unoccluded area (the last bin up to 1), how often it was
+  // measured as an object there, and how often that object scored >= 0.5 (the session's hit).
+  std::array<int, kFractionBins> fraction_frames{}, fraction_measured{}, fraction_hits{};
+  // ... and how many octants perception reported visible there (a histogram over 0..8).
+  std::array<std::array<int, world::kOctants + 1>, kFractionBins> fraction_octants{};
+  std::vector<double> full_view_scores;  // the target's where >= 3/4 of it shows
   int scene_objects = 0;
 };
 
@@ -228,6 +239,14 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
                 scene->name.c_str(), b, h, l, o.name.c_str(), seen, alone[i], expected, best >= 0,
                 result->objects.size(), result->clusters);
           }
+          // The target's visible fraction bin, for the detection calibration.
+          const int bin =
+              alone[i] > 0
+                  ? std::min(kFractionBins - 1,
+                             static_cast<int>(kFractionBins * static_cast<double>(seen) / alone[i]))
+                  : -1;
+          const bool counted = static_cast<int>(i) == target && alone[i] > 0 && seen > 0;
+          if (counted) ++f->fraction_frames[static_cast<std::size_t>(bin)];
           if (best < 0) {
             if (expected) ++f->expected;
             continue;
@@ -245,6 +264,27 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
           }
           (static_cast<int>(i) == target ? f->target_scores : f->other_scores)
               .push_back(po.measurement.detection_probability);
+          if (counted && std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+            std::fprintf(stderr,
+                         "%s c%d%d%d target visible %.2f octants %d score %.2f sift %.2f kp %d "
+                         "matches %d inliers %d colour %.2f (d %.2f) points %d\n",
+                         scene->name.c_str(), b, h, l, static_cast<double>(seen) / alone[i],
+                         std::popcount(po.measurement.visible_octants), po.detection.score,
+                         po.detection.sift, po.detection.keypoints, po.detection.matches,
+                         po.detection.inliers, po.detection.colour, po.detection.colour_distance,
+                         po.points);
+          }
+          if (counted && bin == kFractionBins - 1) {
+            f->full_view_scores.push_back(po.measurement.detection_probability);
+          }
+          if (counted) {
+            ++f->fraction_octants[static_cast<std::size_t>(bin)][static_cast<std::size_t>(
+                std::popcount(po.measurement.visible_octants))];
+            ++f->fraction_measured[static_cast<std::size_t>(bin)];
+            if (po.measurement.detection_probability >= 0.5) {
+              ++f->fraction_hits[static_cast<std::size_t>(bin)];
+            }
+          }
         }
       }
     }
@@ -268,7 +308,8 @@ void Pool(const Figures& s, Figures* f) {
         std::pair{&s.yaw_error_deg, &f->yaw_error_deg}, std::pair{&s.reg_error_m, &f->reg_error_m},
         std::pair{&s.reg_error_deg, &f->reg_error_deg},
         std::pair{&s.target_scores, &f->target_scores},
-        std::pair{&s.other_scores, &f->other_scores}}) {
+        std::pair{&s.other_scores, &f->other_scores},
+        std::pair{&s.full_view_scores, &f->full_view_scores}}) {
     Append(*from, to);
   }
   f->expected += s.expected;
@@ -279,6 +320,15 @@ void Pool(const Figures& s, Figures* f) {
   f->target_detected += s.target_detected;
   f->target_merged += s.target_merged;
   f->target_missed += s.target_missed;
+  for (int k = 0; k < kFractionBins; ++k) {
+    const auto u = static_cast<std::size_t>(k);
+    f->fraction_frames[u] += s.fraction_frames[u];
+    f->fraction_measured[u] += s.fraction_measured[u];
+    f->fraction_hits[u] += s.fraction_hits[u];
+    for (std::size_t o = 0; o <= world::kOctants; ++o) {
+      f->fraction_octants[u][o] += s.fraction_octants[u][o];
+    }
+  }
   f->max_tracks = std::max(f->max_tracks, s.max_tracks);
   f->scene_objects += s.scene_objects;
 }
@@ -313,6 +363,40 @@ nlohmann::json Report(const Figures& f) {
   j["target_detected"] = f.target_detected;
   j["target_merged"] = f.target_merged;
   j["target_missed"] = f.target_missed;
+  // The detection calibration: per visible-fraction bin, the share of frames in which the
+  // target was measured, and of those, the share scored >= 0.5 (the true-positive rate the
+  // planner's model assumes); the distractors' share >= 0.5 is its false-positive rate.
+  nlohmann::json bins = nlohmann::json::array();
+  for (int k = 0; k < kFractionBins; ++k) {
+    const auto u = static_cast<std::size_t>(k);
+    bins.push_back({{"visible_from", static_cast<double>(k) / kFractionBins},
+                    {"frames", f.fraction_frames[u]},
+                    {"measured", f.fraction_measured[u]},
+                    {"hits", f.fraction_hits[u]},
+                    {"octants", f.fraction_octants[u]}});
+  }
+  j["target_by_visible_fraction"] = bins;
+  const auto fired = std::count_if(f.other_scores.begin(), f.other_scores.end(),
+                                   [](double v) { return v >= 0.5; });
+  j["distractor_hit_rate"] =
+      f.other_scores.empty()
+          ? std::nan("")
+          : static_cast<double>(fired) / static_cast<double>(f.other_scores.size());
+  // Where the session's hit threshold (0.5) sits: the share of full views of the target and of
+  // distractor views scoring at least t.
+  nlohmann::json sweep = nlohmann::json::array();
+  for (double t = 0.30; t < 0.651; t += 0.05) {
+    auto share = [t](const std::vector<double>& v) {
+      return v.empty() ? std::nan("")
+                       : static_cast<double>(
+                             std::count_if(v.begin(), v.end(), [t](double x) { return x >= t; })) /
+                             static_cast<double>(v.size());
+    };
+    sweep.push_back({{"threshold", t},
+                     {"target_full_views", share(f.full_view_scores)},
+                     {"distractors", share(f.other_scores)}});
+  }
+  j["threshold_sweep"] = sweep;
   j["max_tracks"] = f.max_tracks;
   j["scene_objects"] = f.scene_objects;
   return j;
@@ -461,6 +545,27 @@ int main(int argc, char** argv) {
                 s["target_segmented_alone"].get<int>(), s["target_detected"].get<int>(),
                 s["target_merged"].get<int>(), s["target_missed"].get<int>(),
                 s["max_tracks"].get<int>(), s["scene_objects"].get<int>());
+  }
+  std::printf(
+      "detection by the target's visible fraction (frames / measured as an object / scored >= "
+      "0.5, pooled), distractors scored >= 0.5: %.3f\n",
+      report["distractor_hit_rate"].is_number() ? report["distractor_hit_rate"].get<double>()
+                                                : std::nan(""));
+  for (const auto& b : report["target_by_visible_fraction"]) {
+    const double from = b["visible_from"].get<double>();
+    const int measured = b["measured"].get<int>();
+    std::printf("  visible %.2f-%.2f  %5d / %5d / %5d  (hit rate %.2f), visible octants 0..8: %s\n",
+                from, from + 1.0 / kFractionBins, b["frames"].get<int>(), measured,
+                b["hits"].get<int>(),
+                measured > 0 ? static_cast<double>(b["hits"].get<int>()) / measured : std::nan(""),
+                b["octants"].dump().c_str());
+  }
+  std::printf("share scoring >= t: full views of the target / distractor views\n");
+  for (const auto& t : report["threshold_sweep"]) {
+    std::printf(
+        "  t %.2f  %.3f / %.4f\n", t["threshold"].get<double>(),
+        t["target_full_views"].is_number() ? t["target_full_views"].get<double>() : std::nan(""),
+        t["distractors"].is_number() ? t["distractors"].get<double>() : std::nan(""));
   }
   if (report.contains("real")) {
     std::printf("real milk scene:\n");
