@@ -17,6 +17,9 @@ absl::Status ModelOptions::Validate() const {
     return bad("detection_false_positive", detection_false_positive,
                "must be in [0, detection_true_positive)");
   }
+  if (detection_min_octants < 1 || detection_min_octants > 8) {
+    return bad("detection_min_octants", detection_min_octants, "must be in [1, 8]");
+  }
   if (!(log_odds_hit > 0.0)) return bad("log_odds_hit", log_odds_hit, "must be > 0");
   if (!(log_odds_miss > 0.0)) return bad("log_odds_miss", log_odds_miss, "must be > 0");
   if (n_odds < 1 || n_odds > 8) return bad("n_odds", n_odds, "must be in [1, 8]");

@@ -11,6 +11,14 @@ namespace ferret::planner::object_search {
 struct ModelOptions {
   double detection_true_positive = 0.9;   // p_tp: the detector fires on the visible target
   double detection_false_positive = 0.1;  // p_fp: ... on a visible non-target
+  // In [1, 8]: a view tells the detector's verdict on an object only when at least this many
+  // of its octants are visible; a view of fewer shows where it is and what it hides, and
+  // neither a detection nor a miss is drawn or counted (its log-odds and its posterior stay).
+  // 1 (the paper's model): every view with a visible octant. A real detector on a partly
+  // hidden target scores it no higher than a distractor (ferret-perfbench's hit rate by
+  // visible fraction: 0 below 3/4 of the target, 0.9 above), so counting those views as misses
+  // rules the target out and lets the robot take it away as an obstacle.
+  int detection_min_octants = 1;
   double log_odds_hit = 1.0;        // l_hit: a visible octant's log-odds after "target detected"
   double log_odds_miss = 1.0;       // l_miss: ... decrease after "not the target"
   int n_odds = 2;                   // octants averaged by the declare/remove tests (appendix I)

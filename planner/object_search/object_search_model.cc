@@ -159,8 +159,8 @@ SearchObservation ObjectSearchModel::Observe(State& s, Rng& rng) const {
     if (mask == 0) return;
     const bool is_target = s.target == object;
     obs.Set(object, mask,
-            rng.Bernoulli(is_target ? options_.detection_true_positive
-                                    : options_.detection_false_positive));
+            DetectorSees(mask) && rng.Bernoulli(is_target ? options_.detection_true_positive
+                                                          : options_.detection_false_positive));
   };
   for (int j = 0; j < num_objects(); ++j) draw(j, VisibleOctants(s, j));
   draw(kGuess, VisibleOctants(s, kGuess));
@@ -171,7 +171,7 @@ SearchObservation ObjectSearchModel::Observe(State& s, Rng& rng) const {
 void ObjectSearchModel::ApplyObservation(State& s, const Observation& o) const {
   const auto apply = [&](int object) {
     const std::uint32_t mask = o.Mask(object);
-    if (mask == 0) return;
+    if (!DetectorSees(mask)) return;
     auto& lo = s.log_odds[static_cast<std::size_t>(object)];
     const float delta =
         static_cast<float>(o.Detected(object) ? options_.log_odds_hit : -options_.log_odds_miss);

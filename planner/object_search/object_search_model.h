@@ -32,6 +32,7 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <vector>
 
@@ -159,7 +160,7 @@ class ObjectSearchModel {
   // The action's effect without the observation; returns the reward and whether it ends.
   double Transition(State& s, Action a, bool* terminal) const;
   // The log-odds update an observation implies: each object's visible octants move by
-  // +l_hit when it was detected, -l_miss otherwise.
+  // +l_hit when it was detected, -l_miss otherwise, when the detector saw it.
   void ApplyObservation(State& s, const Observation& o) const;
   void LegalActions(const State& s, ActionList& out) const;
   // As LegalActions without declare_guess: the guessed object is not a real object.
@@ -172,6 +173,11 @@ class ObjectSearchModel {
   // p_tp / p_fp), with the log-odds update it implies applied to `s`. Step calls it after
   // every non-terminal action; exposed for tests and the measurement-level world.
   Observation Observe(State& s, Rng& rng) const;
+  // Whether a view showing the octants `mask` of an object tells the detector's verdict on it
+  // (ModelOptions::detection_min_octants).
+  bool DetectorSees(std::uint32_t mask) const {
+    return mask != 0 && std::popcount(mask) >= options_.detection_min_octants;
+  }
   // The visible-octant mask of object i (or kGuess) in state `s` from its configuration.
   std::uint32_t VisibleOctants(const State& s, int object) const;
 

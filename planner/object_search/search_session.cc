@@ -193,8 +193,8 @@ SearchObservation SearchSession::RealObservation(const ObjectSearchModel& model,
     const std::uint32_t mask = model.VisibleOctants(rep, j);
     if (mask == 0) continue;
     const int k = measured[static_cast<std::size_t>(j)];
-    const bool detected =
-        k >= 0 && m.objects[static_cast<std::size_t>(k)].detection_probability >= 0.5;
+    const bool detected = model.DetectorSees(mask) && k >= 0 &&
+                          m.objects[static_cast<std::size_t>(k)].detection_probability >= 0.5;
     o.Set(j, mask, detected);
   }
   return o;
@@ -516,7 +516,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
       std::log((1.0 - mo.detection_true_positive) / (1.0 - mo.detection_false_positive));
   for (int j = 0; j < static_cast<int>(objects_.size()); ++j) {
     const SearchObservation& o = j < old_count ? seen_old : seen_new;
-    if (o.Mask(j) == 0) continue;
+    if (!model_->DetectorSees(o.Mask(j))) continue;
     objects_[static_cast<std::size_t>(j)].log_likelihood_ratio +=
         o.Detected(j) ? llr_hit : llr_miss;
   }

@@ -17,6 +17,12 @@ namespace os = planner::object_search;
 
 absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError(message); }
 
+// A session whose target is given by images sees through ferretd's perception, whose detector
+// finds a target showing at least 3/4 of itself in 0.90 of views and one showing less in none
+// (ferret-perfbench's detection by visible fraction, with the occluders of the suite's tables
+// taken away): such views tell nothing, and counting them as misses ruled the target out.
+constexpr int kImageTargetDetectionMinOctants = 6;
+
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
 
 absl::Status WorkspaceFromProto(const v1::Workspace& w, world::Workspace* out) {
@@ -233,6 +239,15 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
   for (const auto& [v, name] : counts) {
     if (v > kIntMax) return Bad(fmt::format("planner_options.{} = {} is too large", name, v));
   }
+  if (p.detection_min_octants() > 8) {
+    return Bad(fmt::format("planner_options.detection_min_octants = {}, must be in [1, 8]",
+                           p.detection_min_octants()));
+  }
+  if (p.detection_min_octants() != 0) {
+    o.model.detection_min_octants = static_cast<int>(p.detection_min_octants());
+  } else if (t.images_size() > 0) {
+    o.model.detection_min_octants = kImageTargetDetectionMinOctants;
+  }
   if (p.particles() != 0) {
     o.pomcp.particles = static_cast<int>(p.particles());
     o.pomcp.max_particles_per_node = o.pomcp.particles;
@@ -298,6 +313,7 @@ v1::SessionConfig Complete(const v1::SessionConfig& config, const DomainConfig& 
   p->set_reward_declare(o.model.reward_declare);
   p->set_reward_failed_remove(o.model.reward_failed_remove);
   p->set_failed_removal_discount(o.model.failed_removal_discount);
+  p->set_detection_min_octants(static_cast<std::uint32_t>(o.model.detection_min_octants));
   p->set_n_odds(static_cast<std::uint32_t>(o.model.n_odds));
   p->set_declare_threshold(o.model.declare_threshold);
   p->set_remove_threshold(o.model.remove_threshold);

@@ -117,6 +117,42 @@ TEST_F(ObjectSearchModelTest, DeclareAndRemoveFollowTheOctantThresholds) {
   EXPECT_TRUE(m.Declarable(u, 0));
 }
 
+TEST_F(ObjectSearchModelTest, APartlyHiddenViewTellsNothingWithAMinimumOfOctants) {
+  // From the front pose `near` hides the half of the target nearer the middle; `near` itself
+  // shows all eight octants.
+  const KnownObject aside{OnTable(1.2, 0.25, 0.08, 0.3, 0.12), 0.9};
+  ModelOptions o;
+  o.detection_min_octants = 8;
+  const ObjectSearchModel strict = Make({near_, aside}, o);
+  const ObjectSearchModel every = Make({near_, aside});
+  SearchState start;
+  start.target = 1;
+  const std::uint32_t partial = strict.VisibleOctants(start, 1);
+  ASSERT_NE(partial, 0u);
+  ASSERT_NE(partial, 0xFFu);
+  ASSERT_EQ(strict.VisibleOctants(start, 0), 0xFFu);
+  EXPECT_FALSE(strict.DetectorSees(partial));
+  EXPECT_TRUE(strict.DetectorSees(0xFFu));
+  EXPECT_TRUE(every.DetectorSees(partial));
+  Rng rng(3);
+  int moved_every = 0, near_moved = 0;
+  for (int i = 0; i < 200; ++i) {
+    SearchState s = start;
+    const SearchObservation seen = strict.Observe(s, rng);
+    EXPECT_EQ(seen.Mask(1), partial);  // the view still shows where it is
+    EXPECT_FALSE(seen.Detected(1));
+    EXPECT_EQ(s.log_odds[1], start.log_odds[1]);  // ... but neither a hit nor a miss
+    if (s.log_odds[0] != start.log_odds[0]) ++near_moved;
+    SearchState t = start;
+    every.Observe(t, rng);
+    if (t.log_odds[1] != start.log_odds[1]) ++moved_every;
+  }
+  EXPECT_EQ(near_moved, 200);   // a full view of `near` is a miss or a (false) hit
+  EXPECT_EQ(moved_every, 200);  // the paper's model counts the partial view too
+  o.detection_min_octants = 9;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
 TEST_F(ObjectSearchModelTest, TheGuessIsDeclarableInsideTheTreeOnly) {
   const ObjectSearchModel m = Make({near_});
   SearchState s;

@@ -1,0 +1,42 @@
+// CreateSession's planner options as the server reads them: what a client leaves unset takes
+// the default that fits how the session sees its target.
+#include "server/convert/session_config_convert.h"
+
+#include <gtest/gtest.h>
+
+#include "client/convert/scene_convert.h"
+#include "sim/scene_yaml.h"
+
+namespace ferret::server {
+namespace {
+
+v1::SessionConfig Table() {
+  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/table_4.yaml");
+  EXPECT_TRUE(scene.ok()) << scene.status();
+  return client::SessionConfigFor(*scene);
+}
+
+TEST(SessionConfigConvertTest, ATargetGivenByImagesIgnoresPartlyHiddenViews) {
+  v1::SessionConfig config = Table();
+  auto measured = FromProto(config);
+  ASSERT_TRUE(measured.ok()) << measured.status();
+  EXPECT_EQ(measured->options.model.detection_min_octants, 1);  // the paper's model
+
+  config.mutable_target()->add_images("not decoded here");
+  auto imaged = FromProto(config);
+  ASSERT_TRUE(imaged.ok()) << imaged.status();
+  EXPECT_EQ(imaged->options.model.detection_min_octants, 6);
+
+  config.mutable_planner_options()->set_detection_min_octants(2);  // the client's word counts
+  auto chosen = FromProto(config);
+  ASSERT_TRUE(chosen.ok()) << chosen.status();
+  EXPECT_EQ(chosen->options.model.detection_min_octants, 2);
+
+  config.mutable_planner_options()->set_detection_min_octants(9);
+  auto bad = FromProto(config);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("detection_min_octants"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ferret::server
