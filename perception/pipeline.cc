@@ -222,7 +222,17 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
     o.points = static_cast<int>(kept[i]->points.size());
     const Clock::time_point d0 = Clock::now();
     if (frame.image && detector && !pixels.empty()) {
-      auto score = ScorePixels(*detector, *frame.image, pixels, 3);
+      // The mask grows each point's pixel by about half the spacing of the fused map's voxels
+      // there (1 pixel at 1.5 m, 3 within 0.5 m), enough to close it: more takes in the
+      // background around a small object and hides its colours.
+      double u = 0, v = 0, depth = 0;
+      int pad = 3;
+      if (camera.Project(boxes[i].center, &u, &v, &depth) && depth > 0) {
+        pad = std::clamp(static_cast<int>(std::lround(options.fusion.voxel_size *
+                                                      frame.intrinsics.fx / depth / 2.0)),
+                         1, 3);
+      }
+      auto score = ScorePixels(*detector, *frame.image, pixels, pad);
       if (score.ok()) o.detection = *score;
     }
     o.measurement.detection_probability = o.detection.score;
