@@ -14,10 +14,10 @@ struct ModelOptions {
   // In [1, 8]: a view tells the detector's verdict on an object only when at least this many
   // of its octants are visible; a view of fewer shows where it is and what it hides, and
   // neither a detection nor a miss is drawn or counted (its log-odds and its posterior stay).
-  // 1 (the paper's model): every view with a visible octant. A real detector on a partly
-  // hidden target scores it no higher than a distractor (ferret-perfbench's hit rate by
-  // visible fraction: 0 below 3/4 of the target, 0.9 above), so counting those views as misses
-  // rules the target out and lets the robot take it away as an obstacle.
+  // 1 (the paper's model): every view with a visible octant. A real detector misses a partly
+  // hidden target far more often than p_tp says (ferret-perfbench's hit rate by visible
+  // fraction: 0.99 above 3/4 of the target, 0.7 from 1/2 to 3/4, at most 0.5 below), so
+  // counting those views as misses rules the target out and lets the robot take it away.
   int detection_min_octants = 1;
   double log_odds_hit = 1.0;        // l_hit: a visible octant's log-odds after "target detected"
   double log_odds_miss = 1.0;       // l_miss: ... decrease after "not the target"

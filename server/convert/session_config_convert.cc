@@ -18,9 +18,9 @@ namespace os = planner::object_search;
 absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError(message); }
 
 // A session whose target is given by images sees through ferretd's perception, whose detector
-// finds a target showing at least 3/4 of itself in 0.90 of views and one showing less in none
-// (ferret-perfbench's detection by visible fraction, with the occluders of the suite's tables
-// taken away): such views tell nothing, and counting them as misses ruled the target out.
+// finds a target showing at least 3/4 of itself in 0.99 of views, one showing half to 3/4 in
+// 0.7, less in at most half (ferret-perfbench's detection by visible fraction over the suite):
+// counted with the model's p_tp, such views' misses ruled the target out.
 constexpr int kImageTargetDetectionMinOctants = 6;
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
