@@ -78,7 +78,8 @@ struct Figures {
   // that object scored >= 0.5; otherwise lost inside another object's box (merged) or missed.
   int target_frames = 0, target_alone = 0, target_detected = 0, target_merged = 0,
       target_missed = 0;
-  int max_tracks = 0;  // the most tracks the pipeline held (duplicates show here)
+  int max_tracks = 0;      // the most tracks the pipeline held (duplicates show here)
+  int tracks_created = 0;  // over the scene's frames: what a session would number
   // The detector as the planner's model sees it: frames where the target shows a visible
   // fraction in [k/4, (k+1)/4) of its unoccluded area (the last bin up to 1), how often it was
   // measured as an object there, and how often that object scored >= 0.5 (the session's hit).
@@ -189,6 +190,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         const std::vector<int> alone = (*renderer)->UnoccludedPixels(camera, 320);
         f->max_tracks =
             std::max(f->max_tracks, static_cast<int>((*pipeline)->tracker().tracks().size()));
+        f->tracks_created = static_cast<int>((*pipeline)->tracker().next_id() - 1);
         if (target >= 0 && present[static_cast<std::size_t>(target)]) {
           const sim::SceneObject& goal = scene->objects[static_cast<std::size_t>(target)];
           const int seen =
@@ -330,6 +332,7 @@ void Pool(const Figures& s, Figures* f) {
     }
   }
   f->max_tracks = std::max(f->max_tracks, s.max_tracks);
+  f->tracks_created += s.tracks_created;
   f->scene_objects += s.scene_objects;
 }
 
@@ -398,6 +401,7 @@ nlohmann::json Report(const Figures& f) {
   }
   j["threshold_sweep"] = sweep;
   j["max_tracks"] = f.max_tracks;
+  j["tracks_created"] = f.tracks_created;
   j["scene_objects"] = f.scene_objects;
   return j;
 }
@@ -535,16 +539,17 @@ int main(int argc, char** argv) {
   std::printf(
       "per scene (target: frames with half of it visible / one object with its box / "
       "scored >= 0.5 / merged into another / missed):\n");
-  std::printf("  %-22s %7s %7s %6s %28s %12s\n", "scene", "recall", "auc", "frames",
-              "target half/alone/det/mrg/miss", "tracks/objs");
+  std::printf("  %-22s %7s %7s %6s %28s %18s\n", "scene", "recall", "auc", "frames",
+              "target half/alone/det/mrg/miss", "tracks/made/objs");
   for (const auto& [name, s] : per_scene.items()) {
-    std::printf("  %-22s %7.3f %7.3f %6d %8d/%4d/%4d/%4d/%4d %7d/%4d\n", name.c_str(),
+    std::printf("  %-22s %7.3f %7.3f %6d %8d/%4d/%4d/%4d/%4d %7d/%4d/%4d\n", name.c_str(),
                 s["object_recall"].is_number() ? s["object_recall"].get<double>() : std::nan(""),
                 s["detection_auc"].is_number() ? s["detection_auc"].get<double>() : std::nan(""),
                 s["frames"].get<int>(), s["target_half_visible_frames"].get<int>(),
                 s["target_segmented_alone"].get<int>(), s["target_detected"].get<int>(),
                 s["target_merged"].get<int>(), s["target_missed"].get<int>(),
-                s["max_tracks"].get<int>(), s["scene_objects"].get<int>());
+                s["max_tracks"].get<int>(), s["tracks_created"].get<int>(),
+                s["scene_objects"].get<int>());
   }
   std::printf(
       "detection by the target's visible fraction (frames / measured as an object / scored >= "
