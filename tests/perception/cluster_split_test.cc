@@ -22,8 +22,8 @@ struct Surfaces {
 
   // The face of the axis-aligned box [lo, hi] that looks towards -x (the camera's side) unless
   // another box hides it (`front` false), and its top when `top`.
-  void Box(int id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool top,
-           world::Rng* rng, bool front = true) {
+  void Box(int id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool top, world::Rng* rng,
+           bool front = true) {
     auto add = [&](const Eigen::Vector3d& p) {
       points.push_back(p + 0.001 * Eigen::Vector3d(rng->Normal(), rng->Normal(), rng->Normal()));
       owner.push_back(id);
