@@ -22,11 +22,12 @@ absl::Status PipelineOptions::Validate() const {
   if (!semantic.model_path.empty()) {
     if (absl::Status s = semantic.Validate(); !s.ok()) return s;
   }
-  if (!(association_distance > 0) || !(min_object_size >= 0) || !(fusion_crop_margin >= 0)) {
+  if (!(association_distance > 0) || !(min_object_size >= 0) || !(fusion_crop_margin >= 0) ||
+      !(max_object_diagonal > 0)) {
     return absl::InvalidArgumentError(fmt::format(
         "PipelineOptions: association_distance = {} (> 0), min_object_size = {} (>= 0), "
-        "fusion_crop_margin = {} (>= 0)",
-        association_distance, min_object_size, fusion_crop_margin));
+        "fusion_crop_margin = {} (>= 0), max_object_diagonal = {} (> 0)",
+        association_distance, min_object_size, fusion_crop_margin, max_object_diagonal));
   }
   return absl::OkStatus();
 }
@@ -179,7 +180,7 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
   for (const Cluster& c : *clusters) {
     world::Box box = FitBox(c.points, c.support_height);
     const double diagonal = std::hypot(box.extents.x(), box.extents.y());
-    if (diagonal > options.segmentation.max_object_size) continue;
+    if (diagonal > options.max_object_diagonal) continue;
     // Only the near face of an object may have been seen: its depth is at least
     // min_object_size, the unseen part lying away from the camera.
     for (int a = 0; a < 2; ++a) {

@@ -52,7 +52,11 @@ struct PipelineOptions {
   MoveabilityOptions moveability;
   double association_distance = 0.05;  // metres between box centres
   double min_object_size = 0.02;       // metres: thinner boxes are deepened away from the camera
-  double fusion_crop_margin = 0.05;    // metres around the workspace bounds that are fused
+  // Metres, footprint diagonal: a larger cluster is not an object (a map smeared by a pose
+  // error), and is left out. Large things that stand on a support (a board, a crate) are
+  // objects: they hide what is behind them, and the robot learns it cannot take them.
+  double max_object_diagonal = 1.5;
+  double fusion_crop_margin = 0.05;  // metres around the workspace bounds that are fused
   // The optional semantic detector (yolo_detector.h): with a model and the target's class, an
   // object's detection score is the mean of its SIFT score and the best score of a detection
   // of that class whose box holds the centre of the object's crop.

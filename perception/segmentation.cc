@@ -86,7 +86,7 @@ std::optional<Plane> FitPlane(const std::vector<Eigen::Vector3d>& points,
 
 std::vector<std::vector<int>> ClusterSubset(const std::vector<Eigen::Vector3d>& points,
                                             const std::vector<int>& subset, double tolerance,
-                                            const SegmentationOptions& options, int depth) {
+                                            const SegmentationOptions& options, int halvings) {
   std::vector<std::vector<int>> out;
   if (subset.size() < static_cast<std::size_t>(options.min_cluster_points)) return out;
   for (std::vector<int>& members : EuclideanComponents(points, subset, tolerance)) {
@@ -96,8 +96,8 @@ std::vector<std::vector<int>> ClusterSubset(const std::vector<Eigen::Vector3d>& 
       lo = lo.cwiseMin(points[static_cast<std::size_t>(i)].head<2>());
       hi = hi.cwiseMax(points[static_cast<std::size_t>(i)].head<2>());
     }
-    if ((hi - lo).norm() > options.max_object_size && depth < 2) {
-      auto parts = ClusterSubset(points, members, tolerance / 2.0, options, depth + 1);
+    if ((hi - lo).norm() > options.max_object_size && halvings > 0) {
+      auto parts = ClusterSubset(points, members, tolerance / 2.0, options, halvings - 1);
       for (auto& p : parts) out.push_back(std::move(p));
     } else {
       out.push_back(std::move(members));
@@ -112,7 +112,7 @@ std::vector<std::vector<int>> EuclideanClusters(const std::vector<Eigen::Vector3
                                                 const SegmentationOptions& options) {
   std::vector<int> all(points.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  return ClusterSubset(points, all, options.cluster_tolerance, options, 0);
+  return ClusterSubset(points, all, options.cluster_tolerance, options, 2);
 }
 
 absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vector3d>& map_points,
@@ -185,6 +185,8 @@ absl::StatusOr<std::vector<Cluster>> SegmentObjects(const std::vector<Eigen::Vec
   for (std::size_t i = 0; i < map_points.size(); ++i) {
     if (keep[i] && !std::isnan(support[i])) candidates.push_back(static_cast<int>(i));
   }
+  // Touching objects are cut apart by SplitTouching, not by halving the tolerance: that broke a
+  // wide board (an immovable wall of 70 cm) into movable-looking slivers.
   std::vector<std::vector<int>> parts;
   for (const auto& members :
        ClusterSubset(map_points, candidates, options.cluster_tolerance, options, 0)) {
@@ -226,7 +228,7 @@ absl::StatusOr<std::vector<Cluster>> SegmentOnDominantPlane(
     }
   }
   std::vector<Cluster> out;
-  for (auto& members : ClusterSubset(points, above, options.cluster_tolerance, options, 0)) {
+  for (auto& members : ClusterSubset(points, above, options.cluster_tolerance, options, 2)) {
     Cluster c;
     c.indices = std::move(members);
     for (int i : c.indices) c.points.push_back(points[static_cast<std::size_t>(i)]);

@@ -7,10 +7,10 @@
 // dominant plane of the cloud is removed instead (real data, unknown furniture).
 // Clustering is Euclidean cluster extraction (PCL's definition: connected components of
 // points within `cluster_tolerance`), computed on a hash grid, with no upper size (PCL drops
-// clusters above its maximum instead of splitting them); a cluster wider than
-// `max_object_size` is clustered again with half the tolerance, so that touching objects are
-// separated rather than lost. On the workspace's supports, a cluster wider than a gripper opens
-// is then checked for touching objects (cluster_split.h).
+// clusters above its maximum instead of splitting them). On the workspace's supports
+// (SegmentObjects) a cluster wider than a gripper opens is checked for touching objects
+// (cluster_split.h); elsewhere a cluster wider than `max_object_size` is clustered again with
+// half the tolerance, so that touching objects are separated rather than lost.
 #pragma once
 
 #include <optional>
@@ -35,7 +35,8 @@ struct SegmentationOptions {
   double plane_max_angle = 0.087;    // radians between the plane's normal and the up axis
   double cluster_tolerance = 0.012;  // metres between neighbours of one object
   int min_cluster_points = 40;
-  double max_object_size = 0.5;  // metres, footprint diagonal; larger clusters are split
+  // Metres, footprint diagonal: larger clusters are split (not by SegmentObjects, see above).
+  double max_object_size = 0.5;
   int ransac_iterations = 200;
   SplitOptions split;  // touching objects in one cluster (SegmentObjects only)
 

@@ -190,6 +190,27 @@ TEST(SegmentationTest, FindsObjectsOnEveryShelfBoard) {
   EXPECT_GE(on_board[2], 1);
 }
 
+// A 70 cm board standing on the table is one object, wider than any gripper: clustering it
+// again at half the tolerance once broke it into slivers the planner believed it could take.
+TEST(SegmentationTest, AWideBoardIsOneObject) {
+  Rendered r = RenderAt("heavy_wall", {0, 0, 1});  // front pose, lift high
+  auto clusters = SegmentObjects(MapPoints(r), r.scene.workspace, {});
+  ASSERT_TRUE(clusters.ok()) << clusters.status();
+  const auto board = std::find_if(r.scene.objects.begin(), r.scene.objects.end(),
+                                  [](const sim::SceneObject& o) { return o.name == "board"; });
+  ASSERT_NE(board, r.scene.objects.end());
+  int parts = 0;
+  double longest = 0;
+  for (const Cluster& cluster : *clusters) {
+    const world::Box box = FitBox(cluster.points, cluster.support_height);
+    if (!board->box.Contains(box.center, 0.02)) continue;
+    ++parts;
+    longest = std::max(longest, std::max(box.extents.x(), box.extents.y()));
+  }
+  EXPECT_EQ(parts, 1);
+  EXPECT_GT(longest, 0.6);  // the board is 0.7 m wide
+}
+
 TEST(SegmentationTest, SplitsAClusterWiderThanAnObjectInsteadOfDroppingIt) {
   // Two 10 cm cubes 6 mm apart: one cluster at 1.2 cm tolerance, split at half of it.
   std::vector<Eigen::Vector3d> points;
