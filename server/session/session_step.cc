@@ -108,6 +108,19 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     std::vector<std::uint64_t> gone = RetireRemovedTrack(step.removed_object);
     auto perceived = perception_->Process(frame->frame);
     if (!perceived.ok()) return perceived.status();
+    if (spdlog::should_log(spdlog::level::debug)) {
+      for (const perception::PerceivedObject& o : perceived->objects) {
+        const world::Box& b = o.measurement.box;
+        spdlog::debug(
+            "session {}: track {} at ({:.2f}, {:.2f}, {:.2f}) size {:.2f} x {:.2f} x {:.2f}, "
+            "octants {:#04x}, detection {:.2f} (sift {:.2f}, colour distance {:.2f}), r_move "
+            "{:.2f}",
+            id_, o.measurement.track_id, b.center.x(), b.center.y(), b.center.z(), b.extents.x(),
+            b.extents.y(), b.extents.z(), o.measurement.visible_octants,
+            o.measurement.detection_probability, o.detection.sift, o.detection.colour_distance,
+            o.measurement.moveability);
+      }
+    }
     frame->measurement.objects = perceived->Measurements();
     frame->measurement.gone_track_ids = std::move(gone);
     step.perception_seconds = perceived->timings.total_ms / 1000.0;
