@@ -25,7 +25,7 @@ struct Surfaces {
   void Box(int id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool top, world::Rng* rng,
            bool front = true) {
     auto add = [&](const Eigen::Vector3d& p) {
-      points.push_back(p + 0.001 * Eigen::Vector3d(rng->Normal(), rng->Normal(), rng->Normal()));
+      points.emplace_back(p + 0.001 * Eigen::Vector3d(rng->Normal(), rng->Normal(), rng->Normal()));
       owner.push_back(id);
     };
     for (double y = lo.y(); y <= hi.y(); y += kStep) {
