@@ -16,11 +16,12 @@ namespace ferret::perception {
 
 absl::Status SplitOptions::Validate() const {
   if (!(min_width >= 0) || !(tolerance >= 0) || !(cell > 0) || !(min_fill > 0 && min_fill <= 1) ||
-      !(min_part_side >= 0) || min_part_points < 1) {
+      !(min_part_side >= 0) || min_part_points < 1 || !(height_step >= 0)) {
     return absl::InvalidArgumentError(fmt::format(
         "SplitOptions: min_width = {} (>= 0), tolerance = {} (>= 0), cell = {} (> 0), min_fill "
-        "= {} (in (0, 1]), min_part_side = {} (>= 0), min_part_points = {} (>= 1)",
-        min_width, tolerance, cell, min_fill, min_part_side, min_part_points));
+        "= {} (in (0, 1]), min_part_side = {} (>= 0), min_part_points = {} (>= 1), height_step "
+        "= {} (>= 0)",
+        min_width, tolerance, cell, min_fill, min_part_side, min_part_points, height_step));
   }
   return absl::OkStatus();
 }
@@ -110,7 +111,67 @@ Rect LargestRectangle(const std::vector<char>& free, int nx, int ny) {
   return best;
 }
 
-// Cue 2 of the file comment on one part.
+// Cue 2 of the file comment on one part: cells whose tops differ by more than height_step
+// from every neighbour's belong to different objects.
+Parts SplitByHeight(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& members,
+                    const SplitOptions& options) {
+  if (!(options.height_step > 0) || Narrow(Footprint(points, members), options.min_width)) {
+    return {members};
+  }
+  Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
+  for (int i : members) {
+    lo = lo.cwiseMin(points[static_cast<std::size_t>(i)].head<2>());
+    hi = hi.cwiseMax(points[static_cast<std::size_t>(i)].head<2>());
+  }
+  const int nx = static_cast<int>((hi.x() - lo.x()) / options.cell) + 1;
+  const int ny = static_cast<int>((hi.y() - lo.y()) / options.cell) + 1;
+  if (static_cast<long>(nx) * ny > 250000) return {members};
+  auto cell_of = [&](int i) {
+    const Eigen::Vector3d& p = points[static_cast<std::size_t>(i)];
+    const int x = static_cast<int>((p.x() - lo.x()) / options.cell);
+    const int y = static_cast<int>((p.y() - lo.y()) / options.cell);
+    return static_cast<std::size_t>(y) * nx + x;
+  };
+  std::vector<double> top(static_cast<std::size_t>(nx) * ny,
+                          -std::numeric_limits<double>::infinity());
+  for (int i : members) {
+    top[cell_of(i)] = std::max(top[cell_of(i)], points[static_cast<std::size_t>(i)].z());
+  }
+  std::vector<int> region(top.size(), -1);
+  int regions = 0;
+  std::vector<int> queue;
+  for (int start = 0; start < nx * ny; ++start) {
+    if (!std::isfinite(top[static_cast<std::size_t>(start)]) ||
+        region[static_cast<std::size_t>(start)] >= 0) {
+      continue;
+    }
+    region[static_cast<std::size_t>(start)] = regions;
+    queue.assign(1, start);
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const int k = queue[q], x = k % nx, y = k / nx;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int qx = x + dx, qy = y + dy;
+          if (qx < 0 || qy < 0 || qx >= nx || qy >= ny) continue;
+          const auto n = static_cast<std::size_t>(qy) * nx + qx;
+          if (region[n] >= 0 || !std::isfinite(top[n]) ||
+              std::abs(top[n] - top[static_cast<std::size_t>(k)]) > options.height_step) {
+            continue;
+          }
+          region[n] = regions;
+          queue.push_back(static_cast<int>(n));
+        }
+      }
+    }
+    ++regions;
+  }
+  if (regions < 2) return {members};
+  Parts parts(static_cast<std::size_t>(regions));
+  for (int i : members) parts[static_cast<std::size_t>(region[cell_of(i)])].push_back(i);
+  return AbsorbFragments(points, std::move(parts), options.min_part_points);
+}
+
+// Cue 3 of the file comment on one part.
 Parts SplitByShape(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& members,
                    const SplitOptions& options) {
   const cv::RotatedRect r = Footprint(points, members);
@@ -207,7 +268,9 @@ std::vector<std::vector<int>> SplitTouching(const std::vector<Eigen::Vector3d>& 
   }
   Parts out;
   for (const auto& part : by_gaps) {
-    for (auto& p : SplitByShape(points, part, options)) out.push_back(std::move(p));
+    for (const auto& level : SplitByHeight(points, part, options)) {
+      for (auto& p : SplitByShape(points, level, options)) out.push_back(std::move(p));
+    }
   }
   for (auto& p : out) std::sort(p.begin(), p.end());
   std::sort(out.begin(), out.end(),

@@ -1,11 +1,15 @@
 // Touching objects: Euclidean clustering joins objects whose surfaces come closer than its
 // tolerance (a box pushed against a row of others, a cup standing in a nook of boxes), and the
 // joined cluster is wider than any gripper opens, so the planner sees one object it can never
-// pick up. SplitTouching cuts such a cluster apart with two cues, each only where it applies:
+// pick up. SplitTouching cuts such a cluster apart with three cues, each only where it applies:
 //  1. gaps: the cluster's points are clustered again at a tolerance just above the fused map's
 //     voxel size, so that a gap of a voxel or two separates; fragments too small to be an
 //     object (sparse or noisy surface) go back to the nearest part;
-//  2. shape: a part whose footprint, seen from above on a grid of `cell`, fills less than
+//  2. height: on a grid of `cell` seen from above, each cell's top (its highest point); cells
+//     joined where neighbouring tops differ by at most `height_step` are one object, so a cup
+//     standing between two taller boxes comes apart from them even where no gap shows; a
+//     slope (a bowl's inside, a cylinder's rim) changes little from cell to cell and stays;
+//  3. shape: a part whose footprint, seen from above on a grid of `cell`, fills less than
 //     `min_fill` of its minimum-area rectangle (a U of three boxes, an L of two) is cut into
 //     rectangles, the largest filled one first, each at least `min_part_side` on both sides;
 //     what is left over goes to the nearest rectangle.
@@ -27,9 +31,10 @@ struct SplitOptions {
   // can take them as they are. 0 checks every cluster.
   double min_width = 0.09;
   double tolerance = 0.007;      // metres: the re-clustering tolerance (cue 1); 0 turns it off
-  double cell = 0.01;            // metres: the footprint grid (cue 2)
+  double cell = 0.01;            // metres: the footprint grid (cues 2 and 3)
+  double height_step = 0.03;     // metres between neighbouring cells' tops (cue 2); 0: off
   double min_fill = 0.65;        // footprints filling at least this share are one object
-  double min_part_side = 0.025;  // metres; cue 2 is off when 0
+  double min_part_side = 0.025;  // metres; cue 3 is off when 0
   int min_part_points = 40;      // fewer points are a fragment, not an object
 
   absl::Status Validate() const;

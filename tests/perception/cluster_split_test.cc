@@ -60,10 +60,10 @@ struct Surfaces {
     return all;
   }
 
-  // Whether every part holds points of one object only (at most 2 % of another's) and the
-  // parts are `objects` in number.
+  // Whether every part holds points of one object only (at least `purity` of its points) and
+  // the parts are `objects` in number.
   ::testing::AssertionResult OnePartPerObject(const std::vector<std::vector<int>>& parts,
-                                              int objects) const {
+                                              int objects, double purity = 0.98) const {
     if (static_cast<int>(parts.size()) != objects) {
       return ::testing::AssertionFailure() << parts.size() << " parts for " << objects;
     }
@@ -75,7 +75,7 @@ struct Surfaces {
       for (std::size_t k = 1; k < count.size(); ++k) {
         if (count[k] > count[id]) id = k;
       }
-      if (count[id] < 0.98 * static_cast<double>(part.size()) || taken[id]) {
+      if (count[id] < purity * static_cast<double>(part.size()) || taken[id]) {
         return ::testing::AssertionFailure() << "a part of " << part.size() << " points holds "
                                              << count[id] << " of object " << id;
       }
@@ -106,6 +106,21 @@ TEST(ClusterSplitTest, ACupInANookOfBoxesIsAnObjectOfItsOwn) {
   EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 3));
 }
 
+TEST(ClusterSplitTest, ACupTouchingTallerBoxesComesApartByItsHeight) {
+  // The boxes 5 mm from the cup, with the gap cue off (noise fills such gaps in a fused map):
+  // only the tops differ.
+  world::Rng rng(5);
+  Surfaces s;
+  s.Box(0, {1.28, -0.07, 0.7}, {1.40, -0.04, 1.0}, true, &rng);
+  s.Box(1, {1.28, 0.04, 0.7}, {1.40, 0.07, 1.0}, true, &rng);
+  s.Cylinder(2, {1.34, 0.0}, 0.035, 0.70, 0.82, &rng);
+  SplitOptions no_gaps;
+  no_gaps.tolerance = 0;
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), no_gaps), 3, 0.9));
+  no_gaps.height_step = 0;
+  EXPECT_EQ(SplitTouching(s.points, s.All(), no_gaps).size(), 1u);
+}
+
 TEST(ClusterSplitTest, SingleObjectsStayWhole) {
   world::Rng rng(3);
   {
@@ -116,6 +131,14 @@ TEST(ClusterSplitTest, SingleObjectsStayWhole) {
   {
     Surfaces s;  // a wide bowl: its near wall and its inside, lower than the rim
     s.Cylinder(0, {1.1, 0.0}, 0.08, 0.70, 0.76, &rng);
+    for (double x = -0.075; x <= 0.075; x += kStep) {
+      for (double y = -0.075; y <= 0.075; y += kStep) {
+        const double r2 = x * x + y * y;
+        if (r2 > 0.075 * 0.075) continue;
+        s.points.emplace_back(1.1 + x, y, 0.71 + 8.0 * r2);  // the inside, 1 cm above the table
+        s.owner.push_back(0);
+      }
+    }
     EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 1));
   }
   {
