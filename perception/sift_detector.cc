@@ -69,7 +69,7 @@ struct SiftDetector::Impl {
   }
 
   void ScoreColour(const cv::Mat& bgr, const cv::Mat& mask, DetectionScore* best) const {
-    if (options.colour_weight <= 0 || best->inliers >= options.min_inliers) return;
+    if (options.colour_weight <= 0 || best->inliers >= options.half_score_inliers) return;
     const cv::Mat h = Histogram(bgr, mask);
     if (cv::sum(h)[0] <= 0) return;
     for (const Reference& ref : references) {

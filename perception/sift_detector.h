@@ -9,11 +9,11 @@
 // second cue scores its colours: the Bhattacharyya distance d between the hue-saturation
 // histogram of the masked crop and of each reference image (their black background left out);
 // colour = clamp(1 - (d - colour_low) / (colour_high - colour_low) , 0, 1) with the range
-// mapped so that d = colour_mid gives 0.5. The colour cue counts only when SIFT found no
-// homography with min_inliers, and then at most colour_weight (0.8): colours are far less
-// specific than a verified homography (on the real milk scene a white bottle cap comes within
-// d = 0.41 of the carton), so colour alone never outweighs a SIFT match, and needs a close
-// histogram to reach 0.5.
+// mapped so that d = colour_mid gives 0.5. The colour cue counts only when SIFT's homography
+// has fewer than half_score_inliers (SIFT alone scores below 0.5), and then at most
+// colour_weight (0.8): colours are far less specific than a verified homography (on the real
+// milk scene a white bottle cap comes within d = 0.41 of the carton), so colour never
+// outweighs a SIFT match that scores 0.5, and needs a close histogram to reach 0.5.
 #pragma once
 
 #include <memory>
@@ -27,7 +27,9 @@ namespace ferret::perception {
 struct SiftOptions {
   double ratio = 0.75;  // Lowe's ratio test
   int min_inliers = 6;
-  double half_score_inliers = 6.0;   // inliers that give a score of 0.5
+  // Inliers that give a score of 0.5 (the session's hit): more than min_inliers, so that a
+  // homography at the bare minimum (two cups of one class share a few keypoints) is no hit.
+  double half_score_inliers = 8.0;
   double ransac_reprojection = 5.0;  // pixels
   int min_crop_side = 96;            // smaller crops are upscaled to this before detection
   int max_features = 1500;
