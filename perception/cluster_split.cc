@@ -59,19 +59,29 @@ Parts AbsorbFragments(const std::vector<Eigen::Vector3d>& points, Parts parts, i
     for (const auto& p : small) all.insert(all.end(), p.begin(), p.end());
     return {std::move(all)};
   }
+  // The large parts' points, thinned to at most kProbes in all, stand for them: a noisy
+  // cluster may leave thousands of fragments, and each is compared with these only.
+  constexpr std::size_t kProbes = 4096;
+  std::size_t total = 0;
+  for (const auto& p : large) total += p.size();
+  const std::size_t stride = total / kProbes + 1;
+  std::vector<std::pair<Eigen::Vector3d, std::size_t>> probes;
+  for (std::size_t k = 0; k < large.size(); ++k) {
+    for (std::size_t i = 0; i < large[k].size(); i += stride) {
+      probes.emplace_back(points[static_cast<std::size_t>(large[k][i])], k);
+    }
+  }
   for (const auto& fragment : small) {
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int i : fragment) centroid += points[static_cast<std::size_t>(i)];
     centroid /= static_cast<double>(fragment.size());
     std::size_t best = 0;
     double best_d = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 0; k < large.size(); ++k) {
-      for (int i : large[k]) {
-        const double d = (points[static_cast<std::size_t>(i)] - centroid).squaredNorm();
-        if (d < best_d) {
-          best_d = d;
-          best = k;
-        }
+    for (const auto& [p, k] : probes) {
+      const double d = (p - centroid).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = k;
       }
     }
     large[best].insert(large[best].end(), fragment.begin(), fragment.end());
