@@ -26,6 +26,9 @@ struct PlanStats {
   std::uint64_t trajectories = 0;  // recorded simulation histories, all threads
   std::size_t trajectory_bytes = 0;
   bool trajectory_budget_reached = false;
+  // A rollout was cut short by the end of the search (StopCondition::MustAbandon): the same
+  // simulation count run again would not give the same tree.
+  bool rollout_cut = false;
 
   std::string ToString() const;
 };

@@ -203,6 +203,7 @@ class Pomcp {
     for (Worker& w : workers_) {
       st.simulations += w.simulations;
       st.max_depth = std::max(st.max_depth, w.max_depth);
+      st.rollout_cut = st.rollout_cut || w.rollout_cut;
       st.node_budget_reached = st.node_budget_reached || w.tree.budget_reached();
       st.trajectories += w.trajectories.size();
       st.trajectory_bytes += w.trajectories.MemoryBytes();
@@ -337,6 +338,9 @@ class Pomcp {
   void SetBelief(std::vector<State> particles) { belief_ = std::move(particles); }
 
  private:
+  // Rollout steps between two checks of MustAbandon (one clock read each).
+  static constexpr int kRolloutCheckSteps = 64;
+
   // Per thread, the child of the root reached by (action, observation), or kNoNode.
   std::vector<NodeId> MatchingChildren(Action action, const Observation& observation) const {
     std::vector<NodeId> matching(workers_.size(), kNoNode);
@@ -395,7 +399,9 @@ class Pomcp {
     std::uint64_t simulations = 0;
     int max_depth = 0;
     Termination termination = Termination::kSimulations;
-    char padding[128] = {};  // keeps the next worker's first fields off these lines
+    bool rollout_cut = false;             // a rollout of this plan ended at MustAbandon
+    const StopCondition* stop = nullptr;  // the running search's, for checks inside rollouts
+    char padding[128] = {};               // keeps the next worker's first fields off these lines
   };
 
   void ClearWorker(Worker& w) {
@@ -479,6 +485,8 @@ class Pomcp {
   void Search(Worker& w, const StopCondition& stop) {
     const auto n = static_cast<std::uint32_t>(belief_.size());
     const bool record = options_.record_trajectories;
+    w.stop = &stop;
+    w.rollout_cut = false;
     while (!stop.ShouldStop(w.simulations, &w.termination)) {
       const std::uint32_t particle = w.rng.UniformInt(n);
       State s = belief_[particle];
@@ -492,6 +500,7 @@ class Pomcp {
         break;
       }
     }
+    w.stop = nullptr;
   }
 
   bool ExpandNode(Worker& w, NodeId v, const State& s) {
@@ -586,6 +595,13 @@ class Pomcp {
     int steps = 0;
     for (int j = depth; j <= last; ++j) {
       if (discount_abs < options_.rollout_min_discount) break;
+      // Long rollouts end with their search (stop_condition.h, MustAbandon): the value so
+      // far, as a rollout cut by its depth limit.
+      if (steps % kRolloutCheckSteps == kRolloutCheckSteps - 1 && w.stop != nullptr &&
+          w.stop->MustAbandon()) {
+        w.rollout_cut = true;
+        break;
+      }
       const Action a = model_->RolloutAction(s, w.rng, preferred);
       const auto out = model_->Step(s, a, w.rng);
       if (recording && !options_.compact_rollouts) {

@@ -72,15 +72,17 @@ bool StopCondition::Committed(std::uint64_t simulations, Clock::TimePoint now) c
 }
 
 bool StopCondition::ShouldStop(std::uint64_t simulations, Termination* why) const {
+  if (cancel_ != nullptr && cancel_->load(std::memory_order_relaxed)) {
+    if (why != nullptr) *why = Termination::kCancelled;
+    return true;
+  }
   if (commitment_ != nullptr && commitment_->total) {
     if (simulations < *commitment_->total) return false;
     if (why != nullptr) *why = Termination::kSimulations;
     return true;
   }
   Termination t;
-  if (cancel_ != nullptr && cancel_->load(std::memory_order_relaxed)) {
-    t = Termination::kCancelled;
-  } else if (simulations >= max_simulations_) {
+  if (simulations >= max_simulations_) {
     t = Termination::kSimulations;
   } else {
     const Clock::TimePoint now = clock_ != nullptr ? clock_->Now() : Clock::TimePoint{};
@@ -92,6 +94,12 @@ bool StopCondition::ShouldStop(std::uint64_t simulations, Termination* why) cons
   }
   if (why != nullptr) *why = t;
   return true;
+}
+
+bool StopCondition::MustAbandon() const {
+  if (commitment_ != nullptr && commitment_->total) return false;
+  if (cancel_ != nullptr && cancel_->load(std::memory_order_relaxed)) return true;
+  return clock_ != nullptr && clock_->Now() >= deadline_;
 }
 
 double StopCondition::SecondsLeft() const {

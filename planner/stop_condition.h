@@ -73,9 +73,11 @@ class StopCondition {
   // before the deadline (at the first check without a deadline), ShouldStop calls
   // `commit({simulations so far, seconds left, max_simulations(), recent rate})` once. When
   // it returns a total, that many simulations (but no more than max_simulations()) become the
-  // whole budget: from then on neither the deadline nor the cancel flag stops the search, so
-  // that a search given the same belief and that simulation count ends the same way, while
-  // the caller stores the count. nullopt declines: the condition goes on as if it had none.
+  // whole budget: from then on the deadline no longer stops the search, so that a search
+  // given the same belief and that simulation count ends the same way, while the caller
+  // stores the count. nullopt declines: the condition goes on as if it had none. The cancel
+  // flag still ends a committed search at its next check: the caller then records the count
+  // that ran instead.
   struct CommitPoint {
     std::uint64_t simulations = 0;
     double seconds_left = 0.0;  // infinite without a deadline
@@ -97,6 +99,12 @@ class StopCondition {
 
   // True when the search must stop after `simulations` simulations; sets *why when given.
   bool ShouldStop(std::uint64_t simulations, Termination* why = nullptr) const;
+
+  // Inside one simulation (rollouts check it every few steps): true when the search must end
+  // now, cancelled or past its deadline, so that the simulation in progress is cut short.
+  // Never once a count is committed: its simulations must run whole, as they will be re-run
+  // (a cancel then ends the search between two of them).
+  bool MustAbandon() const;
 
   bool has_deadline() const { return clock_ != nullptr; }
   std::uint64_t max_simulations() const { return max_simulations_; }

@@ -59,10 +59,45 @@ TEST(PomcpTest, InjectedClockEndsTheSearchAtTheDeadline) {
   const FakeClock clock(0.001);  // every reading moves time by 1 ms
   const PlanResult r = planner.Plan(StopCondition::Seconds(0.05, clock));
   EXPECT_EQ(r.stats.termination, Termination::kDeadline);
-  // One reading per simulation plus the one that set the deadline: 50 ms / 1 ms.
-  EXPECT_GE(r.stats.simulations, 45u);
+  // One reading per simulation (and one per 64 rollout steps), plus the one that set the
+  // deadline: at most 50 ms / 1 ms.
+  EXPECT_GE(r.stats.simulations, 10u);
   EXPECT_LE(r.stats.simulations, 50u);
   EXPECT_NE(r.action, kNoAction);
+}
+
+// A model whose rollouts never end by themselves: one action, no terminal state, no reward.
+struct Endless {
+  struct State {
+    int t = 0;
+  };
+  using Observation = std::uint8_t;
+  int NumActions() const { return 1; }
+  double Discount() const { return 1.0; }
+  RewardRange Rewards() const { return {0.0, 1.0}; }
+  StepOutcome<Observation> Step(State& s, Action, Rng&) const {
+    ++s.t;
+    return {0, 0.0, false};
+  }
+  void LegalActions(const State&, ActionList& out) const { out.push_back(0); }
+  void PreferredActions(const State&, ActionList&) const {}
+  Action RolloutAction(const State&, Rng&, bool) const { return 0; }
+};
+
+// Depth limits of a billion steps: the deadline still ends the search, inside its rollout.
+TEST(PomcpTest, ARolloutWithoutEndStopsAtTheDeadline) {
+  const Endless model;
+  PomcpOptions o;
+  o.max_depth = 1 << 30;
+  o.rollout_max_depth = 1 << 30;
+  o.rollout_min_discount = 0.0;
+  Pomcp<Endless> planner(model, o, 1);
+  planner.Reset(std::vector<Endless::State>(10));
+  const FakeClock clock(0.001);
+  const PlanResult r = planner.Plan(StopCondition::Seconds(0.05, clock));
+  EXPECT_EQ(r.stats.termination, Termination::kDeadline);
+  EXPECT_TRUE(r.stats.rollout_cut);
+  EXPECT_LE(r.stats.simulations, 50u);
 }
 
 TEST(PomcpTest, NodeBudgetIsRespectedAndReported) {

@@ -73,14 +73,47 @@ TEST(StopConditionTest, ACommitmentFixesTheCountLeadSecondsBeforeTheDeadline) {
   EXPECT_FALSE(stop.ShouldStop(800));
   EXPECT_EQ(asked, 1);
   EXPECT_EQ(stop.committed_simulations(), 950u);
-  // Past the deadline and cancelled: only the committed count ends the search now.
+  // Past the deadline: only the committed count ends the search now, and its simulations run
+  // whole (nothing inside one is abandoned).
   clock.Advance(0.5);
-  cancel = true;
   EXPECT_FALSE(stop.ShouldStop(949));
+  EXPECT_FALSE(stop.MustAbandon());
   Termination why{};
   EXPECT_TRUE(stop.ShouldStop(950, &why));
   EXPECT_EQ(why, Termination::kSimulations);
   EXPECT_EQ(asked, 1);
+}
+
+TEST(StopConditionTest, ACancelEndsACommittedSearchBetweenSimulations) {
+  FakeClock clock;
+  std::atomic<bool> cancel{false};
+  StopCondition stop;
+  stop.SetMaxSimulations(1000).SetCancelFlag(&cancel);
+  stop.SetCommitment(0.01, [](const StopCondition::CommitPoint& p) {
+    return std::optional<std::uint64_t>(p.max_simulations);
+  });
+  EXPECT_FALSE(stop.ShouldStop(0));  // no deadline: committed at the first check
+  EXPECT_EQ(stop.committed_simulations(), 1000u);
+  cancel = true;
+  EXPECT_FALSE(stop.MustAbandon());  // the simulation in progress runs to its end
+  Termination why{};
+  EXPECT_TRUE(stop.ShouldStop(37, &why));
+  EXPECT_EQ(why, Termination::kCancelled);
+}
+
+TEST(StopConditionTest, AnUncommittedSearchAbandonsItsSimulationAtTheDeadlineOrACancel) {
+  FakeClock clock;
+  std::atomic<bool> cancel{false};
+  StopCondition stop = StopCondition::Seconds(0.1, clock);
+  stop.SetCancelFlag(&cancel);
+  EXPECT_FALSE(stop.MustAbandon());
+  clock.Advance(0.1);
+  EXPECT_TRUE(stop.MustAbandon());
+  StopCondition other;
+  other.SetCancelFlag(&cancel);
+  EXPECT_FALSE(other.MustAbandon());
+  cancel = true;
+  EXPECT_TRUE(other.MustAbandon());
 }
 
 TEST(StopConditionTest, ADeclinedCommitmentLeavesTheConditionAsItWas) {
