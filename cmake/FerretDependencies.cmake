@@ -28,6 +28,7 @@ ferret_require(fmt libfmt-dev)
 ferret_require(spdlog libspdlog-dev)
 ferret_require(absl libabsl-dev CONFIG)
 ferret_require(SQLite3 libsqlite3-dev)
+ferret_require(OpenSSL libssl-dev)  # SHA-256 and constant-time compares of bearer tokens
 ferret_require(zstd libzstd-dev CONFIG)
 ferret_require(CLI11 libcli11-dev CONFIG)
 ferret_require(yaml-cpp libyaml-cpp-dev CONFIG)

@@ -17,7 +17,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   # numerics, logging, flags, config, serialisation
   libeigen3-dev libspdlog-dev libfmt-dev libabsl-dev libcli11-dev libyaml-cpp-dev
-  nlohmann-json3-dev libsqlite3-dev libzstd-dev
+  nlohmann-json3-dev libsqlite3-dev libzstd-dev libssl-dev
   # perception
   libpcl-dev libopencv-dev
   # tests and benchmarks

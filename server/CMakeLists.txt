@@ -4,6 +4,7 @@ add_library(ferret_service STATIC
   grpc_status.cc
   convert/point_cloud_convert.cc
   convert/geometry_convert.cc
+  convert/input_limits.cc
   convert/session_config_convert.cc
   convert/observation_convert.cc
   convert/sensor_frame_convert.cc
@@ -45,7 +46,7 @@ target_link_libraries(ferret_service
   PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor
          absl::synchronization gRPC::grpc++
   PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 zstd::libzstd_shared yaml-cpp gRPC::grpc++_reflection
-          opencv_core opencv_imgproc opencv_imgcodecs)
+          opencv_core opencv_imgproc opencv_imgcodecs OpenSSL::Crypto)
 
 add_executable(ferretd ferretd_main.cc)
 ferret_target_defaults(ferretd)

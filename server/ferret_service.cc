@@ -90,6 +90,20 @@ bool FerretService::SetStreamStepping(grpc::ServerContext* ctx, bool stepping) {
   return !draining_.load();
 }
 
+absl::StatusOr<Principal> FerretService::Authenticate(const char* method,
+                                                      grpc::ServerContext* ctx) const {
+  absl::StatusOr<Principal> who = auth_->Authenticate(Authorization(ctx));
+  std::uint64_t unlogged = 0;
+  if (!who.ok() && auth_->ShouldLogFailure(&unlogged)) {
+    // The peer and the reason, never what was presented.
+    spdlog::warn(
+        "{} from {}: authentication failed: {} ({} more failures unlogged since the "
+        "last one)",
+        method, ctx->peer(), std::string(who.status().message()), unlogged);
+  }
+  return who;
+}
+
 grpc::Status FerretService::Handle(const char* method, grpc::ServerContext* ctx,
                                    const std::function<absl::Status(const Principal&)>& body) {
   const auto start = std::chrono::steady_clock::now();
@@ -99,7 +113,7 @@ grpc::Status FerretService::Handle(const char* method, grpc::ServerContext* ctx,
   } else if (draining_.load()) {
     status = absl::UnavailableError("the server is shutting down; retry on another replica");
   } else {
-    absl::StatusOr<Principal> who = auth_->Authenticate(Authorization(ctx));
+    absl::StatusOr<Principal> who = Authenticate(method, ctx);
     status = who.ok() ? body(*who) : who.status();
   }
   const double seconds =
@@ -169,6 +183,11 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.deadline_margin = options_.deadline_margin;
   step.cancelled = [ctx] { return ctx->IsCancelled(); };
   step.observation_limits = options_.observation_limits;
+  step.input_limits = options_.input_limits;
+  step.observation_limits.max_objects = options_.input_limits.max_observation_objects;
+  step.cloud_limits.max_points = options_.input_limits.max_cloud_points;
+  step.image_limits.max_width = options_.input_limits.max_image_side;
+  step.image_limits.max_height = options_.input_limits.max_image_side;
   step.redo_limit_seconds = options_.redo_limit_seconds;
   step.writer = options_.writer;
   step.log_writer = options_.log_writer;
@@ -234,7 +253,7 @@ grpc::Status FerretService::Connect(
     grpc::ServerContext* ctx,
     grpc::ServerReaderWriter<v1::ServerMessage, v1::RobotMessage>* stream) {
   const auto start = std::chrono::steady_clock::now();
-  absl::StatusOr<Principal> who = auth_->Authenticate(Authorization(ctx));
+  absl::StatusOr<Principal> who = Authenticate("Connect", ctx);
   if (!who.ok()) return ToGrpcStatus(who.status());
   if (!ready_.load() || draining_.load()) {
     return ToGrpcStatus(absl::UnavailableError("the server is not serving; retry shortly"));
@@ -327,7 +346,8 @@ grpc::Status FerretService::WatchSession(grpc::ServerContext* ctx,
   std::uint64_t seen = session->WaitEvents(0, std::chrono::milliseconds(0), nullptr);
   v1::SessionEvent first = session->SnapshotEvent();
   auto ended = [](const v1::Session& s) {
-    return s.state() == v1::SESSION_STATE_DONE || s.state() == v1::SESSION_STATE_CLOSED;
+    return s.state() == v1::SESSION_STATE_DONE || s.state() == v1::SESSION_STATE_CLOSED ||
+           s.state() == v1::SESSION_STATE_FAILED;
   };
   if (!writer->Write(first) || ended(first.session())) return grpc::Status::OK;
   while (!ctx->IsCancelled() && !draining_.load()) {
@@ -383,11 +403,12 @@ grpc::Status FerretService::OverrideNextAction(grpc::ServerContext* ctx,
 grpc::Status FerretService::GetServerStats(grpc::ServerContext* ctx,
                                            const v1::GetServerStatsRequest* /*request*/,
                                            v1::ServerStats* response) {
-  return Handle("GetServerStats", ctx, [&](const Principal& /*who*/) {
+  return Handle("GetServerStats", ctx, [&](const Principal& who) {
     response->set_version(options_.version);
     response->set_uptime_seconds(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
-    response->set_open_sessions(static_cast<std::uint32_t>(registry_->open_sessions()));
+    // A robot counts its own sessions only; an operator every one.
+    response->set_open_sessions(static_cast<std::uint32_t>(registry_->open_sessions(&who)));
     response->set_planning_workers(static_cast<std::uint32_t>(pool_->workers()));
     response->set_planning_in_flight(static_cast<std::uint32_t>(pool_->in_flight()));
     response->set_planning_queued(static_cast<std::uint32_t>(pool_->queued()));

@@ -30,6 +30,9 @@ namespace ferret::server {
 struct ServiceOptions {
   double deadline_margin = 0.05;  // seconds kept free before a call's deadline
   ObservationLimits observation_limits;
+  // The step's (budget, objects, cloud points, image size); observation_limits' max_objects
+  // and the cloud and image limits follow it.
+  InputLimits input_limits;
   double redo_limit_seconds = 2.0;     // StepContext::redo_limit_seconds
   StoreWriter* writer = nullptr;       // StepContext::writer (borrowed, outlives the service)
   StoreWriter* log_writer = nullptr;   // StepContext::log_writer (likewise)
@@ -80,6 +83,9 @@ class FerretService final : public v1::Ferret::Service {
                               v1::ServerStats* response) override;
 
  private:
+  // The caller of `method`; a failure is logged with the peer's address (rate-limited,
+  // Authenticator::ShouldLogFailure), never with the token.
+  absl::StatusOr<Principal> Authenticate(const char* method, grpc::ServerContext* ctx) const;
   // Availability, authentication, latency accounting and the status conversion around `body`.
   grpc::Status Handle(const char* method, grpc::ServerContext* ctx,
                       const std::function<absl::Status(const Principal&)>& body);

@@ -87,6 +87,7 @@ absl::Status Ferretd::Start() {
   ServiceOptions so;
   so.deadline_margin = options_.deadline_margin;
   so.redo_limit_seconds = options_.redo_limit_seconds;
+  so.input_limits = options_.limits.input;
   so.writer = writer_.get();
   so.log_writer = log_writer_.get();
   so.commit_lead_seconds = options_.commit_lead_seconds;

@@ -48,6 +48,10 @@ int main(int argc, char** argv) {
                               "planning seconds a restart may re-execute per session (steps "
                               "are snapshotted in the background until then; 0: every step "
                               "before its reply)");
+  auto* restore_limit =
+      app.add_option("--restore-limit-seconds", flags.limits.restore_limit_seconds,
+                     "at start, seconds one session's re-executed steps may take; beyond, it "
+                     "is failed (0: no limit)");
   auto* lead = app.add_option("--commit-lead-seconds", flags.commit_lead_seconds,
                               "store a step's redo record at least this long before its "
                               "planning deadline, while the search finishes; longer when the "
@@ -84,6 +88,7 @@ int main(int argc, char** argv) {
   if (*json) options.log_json = true;
   if (*drain) options.drain_seconds = flags.drain_seconds;
   if (*redo) options.redo_limit_seconds = flags.redo_limit_seconds;
+  if (*restore_limit) options.limits.restore_limit_seconds = flags.limits.restore_limit_seconds;
   if (*lead) options.commit_lead_seconds = flags.commit_lead_seconds;
   if (*semantic_model) options.semantic.model_path = flags.semantic.model_path;
   if (!semantic_classes.empty()) {

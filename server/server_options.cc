@@ -1,5 +1,6 @@
 #include "server/server_options.h"
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -46,6 +47,17 @@ absl::Status ServerOptions::Validate() const {
   if (limits.max_history_bytes < (std::uint64_t{1} << 20)) {
     return Bad(fmt::format("max_history_bytes = {}, must be >= 1 MiB", limits.max_history_bytes));
   }
+  if (!(limits.restore_limit_seconds >= 0.0) || !std::isfinite(limits.restore_limit_seconds)) {
+    return Bad(fmt::format("restore_limit_seconds = {}, must be finite and >= 0 (0: no limit)",
+                           limits.restore_limit_seconds));
+  }
+  if (absl::Status s = limits.input.Validate(); !s.ok()) return s;
+  for (const auto& [token, entry] : tokens) {
+    // An empty name would own sessions as "" (what callers are without auth).
+    if (entry.name.empty()) return Bad("tokens: a token has an empty principal name");
+    if (token.empty())
+      return Bad(fmt::format("tokens: principal '{}' has an empty token", entry.name));
+  }
   if (limits.max_node_budget < 1000) {
     return Bad(fmt::format("max_node_budget = {}, must be >= 1000", limits.max_node_budget));
   }
@@ -88,14 +100,58 @@ absl::Status ServerOptions::Validate() const {
     return Bad(
         fmt::format("log_level = '{}', must be trace, debug, info, warn or error", log_level));
   }
-  if (!listens_on_loopback() && tls_cert.empty() && tokens.empty() && !allow_insecure_remote) {
-    return Bad(
-        fmt::format("listen = '{}' is not loopback and neither TLS nor tokens are "
-                    "configured; pass --allow-insecure-remote to do it anyway",
-                    listen));
+  // TLS alone encrypts but does not tell callers apart: without tokens every caller is the
+  // anonymous operator, who may steer every session.
+  if (!listens_on_loopback() && tokens.empty() && !allow_insecure_remote) {
+    return Bad(fmt::format(
+        "listen = '{}' is not loopback and no tokens are configured{}: every caller would be "
+        "an operator; configure tokens, or pass --allow-insecure-remote to do it anyway",
+        listen, tls_cert.empty() ? "" : " (TLS alone does not authenticate callers)"));
   }
   return absl::OkStatus();
 }
+
+namespace {
+
+// An InputLimits key of the config file (the field's name): read into `limits`, true; any other
+// key: false. Throws YAML::Exception for a value of the wrong type.
+bool ReadInputLimit(const std::string& key, const YAML::Node& v, InputLimits* limits) {
+  const std::pair<const char*, int*> ints[] = {
+      {"max_labels", &limits->max_labels},
+      {"max_target_images", &limits->max_target_images},
+      {"max_tree_depth", &limits->max_tree_depth},
+      {"max_rollout_steps", &limits->max_rollout_steps},
+      {"max_session_steps", &limits->max_session_steps},
+      {"max_observation_objects", &limits->max_observation_objects},
+      {"max_image_side", &limits->max_image_side}};
+  for (const auto& [name, field] : ints) {
+    if (key == name) {
+      *field = v.as<int>();
+      return true;
+    }
+  }
+  const std::pair<const char*, std::size_t*> sizes[] = {
+      {"max_label_bytes", &limits->max_label_bytes},
+      {"max_target_image_bytes", &limits->max_target_image_bytes},
+      {"max_cloud_points", &limits->max_cloud_points}};
+  for (const auto& [name, field] : sizes) {
+    if (key == name) {
+      *field = v.as<std::size_t>();
+      return true;
+    }
+  }
+  if (key == "max_budget_seconds") {
+    limits->max_budget_seconds = v.as<double>();
+    return true;
+  }
+  if (key == "max_budget_simulations") {
+    limits->max_budget_simulations = v.as<std::uint64_t>();
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
 
 absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOptions o) {
   YAML::Node root;
@@ -109,6 +165,7 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
     for (const auto& kv : root) {
       const std::string key = kv.first.as<std::string>();
       const YAML::Node& v = kv.second;
+      if (ReadInputLimit(key, v, &o.limits.input)) continue;
       if (key == "listen")
         o.listen = v.as<std::string>();
       else if (key == "store")
@@ -127,6 +184,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.limits.max_particles = v.as<std::uint32_t>();
       else if (key == "max_history_bytes")
         o.limits.max_history_bytes = v.as<std::uint64_t>();
+      else if (key == "restore_limit_seconds")
+        o.limits.restore_limit_seconds = v.as<double>();
       else if (key == "max_message_bytes")
         o.max_message_bytes = v.as<int>();
       else if (key == "deadline_margin")

@@ -20,6 +20,8 @@ struct ServerOptions {
   std::string store = "ferret.db";         // SQLite file
   int workers = 0;                         // planning workers; 0 = one per core
   int max_queued_steps = 256;              // steps waiting for a worker
+  // Sessions, tree memory, threads, restores, and every client-controlled number and size
+  // (limits.input, server/convert/input_limits.h), with their defaults there.
   RegistryLimits limits;
   int max_message_bytes = 64 << 20;
   double deadline_margin = 0.05;  // seconds kept before a call's deadline
@@ -39,7 +41,8 @@ struct ServerOptions {
   std::string tls_client_ca;
   // Bearer tokens -> principals; empty: auth off.
   std::map<std::string, TokenEntry> tokens;
-  // Refuse to listen on a non-loopback address without TLS or tokens unless set.
+  // Refuse to listen on a non-loopback address without tokens (with or without TLS) unless
+  // set.
   bool allow_insecure_remote = false;
   // The optional semantic detector for sensor frames (perception/yolo_detector.h): a YOLOv5
   // ONNX model and its class names. Sessions whose target names a class of it
@@ -53,7 +56,8 @@ struct ServerOptions {
   bool listens_on_loopback() const;
 };
 
-// Reads the YAML config file (keys as the fields above; tokens as a list of
+// Reads the YAML config file (keys as the fields above, RegistryLimits' and InputLimits' at the
+// top level by their field names, e.g. max_labels: 64; tokens as a list of
 // {token, name, role: robot|operator}; semantic as {model, classes: [...] or classes_file,
 // input_size, confidence, nms_iou}). INVALID_ARGUMENT names the key; unknown keys are refused
 // so that a typo is not silently ignored.

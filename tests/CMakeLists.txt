@@ -70,12 +70,24 @@ target_compile_definitions(server_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOUR
 # A real ferretd process on loopback with its SQLite store, driven through the client library.
 ferret_add_test(ferretd_test
   SOURCES server/integration/ferretd_test.cc server/integration/ferretd_process.cc
+          server/integration/rpc_helpers.cc
   LIBS ferret_client SQLite::SQLite3
   FIXTURES test_data)
 target_include_directories(ferretd_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ferretd_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 FERRETD_PATH="$<TARGET_FILE:ferretd>")
 add_dependencies(ferretd_test ferretd)
+
+# ferretd against a misbehaving client: the bad-input matrix, input limits, searches that must
+# stop and restores that must not loop.
+ferret_add_test(ferretd_hardening_test
+  SOURCES server/integration/hardening_test.cc server/integration/ferretd_process.cc
+          server/integration/rpc_helpers.cc
+  LIBS ferret_client ferret_perception SQLite::SQLite3 protobuf::libprotobuf)
+target_include_directories(ferretd_hardening_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(ferretd_hardening_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                          FERRETD_PATH="$<TARGET_FILE:ferretd>")
+add_dependencies(ferretd_hardening_test ferretd)
 
 # The operator CLI (driven in tmux), ferret-bench and the docker/ files' programs and
 # arguments, against a real ferretd.

@@ -42,6 +42,8 @@ std::string StateName(v1::SessionState s) {
       return "closed";
     case v1::SESSION_STATE_RESTORING:
       return "restoring";
+    case v1::SESSION_STATE_FAILED:
+      return "failed";
     default:
       return "unknown";
   }

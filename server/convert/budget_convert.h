@@ -15,8 +15,9 @@ struct StepBudget {
 };
 
 // The request's budget, or the session's default (`domain`) when it names neither seconds nor
-// simulations. INVALID_ARGUMENT for seconds that are not finite or outside [0, 600], or more
-// than 100,000,000 simulations.
-absl::StatusOr<StepBudget> FromProto(const v1::PlanningBudget& budget, const DomainConfig& domain);
+// simulations. INVALID_ARGUMENT for seconds that are not finite or negative, or beyond
+// `limits` (CheckBudget).
+absl::StatusOr<StepBudget> FromProto(const v1::PlanningBudget& budget, const DomainConfig& domain,
+                                     const InputLimits& limits = {});
 
 }  // namespace ferret::server

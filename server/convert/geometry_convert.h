@@ -7,12 +7,20 @@
 
 #include "absl/status/statusor.h"
 #include "ferret/v1/geometry.pb.h"
+#include "world/camera.h"
 #include "world/geometry.h"
 
 namespace ferret::server {
 
 bool IsFinite(const v1::Vector3& v);
 bool IsFinite(const v1::Pose& p);
+
+// `defaults` with the fields `intrinsics` sets (a zero field takes the default; cx and cy are
+// taken with fx and fy). INVALID_ARGUMENT naming `field` for numbers that are not finite,
+// negative focal lengths or ranges, or a max_range not beyond min_range.
+absl::StatusOr<world::Intrinsics> IntrinsicsFromProto(const v1::CameraIntrinsics& intrinsics,
+                                                      const world::Intrinsics& defaults,
+                                                      std::string_view field);
 
 // INVALID_ARGUMENT naming `field` for non-finite numbers or extents that are not all > 0.
 absl::StatusOr<world::Box> BoxFromProto(const v1::OrientedBox& box, std::string_view field);

@@ -135,6 +135,12 @@ absl::StatusOr<world::Measurement> FromProto(const v1::Observation& observation,
   if (!ms.has_camera_pose_in_map() || !IsFinite(ms.camera_pose_in_map())) {
     return Bad("measurements.camera_pose_in_map is required and must be finite");
   }
+  // Checked like a sensor frame's; the model sees with the robot model's camera.
+  if (auto in =
+          IntrinsicsFromProto(ms.intrinsics(), workspace.robot.camera, "measurements.intrinsics");
+      !in.ok()) {
+    return in.status();
+  }
   if (ms.objects_size() > limits.max_objects) {
     return Bad(fmt::format("measurements.objects has {} objects, at most {}", ms.objects_size(),
                            limits.max_objects));

@@ -77,25 +77,10 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
     }
     out.frame.image = *std::move(image);
   }
-  world::Intrinsics in = workspace.robot.camera;
-  if (f.has_intrinsics()) {
-    const v1::CameraIntrinsics& ci = f.intrinsics();
-    for (const double v : {ci.fx(), ci.fy(), ci.cx(), ci.cy(), ci.min_range(), ci.max_range()}) {
-      if (!std::isfinite(v))
-        return absl::InvalidArgumentError("sensor_frame.intrinsics must be finite");
-    }
-    if (ci.fx() < 0 || ci.fy() < 0 || ci.min_range() < 0 || ci.max_range() < 0) {
-      return absl::InvalidArgumentError("sensor_frame.intrinsics fx, fy and ranges must be >= 0");
-    }
-    if (ci.width() != 0) in.width = static_cast<int>(ci.width());
-    if (ci.height() != 0) in.height = static_cast<int>(ci.height());
-    if (ci.fx() > 0) in.fx = ci.fx();
-    if (ci.fy() > 0) in.fy = ci.fy();
-    if (ci.fx() > 0 || ci.cx() != 0) in.cx = ci.cx();
-    if (ci.fy() > 0 || ci.cy() != 0) in.cy = ci.cy();
-    if (ci.min_range() > 0) in.min_range = ci.min_range();
-    if (ci.max_range() > 0) in.max_range = ci.max_range();
-  }
+  auto intrinsics =
+      IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
+  if (!intrinsics.ok()) return intrinsics.status();
+  const world::Intrinsics& in = *intrinsics;
   if (in.width != static_cast<int>(out.frame.cloud.width) ||
       in.height != static_cast<int>(out.frame.cloud.height)) {
     return absl::InvalidArgumentError(

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 #include <string_view>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -97,7 +98,7 @@ absl::Status RobotFromProto(const v1::RobotModel& r, world::RobotModel* out) {
                            out->camera.max_range, out->camera.min_range));
   }
   if (r.has_camera_mount()) {
-    if (!IsFinite(r.camera_mount().position())) return Bad("robot.camera_mount must be finite");
+    if (!IsFinite(r.camera_mount())) return Bad("robot.camera_mount must be finite");
     // The mount's position is the optical centre at zero pan/tilt; the camera looks along the
     // head's x axis and sits the named model's camera_offset ahead of the pan/tilt centre.
     out->head_position =
@@ -123,6 +124,22 @@ absl::Status Take(double value, const char* name, double* field) {
 }
 
 }  // namespace
+
+absl::Status CheckBudget(const v1::PlanningBudget& b, std::string_view field,
+                         const InputLimits& limits) {
+  if (!std::isfinite(b.seconds()) || b.seconds() < 0.0) {
+    return Bad(fmt::format("{}.seconds = {}, must be finite and >= 0", field, b.seconds()));
+  }
+  if (b.seconds() > limits.max_budget_seconds) {
+    return Bad(fmt::format("limit max_budget_seconds = {}: {}.seconds = {}",
+                           limits.max_budget_seconds, field, b.seconds()));
+  }
+  if (b.simulations() > limits.max_budget_simulations) {
+    return Bad(fmt::format("limit max_budget_simulations = {}: {}.simulations = {}",
+                           limits.max_budget_simulations, field, b.simulations()));
+  }
+  return absl::OkStatus();
+}
 
 // The wire enum and the planner table (planner_variant.h) meet by name: PLANNER_KIND_GPOMCP_UCB1
 // is the row "gpomcp_ucb1".
@@ -152,7 +169,7 @@ v1::PlannerKind ToProto(os::PlannerKind kind) {
   return out;
 }
 
-absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
+absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config, const InputLimits& limits) {
   DomainConfig d;
   if (!config.has_workspace()) return Bad("workspace is required");
   if (absl::Status s = WorkspaceFromProto(config.workspace(), &d.workspace); !s.ok()) return s;
@@ -162,13 +179,14 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
   }
 
   const v1::TargetDescription& t = config.target();
-  if (t.images_size() > 16) {
-    return Bad(fmt::format("target.images has {} images, at most 16", t.images_size()));
+  if (t.images_size() > limits.max_target_images) {
+    return Bad(fmt::format("limit max_target_images = {}: target.images has {} images",
+                           limits.max_target_images, t.images_size()));
   }
   for (int i = 0; i < t.images_size(); ++i) {
-    if (t.images(i).size() > (std::size_t{8} << 20)) {
-      return Bad(
-          fmt::format("target.images[{}] is {} bytes, at most 8 MiB", i, t.images(i).size()));
+    if (t.images(i).size() > limits.max_target_image_bytes) {
+      return Bad(fmt::format("limit max_target_image_bytes = {}: target.images[{}] is {} bytes",
+                             limits.max_target_image_bytes, i, t.images(i).size()));
     }
   }
   os::SessionOptions& o = d.options;
@@ -239,6 +257,15 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
   for (const auto& [v, name] : counts) {
     if (v > kIntMax) return Bad(fmt::format("planner_options.{} = {} is too large", name, v));
   }
+  const std::tuple<std::uint32_t, const char*, int, const char*> bounded[] = {
+      {p.max_depth(), "max_depth", limits.max_tree_depth, "max_tree_depth"},
+      {p.rollout_max_steps(), "rollout_max_steps", limits.max_rollout_steps, "max_rollout_steps"},
+      {p.max_steps(), "max_steps", limits.max_session_steps, "max_session_steps"}};
+  for (const auto& [v, name, limit, limit_name] : bounded) {
+    if (v > static_cast<std::uint32_t>(limit)) {
+      return Bad(fmt::format("limit {} = {}: planner_options.{} = {}", limit_name, limit, name, v));
+    }
+  }
   if (p.detection_min_octants() > 8) {
     return Bad(fmt::format("planner_options.detection_min_octants = {}, must be in [1, 8]",
                            p.detection_min_octants()));
@@ -271,22 +298,26 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config) {
   }
 
   const v1::PlanningBudget& b = config.default_budget();
-  if (!std::isfinite(b.seconds()) || b.seconds() < 0.0 || b.seconds() > 600.0) {
-    return Bad(fmt::format("default_budget.seconds = {}, must be in [0, 600]", b.seconds()));
-  }
-  if (b.simulations() > 100'000'000) {
-    return Bad(
-        fmt::format("default_budget.simulations = {}, at most 100,000,000", b.simulations()));
-  }
+  if (absl::Status v = CheckBudget(b, "default_budget", limits); !v.ok()) return v;
   if (b.seconds() > 0.0 || b.simulations() > 0) {
     d.default_budget_seconds = b.seconds();
     d.default_budget_simulations = b.simulations();
   }
+  if (config.labels_size() > limits.max_labels) {
+    return Bad(fmt::format("limit max_labels = {}: labels has {} entries", limits.max_labels,
+                           config.labels_size()));
+  }
+  std::size_t label_bytes = 0;
   for (const auto& [key, value] : config.labels()) {
     if (key.size() > 128 || value.size() > 1024) {
       return Bad(fmt::format("labels: key '{}' longer than 128 bytes or value longer than 1024",
                              key.substr(0, 32)));
     }
+    label_bytes += key.size() + value.size();
+  }
+  if (label_bytes > limits.max_label_bytes) {
+    return Bad(fmt::format("limit max_label_bytes = {}: labels hold {} bytes",
+                           limits.max_label_bytes, label_bytes));
   }
   return d;
 }

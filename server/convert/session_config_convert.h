@@ -6,9 +6,12 @@
 // reports what it really runs with.
 #pragma once
 
+#include <string_view>
+
 #include "absl/status/statusor.h"
 #include "ferret/v1/session.pb.h"
 #include "planner/object_search/search_session.h"
+#include "server/convert/input_limits.h"
 #include "world/workspace.h"
 
 namespace ferret::server {
@@ -21,9 +24,16 @@ struct DomainConfig {
 };
 
 // Every field checked: INVALID_ARGUMENT names the first bad field and its rule (NaN, out of
-// range, unknown robot or furniture kind, an invalid workspace). The target images are not
-// used by measurement sessions and only counted/size-checked here.
-absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config);
+// range, unknown robot or furniture kind, an invalid workspace, beyond one of `limits`, named
+// "limit NAME = VALUE"). The target images are not used by measurement sessions and only
+// counted/size-checked here.
+absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config,
+                                       const InputLimits& limits = {});
+
+// A budget (`field`: its name in messages): INVALID_ARGUMENT for seconds that are not finite
+// or negative, or beyond `limits`' max_budget_seconds / max_budget_simulations.
+absl::Status CheckBudget(const v1::PlanningBudget& budget, std::string_view field,
+                         const InputLimits& limits);
 
 // `config` with the defaults in force filled in (planner kind, options, default budget).
 // Precondition: FromProto(config) is OK.

@@ -32,7 +32,8 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Create(StoredSessi
                                                                      const PerceptionSetup& setup) {
   v1::SessionConfig config;
   if (!config.ParseFromString(row.config)) return absl::InternalError("unparsable config");
-  auto domain = FromProto(config);
+  // The registry checked it against the server's limits.
+  auto domain = FromProto(config, InputLimits::Restored());
   if (!domain.ok()) return domain.status();
   auto search = os::SearchSession::Create(domain->workspace, domain->options, row.seed);
   if (!search.ok()) return search.status();
@@ -76,12 +77,24 @@ v1::Session ServerSession::DescribeLocked() const {
   s.set_updated_at(row_.updated_at);
   s.set_owner(owner_);
   if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) *s.mutable_last_action() = last_action_;
+  s.set_failure(row_.failure);
   return s;
 }
 
 v1::Session ServerSession::Describe() const {
   absl::MutexLock lock(&mu_);
   return DescribeLocked();
+}
+
+absl::Status ServerSession::EndedLocked() const {
+  if (row_.state == v1::SESSION_STATE_FAILED) {
+    return absl::FailedPreconditionError(
+        fmt::format("session {} failed to restore: {}", id_, row_.failure));
+  }
+  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
+    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
+  }
+  return absl::OkStatus();
 }
 
 bool ServerSession::closed() const {
@@ -152,6 +165,7 @@ absl::Status ServerSession::SetState(v1::SessionState state, v1::SessionOutcome 
   v1::SessionEvent event;
   event.set_kind(v1::SessionEvent::KIND_STATE_CHANGED);
   *event.mutable_session() = DescribeLocked();
+  event.mutable_session()->clear_config();  // in the watch's first event (service.proto)
   events_.Publish(std::move(event));
   return absl::OkStatus();
 }
@@ -159,9 +173,7 @@ absl::Status ServerSession::SetState(v1::SessionState state, v1::SessionOutcome 
 absl::StatusOr<v1::Session> ServerSession::Pause() {
   absl::MutexLock row_lock(&row_write_mu_);
   absl::MutexLock lock(&mu_);
-  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
-    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
-  }
+  if (absl::Status s = EndedLocked(); !s.ok()) return s;
   if (row_.state != v1::SESSION_STATE_PAUSED) {
     if (absl::Status s = SetState(v1::SESSION_STATE_PAUSED, v1::SESSION_OUTCOME_UNSPECIFIED);
         !s.ok()) {
@@ -174,9 +186,7 @@ absl::StatusOr<v1::Session> ServerSession::Pause() {
 absl::StatusOr<v1::Session> ServerSession::Resume() {
   absl::MutexLock row_lock(&row_write_mu_);
   absl::MutexLock lock(&mu_);
-  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
-    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
-  }
+  if (absl::Status s = EndedLocked(); !s.ok()) return s;
   if (row_.state == v1::SESSION_STATE_PAUSED) {
     if (absl::Status s = SetState(v1::SESSION_STATE_WAITING, v1::SESSION_OUTCOME_UNSPECIFIED);
         !s.ok()) {
@@ -187,7 +197,10 @@ absl::StatusOr<v1::Session> ServerSession::Resume() {
 }
 
 absl::StatusOr<v1::Session> ServerSession::Close() {
-  absl::MutexLock step_lock(&step_mu_);  // after any step in flight
+  // A step in flight is cancelled (its search ends at its next check) and completes first.
+  closing_.store(true);
+  absl::MutexLock step_lock(&step_mu_);
+  closing_.store(false);
   {
     const DomainLock domain_lock(*this);
     {
@@ -213,9 +226,7 @@ absl::StatusOr<v1::Session> ServerSession::Override(const v1::Action& action) {
   const DomainLock domain_lock(*this);
   absl::MutexLock row_lock(&row_write_mu_);
   absl::MutexLock lock(&mu_);
-  if (row_.state == v1::SESSION_STATE_CLOSED || row_.state == v1::SESSION_STATE_DONE) {
-    return absl::FailedPreconditionError(fmt::format("session {} has ended", id_));
-  }
+  if (absl::Status s = EndedLocked(); !s.ok()) return s;
   auto target = OverrideFromProto(action, *domain_);
   if (!target.ok()) return target.status();
   v1::Action stored = action;

@@ -81,6 +81,7 @@ struct StepContext {
   ObservationLimits observation_limits;
   perception::CloudLimits cloud_limits;
   perception::ImageLimits image_limits;
+  InputLimits input_limits;  // the budget's
   // Planning seconds a restore may have to re-execute: beyond them a step is committed with
   // its snapshot. 0: every step is.
   double redo_limit_seconds = 2.0;
@@ -106,10 +107,15 @@ class ServerSession final : public Checkpointable {
                                                                const PerceptionSetup& setup = {});
   // A session read back from the store: its last snapshot and the steps after it, and its
   // last reply. A closed session comes back without its domain (it can be described, not
-  // stepped).
+  // stepped). One that cannot be restored (its config or records refused, re-executing its
+  // steps failed or took longer than `restore_limit_seconds` (0: no limit), or a previous
+  // start stopped while restoring it: the attempt is marked in the store before it) comes
+  // back SESSION_STATE_FAILED, without its domain, with the reason stored; an error only when
+  // the store cannot be read or written.
   static absl::StatusOr<std::unique_ptr<ServerSession>> Restore(StoredSession row,
                                                                 SessionStore* store,
-                                                                const PerceptionSetup& setup = {});
+                                                                const PerceptionSetup& setup = {},
+                                                                double restore_limit_seconds = 0.0);
   ~ServerSession() override;  // after the store writes it posted
   ServerSession(const ServerSession&) = delete;
   ServerSession& operator=(const ServerSession&) = delete;
@@ -138,7 +144,8 @@ class ServerSession final : public Checkpointable {
 
   absl::StatusOr<v1::Session> Pause() ABSL_LOCKS_EXCLUDED(row_write_mu_, mu_);
   absl::StatusOr<v1::Session> Resume() ABSL_LOCKS_EXCLUDED(row_write_mu_, mu_);
-  // Idempotent; drops the domain session and its snapshot, keeps the step log.
+  // Idempotent; drops the domain session and its snapshot, keeps the step log. A step in
+  // flight is cancelled and completes (committed with what its search ran) before the close.
   absl::StatusOr<v1::Session> Close() ABSL_LOCKS_EXCLUDED(step_mu_);
   // The next reply carries `action` instead of the planner's (service.proto). INVALID_ARGUMENT
   // for an action the session cannot take now (unknown object id, index out of range);
@@ -171,8 +178,15 @@ class ServerSession final : public Checkpointable {
   ServerSession(StoredSession row, v1::SessionConfig config, DomainConfig domain,
                 SessionStore* store, PerceptionSetup setup);
 
+  // A session that could not be restored (Restore): `why` logged and stored in its row.
+  static std::unique_ptr<ServerSession> Failed(StoredSession row, v1::SessionConfig config,
+                                               SessionStore* store, const PerceptionSetup& setup,
+                                               const std::string& why);
+
   // --- life cycle (server_session.cc) ---
   v1::Session DescribeLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // FAILED_PRECONDITION when the session is done, closed or failed.
+  absl::Status EndedLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status SetState(v1::SessionState state, v1::SessionOutcome outcome)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(row_write_mu_, mu_);
   void RefreshBeliefLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_)
@@ -225,6 +239,7 @@ class ServerSession final : public Checkpointable {
     bool may_redo = false;
     std::optional<std::future<absl::Status>> intent;
     std::string intent_redo;
+    std::optional<std::uint64_t> intent_simulations;  // the count intent_redo holds
     std::optional<absl::Status> intent_stored;
     AppliedAction applied;
     bool committed = false;
@@ -298,8 +313,10 @@ class ServerSession final : public Checkpointable {
   };
   // Loads the last snapshot and re-executes the steps after it (domain_ and perception_);
   // `incomplete` (optional) gets the re-executed steps whose complete row is missing.
-  absl::Status LoadFromStore(std::vector<RebuiltStep>* incomplete = nullptr)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
+  // `limit_seconds` > 0: DEADLINE_EXCEEDED when re-executing takes longer (checked between
+  // steps).
+  absl::Status LoadFromStore(std::vector<RebuiltStep>* incomplete = nullptr,
+                             double limit_seconds = 0.0) ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
   absl::Status RollBack() ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
   // Their rows written, and the last one's reply made the last reply (Restore).
   void CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt)
@@ -338,6 +355,11 @@ class ServerSession final : public Checkpointable {
   // Steps committed with a redo record after the stored snapshot (a checkpoint reads it
   // without step_mu_).
   RedoLog redo_log_;
+  // Simulations per second of the last step's search (0 before one): what a commitment to a
+  // count without a deadline expects a restore to re-execute (CommitIntent).
+  std::atomic<double> last_plan_rate_{0.0};
+  // Close is waiting for the step in flight: its search is cancelled (Plan).
+  std::atomic<bool> closing_{false};
 
   // Serialises the writes of the session row, so that each writes row_ as it is then: taken
   // before mu_, held while the store writes (mu_ is not: readers and steps go on).

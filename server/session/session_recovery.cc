@@ -21,17 +21,32 @@ namespace ferret::server {
 namespace os = planner::object_search;
 
 absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
-    StoredSession row, SessionStore* store, const PerceptionSetup& setup) {
+    StoredSession row, SessionStore* store, const PerceptionSetup& setup,
+    double restore_limit_seconds) {
   v1::SessionConfig config;
+  DomainConfig domain;
+  std::string failure = row.failure;
   if (!config.ParseFromString(row.config)) {
-    return absl::DataLossError(fmt::format("session {}: unparsable config", row.id));
+    if (failure.empty()) failure = "its stored config does not parse";
+  } else if (failure.empty()) {
+    // The limits of the time it was created: only what the planner's types impose applies.
+    auto converted = FromProto(config, InputLimits::Restored());
+    if (converted.ok()) {
+      domain = *std::move(converted);
+    } else {
+      failure = fmt::format("its config: {}", std::string(converted.status().message()));
+    }
   }
-  auto domain = FromProto(config);
-  if (!domain.ok()) return domain.status();
+  if (failure.empty() && row.restoring) {
+    failure =
+        "the server stopped while restoring it before (re-executing its steps crashed or was "
+        "killed); it is not tried again";
+  }
+  if (!failure.empty()) return Failed(std::move(row), std::move(config), store, setup, failure);
   if (row.state == v1::SESSION_STATE_PLANNING || row.state == v1::SESSION_STATE_RESTORING) {
     row.state = v1::SESSION_STATE_WAITING;
   }
-  std::unique_ptr<ServerSession> session(new ServerSession(row, config, *domain, store, setup));
+  std::unique_ptr<ServerSession> session(new ServerSession(row, config, domain, store, setup));
   auto last = store->LoadLastStep(row.id);
   if (!last.ok()) return last.status();
   // A last step without its reply was stored with its redo record only (the commitment).
@@ -39,33 +54,64 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
   if (last->has_value() && !incomplete) {
     v1::StepReply reply;
     if (!reply.ParseFromString((*last)->reply)) {
-      return absl::DataLossError(fmt::format("session {}: unparsable stored reply", row.id));
+      return Failed(std::move(row), std::move(config), store, setup,
+                    "its last stored reply does not parse");
     }
     absl::MutexLock lock(&session->mu_);
     session->last_action_ = reply.action();
     session->last_reply_ = std::move(reply);
   }
-  const DomainLock domain_lock(*session);
-  if (row.state != v1::SESSION_STATE_CLOSED) {
-    std::vector<RebuiltStep> rebuilt;
-    if (absl::Status s = session->LoadFromStore(&rebuilt); !s.ok()) return s;
-    if (static_cast<std::uint32_t>(session->domain_->steps()) != row.steps) {
-      return absl::DataLossError(
-          fmt::format("session {}: the store holds {} steps, its row says {}", row.id,
-                      session->domain_->steps(), row.steps));
+  if (row.state == v1::SESSION_STATE_CLOSED) return session;
+  // The attempt is recorded before it: a crash while re-executing must not repeat at every
+  // start (the next start finds the mark and fails the session instead).
+  StoredSession marked = row;
+  marked.restoring = true;
+  if (absl::Status s = store->UpdateSession(marked); !s.ok()) return s;
+  std::vector<RebuiltStep> rebuilt;
+  absl::Status loaded;
+  {
+    const DomainLock domain_lock(*session);
+    loaded = session->LoadFromStore(&rebuilt, restore_limit_seconds);
+    if (loaded.ok() && static_cast<std::uint32_t>(session->domain_->steps()) != row.steps) {
+      loaded = absl::DataLossError(fmt::format("the store holds {} steps, its row says {}",
+                                               session->domain_->steps(), row.steps));
     }
-    if (incomplete && (rebuilt.empty() || rebuilt.back().row.sequence != (*last)->sequence)) {
-      // Its complete row failed to be written and a snapshot covers it (checkpoints wait for
-      // the rows being written): the belief is whole, only a resend of that step cannot be
-      // answered again.
-      spdlog::warn("session {}: step {} has no stored reply; a resend of it is refused", row.id,
-                   (*last)->sequence);
-    }
-    session->CompleteRebuiltSteps(rebuilt);
   }
+  if (!loaded.ok()) {
+    session.reset();
+    return Failed(std::move(row), std::move(config), store, setup, std::string(loaded.message()));
+  }
+  if (absl::Status s = store->UpdateSession(row); !s.ok()) return s;  // the mark cleared
+  if (incomplete && (rebuilt.empty() || rebuilt.back().row.sequence != (*last)->sequence)) {
+    // Its complete row failed to be written and a snapshot covers it (checkpoints wait for
+    // the rows being written): the belief is whole, only a resend of that step cannot be
+    // answered again.
+    spdlog::warn("session {}: step {} has no stored reply; a resend of it is refused", row.id,
+                 (*last)->sequence);
+  }
+  session->CompleteRebuiltSteps(rebuilt);
+  const DomainLock domain_lock(*session);
   absl::MutexLock lock(&session->mu_);
   session->RefreshBeliefLocked();
   return session;
+}
+
+std::unique_ptr<ServerSession> ServerSession::Failed(StoredSession row, v1::SessionConfig config,
+                                                     SessionStore* store,
+                                                     const PerceptionSetup& setup,
+                                                     const std::string& why) {
+  spdlog::error(
+      "session {} not restored: {}; it is failed (steps refused, CloseSession closes "
+      "it, its step log is kept)",
+      row.id, why);
+  row.state = v1::SESSION_STATE_FAILED;
+  row.restoring = false;
+  row.failure = why;
+  if (absl::Status s = store->UpdateSession(row); !s.ok()) {
+    spdlog::warn("session {}: failure not stored: {}", row.id, std::string(s.message()));
+  }
+  return std::unique_ptr<ServerSession>(
+      new ServerSession(std::move(row), std::move(config), DomainConfig{}, store, setup));
 }
 
 void ServerSession::CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt) {
@@ -94,7 +140,9 @@ void ServerSession::CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt
 
 absl::Status ServerSession::RollBack() { return LoadFromStore(); }
 
-absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete) {
+absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
+                                          double limit_seconds) {
+  const auto start = std::chrono::steady_clock::now();
   auto stored = store_->LoadSnapshot(id_);
   if (!stored.ok()) return stored.status();
   std::uint64_t after = 0;
@@ -197,6 +245,14 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete) 
     }
     redo_log.emplace_back(
         step.sequence, step.action.empty() ? result->plan.elapsed_seconds : step.planning_seconds);
+    const double spent =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (limit_seconds > 0.0 && spent > limit_seconds && step.sequence != steps->back().sequence) {
+      return absl::DeadlineExceededError(fmt::format(
+          "re-executing its steps took {:.1f} s by step {} of {}, beyond the restore limit of "
+          "{} s",
+          spent, step.sequence, steps->back().sequence, limit_seconds));
+    }
   }
   domain_ = std::move(search);
   perception_ = *std::move(perception);

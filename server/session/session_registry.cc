@@ -38,7 +38,8 @@ absl::StatusOr<int> SessionRegistry::RestoreAll() {
   int n = 0;
   for (StoredSession& row : *rows) {
     const std::string id = row.id;
-    auto session = ServerSession::Restore(std::move(row), store_, perception_);
+    auto session =
+        ServerSession::Restore(std::move(row), store_, perception_, limits_.restore_limit_seconds);
     if (!session.ok()) {
       // One damaged session must not keep the others from serving; it stays in the store.
       spdlog::error("session {} not restored: {}", id, std::string(session.status().message()));
@@ -60,7 +61,7 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
     return absl::InvalidArgumentError("request_id is longer than 128 bytes");
   }
   const v1::SessionConfig& given = request.config();
-  auto domain = FromProto(given);
+  auto domain = FromProto(given, limits_.input);
   if (!domain.ok()) return domain.status();
   const v1::PlannerOptions& p = given.planner_options();
   if (domain->options.pomcp.node_budget > limits_.max_node_budget) {
@@ -152,6 +153,9 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Princ
   return it->second;
 }
 
+// Bytes of sessions one ListSessions page holds at most (beyond its first session).
+constexpr std::size_t kListPageBytes = std::size_t{4} << 20;
+
 absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
     const Principal& who, const v1::ListSessionsRequest& request) const {
   if (request.page_size() > 1000) {
@@ -172,11 +176,18 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
   }
   v1::ListSessionsResponse out;
   std::size_t i = start;
+  std::size_t bytes = 0;
   for (; i < in_order_.size() && static_cast<std::size_t>(out.sessions_size()) < page; ++i) {
     const auto& s = in_order_[i];
     if (!Authenticator::CheckAccess(who, s->owner()).ok()) continue;
     if (!request.include_closed() && s->closed()) continue;
-    *out.add_sessions() = s->Describe();
+    v1::Session described = s->Describe();
+    // A page ends before it outgrows kListPageBytes (configs carry target images), so that
+    // the answer always fits a message; it holds one session at least.
+    const std::size_t size = described.ByteSizeLong();
+    if (out.sessions_size() > 0 && bytes + size > kListPageBytes) break;
+    bytes += size;
+    *out.add_sessions() = std::move(described);
   }
   // More visible sessions after this page?
   for (std::size_t j = i; j < in_order_.size(); ++j) {
@@ -194,10 +205,13 @@ std::vector<std::shared_ptr<ServerSession>> SessionRegistry::All() const {
   return in_order_;
 }
 
-int SessionRegistry::open_sessions() const {
+int SessionRegistry::open_sessions(const Principal* who) const {
   absl::ReaderMutexLock lock(&mu_);
   int n = 0;
-  for (const auto& s : in_order_) n += s->closed() ? 0 : 1;
+  for (const auto& s : in_order_) {
+    if (who != nullptr && !Authenticator::CheckAccess(*who, s->owner()).ok()) continue;
+    n += s->closed() ? 0 : 1;
+  }
   return n;
 }
 

@@ -17,6 +17,7 @@
 #include "absl/synchronization/mutex.h"
 #include "ferret/v1/session.pb.h"
 #include "server/auth/authenticator.h"
+#include "server/convert/input_limits.h"
 #include "server/session/server_session.h"
 #include "server/store/session_store.h"
 
@@ -30,6 +31,11 @@ struct RegistryLimits {
   // Recorded histories per session, all search threads together (PlannerOptions
   // .history_budget_bytes x threads); a session that names no budget gets its share of this.
   std::uint64_t max_history_bytes = std::uint64_t{1} << 30;
+  // Seconds a restart may spend re-executing one session's steps; a session that needs more
+  // is failed (ServerSession::Restore) rather than delaying every other one.
+  double restore_limit_seconds = 60.0;
+  // What CreateSession and Step accept (input_limits.h).
+  InputLimits input;
 };
 
 class SessionRegistry {
@@ -37,7 +43,8 @@ class SessionRegistry {
   // `store` is borrowed.
   SessionRegistry(SessionStore* store, RegistryLimits limits, PerceptionSetup perception = {});
 
-  // Reads every session back (open ones with their last snapshot). Returns how many.
+  // Reads every session back (open ones with their last snapshot; one that cannot be restored
+  // comes back failed, ServerSession::Restore). Returns how many.
   absl::StatusOr<int> RestoreAll();
 
   // INVALID_ARGUMENT for a bad config or request id, RESOURCE_EXHAUSTED naming the limit,
@@ -47,12 +54,14 @@ class SessionRegistry {
   // NOT_FOUND, or PERMISSION_DENIED when `who` may not touch it.
   absl::StatusOr<std::shared_ptr<ServerSession>> Find(const Principal& who,
                                                       const std::string& id) const;
-  // The sessions `who` may see, oldest first, one page.
+  // The sessions `who` may see, oldest first, one page: page_size of them, fewer when they
+  // would pass 4 MiB (at least one).
   absl::StatusOr<v1::ListSessionsResponse> List(const Principal& who,
                                                 const v1::ListSessionsRequest& request) const;
 
   std::vector<std::shared_ptr<ServerSession>> All() const;
-  int open_sessions() const;
+  // Sessions not closed: all of them, or those `who` may see.
+  int open_sessions(const Principal* who = nullptr) const;
 
  private:
   SessionStore* const store_;

@@ -52,6 +52,10 @@ absl::StatusOr<std::optional<v1::StepReply>> ServerSession::Admit(
   if (row_.state == v1::SESSION_STATE_CLOSED) {
     return absl::FailedPreconditionError(fmt::format("session {} is closed", id_));
   }
+  if (row_.state == v1::SESSION_STATE_FAILED) {
+    return absl::FailedPreconditionError(
+        fmt::format("session {} failed to restore: {}", id_, row_.failure));
+  }
   if (last_reply_ && sequence + 1 == row_.next_sequence) {
     v1::StepReply replay = *last_reply_;
     replay.set_replayed(true);
@@ -95,6 +99,9 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
                                      StepInFlight& step) ABSL_NO_THREAD_SAFETY_ANALYSIS {
   // Validate and convert before touching anything. A sensor frame then goes through
   // perception, whose state is put back unless the step is committed (~StepInFlight).
+  auto converted = FromProto(budget, domain_config_, ctx.input_limits);
+  if (!converted.ok()) return converted.status();
+  step.budget = *converted;
   step.sensor = observation.has_sensor_frame();
   if (step.sensor) {
     auto frame = SensorFrameFromProto(observation, domain_config_.workspace, ctx.observation_limits,
@@ -130,9 +137,6 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     step.measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
   }
   if (!step.measurement.ok()) return step.measurement.status();
-  auto converted = FromProto(budget, domain_config_);
-  if (!converted.ok()) return converted.status();
-  step.budget = *converted;
   if (ctx.deadline) {
     const double left =
         std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now()).count() -
@@ -174,6 +178,10 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   step.may_redo =
       ctx.redo_limit_seconds > 0.0 && !step.sensor && domain_config_.options.pomcp.threads == 1;
   const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
+  // The client went away, or the session is being closed.
+  const std::function<bool()> cancelled = [&] {
+    return closing_.load() || (ctx.cancelled && ctx.cancelled());
+  };
   const absl::Status ran = ctx.pool->Run(
       [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
         // The stop condition starts when a worker does: queue wait does not eat the budget,
@@ -210,7 +218,7 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
         if (step.result.ok()) uncommitted_ = true;
         if (!step.sensor) domain_mu_.Unlock();
       },
-      ctx.cancelled, &cancel, &step.queue_seconds);
+      cancelled, &cancel, &step.queue_seconds);
   if (!step.sensor) {
     LockDomain();
     step.holds_domain = true;
@@ -267,6 +275,7 @@ void ServerSession::PublishLocked(const v1::StepReply& reply, std::size_t detect
   v1::SessionEvent event;
   event.set_kind(v1::SessionEvent::KIND_STEP);
   *event.mutable_session() = DescribeLocked();
+  event.mutable_session()->clear_config();  // in the watch's first event (service.proto)
   *event.mutable_step() = reply;
   event.set_detected_objects(static_cast<std::uint32_t>(detected));
   event.set_best_target_probability(result.best_target_probability);

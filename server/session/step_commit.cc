@@ -33,13 +33,22 @@ std::optional<std::uint64_t> ServerSession::CommitIntent(
   } else if (total == planner::StopCondition::kUnlimited) {
     return std::nullopt;
   }
-  const double planned = std::isfinite(left) ? elapsed + left : 0.0;
+  // The planning a restore would re-execute: to the deadline, or, for a count without one,
+  // that count at the session's last rate (none yet: no commitment, the step is stored after
+  // its search, with a snapshot when it ran too long).
+  double planned = elapsed + left;
+  if (!std::isfinite(left)) {
+    const double rate = last_plan_rate_.load(std::memory_order_relaxed);
+    if (!(rate > 0.0)) return std::nullopt;
+    planned = elapsed + static_cast<double>(total - point.simulations) / rate;
+  }
   if (redo_log_.Seconds() + planned > ctx.redo_limit_seconds) return std::nullopt;
   RedoRecord redo;
   redo.simulations = total;
   redo.observation = *step.observation;
   redo.override_action = step.pending_override;
   step.intent_redo = EncodeRedo(redo);
+  step.intent_simulations = total;
   step.intent = PostIntent(step.sequence, step.intent_redo, step.queue_seconds, *ctx.writer,
                            ctx.metrics, ctx.commit_lead);
   return total;
@@ -86,9 +95,32 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   step.reply = reply.SerializeAsString();
   const std::size_t detected = st.measurement->objects.size();
 
+  if (result.plan.elapsed_seconds > 0.0 && result.plan.simulations > 0) {
+    last_plan_rate_.store(
+        static_cast<double>(result.plan.simulations) / result.plan.elapsed_seconds,
+        std::memory_order_relaxed);
+  }
   if (st.intent_stored) {
-    // Stored already; the complete row follows the reply, off its path.
+    // Stored already; the complete row follows the reply, off its path. A search cancelled
+    // after its count was committed ran fewer simulations than its record says: the record
+    // of what ran replaces it before the reply, so that a restore re-executes this search.
     step.redo = st.intent_redo;
+    const bool cut_short =
+        st.intent_simulations && result.plan.simulations != *st.intent_simulations;
+    if (cut_short) {
+      RedoRecord redo;
+      redo.simulations = result.plan.simulations;
+      redo.observation = *st.observation;
+      redo.override_action = st.pending_override;
+      step.redo = EncodeRedo(redo);
+      const absl::Status fixed =
+          PostStepWrite(step, false, ctx.log_writer != nullptr ? *ctx.log_writer : *ctx.writer,
+                        ctx.metrics)
+              .get();
+      if (!fixed.ok()) return FailCommit(st.sequence, fixed);
+      spdlog::info("session {}: step {} cut short at {} of {} committed simulations", id_,
+                   st.sequence, result.plan.simulations, *st.intent_simulations);
+    }
     st.committed = true;
     redo_log_.Append(st.sequence, step.planning_seconds, ctx.redo_limit_seconds);
     {
@@ -101,8 +133,10 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
       }
       PublishLocked(reply, detected, result);
     }
-    PostCompletion(std::move(step), ctx.log_writer != nullptr ? *ctx.log_writer : *ctx.writer,
-                   ctx.metrics);
+    if (!cut_short) {
+      PostCompletion(std::move(step), ctx.log_writer != nullptr ? *ctx.log_writer : *ctx.writer,
+                     ctx.metrics);
+    }
     return reply;
   }
 
@@ -112,8 +146,8 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   }
   row.updated_at = step.completed_at;
   // Deferred snapshot when re-executing the step is exact and cheap enough (file comment).
-  const bool deferred =
-      st.may_redo && redo_log_.Seconds() + step.planning_seconds <= ctx.redo_limit_seconds;
+  const bool deferred = st.may_redo && !result.plan.rollout_cut &&
+                        redo_log_.Seconds() + step.planning_seconds <= ctx.redo_limit_seconds;
   const auto snapshot_start = std::chrono::steady_clock::now();
   std::optional<std::string> snapshot;
   if (deferred) {

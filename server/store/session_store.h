@@ -37,6 +37,11 @@ struct StoredSession {
   std::uint32_t steps = 0;
   std::uint64_t next_action_id = 1;
   std::string pending_override;  // serialized ferret.v1.Action, "" when none
+  // Set while a restore re-executes the session's steps: a server that finds it set at start
+  // stopped during that restore, and does not try again (the session is failed).
+  bool restoring = false;
+  // Why the session could not be restored ("" when it was): it is SESSION_STATE_FAILED.
+  std::string failure;
 };
 
 // One completed step. `reply` is the serialized ferret.v1.StepReply that was returned.

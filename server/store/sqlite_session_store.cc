@@ -21,7 +21,9 @@ CREATE TABLE IF NOT EXISTS sessions (
   next_sequence INTEGER NOT NULL,
   steps INTEGER NOT NULL,
   next_action_id INTEGER NOT NULL,
-  pending_override BLOB NOT NULL
+  pending_override BLOB NOT NULL,
+  restoring INTEGER NOT NULL DEFAULT 0,
+  failure TEXT NOT NULL DEFAULT ''
 );
 CREATE TABLE IF NOT EXISTS steps (
   session_id TEXT NOT NULL,
@@ -202,6 +204,14 @@ absl::Status SqliteSessionStore::Migrate() {
       return s;
     }
   }
+  if (!has_column("sessions", "restoring")) {
+    if (absl::Status s =
+            Exec("ALTER TABLE sessions ADD COLUMN restoring INTEGER NOT NULL DEFAULT 0;"
+                 "ALTER TABLE sessions ADD COLUMN failure TEXT NOT NULL DEFAULT '';");
+        !s.ok()) {
+      return s;
+    }
+  }
   if (!has_column("snapshots", "sequence")) {
     // Snapshots written before redo records were taken after the session's last step.
     if (absl::Status s =
@@ -233,10 +243,12 @@ absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool inser
   const char* sql =
       insert ? "INSERT INTO sessions (owner, request_id, config, seed, state, outcome, "
                "created_at, updated_at, next_sequence, steps, next_action_id, pending_override, "
-               "id) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)"
+               "restoring, failure, id) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, "
+               "?12, ?14, ?15, ?13)"
              : "UPDATE sessions SET owner = ?1, request_id = ?2, config = ?3, seed = ?4, "
                "state = ?5, outcome = ?6, created_at = ?7, updated_at = ?8, next_sequence = ?9, "
-               "steps = ?10, next_action_id = ?11, pending_override = ?12 WHERE id = ?13";
+               "steps = ?10, next_action_id = ?11, pending_override = ?12, restoring = ?14, "
+               "failure = ?15 WHERE id = ?13";
   Statement st(db_, sql);
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, s.owner);
@@ -252,6 +264,8 @@ absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool inser
   st.Bind(11, static_cast<std::int64_t>(s.next_action_id));
   st.BindBlob(12, s.pending_override);
   st.Bind(13, s.id);
+  st.Bind(14, static_cast<std::int64_t>(s.restoring ? 1 : 0));
+  st.Bind(15, s.failure);
   const int rc = st.Step();
   if (rc == SQLITE_CONSTRAINT) {
     return absl::AlreadyExistsError(fmt::format("session '{}' exists", s.id));
@@ -316,8 +330,8 @@ absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
   absl::MutexLock lock(&mu_);
   Statement st(db_,
                "SELECT id, owner, request_id, config, seed, state, outcome, created_at, "
-               "updated_at, next_sequence, steps, next_action_id, pending_override FROM sessions "
-               "ORDER BY created_at, id");
+               "updated_at, next_sequence, steps, next_action_id, pending_override, restoring, "
+               "failure FROM sessions ORDER BY created_at, id");
   if (absl::Status e = st.status(); !e.ok()) return e;
   std::vector<StoredSession> out;
   int rc = 0;
@@ -336,6 +350,8 @@ absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
     s.steps = static_cast<std::uint32_t>(st.Int(10));
     s.next_action_id = static_cast<std::uint64_t>(st.Int(11));
     s.pending_override = st.Text(12);
+    s.restoring = st.Int(13) != 0;
+    s.failure = st.Text(14);
     out.push_back(std::move(s));
   }
   if (rc != SQLITE_DONE) return st.Error();

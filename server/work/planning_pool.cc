@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <exception>
 
 #include <fmt/format.h>
 
@@ -43,6 +44,23 @@ void PlanningPool::PollWatchedLocked() {
   }
 }
 
+namespace {
+
+// A job's exception, were one to escape (std::bad_alloc from a tree's growth), becomes the
+// job's status: it must neither unwind through the pool's bookkeeping nor end a worker.
+absl::Status RunGuarded(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const std::exception& e) {
+    return absl::InternalError(fmt::format("planning failed: {}", e.what()));
+  } catch (...) {
+    return absl::InternalError("planning failed: an unknown exception");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 void PlanningPool::WorkerLoop() {
   absl::MutexLock lock(&mu_);
   while (true) {
@@ -64,10 +82,11 @@ void PlanningPool::WorkerLoop() {
     ++running_;
     ++in_flight_;
     mu_.Unlock();
-    job->fn();
+    absl::Status ran = RunGuarded(job->fn);
     mu_.Lock();
     --running_;
     --in_flight_;
+    job->status = std::move(ran);
     job->finished = true;
     done_cv_.SignalAll();
   }
@@ -89,7 +108,7 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
       if (watched_.size() == 1) work_cv_.SignalAll();
     }
     mu_.Unlock();
-    fn();
+    absl::Status ran = RunGuarded(fn);
     mu_.Lock();
     if (watching) watched_.erase(std::find(watched_.begin(), watched_.end(), &watch));
     --running_;
@@ -97,7 +116,7 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
     // The slot is free again for a queued job, or a shut-down worker may now leave.
     if (!queue_.empty() || shutdown_) work_cv_.SignalAll();
     if (queue_seconds) *queue_seconds = 0.0;
-    return absl::OkStatus();
+    return ran;
   }
   if (static_cast<int>(queue_.size()) >= max_queued_) {
     return absl::ResourceExhaustedError(
@@ -123,7 +142,7 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
   if (queue_seconds) {
     *queue_seconds = std::chrono::duration<double>(job->started_at - job->enqueued).count();
   }
-  return absl::OkStatus();
+  return job->status;
 }
 
 }  // namespace ferret::server

@@ -38,7 +38,8 @@ class PlanningPool {
   // it turns true the job is dropped and CANCELLED returned. While it runs, `*cancel_flag` is
   // set within about 10 ms of `cancelled()` turning true (the job's stop condition reads it).
   // `*queue_seconds` gets the time spent waiting for a slot (0 when it ran at once).
-  // RESOURCE_EXHAUSTED when the queue is full, UNAVAILABLE after Shutdown().
+  // RESOURCE_EXHAUSTED when the queue is full, UNAVAILABLE after Shutdown(), INTERNAL when the
+  // job threw (the pool and its worker carry on).
   absl::Status Run(std::function<void()> job, const std::function<bool()>& cancelled,
                    std::atomic<bool>* cancel_flag, double* queue_seconds) ABSL_LOCKS_EXCLUDED(mu_);
 
@@ -55,6 +56,7 @@ class PlanningPool {
     std::function<void()> fn;
     bool started = false;
     bool finished = false;
+    absl::Status status;  // INTERNAL when the job threw
     std::chrono::steady_clock::time_point enqueued;
     std::chrono::steady_clock::time_point started_at;
   };

@@ -12,8 +12,10 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
 #include <thread>
 
+#include <fmt/format.h>
 #include <grpcpp/create_channel.h>
 
 namespace ferret::testing {
@@ -111,6 +113,16 @@ int FerretdProcess::Terminate() {
   waitpid(pid_, &status, 0);
   pid_ = -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::int64_t FerretdProcess::ResidentBytes() const {
+  if (pid_ <= 0) return 0;
+  std::ifstream in(fmt::format("/proc/{}/status", pid_));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stoll(line.substr(6)) * 1024;  // kB
+  }
+  return 0;
 }
 
 std::shared_ptr<grpc::Channel> FerretdProcess::Channel() const {

@@ -5,6 +5,7 @@
 
 #include <sys/types.h>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,6 +31,9 @@ class FerretdProcess {
   int Terminate();
 
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
+  // The running server's resident set (VmRSS), in bytes; 0 when it does not run.
+  std::int64_t ResidentBytes() const;
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   const std::string& store() const { return store_; }
   const std::string& dir() const { return dir_; }

@@ -26,6 +26,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "sim/scene_yaml.h"
 #include "tests/server/integration/ferretd_process.h"
+#include "tests/server/integration/rpc_helpers.h"
 
 namespace ferret::testing {
 namespace {
@@ -34,12 +35,6 @@ namespace os = planner::object_search;
 using client::RemoteEpisode;
 using client::RemoteEpisodeOptions;
 
-sim::Scene LoadScene(const std::string& name) {
-  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + name + ".yaml");
-  EXPECT_TRUE(scene.ok()) << scene.status();
-  return *scene;
-}
-
 // Deterministic episodes: simulations, not seconds, and fixed seeds.
 RemoteEpisodeOptions Deterministic(std::uint64_t seed, std::uint64_t sims = 400) {
   RemoteEpisodeOptions o;
@@ -47,47 +42,6 @@ RemoteEpisodeOptions Deterministic(std::uint64_t seed, std::uint64_t sims = 400)
   o.session_seed = seed;
   o.world_seed = seed;
   return o;
-}
-
-v1::Session GetSession(v1::Ferret::Stub& stub, const std::string& id) {
-  grpc::ClientContext ctx;
-  v1::GetSessionRequest request;
-  request.set_session_id(id);
-  v1::Session s;
-  EXPECT_TRUE(stub.GetSession(&ctx, request, &s).ok());
-  return s;
-}
-
-// The first observation a robot in `scene` would send.
-v1::Observation FirstObservation(const sim::Scene& scene, std::uint64_t seed = 1) {
-  auto world = sim::MeasurementWorld::Create(scene, {}, seed);
-  return client::ToObservation((*world)->Observe(), scene.workspace, 0);
-}
-
-v1::Session CreateSession(v1::Ferret::Stub& stub, const sim::Scene& scene, std::uint64_t seed,
-                          const std::string& token = "") {
-  grpc::ClientContext ctx;
-  if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
-  v1::CreateSessionRequest request;
-  *request.mutable_config() = client::SessionConfigFor(scene);
-  request.mutable_config()->set_seed(seed);
-  request.mutable_config()->mutable_default_budget()->set_simulations(300);
-  v1::Session s;
-  const grpc::Status st = stub.CreateSession(&ctx, request, &s);
-  EXPECT_TRUE(st.ok()) << st.error_message();
-  return s;
-}
-
-grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t sequence,
-                  const v1::Observation& observation, v1::StepReply* reply,
-                  const v1::PlanningBudget& budget = {}) {
-  grpc::ClientContext ctx;
-  v1::StepRequest request;
-  request.set_session_id(id);
-  request.set_sequence(sequence);
-  *request.mutable_observation() = observation;
-  *request.mutable_budget() = budget;
-  return stub.Step(&ctx, request, reply);
 }
 
 // Replaces the observation's data with a well-formed 4x2 sensor frame (camera pose in the base

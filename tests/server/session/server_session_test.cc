@@ -210,7 +210,7 @@ TEST_F(DeferredSnapshotTest, PlanningBeyondTheRedoLimitIsSnapshottedWithTheStep)
   EXPECT_EQ((*snapshot)->sequence, 2u);
 }
 
-TEST_F(DeferredSnapshotTest, ADamagedRedoRecordIsDataLossAndTheOtherSessionsStillRestore) {
+TEST_F(DeferredSnapshotTest, ADamagedRedoRecordFailsItsSessionAndTheOthersStillRestore) {
   ASSERT_NO_FATAL_FAILURE(OpenSession("damaged.db"));
   SqliteSessionStore* store = store_.get();
   ServerSession* damaged = session_.get();
@@ -226,11 +226,22 @@ TEST_F(DeferredSnapshotTest, ADamagedRedoRecordIsDataLossAndTheOtherSessionsStil
   std::shared_ptr<ServerSession> healthy = NewSession(*registry_);
   ASSERT_TRUE(healthy);
 
+  // Back as a failed session, with the reason, refusing steps; the store says so too.
   auto restored = ServerSession::Restore(rows->front(), store);
-  EXPECT_EQ(restored.status().code(), absl::StatusCode::kDataLoss);
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  const v1::Session described = (*restored)->Describe();
+  EXPECT_EQ(described.state(), v1::SESSION_STATE_FAILED);
+  EXPECT_NE(described.failure().find("not a redo record"), std::string::npos)
+      << described.failure();
+  StepContext ctx = Context();
+  EXPECT_EQ((*restored)->Step(2, NextObservation(), budget_, ctx).status().code(),
+            absl::StatusCode::kFailedPrecondition);
   SessionRegistry restarted(store, {});
-  EXPECT_EQ(*restarted.RestoreAll(), 1);
+  EXPECT_EQ(*restarted.RestoreAll(), 2);
   EXPECT_TRUE(restarted.Find(Principal{}, healthy->id()).ok());
+  auto again = restarted.Find(Principal{}, damaged->id());
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ((*again)->Describe().state(), v1::SESSION_STATE_FAILED);
 }
 
 // Forwards to a store, but loses the complete row of steps stored with their redo record
@@ -346,16 +357,20 @@ TEST_F(DeferredSnapshotTest, ACheckpointWaitsForTheStepRowsBeingWritten) {
   ASSERT_NO_FATAL_FAILURE(OpenSession("row-before-snapshot.db"));
   SqliteSessionStore* store = store_.get();
   ServerSession* session = session_.get();
+  // The first step teaches the session its rate; a count without a deadline is committed
+  // while the search runs from the second on.
+  StepAndExecute(*session, NextObservation());
+  ASSERT_TRUE(session->Checkpoint(false).ok());
   StepAndExecute(*session, NextObservation());
   EXPECT_TRUE((*store->LoadLastStep(session->id()))->action.empty());
   const absl::StatusOr<bool> yielded = session->Checkpoint(true);
   EXPECT_EQ(yielded.status().code(), absl::StatusCode::kAborted) << yielded.status();
-  EXPECT_FALSE((*store->LoadSnapshot(session->id())).has_value());
+  EXPECT_EQ((*store->LoadSnapshot(session->id()))->sequence, 1u);  // the first step's only
   const absl::StatusOr<bool> stored = session->Checkpoint(false);  // waits for the row
   ASSERT_TRUE(stored.ok()) << stored.status();
   EXPECT_TRUE(*stored);
   EXPECT_FALSE((*store->LoadLastStep(session->id()))->action.empty());
-  EXPECT_EQ((*store->LoadSnapshot(session->id()))->sequence, 1u);
+  EXPECT_EQ((*store->LoadSnapshot(session->id()))->sequence, 2u);
 }
 
 TEST_F(DeferredSnapshotTest, StepsWhoseCompleteRowsWereLostAreCompletedByTheRestore) {

@@ -1,0 +1,659 @@
+// ferretd against a misbehaving client: every numeric field of CreateSession, Step and
+// OverrideNextAction set to NaN, infinities, negative, zero and huge values (a matrix walked by
+// reflection, so that a field added to the API is covered without touching this file), the
+// limits of input_limits.h, searches that must stop (a closed session, a cancelled committed
+// search) and restores that must not loop. A well-behaved session steps beside all of it and
+// must never see an error.
+#include <sqlite3.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <future>
+#include <limits>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/message.h>
+#include <google/protobuf/reflection.h>
+#include <gtest/gtest.h>
+
+#include "client/convert/scene_convert.h"
+#include "perception/image.h"
+#include "tests/server/integration/ferretd_process.h"
+#include "tests/server/integration/rpc_helpers.h"
+
+namespace ferret::testing {
+namespace {
+
+using google::protobuf::FieldDescriptor;
+using google::protobuf::Message;
+
+// One numeric field of a message, as a path of (field, index) pairs from the root.
+struct FieldPath {
+  std::vector<std::pair<const FieldDescriptor*, int>> steps;  // index -1: a singular field
+  std::string name;
+};
+
+// The leaf message holding the path's last field (created on the way where unset).
+Message* Leaf(Message* root, const FieldPath& path) {
+  Message* m = root;
+  for (std::size_t i = 0; i + 1 < path.steps.size(); ++i) {
+    const auto& [f, index] = path.steps[i];
+    m = index < 0 ? m->GetReflection()->MutableMessage(m, f)
+                  : m->GetReflection()->MutableRepeatedMessage(m, f, index);
+  }
+  return m;
+}
+
+bool IsNumeric(const FieldDescriptor* f) {
+  switch (f->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+    case FieldDescriptor::CPPTYPE_FLOAT:
+    case FieldDescriptor::CPPTYPE_INT32:
+    case FieldDescriptor::CPPTYPE_INT64:
+    case FieldDescriptor::CPPTYPE_UINT32:
+    case FieldDescriptor::CPPTYPE_UINT64:
+    case FieldDescriptor::CPPTYPE_ENUM:
+      return true;
+    default:
+      return false;
+  }
+}
+
+// Every numeric field reachable from `m`: singular sub-messages (set or not, to `depth`
+// levels) and the first element of repeated ones that hold any; repeated numbers by their
+// first element. `skip`: field names left alone (ids and sequence numbers).
+void CollectFields(const Message& m, const std::set<std::string>& skip, const FieldPath& prefix,
+                   int depth, std::vector<FieldPath>* out) {
+  const auto* d = m.GetDescriptor();
+  const auto* r = m.GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const FieldDescriptor* f = d->field(i);
+    if (skip.count(f->name()) > 0 || f->is_map()) continue;
+    FieldPath path = prefix;
+    if (!path.name.empty()) path.name += '.';
+    path.name.append(f->name());
+    if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (depth == 0) continue;
+      if (f->is_repeated()) {
+        if (r->FieldSize(m, f) == 0) continue;
+        path.steps.emplace_back(f, 0);
+        path.name += "[0]";
+        CollectFields(r->GetRepeatedMessage(m, f, 0), skip, path, depth - 1, out);
+      } else {
+        path.steps.emplace_back(f, -1);
+        CollectFields(r->GetMessage(m, f), skip, path, depth - 1, out);
+      }
+      continue;
+    }
+    if (!IsNumeric(f)) continue;
+    if (f->is_repeated()) {
+      if (r->FieldSize(m, f) == 0) continue;
+      path.steps.emplace_back(f, 0);
+      path.name += "[0]";
+    } else {
+      path.steps.emplace_back(f, -1);
+    }
+    out->push_back(std::move(path));
+  }
+}
+
+struct BadValue {
+  std::string name;
+  bool non_finite = false;  // NaN or an infinity: always INVALID_ARGUMENT
+  std::function<bool(Message*, const FieldDescriptor*, int)> set;  // false: not for this type
+};
+
+template <typename T>
+void SetNumber(Message* m, const FieldDescriptor* f, int index, T v) {
+  const auto* r = m->GetReflection();
+  switch (f->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      index < 0 ? r->SetDouble(m, f, static_cast<double>(v))
+                : r->SetRepeatedDouble(m, f, index, static_cast<double>(v));
+      break;
+    case FieldDescriptor::CPPTYPE_FLOAT:
+      index < 0 ? r->SetFloat(m, f, static_cast<float>(v))
+                : r->SetRepeatedFloat(m, f, index, static_cast<float>(v));
+      break;
+    case FieldDescriptor::CPPTYPE_INT32:
+      index < 0 ? r->SetInt32(m, f, static_cast<std::int32_t>(v))
+                : r->SetRepeatedInt32(m, f, index, static_cast<std::int32_t>(v));
+      break;
+    case FieldDescriptor::CPPTYPE_INT64:
+      index < 0 ? r->SetInt64(m, f, static_cast<std::int64_t>(v))
+                : r->SetRepeatedInt64(m, f, index, static_cast<std::int64_t>(v));
+      break;
+    case FieldDescriptor::CPPTYPE_UINT32:
+      index < 0 ? r->SetUInt32(m, f, static_cast<std::uint32_t>(v))
+                : r->SetRepeatedUInt32(m, f, index, static_cast<std::uint32_t>(v));
+      break;
+    case FieldDescriptor::CPPTYPE_UINT64:
+      index < 0 ? r->SetUInt64(m, f, static_cast<std::uint64_t>(v))
+                : r->SetRepeatedUInt64(m, f, index, static_cast<std::uint64_t>(v));
+      break;
+    case FieldDescriptor::CPPTYPE_ENUM:
+      index < 0 ? r->SetEnumValue(m, f, static_cast<int>(v))
+                : r->SetRepeatedEnumValue(m, f, index, static_cast<int>(v));
+      break;
+    default:
+      break;
+  }
+}
+
+bool IsFloating(const FieldDescriptor* f) {
+  return f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE ||
+         f->cpp_type() == FieldDescriptor::CPPTYPE_FLOAT;
+}
+
+std::vector<BadValue> BadValues() {
+  const double inf = std::numeric_limits<double>::infinity();
+  auto floating = [](double v) {
+    return [v](Message* m, const FieldDescriptor* f, int i) {
+      if (!IsFloating(f)) return false;
+      SetNumber(m, f, i, v);
+      return true;
+    };
+  };
+  auto any = [](double floating_value, std::int64_t integer_value) {
+    return [=](Message* m, const FieldDescriptor* f, int i) {
+      if (IsFloating(f)) {
+        SetNumber(m, f, i, floating_value);
+      } else {
+        SetNumber(m, f, i, integer_value);
+      }
+      return true;
+    };
+  };
+  return {
+      {"NaN", true, floating(std::numeric_limits<double>::quiet_NaN())},
+      {"+inf", true, floating(inf)},
+      {"-inf", true, floating(-inf)},
+      {"negative", false, any(-1.0, -1)},
+      {"zero", false, any(0.0, 0)},
+      // Beyond every limit of the API (for unsigned fields their largest value): the limit + 1
+      // of each numbered limit, and then some.
+      {"huge", false, any(1e12, std::numeric_limits<std::int64_t>::max())},
+      {"2^31", false, any(2147483648.0, std::int64_t{1} << 31)},
+  };
+}
+
+// Codes a refused input may get; anything else (UNKNOWN, INTERNAL, UNAVAILABLE: a crash)
+// fails the row.
+bool IsClean(grpc::StatusCode c) {
+  return c == grpc::OK || c == grpc::INVALID_ARGUMENT || c == grpc::RESOURCE_EXHAUSTED ||
+         c == grpc::FAILED_PRECONDITION || c == grpc::OUT_OF_RANGE;
+}
+
+grpc::StatusCode CloseSession(v1::Ferret::Stub& stub, const std::string& id) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  v1::CloseSessionRequest request;
+  request.set_session_id(id);
+  v1::Session s;
+  return stub.CloseSession(&ctx, request, &s).error_code();
+}
+
+// Steps a session of its own in a loop until stopped, counting errors: the client that must
+// not notice the misbehaving one.
+class WellBehavedRobot {
+ public:
+  WellBehavedRobot(v1::Ferret::Stub* stub, const sim::Scene& scene)
+      : stub_(stub), scene_(scene), thread_([this] { Loop(); }) {}
+  ~WellBehavedRobot() { Stop(); }
+  void Stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  int steps() const { return steps_; }
+  const std::vector<std::string>& errors() const { return errors_; }
+
+ private:
+  void Loop() {
+    std::uint64_t seed = 1;
+    while (!stop_) {
+      const v1::Session s = CreateSession(*stub_, scene_, seed++);
+      const v1::Observation first = FirstObservation(scene_);
+      v1::PlanningBudget budget;
+      budget.set_simulations(100);
+      v1::StepReply reply;
+      grpc::Status st = Step(*stub_, s.id(), 1, first, &reply, budget);
+      if (!st.ok()) errors_.push_back(fmt::format("step: {}", st.error_message()));
+      ++steps_;
+      if (CloseSession(*stub_, s.id()) != grpc::OK) errors_.emplace_back("close");
+    }
+  }
+
+  v1::Ferret::Stub* stub_;
+  const sim::Scene scene_;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> steps_{0};
+  std::vector<std::string> errors_;
+  std::thread thread_;
+};
+
+// `n` labels k0, k1, ... with values of `value_bytes` bytes.
+void AddLabels(v1::SessionConfig& config, int n, std::size_t value_bytes) {
+  for (int i = 0; i < n; ++i) {
+    (*config.mutable_labels())[fmt::format("k{}", i)].assign(value_bytes, 'v');
+  }
+}
+
+class HardeningTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_TRUE(server_.Start()) << server_.log(); }
+  FerretdProcess server_;
+};
+
+TEST_F(HardeningTest, EveryNumericFieldOfEveryRequestGetsACleanAnswer) {
+  auto stub = server_.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  const std::int64_t rss_before = server_.ResidentBytes();
+  WellBehavedRobot robot(server_.Stub().release(), scene);
+
+  v1::CreateSessionRequest create;
+  *create.mutable_config() = client::SessionConfigFor(scene);
+  create.mutable_config()->mutable_default_budget()->set_simulations(50);
+  create.mutable_config()->mutable_target()->mutable_expected_size()->set_x(0.08);
+  std::vector<FieldPath> config_fields;
+  CollectFields(create, {"request_id", "seed"}, {}, 5, &config_fields);
+
+  v1::StepRequest step;
+  step.set_sequence(1);
+  *step.mutable_observation() = FirstObservation(scene);
+  step.mutable_budget()->set_simulations(50);
+  std::vector<FieldPath> step_fields;
+  CollectFields(step, {"session_id", "sequence"}, {}, 5, &step_fields);
+
+  v1::OverrideNextActionRequest override_request;
+  override_request.mutable_action()->mutable_move_base()->set_index(0);
+  std::vector<FieldPath> override_fields;
+  CollectFields(override_request, {"session_id"}, {}, 4, &override_fields);
+  ASSERT_GT(config_fields.size(), 40u);
+  ASSERT_GT(step_fields.size(), 15u);
+
+  int rows = 0;
+  auto fresh_session = [&] {
+    grpc::ClientContext ctx;
+    v1::Session s;
+    EXPECT_TRUE(stub->CreateSession(&ctx, create, &s).ok());
+    return s.id();
+  };
+  std::string session = fresh_session();
+  for (const BadValue& value : BadValues()) {
+    for (const FieldPath& path : config_fields) {
+      v1::CreateSessionRequest bad = create;
+      Message* leaf = Leaf(&bad, path);
+      if (!value.set(leaf, path.steps.back().first, path.steps.back().second)) continue;
+      ++rows;
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+      v1::Session created;
+      const grpc::Status st = stub->CreateSession(&ctx, bad, &created);
+      const std::string row = fmt::format("CreateSession {} = {}", path.name, value.name);
+      if (value.non_finite) {
+        EXPECT_EQ(st.error_code(), grpc::INVALID_ARGUMENT) << row << ": " << st.error_message();
+      }
+      EXPECT_TRUE(IsClean(st.error_code())) << row << ": " << st.error_message();
+      if (!st.ok()) continue;
+      // Accepted: its first step must be answered cleanly too.
+      v1::StepReply reply;
+      v1::PlanningBudget budget;
+      budget.set_simulations(50);
+      const grpc::Status stepped =
+          Step(*stub, created.id(), 1, FirstObservation(scene), &reply, budget);
+      EXPECT_TRUE(IsClean(stepped.error_code())) << row << ", step: " << stepped.error_message();
+      EXPECT_EQ(CloseSession(*stub, created.id()), grpc::OK) << row;
+    }
+    for (const FieldPath& path : step_fields) {
+      v1::StepRequest bad = step;
+      bad.set_session_id(session);
+      Message* leaf = Leaf(&bad, path);
+      if (!value.set(leaf, path.steps.back().first, path.steps.back().second)) continue;
+      ++rows;
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+      v1::StepReply reply;
+      const grpc::Status st = stub->Step(&ctx, bad, &reply);
+      const std::string row = fmt::format("Step {} = {}", path.name, value.name);
+      if (value.non_finite) {
+        EXPECT_EQ(st.error_code(), grpc::INVALID_ARGUMENT) << row << ": " << st.error_message();
+      }
+      EXPECT_TRUE(IsClean(st.error_code())) << row << ": " << st.error_message();
+      if (st.ok()) {
+        EXPECT_EQ(CloseSession(*stub, session), grpc::OK);
+        session = fresh_session();
+      }
+    }
+    for (const FieldPath& path : override_fields) {
+      v1::OverrideNextActionRequest bad = override_request;
+      bad.set_session_id(session);
+      Message* leaf = Leaf(&bad, path);
+      if (!value.set(leaf, path.steps.back().first, path.steps.back().second)) continue;
+      ++rows;
+      grpc::ClientContext ctx;
+      v1::Session s;
+      const grpc::Status st = stub->OverrideNextAction(&ctx, bad, &s);
+      EXPECT_TRUE(IsClean(st.error_code()))
+          << "OverrideNextAction " << path.name << " = " << value.name << ": "
+          << st.error_message();
+    }
+  }
+  robot.Stop();
+  std::printf("bad-input matrix: %d rows (%zu CreateSession fields, %zu Step fields, %zu "
+              "OverrideNextAction fields); the well-behaved robot stepped %d times beside it\n",
+              rows, config_fields.size(), step_fields.size(), override_fields.size(),
+              robot.steps());
+  EXPECT_GT(rows, 300);
+  EXPECT_TRUE(robot.errors().empty()) << robot.errors().front();
+  EXPECT_GT(robot.steps(), 0);
+  // Still serving, and no input made it hoard memory.
+  const v1::Session after = CreateSession(*stub, scene, 5);
+  v1::StepReply reply;
+  EXPECT_TRUE(Step(*stub, after.id(), 1, FirstObservation(scene), &reply).ok());
+  const std::int64_t rss_after = server_.ResidentBytes();
+  std::printf("ferretd RSS %.0f MB before, %.0f MB after\n", rss_before / 1e6, rss_after / 1e6);
+  EXPECT_LT(rss_after, rss_before + (std::int64_t{400} << 20));
+}
+
+TEST_F(HardeningTest, EachInputLimitIsRefusedByName) {
+  auto stub = server_.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  auto create = [&](const std::function<void(v1::SessionConfig&)>& spoil) {
+    grpc::ClientContext ctx;
+    v1::CreateSessionRequest request;
+    *request.mutable_config() = client::SessionConfigFor(scene);
+    spoil(*request.mutable_config());
+    v1::Session s;
+    return stub->CreateSession(&ctx, request, &s);
+  };
+  struct Case {
+    const char* limit;
+    std::function<void(v1::SessionConfig&)> spoil;
+  };
+  const Case cases[] = {
+      {"max_labels",
+       [](auto& c) {
+         AddLabels(c, 65, 1);
+       }},
+      {"max_label_bytes",
+       [](auto& c) {
+         AddLabels(c, 20, 1000);
+       }},
+      {"max_target_images",
+       [](auto& c) {
+         for (int i = 0; i < 17; ++i) c.mutable_target()->add_images()->assign(1, 'x');
+       }},
+      {"max_target_image_bytes",
+       [](auto& c) { c.mutable_target()->add_images(std::string((8 << 20) + 1, 'x')); }},
+      {"max_tree_depth", [](auto& c) { c.mutable_planner_options()->set_max_depth(1001); }},
+      {"max_rollout_steps",
+       [](auto& c) { c.mutable_planner_options()->set_rollout_max_steps(1001); }},
+      {"max_session_steps", [](auto& c) { c.mutable_planner_options()->set_max_steps(10'001); }},
+      {"max_budget_seconds", [](auto& c) { c.mutable_default_budget()->set_seconds(600.5); }},
+      {"max_budget_simulations",
+       [](auto& c) { c.mutable_default_budget()->set_simulations(10'000'001); }},
+  };
+  for (const Case& c : cases) {
+    const grpc::Status st = create(c.spoil);
+    EXPECT_EQ(st.error_code(), grpc::INVALID_ARGUMENT) << c.limit;
+    EXPECT_NE(st.error_message().find(fmt::format("limit {}", c.limit)), std::string::npos)
+        << c.limit << ": " << st.error_message();
+  }
+  // At each limit itself: accepted.
+  EXPECT_TRUE(create([](auto& c) {
+                c.mutable_planner_options()->set_max_depth(1000);
+                c.mutable_planner_options()->set_rollout_max_steps(1000);
+                AddLabels(c, 64, 1);
+              }).ok());
+
+  const v1::Session s = CreateSession(*stub, scene, 3);
+  v1::PlanningBudget over;
+  over.set_simulations(10'000'001);
+  v1::StepReply reply;
+  const grpc::Status st = Step(*stub, s.id(), 1, FirstObservation(scene), &reply, over);
+  EXPECT_EQ(st.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("limit max_budget_simulations"), std::string::npos)
+      << st.error_message();
+}
+
+// The limits come from the config file by their names.
+TEST(HardeningConfigTest, LimitsAreReadFromTheConfigFile) {
+  FerretdProcess probe;
+  const std::string config = probe.dir() + "/limits.yaml";
+  std::ofstream(config) << "max_labels: 2\nmax_tree_depth: 50\nmax_budget_simulations: 1000\n";
+  FerretdProcess server({"--config", config});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  grpc::ClientContext ctx;
+  v1::CreateSessionRequest request;
+  *request.mutable_config() = client::SessionConfigFor(scene);
+  AddLabels(*request.mutable_config(), 3, 1);
+  v1::Session s;
+  const grpc::Status st = stub->CreateSession(&ctx, request, &s);
+  EXPECT_NE(st.error_message().find("limit max_labels = 2"), std::string::npos)
+      << st.error_message();
+
+  std::string out;
+  std::ofstream(config) << "max_tree_depth: 0\n";
+  EXPECT_EQ(FerretdProcess::RunToExit({"--config", config, "--store", probe.dir() + "/x.db"}, &out),
+            2);
+  EXPECT_NE(out.find("max_tree_depth"), std::string::npos) << out;
+}
+
+// A search in simulations with no deadline would run for minutes: closing the session ends it
+// within a moment, and the step is still answered (with what its search ran).
+TEST_F(HardeningTest, ClosingASessionEndsItsLongSearch) {
+  auto stub = server_.Stub();
+  const sim::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 7);
+  v1::PlanningBudget budget;
+  budget.set_simulations(10'000'000);
+  auto stepped = std::async(std::launch::async, [&] {
+    auto own = server_.Stub();
+    v1::StepReply reply;
+    const grpc::Status st = Step(*own, s.id(), 1, FirstObservation(scene), &reply, budget);
+    return std::make_pair(st, reply);
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(CloseSession(*stub, s.id()), grpc::OK);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 5.0);
+  ASSERT_EQ(stepped.wait_for(std::chrono::seconds(10)), std::future_status::ready);
+  const auto [st, reply] = stepped.get();
+  EXPECT_TRUE(st.ok() || st.error_code() == grpc::FAILED_PRECONDITION) << st.error_message();
+  if (st.ok()) {
+    EXPECT_LT(reply.stats().simulations_fresh(), 10'000'000u);
+  }
+  EXPECT_EQ(GetSession(*stub, s.id()).state(), v1::SESSION_STATE_CLOSED);
+}
+
+// SIGTERM's drain ends within --drain-seconds even while a search without a deadline runs:
+// the search is cancelled, and its step committed with what it ran.
+TEST(HardeningDrainTest, SigtermEndsALongSearchWithinTheDrain) {
+  FerretdProcess server({"--drain-seconds", "1"});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 9);
+  v1::PlanningBudget budget;
+  budget.set_simulations(10'000'000);
+  auto stepped = std::async(std::launch::async, [&] {
+    auto own = server.Stub();
+    v1::StepReply reply;
+    return Step(*own, s.id(), 1, FirstObservation(scene), &reply, budget).error_code();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(server.Terminate(), 0);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("SIGTERM to exit with a 10,000,000-simulation search running: %.2f s\n", seconds);
+  EXPECT_LT(seconds, 10.0);
+  EXPECT_NE(stepped.get(), grpc::OK);  // cut off by the drain
+  // The step was committed with what its search ran: the session restores and continues.
+  ASSERT_TRUE(server.Start()) << server.log();
+  stub = server.Stub();
+  EXPECT_EQ(GetSession(*stub, s.id()).state(), v1::SESSION_STATE_WAITING);
+}
+
+// A client that gives up on a search whose count was committed ends it; the redo record then
+// says what ran, so that a restart rebuilds the same session and the resent step gets the
+// answer the search gave.
+TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
+  FerretdProcess server({"--redo-limit-seconds", "300"});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_4");
+  const v1::Session s = CreateSession(*stub, scene, 11);
+  v1::StepReply first;
+  ASSERT_TRUE(Step(*stub, s.id(), 1, FirstObservation(scene), &first).ok());
+  // The session's rate is known now: a count without a deadline is committed at once. (The
+  // robot stayed where it was: the same view again.)
+  const v1::Observation second = FirstObservation(scene);
+  {
+    // No deadline: the client cancels instead, as one that gives up does.
+    grpc::ClientContext ctx;
+    v1::StepRequest request;
+    request.set_session_id(s.id());
+    request.set_sequence(2);
+    *request.mutable_observation() = second;
+    request.mutable_budget()->set_simulations(1'000'000);
+    v1::StepReply reply;
+    auto call = std::async(std::launch::async,
+                           [&] { return stub->Step(&ctx, request, &reply).error_code(); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    ctx.TryCancel();
+    EXPECT_EQ(call.get(), grpc::CANCELLED);
+  }
+  // The search ended soon after (it would have run for minutes): the session takes steps.
+  for (int i = 0; i < 100 && GetSession(*stub, s.id()).next_sequence() != 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(GetSession(*stub, s.id()).next_sequence(), 3u);
+  v1::StepReply answered;
+  ASSERT_TRUE(Step(*stub, s.id(), 2, second, &answered).ok());
+  EXPECT_TRUE(answered.replayed());
+  EXPECT_LT(answered.stats().simulations_fresh(), 1'000'000u);
+  EXPECT_NE(server.log().find("cut short at"), std::string::npos) << server.log();
+
+  server.Kill();
+  ASSERT_TRUE(server.Start()) << server.log();
+  stub = server.Stub();
+  v1::StepReply after;
+  ASSERT_TRUE(Step(*stub, s.id(), 2, second, &after).ok());
+  EXPECT_TRUE(after.replayed());
+  EXPECT_EQ(after.action().SerializeAsString(), answered.action().SerializeAsString());
+  EXPECT_EQ(after.stats().simulations_fresh(), answered.stats().simulations_fresh());
+  EXPECT_EQ(server.log().find("re-executed to"), std::string::npos) << server.log();
+}
+
+// Runs `sql` on the store of a stopped server.
+void Sql(const std::string& store, const std::string& sql) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(store.c_str(), &db), SQLITE_OK);
+  char* error = nullptr;
+  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error), SQLITE_OK)
+      << (error ? error : "");
+  sqlite3_free(error);
+  sqlite3_close(db);
+}
+
+// A server that stopped while restoring a session (a crash in re-executing its steps) does not
+// try again at the next start: that session is failed, visible as such, and the others serve.
+TEST(HardeningRestoreTest, ASessionWhoseRestoreCrashedIsFailedAndTheOthersServe) {
+  FerretdProcess server;
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  const v1::Session crashed = CreateSession(*stub, scene, 1);
+  const v1::Session damaged = CreateSession(*stub, scene, 2);
+  const v1::Session healthy = CreateSession(*stub, scene, 3);
+  v1::StepReply reply;
+  for (const v1::Session* s : {&crashed, &damaged, &healthy}) {
+    ASSERT_TRUE(Step(*stub, s->id(), 1, FirstObservation(scene), &reply).ok());
+  }
+  server.Kill();
+  // One as a start that died inside its restore leaves it; one whose redo record is garbage
+  // and whose snapshot is gone.
+  Sql(server.store(), fmt::format("UPDATE sessions SET restoring = 1 WHERE id = '{}';"
+                                  "UPDATE steps SET redo = x'deadbeef' WHERE session_id = '{}';"
+                                  "DELETE FROM snapshots WHERE session_id = '{}';",
+                                  crashed.id(), damaged.id(), damaged.id()));
+  for (int start = 0; start < 2; ++start) {
+    ASSERT_TRUE(server.Start()) << server.log();
+    stub = server.Stub();
+    for (const v1::Session* s : {&crashed, &damaged}) {
+      const v1::Session got = GetSession(*stub, s->id());
+      EXPECT_EQ(got.state(), v1::SESSION_STATE_FAILED) << s->id();
+      EXPECT_FALSE(got.failure().empty());
+      const grpc::Status st = Step(*stub, s->id(), 2, FirstObservation(scene), &reply);
+      EXPECT_EQ(st.error_code(), grpc::FAILED_PRECONDITION) << st.error_message();
+      EXPECT_NE(st.error_message().find("failed to restore"), std::string::npos);
+    }
+    EXPECT_NE(GetSession(*stub, crashed.id()).failure().find("stopped while restoring"),
+              std::string::npos);
+    EXPECT_EQ(GetSession(*stub, healthy.id()).state(), v1::SESSION_STATE_WAITING);
+    server.Kill();  // the second start finds them failed already
+  }
+  ASSERT_TRUE(server.Start()) << server.log();
+  stub = server.Stub();
+  EXPECT_EQ(CloseSession(*stub, crashed.id()), grpc::OK);
+  EXPECT_EQ(GetSession(*stub, crashed.id()).state(), v1::SESSION_STATE_CLOSED);
+}
+
+// Configs carry target images: a page of ListSessions stops before it outgrows a message.
+TEST_F(HardeningTest, ListSessionsPagesStayWithinAMessage) {
+  auto stub = server_.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  // A noise image of 1024 x 1024 pixels: a PNG of about 3 MiB.
+  perception::Image noise{1024, 1024, std::vector<std::uint8_t>(std::size_t{1024} * 1024 * 3)};
+  std::uint32_t x = 12345;
+  for (std::uint8_t& b : noise.bgr) {
+    x = x * 1664525u + 1013904223u;
+    b = static_cast<std::uint8_t>(x >> 24);
+  }
+  const std::string png = perception::EncodePng(noise);
+  ASSERT_GT(png.size(), std::size_t{3} << 20);
+  std::set<std::string> created;
+  for (int i = 0; i < 4; ++i) {
+    grpc::ClientContext ctx;
+    v1::CreateSessionRequest request;
+    *request.mutable_config() = client::SessionConfigFor(scene);
+    request.mutable_config()->mutable_target()->add_images(png);
+    v1::Session s;
+    const grpc::Status st = stub->CreateSession(&ctx, request, &s);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    created.insert(s.id());
+  }
+  std::set<std::string> listed;
+  std::string token;
+  int pages = 0;
+  do {
+    grpc::ClientContext ctx;
+    v1::ListSessionsRequest request;
+    request.set_page_size(1000);
+    request.set_page_token(token);
+    v1::ListSessionsResponse page;
+    ASSERT_TRUE(stub->ListSessions(&ctx, request, &page).ok());
+    EXPECT_LE(page.ByteSizeLong(), std::size_t{8} << 20);
+    for (const v1::Session& s : page.sessions()) listed.insert(s.id());
+    token = page.next_page_token();
+    ++pages;
+  } while (!token.empty() && pages < 10);
+  EXPECT_EQ(listed, created);
+  EXPECT_GE(pages, 2);
+}
+
+}  // namespace
+}  // namespace ferret::testing
