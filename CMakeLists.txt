@@ -29,6 +29,9 @@ add_subdirectory(client)
 if(FERRET_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+if(FERRET_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 # The layering rules of ARCHITECTURE.md, checked on every configure: world/ below everything,
 # planner/ and perception/ side by side on it, sim/ above both; none of them sees gRPC.

@@ -59,4 +59,35 @@ ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
   return Pack(points, rgb, width, height);
 }
 
+ferret::v1::SensorFrame PackSensorFrame(std::span<const Eigen::Vector3f> points,
+                                        std::uint32_t width, std::uint32_t height,
+                                        std::span<const std::uint8_t> bgr,
+                                        const world::Intrinsics& in,
+                                        const Eigen::Isometry3d& camera_in_base) {
+  ferret::v1::SensorFrame f;
+  *f.mutable_cloud() = PackXyzOrganized(points, width, height);
+  ferret::v1::Image* image = f.mutable_image();
+  image->set_encoding(ferret::v1::Image::ENCODING_BGR8);
+  image->set_width(width);
+  image->set_height(height);
+  image->set_data(std::string(bgr.begin(), bgr.end()));
+  ferret::v1::CameraIntrinsics* ci = f.mutable_intrinsics();
+  ci->set_width(static_cast<std::uint32_t>(in.width));
+  ci->set_height(static_cast<std::uint32_t>(in.height));
+  ci->set_fx(in.fx);
+  ci->set_fy(in.fy);
+  ci->set_cx(in.cx);
+  ci->set_cy(in.cy);
+  const Eigen::Quaterniond q(camera_in_base.linear());
+  ferret::v1::Pose* pose = f.mutable_camera_pose();
+  pose->mutable_position()->set_x(camera_in_base.translation().x());
+  pose->mutable_position()->set_y(camera_in_base.translation().y());
+  pose->mutable_position()->set_z(camera_in_base.translation().z());
+  pose->mutable_orientation()->set_w(q.w());
+  pose->mutable_orientation()->set_x(q.x());
+  pose->mutable_orientation()->set_y(q.y());
+  pose->mutable_orientation()->set_z(q.z());
+  return f;
+}
+
 }  // namespace ferret::client

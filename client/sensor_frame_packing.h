@@ -7,8 +7,10 @@
 #include <span>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "ferret/v1/observation.pb.h"
+#include "world/camera.h"
 
 namespace ferret::client {
 
@@ -24,5 +26,14 @@ ferret::v1::PointCloud PackXyzOrganized(std::span<const Eigen::Vector3f> points,
 ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
                                   std::span<const std::uint32_t> rgb, std::uint32_t width = 0,
                                   std::uint32_t height = 0);
+
+// A whole frame: the organized cloud (`width` x `height`), its BGR image of the same size
+// (`bgr`: 3 bytes per pixel), the intrinsics and the camera's optical frame in the robot's base
+// frame. The cloud is empty when the sizes disagree (the server then refuses the frame).
+ferret::v1::SensorFrame PackSensorFrame(std::span<const Eigen::Vector3f> points,
+                                        std::uint32_t width, std::uint32_t height,
+                                        std::span<const std::uint8_t> bgr,
+                                        const world::Intrinsics& intrinsics,
+                                        const Eigen::Isometry3d& camera_in_base);
 
 }  // namespace ferret::client

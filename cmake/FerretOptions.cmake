@@ -6,6 +6,7 @@ set(FERRET_SANITIZE "" CACHE STRING
     "Comma-separated sanitizers to build with, e.g. address,undefined (empty = none)")
 option(FERRET_BUILD_TESTS "Build the gtest suites" ON)
 option(FERRET_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+option(FERRET_FUZZ "Build the libFuzzer targets of fuzz/ (clang only; the fuzz preset)" OFF)
 
 find_program(FERRET_CCACHE ccache)
 if(FERRET_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
@@ -31,6 +32,14 @@ if(FERRET_SANITIZE)
   add_compile_options(-fsanitize=${FERRET_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=${FERRET_SANITIZE})
+endif()
+
+if(FERRET_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ferret: FERRET_FUZZ needs clang (libFuzzer); use the fuzz preset")
+  endif()
+  # Coverage for libFuzzer everywhere; the fuzz targets alone link its driver.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Applies the project's warnings to a target of ours (never to generated or third-party code).

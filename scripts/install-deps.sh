@@ -32,6 +32,8 @@ packages=(
   openssl
   # formatting and static checks (clang: the thread-safety analysis of the annotated locks)
   clang-format clang-tidy clang
+  # libFuzzer and the sanitizer runtimes for clang 14 (scripts/fuzz.sh)
+  libclang-rt-14-dev
 )
 
 mode=install

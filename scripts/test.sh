@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite from a fresh Debian 12 machine: installs what is missing, builds the
 # release preset with warnings as errors, checks formatting, clang-tidy and clang's thread-safety
-# analysis, runs ctest.
+# analysis, runs ctest, then builds the libFuzzer targets and runs each for FERRET_FUZZ_SECONDS
+# (default 60; 0 skips them).
 # .ci/run calls exactly this.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,4 +14,6 @@ scripts/check-format.sh
 scripts/check-tidy.sh build/release
 scripts/check-thread-safety.sh build/release
 ctest --preset release -j "$(nproc)"
+fuzz_seconds=${FERRET_FUZZ_SECONDS:-60}
+if [ "$fuzz_seconds" -gt 0 ]; then scripts/fuzz.sh "$fuzz_seconds"; fi
 echo "test.sh: finished in $((SECONDS - start)) s"

@@ -22,7 +22,7 @@ ferret_add_test(proto_test
   LIBS ferret_proto)
 
 ferret_add_test(world_test
-  SOURCES world/rng_test.cc world/geometry_test.cc
+  SOURCES world/rng_test.cc world/geometry_test.cc world/byte_codec_test.cc
   LIBS ferret_world)
 
 ferret_add_test(planner_test

@@ -82,6 +82,7 @@ class ByteReader {
   bool GetArray(T* values, std::size_t n) {
     static_assert(std::is_trivially_copyable_v<T>);
     if (n > (in_.size() - pos_) / sizeof(T)) return false;
+    if (n == 0) return true;  // `values` may be null then (an empty vector's data())
     std::memcpy(static_cast<void*>(values), in_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
     return true;

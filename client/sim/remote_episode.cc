@@ -60,31 +60,9 @@ v1::Observation RemoteEpisode::SensorObservation(const v1::Observation& measured
   reported->set_x(b.x + options_.localization_sd * normal());
   reported->set_y(b.y + options_.localization_sd * normal());
   reported->set_yaw(b.yaw + options_.localization_yaw_sd * normal());
-  v1::SensorFrame* f = o.mutable_sensor_frame();
-  *f->mutable_cloud() = PackXyzOrganized(frame.cloud.points, frame.cloud.width, frame.cloud.height);
-  v1::Image* image = f->mutable_image();
-  image->set_encoding(v1::Image::ENCODING_BGR8);
-  image->set_width(static_cast<std::uint32_t>(frame.image.width));
-  image->set_height(static_cast<std::uint32_t>(frame.image.height));
-  image->set_data(std::string(frame.image.bgr.begin(), frame.image.bgr.end()));
-  const world::Intrinsics& in = camera.intrinsics();
-  v1::CameraIntrinsics* ci = f->mutable_intrinsics();
-  ci->set_width(static_cast<std::uint32_t>(in.width));
-  ci->set_height(static_cast<std::uint32_t>(in.height));
-  ci->set_fx(in.fx);
-  ci->set_fy(in.fy);
-  ci->set_cx(in.cx);
-  ci->set_cy(in.cy);
-  const Eigen::Isometry3d in_base = base.inverse() * camera.camera_to_map();
-  const Eigen::Quaterniond q(in_base.linear());
-  v1::Pose* pose = f->mutable_camera_pose();
-  pose->mutable_position()->set_x(in_base.translation().x());
-  pose->mutable_position()->set_y(in_base.translation().y());
-  pose->mutable_position()->set_z(in_base.translation().z());
-  pose->mutable_orientation()->set_w(q.w());
-  pose->mutable_orientation()->set_x(q.x());
-  pose->mutable_orientation()->set_y(q.y());
-  pose->mutable_orientation()->set_z(q.z());
+  *o.mutable_sensor_frame() =
+      PackSensorFrame(frame.cloud.points, frame.cloud.width, frame.cloud.height, frame.image.bgr,
+                      camera.intrinsics(), base.inverse() * camera.camera_to_map());
   return o;
 }
 

@@ -1,5 +1,8 @@
 // SearchSession's snapshots: the versioned byte format of Snapshot and Restore, kept apart
 // from the stepping logic in search_session.cc.
+#include <cmath>
+#include <cstddef>
+#include <cstring>
 #include <type_traits>
 
 #include <fmt/format.h>
@@ -29,6 +32,54 @@ void PutBox(world::ByteWriter& w, const Box& b) {
   for (int i = 0; i < 3; ++i) w.Put(b.center[i]);
   w.Put(b.yaw);
   for (int i = 0; i < 3; ++i) w.Put(b.extents[i]);
+}
+
+// What a snapshot's raw bytes may hold, checked before anything uses them: a damaged
+// snapshot must fail its restore, never index past the model's arrays (configurations,
+// objects) or load a bool that is neither 0 nor 1.
+bool ValidConfiguration(const Workspace& w, int base, int head, int lift) {
+  return base >= 0 && base < static_cast<int>(w.base_poses.size()) && head >= 0 &&
+         head < static_cast<int>(w.head_presets.size()) && lift >= 0 &&
+         lift < static_cast<int>(w.lift_levels.size());
+}
+
+bool ValidState(const SearchState& s, const Workspace& w, std::size_t objects) {
+  if (!ValidConfiguration(w, s.base, s.head, s.lift)) return false;
+  if (s.target != kGuess && (s.target < 0 || static_cast<std::size_t>(s.target) >= objects)) {
+    return false;
+  }
+  const std::uint32_t known = objects >= 32 ? ~0u : (1u << objects) - 1u;
+  if ((s.movable & ~known) != 0 || (s.removed & ~known) != 0) return false;
+  for (const float c : s.guess_center) {
+    if (!std::isfinite(c)) return false;
+  }
+  for (const auto& octants : s.log_odds) {
+    for (const float v : octants) {
+      if (std::isnan(v)) return false;
+    }
+  }
+  return true;
+}
+
+// The bools of a history step, read as the bytes they are.
+template <typename Step>
+bool ValidBools(const Step& step) {
+  for (const std::size_t offset :
+       {offsetof(Step, in_tree), offsetof(Step, terminal), offsetof(Step, approximate)}) {
+    std::uint8_t byte = 0;
+    std::memcpy(&byte, reinterpret_cast<const char*>(&step) + offset, 1);
+    if (byte > 1) return false;
+  }
+  return true;
+}
+
+bool ValidBox(const Box& b) {
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(b.center[i]) || !(b.extents[i] > 0.0) || !std::isfinite(b.extents[i])) {
+      return false;
+    }
+  }
+  return std::isfinite(b.yaw);
 }
 
 bool GetBox(world::ByteReader& r, Box* b) {
@@ -130,6 +181,9 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
       !r.Get(&base) || !r.Get(&head) || !r.Get(&lift) || !r.Get(&rng_state)) {
     return corrupt("truncated header");
   }
+  if (steps < 0 || done > 1 || !ValidConfiguration(workspace, base, head, lift)) {
+    return corrupt("header out of range");
+  }
   s->steps_ = steps;
   s->done_ = done != 0;
   s->last_action_ = last_action;
@@ -151,6 +205,11 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
         !r.Get(&removed) || !r.Get(&o.prior) || !r.Get(&o.log_likelihood_ratio)) {
       return corrupt("truncated object");
     }
+    if (!ValidBox(o.box) || !ValidBox(o.latest_box) || !(o.moveability >= 0.0) ||
+        !(o.moveability <= 1.0) || seen < 0 || removed > 1 || !std::isfinite(o.prior) ||
+        std::isnan(o.log_likelihood_ratio)) {
+      return corrupt("object out of range");
+    }
     o.times_seen = seen;
     o.removed = removed != 0;
     s->objects_.push_back(o);
@@ -165,9 +224,16 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
     return corrupt("grid world of another workspace or resolution");
   }
   if (!r.Get(&s->knowledge_)) return corrupt("truncated knowledge");
+  if (!ValidState(s->knowledge_, workspace, s->objects_.size())) {
+    return corrupt("knowledge out of range");
+  }
   if (!r.GetCount(&n, sizeof(SearchState))) return corrupt("particle count");
   s->particles_.resize(n);
-  for (SearchState& p : s->particles_) r.Get(&p);
+  for (SearchState& p : s->particles_) {
+    if (!r.Get(&p) || !ValidState(p, workspace, s->objects_.size())) {
+      return corrupt("particle out of range");
+    }
+  }
   if (!r.GetCount(&n, sizeof(Rng::StateWords)) ||
       n != static_cast<std::uint64_t>(s->planner_->threads()) + 1) {
     return corrupt("generator count (another thread count?)");
@@ -187,6 +253,11 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
     if (!r.GetCount(&n_states, sizeof(SearchState))) return corrupt("history state count");
     std::vector<SearchState> starts(n_states);
     if (!r.GetArray(starts.data(), starts.size())) return corrupt("truncated history states");
+    for (const SearchState& start : starts) {
+      if (!ValidState(start, workspace, s->objects_.size())) {
+        return corrupt("history state out of range");
+      }
+    }
     if (!r.GetCount(&n_trajectories, sizeof(Store::Trajectory))) return corrupt("history count");
     std::vector<Store::Trajectory> trajectories(n_trajectories);
     if (!r.GetArray(trajectories.data(), trajectories.size()))
@@ -194,6 +265,12 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
     if (!r.GetCount(&n_steps, sizeof(Store::Step))) return corrupt("history step count");
     std::vector<Store::Step> records(n_steps);
     if (!r.GetArray(records.data(), records.size())) return corrupt("truncated history steps");
+    for (const Store::Step& step : records) {
+      if (!ValidBools(step) || step.action < 0 || step.action >= s->model_->NumActions() ||
+          std::isnan(step.reward)) {
+        return corrupt("history step out of range");
+      }
+    }
     list.resize(n_trajectories);
     for (std::size_t i = 0; i < trajectories.size(); ++i) {
       const Store::Trajectory& t = trajectories[i];

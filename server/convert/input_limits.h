@@ -14,15 +14,15 @@ namespace ferret::server {
 
 struct InputLimits {
   // --- CreateSession ---
-  int max_labels = 64;                               // SessionConfig.labels entries
-  std::size_t max_label_bytes = 16 << 10;            // their keys and values together
-  int max_target_images = 16;                        // TargetDescription.images
-  std::size_t max_target_image_bytes = 8 << 20;      // each, encoded
-  int max_tree_depth = 1000;                         // PlannerOptions.max_depth
-  int max_rollout_steps = 1000;                      // PlannerOptions.rollout_max_steps
-  int max_session_steps = 10'000;                    // PlannerOptions.max_steps
+  int max_labels = 64;                           // SessionConfig.labels entries
+  std::size_t max_label_bytes = 16 << 10;        // their keys and values together
+  int max_target_images = 16;                    // TargetDescription.images
+  std::size_t max_target_image_bytes = 8 << 20;  // each, encoded
+  int max_tree_depth = 1000;                     // PlannerOptions.max_depth
+  int max_rollout_steps = 1000;                  // PlannerOptions.rollout_max_steps
+  int max_session_steps = 10'000;                // PlannerOptions.max_steps
   // --- CreateSession's default budget and each Step's ---
-  double max_budget_seconds = 600.0;                 // PlanningBudget.seconds
+  double max_budget_seconds = 600.0;                  // PlanningBudget.seconds
   std::uint64_t max_budget_simulations = 10'000'000;  // PlanningBudget.simulations
   // --- Step ---
   int max_observation_objects = 256;         // measurement objects in one observation

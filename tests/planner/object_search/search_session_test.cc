@@ -479,5 +479,38 @@ TEST(SearchSessionSnapshotTest, DamagedSnapshotsAreRefused) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// Every byte of a snapshot set to values a damaged disk or a fuzzer would write (the fuzz
+// findings: a history step's bool that is neither 0 nor 1, configuration indices and object
+// bits past the workspace's): each restore fails cleanly or gives a session that steps.
+TEST(SearchSessionSnapshotTest, NoDamagedByteBreaksARestore) {
+  const Workspace w = TableWorkspace();
+  SessionOptions o;
+  o.pomcp.particles = 20;
+  auto session = SteppedSession(w, o);
+  ASSERT_TRUE(session.ok()) << session.status();
+  const std::string good = (*session)->Snapshot();
+  Measurement m;
+  m.config = w.initial;
+  int restored = 0;
+  int refused = 0;
+  // Each byte of the header, objects and grid, then a stride through states and histories.
+  for (std::size_t i = 0; i < good.size(); i += i < 1024 ? 1 : 331) {
+    for (const unsigned char value : {0x00, 0x7F, 0x80, 0xFF, 0x0D}) {
+      std::string damaged = good;
+      damaged[i] = static_cast<char>(value);
+      auto r = SearchSession::Restore(w, o, 1, damaged);
+      if (!r.ok()) {
+        EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << i;
+        ++refused;
+        continue;
+      }
+      ++restored;
+      EXPECT_TRUE((*r)->Step(m, StopCondition::Simulations(10)).ok()) << i;
+    }
+  }
+  EXPECT_GT(refused, 0);
+  EXPECT_GT(restored, 0);
+}
+
 }  // namespace
 }  // namespace ferret::planner::object_search

@@ -341,16 +341,15 @@ TEST_F(HardeningTest, EveryNumericFieldOfEveryRequestGetsACleanAnswer) {
       grpc::ClientContext ctx;
       v1::Session s;
       const grpc::Status st = stub->OverrideNextAction(&ctx, bad, &s);
-      EXPECT_TRUE(IsClean(st.error_code()))
-          << "OverrideNextAction " << path.name << " = " << value.name << ": "
-          << st.error_message();
+      EXPECT_TRUE(IsClean(st.error_code())) << "OverrideNextAction " << path.name << " = "
+                                            << value.name << ": " << st.error_message();
     }
   }
   robot.Stop();
-  std::printf("bad-input matrix: %d rows (%zu CreateSession fields, %zu Step fields, %zu "
-              "OverrideNextAction fields); the well-behaved robot stepped %d times beside it\n",
-              rows, config_fields.size(), step_fields.size(), override_fields.size(),
-              robot.steps());
+  std::printf(
+      "bad-input matrix: %d rows (%zu CreateSession fields, %zu Step fields, %zu "
+      "OverrideNextAction fields); the well-behaved robot stepped %d times beside it\n",
+      rows, config_fields.size(), step_fields.size(), override_fields.size(), robot.steps());
   EXPECT_GT(rows, 300);
   EXPECT_TRUE(robot.errors().empty()) << robot.errors().front();
   EXPECT_GT(robot.steps(), 0);
@@ -379,14 +378,8 @@ TEST_F(HardeningTest, EachInputLimitIsRefusedByName) {
     std::function<void(v1::SessionConfig&)> spoil;
   };
   const Case cases[] = {
-      {"max_labels",
-       [](auto& c) {
-         AddLabels(c, 65, 1);
-       }},
-      {"max_label_bytes",
-       [](auto& c) {
-         AddLabels(c, 20, 1000);
-       }},
+      {"max_labels", [](auto& c) { AddLabels(c, 65, 1); }},
+      {"max_label_bytes", [](auto& c) { AddLabels(c, 20, 1000); }},
       {"max_target_images",
        [](auto& c) {
          for (int i = 0; i < 17; ++i) c.mutable_target()->add_images()->assign(1, 'x');
