@@ -62,7 +62,8 @@ int main(int argc, char** argv) {
     v1::Observation frame = fuzz::FuzzSensorFrame(stride);
     Write(out / "sensor_frame_fuzz", "raw_" + std::to_string(stride), frame.SerializeAsString());
     v1::Image* image = frame.mutable_sensor_frame()->mutable_image();
-    perception::Image decoded{static_cast<int>(image->width()), static_cast<int>(image->height()),
+    perception::Image decoded{static_cast<int>(image->width()),
+                              static_cast<int>(image->height()),
                               {image->data().begin(), image->data().end()}};
     image->set_encoding(v1::Image::ENCODING_PNG);
     image->set_data(perception::EncodePng(decoded));

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (the fuzz preset: clang 14, ASan + UBSan), writes their seed
 # corpora from the scene suite (ferret-fuzz-seeds), and runs each target for SECONDS (default 60),
-# two at a time. The corpus grows in build/fuzz/corpus/<target> across runs; a crash, leak or
+# FERRET_FUZZ_JOBS at a time (default 2). The corpus grows in build/fuzz/corpus/<target> across runs; a crash, leak or
 # timeout is written to build/fuzz/findings/<target>/ and makes the script fail.
 #   scripts/fuzz.sh [SECONDS] [TARGET ...]     targets: session_config_fuzz observation_fuzz
 #                                              sensor_frame_fuzz scene_yaml_fuzz snapshot_fuzz
@@ -40,4 +40,4 @@ run_one() {
   fi
 }
 export -f run_one
-printf '%s\n' "${targets[@]}" | xargs -P 2 -I{} bash -c 'run_one "$@"' _ {} "$seconds" "$out"
+printf '%s\n' "${targets[@]}" | xargs -P "${FERRET_FUZZ_JOBS:-2}" -I{} bash -c 'run_one "$@"' _ {} "$seconds" "$out"

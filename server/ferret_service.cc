@@ -335,13 +335,27 @@ grpc::Status FerretService::WatchSession(grpc::ServerContext* ctx,
                                          const v1::WatchSessionRequest* request,
                                          grpc::ServerWriter<v1::SessionEvent>* writer) {
   std::shared_ptr<ServerSession> session;
+  std::string watcher;
   grpc::Status status = Handle("WatchSession", ctx, [&](const Principal& who) {
     auto s = registry_->Find(who, request->session_id());
     if (!s.ok()) return s.status();
+    absl::MutexLock lock(&streams_mu_);
+    int& open = watches_[who.name];
+    if (open >= options_.max_watches_per_principal) {
+      return absl::ResourceExhaustedError(
+          fmt::format("limit max_watches_per_principal = {}: '{}' has {} WatchSession streams open",
+                      options_.max_watches_per_principal, who.name, open));
+    }
+    ++open;
+    watcher = who.name;
     session = *s;
     return absl::OkStatus();
   });
   if (!status.ok()) return status;
+  const absl::Cleanup unwatch = [this, &watcher] {
+    absl::MutexLock lock(&streams_mu_);
+    if (--watches_[watcher] == 0) watches_.erase(watcher);
+  };
   // Events after `seen` follow the snapshot; one that lands in between is sent twice at most.
   std::uint64_t seen = session->WaitEvents(0, std::chrono::milliseconds(0), nullptr);
   v1::SessionEvent first = session->SnapshotEvent();

@@ -37,6 +37,7 @@ struct ServiceOptions {
   StoreWriter* writer = nullptr;       // StepContext::writer (borrowed, outlives the service)
   StoreWriter* log_writer = nullptr;   // StepContext::log_writer (likewise)
   double commit_lead_seconds = 0.005;  // StepContext::commit_lead_seconds
+  int max_watches_per_principal = 32;  // ServerOptions::max_watches_per_principal
   CommitLead* commit_lead = nullptr;   // StepContext::commit_lead (borrowed)
   std::string version = "0.1.0";
 };
@@ -107,6 +108,8 @@ class FerretService final : public v1::Ferret::Service {
   absl::Mutex streams_mu_;
   // Open Connect streams: in a step?
   std::map<grpc::ServerContext*, bool> streams_ ABSL_GUARDED_BY(streams_mu_);
+  // Open WatchSession streams by principal (max_watches_per_principal).
+  std::map<std::string, int> watches_ ABSL_GUARDED_BY(streams_mu_);
   absl::Mutex steps_mu_;
   int steps_running_ ABSL_GUARDED_BY(steps_mu_) = 0;
 };

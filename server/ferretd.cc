@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/resource_quota.h>
 #include <grpcpp/security/server_credentials.h>
 #include <grpcpp/server_builder.h>
 #include <spdlog/spdlog.h>
@@ -91,6 +92,7 @@ absl::Status Ferretd::Start() {
   so.writer = writer_.get();
   so.log_writer = log_writer_.get();
   so.commit_lead_seconds = options_.commit_lead_seconds;
+  so.max_watches_per_principal = options_.max_watches_per_principal;
   so.commit_lead = commit_lead_.get();
   service_ = std::make_unique<FerretService>(registry_.get(), pool_.get(), checkpointer_.get(),
                                              auth_.get(), metrics_.get(), so);
@@ -121,6 +123,11 @@ absl::Status Ferretd::Start() {
   builder.RegisterService(service_.get());
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes);
   builder.SetMaxSendMessageSize(options_.max_message_bytes);
+  // Every sync call holds a thread while it runs (streams for their whole life): bounded, so
+  // that a flood of streams is refused by gRPC instead of exhausting the process.
+  grpc::ResourceQuota quota("ferretd");
+  quota.SetMaxThreads(options_.max_rpc_threads);
+  builder.SetResourceQuota(quota);
   // Keepalive (documented in the README for clients): the server pings idle connections every
   // 60 s and accepts client pings every 10 s or more, also without calls in flight.
   // gRPC sets SO_REUSEPORT by default, so a second ferretd on the same port would share it

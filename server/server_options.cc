@@ -34,6 +34,13 @@ absl::Status ServerOptions::Validate() const {
   if (workers < 0 || workers > 1024) {
     return Bad(fmt::format("workers = {}, must be in [0, 1024] (0 = one per core)", workers));
   }
+  if (max_watches_per_principal < 1) {
+    return Bad(
+        fmt::format("max_watches_per_principal = {}, must be >= 1", max_watches_per_principal));
+  }
+  if (max_rpc_threads < 16) {
+    return Bad(fmt::format("max_rpc_threads = {}, must be >= 16", max_rpc_threads));
+  }
   if (max_queued_steps < 1) {
     return Bad(fmt::format("max_queued_steps = {}, must be >= 1", max_queued_steps));
   }
@@ -52,6 +59,10 @@ absl::Status ServerOptions::Validate() const {
                            limits.restore_limit_seconds));
   }
   if (absl::Status s = limits.input.Validate(); !s.ok()) return s;
+  if (!(limits.evict_closed_after_seconds >= 0.0)) {
+    return Bad(fmt::format("evict_closed_after_seconds = {}, must be >= 0",
+                           limits.evict_closed_after_seconds));
+  }
   for (const auto& [token, entry] : tokens) {
     // An empty name would own sessions as "" (what callers are without auth).
     if (entry.name.empty()) return Bad("tokens: a token has an empty principal name");
@@ -174,6 +185,10 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.workers = v.as<int>();
       else if (key == "max_queued_steps")
         o.max_queued_steps = v.as<int>();
+      else if (key == "max_watches_per_principal")
+        o.max_watches_per_principal = v.as<int>();
+      else if (key == "max_rpc_threads")
+        o.max_rpc_threads = v.as<int>();
       else if (key == "max_sessions")
         o.limits.max_sessions = v.as<int>();
       else if (key == "max_node_budget")
@@ -186,6 +201,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.limits.max_history_bytes = v.as<std::uint64_t>();
       else if (key == "restore_limit_seconds")
         o.limits.restore_limit_seconds = v.as<double>();
+      else if (key == "evict_closed_after_seconds")
+        o.limits.evict_closed_after_seconds = v.as<double>();
       else if (key == "max_message_bytes")
         o.max_message_bytes = v.as<int>();
       else if (key == "deadline_margin")

@@ -20,6 +20,11 @@ struct ServerOptions {
   std::string store = "ferret.db";         // SQLite file
   int workers = 0;                         // planning workers; 0 = one per core
   int max_queued_steps = 256;              // steps waiting for a worker
+  // Each open stream holds one of gRPC's threads: WatchSession streams one principal may hold
+  // open at once, and gRPC's threads for all calls together (its ResourceQuota; beyond,
+  // RESOURCE_EXHAUSTED before the call reaches ferret).
+  int max_watches_per_principal = 32;
+  int max_rpc_threads = 2048;
   // Sessions, tree memory, threads, restores, and every client-controlled number and size
   // (limits.input, server/convert/input_limits.h), with their defaults there.
   RegistryLimits limits;

@@ -70,8 +70,7 @@ target_compile_definitions(server_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOUR
 # A real ferretd process on loopback with its SQLite store, driven through the client library.
 ferret_add_test(ferretd_test
   SOURCES server/integration/ferretd_test.cc server/integration/ferretd_process.cc
-          server/integration/rpc_helpers.cc
-  LIBS ferret_client SQLite::SQLite3
+  LIBS ferret_bad_input SQLite::SQLite3
   FIXTURES test_data)
 target_include_directories(ferretd_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ferretd_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -80,14 +79,24 @@ add_dependencies(ferretd_test ferretd)
 
 # ferretd against a misbehaving client: the bad-input matrix, input limits, searches that must
 # stop and restores that must not loop.
+add_library(ferret_bad_input STATIC server/integration/bad_input_matrix.cc
+                                    server/integration/rpc_helpers.cc)
+ferret_target_defaults(ferret_bad_input)
+target_include_directories(ferret_bad_input PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(ferret_bad_input PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(ferret_bad_input PUBLIC ferret_client protobuf::libprotobuf GTest::gtest
+                                       PRIVATE fmt::fmt)
 ferret_add_test(ferretd_hardening_test
   SOURCES server/integration/hardening_test.cc server/integration/ferretd_process.cc
-          server/integration/rpc_helpers.cc
-  LIBS ferret_client ferret_perception SQLite::SQLite3 protobuf::libprotobuf)
+  LIBS ferret_bad_input ferret_perception SQLite::SQLite3)
 target_include_directories(ferretd_hardening_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ferretd_hardening_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                           FERRETD_PATH="$<TARGET_FILE:ferretd>")
 add_dependencies(ferretd_hardening_test ferretd)
+# The same matrix in a loop, for a load benchmark to run beside (README, "Limits and hardening").
+add_executable(ferret-misbehave server/integration/misbehave_main.cc)
+ferret_target_defaults(ferret-misbehave)
+target_link_libraries(ferret-misbehave PRIVATE ferret_bad_input CLI11::CLI11 fmt::fmt)
 
 # The operator CLI (driven in tmux), ferret-bench and the docker/ files' programs and
 # arguments, against a real ferretd.

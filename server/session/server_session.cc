@@ -97,6 +97,12 @@ absl::Status ServerSession::EndedLocked() const {
   return absl::OkStatus();
 }
 
+std::optional<double> ServerSession::closed_at() const {
+  absl::MutexLock lock(&mu_);
+  if (row_.state != v1::SESSION_STATE_CLOSED) return std::nullopt;
+  return row_.updated_at;
+}
+
 bool ServerSession::closed() const {
   absl::MutexLock lock(&mu_);
   return row_.state == v1::SESSION_STATE_CLOSED;

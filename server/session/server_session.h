@@ -128,6 +128,8 @@ class ServerSession final : public Checkpointable {
 
   v1::Session Describe() const ABSL_LOCKS_EXCLUDED(mu_);
   bool closed() const ABSL_LOCKS_EXCLUDED(mu_);
+  // When it was closed (Unix seconds), nullopt while it is not.
+  std::optional<double> closed_at() const ABSL_LOCKS_EXCLUDED(mu_);
   std::uint64_t next_sequence() const ABSL_LOCKS_EXCLUDED(mu_);
 
   // One exchange (service.proto, "Idempotency"): the stored reply, marked replayed, for the

@@ -52,6 +52,8 @@ absl::StatusOr<int> SessionRegistry::RestoreAll() {
     in_order_.push_back(std::move(s));
     ++n;
   }
+  absl::MutexLock lock(&mu_);
+  EvictClosedLocked();
   return n;
 }
 
@@ -97,6 +99,12 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
   absl::MutexLock lock(&mu_);
   if (!request.request_id().empty()) {
     auto it = by_request_.find({who.name, request.request_id()});
+    if (it != by_request_.end() && by_id_.count(it->second) == 0) {
+      return absl::FailedPreconditionError(
+          fmt::format("request_id '{}' created session {}, closed since and evicted from memory "
+                      "(its step log is in the store)",
+                      request.request_id(), it->second));
+    }
     if (it != by_request_.end()) {
       std::shared_ptr<ServerSession> existing = by_id_.at(it->second);
       v1::SessionConfig a = existing->config(), b = completed;
@@ -116,6 +124,7 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
       return existing;
     }
   }
+  EvictClosedLocked();
   int open = 0;
   for (const auto& s : in_order_) open += s->closed() ? 0 : 1;
   if (open >= limits_.max_sessions) {
@@ -147,10 +156,28 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Princ
   absl::ReaderMutexLock lock(&mu_);
   auto it = by_id_.find(id);
   if (it == by_id_.end()) {
+    if (evicted_.count(id) > 0) {
+      return absl::NotFoundError(fmt::format(
+          "session '{}' was closed more than {} s ago and is no longer in memory (its step log "
+          "is in the store)",
+          id, limits_.evict_closed_after_seconds));
+    }
     return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
   }
   if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) return s;
   return it->second;
+}
+
+void SessionRegistry::EvictClosedLocked() {
+  const double now =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  std::erase_if(in_order_, [&](const std::shared_ptr<ServerSession>& s) {
+    const std::optional<double> closed = s->closed_at();
+    if (!closed || now - *closed < limits_.evict_closed_after_seconds) return false;
+    by_id_.erase(s->id());
+    evicted_.insert(s->id());
+    return true;
+  });
 }
 
 // Bytes of sessions one ListSessions page holds at most (beyond its first session).

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,9 @@ struct RegistryLimits {
   double restore_limit_seconds = 60.0;
   // What CreateSession and Step accept (input_limits.h).
   InputLimits input;
+  // A closed session stays in memory (GetSession, ListSessions with include_closed) this long
+  // after its close, then only in the store.
+  double evict_closed_after_seconds = 600.0;
 };
 
 class SessionRegistry {
@@ -64,6 +68,10 @@ class SessionRegistry {
   int open_sessions(const Principal* who = nullptr) const;
 
  private:
+  // Drops the sessions closed more than evict_closed_after_seconds ago (checked at Create
+  // and after a restore).
+  void EvictClosedLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
   SessionStore* const store_;
   const RegistryLimits limits_;
   const PerceptionSetup perception_;
@@ -72,6 +80,7 @@ class SessionRegistry {
   std::vector<std::shared_ptr<ServerSession>> in_order_ ABSL_GUARDED_BY(mu_);  // creation order
   // (owner, request id) -> session id
   std::map<std::pair<std::string, std::string>, std::string> by_request_ ABSL_GUARDED_BY(mu_);
+  std::set<std::string> evicted_ ABSL_GUARDED_BY(mu_);  // ids of closed sessions dropped
 };
 
 }  // namespace ferret::server

@@ -321,6 +321,11 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
     return s;
   }
   s = Exec("COMMIT;");
+  if (!s.ok() && sqlite3_get_autocommit(db_) == 0) {
+    // A COMMIT that fails (SQLITE_BUSY, an I/O error) may leave the transaction open, and
+    // every later BEGIN would fail with it: the step is not stored, and nothing else is.
+    (void)Exec("ROLLBACK;");
+  }
   // Maintain() checkpoints the WAL; this is the bound when nobody calls it.
   MaybeCheckpointWal(16 * kWalPages);
   return s;

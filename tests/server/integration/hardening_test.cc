@@ -13,193 +13,23 @@
 #include <functional>
 #include <future>
 #include <limits>
+#include <memory>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <fmt/format.h>
-#include <google/protobuf/descriptor.h>
-#include <google/protobuf/message.h>
-#include <google/protobuf/reflection.h>
 #include <gtest/gtest.h>
 
 #include "client/convert/scene_convert.h"
 #include "perception/image.h"
+#include "tests/server/integration/bad_input_matrix.h"
 #include "tests/server/integration/ferretd_process.h"
 #include "tests/server/integration/rpc_helpers.h"
 
 namespace ferret::testing {
 namespace {
-
-using google::protobuf::FieldDescriptor;
-using google::protobuf::Message;
-
-// One numeric field of a message, as a path of (field, index) pairs from the root.
-struct FieldPath {
-  std::vector<std::pair<const FieldDescriptor*, int>> steps;  // index -1: a singular field
-  std::string name;
-};
-
-// The leaf message holding the path's last field (created on the way where unset).
-Message* Leaf(Message* root, const FieldPath& path) {
-  Message* m = root;
-  for (std::size_t i = 0; i + 1 < path.steps.size(); ++i) {
-    const auto& [f, index] = path.steps[i];
-    m = index < 0 ? m->GetReflection()->MutableMessage(m, f)
-                  : m->GetReflection()->MutableRepeatedMessage(m, f, index);
-  }
-  return m;
-}
-
-bool IsNumeric(const FieldDescriptor* f) {
-  switch (f->cpp_type()) {
-    case FieldDescriptor::CPPTYPE_DOUBLE:
-    case FieldDescriptor::CPPTYPE_FLOAT:
-    case FieldDescriptor::CPPTYPE_INT32:
-    case FieldDescriptor::CPPTYPE_INT64:
-    case FieldDescriptor::CPPTYPE_UINT32:
-    case FieldDescriptor::CPPTYPE_UINT64:
-    case FieldDescriptor::CPPTYPE_ENUM:
-      return true;
-    default:
-      return false;
-  }
-}
-
-// Every numeric field reachable from `m`: singular sub-messages (set or not, to `depth`
-// levels) and the first element of repeated ones that hold any; repeated numbers by their
-// first element. `skip`: field names left alone (ids and sequence numbers).
-void CollectFields(const Message& m, const std::set<std::string>& skip, const FieldPath& prefix,
-                   int depth, std::vector<FieldPath>* out) {
-  const auto* d = m.GetDescriptor();
-  const auto* r = m.GetReflection();
-  for (int i = 0; i < d->field_count(); ++i) {
-    const FieldDescriptor* f = d->field(i);
-    if (skip.count(f->name()) > 0 || f->is_map()) continue;
-    FieldPath path = prefix;
-    if (!path.name.empty()) path.name += '.';
-    path.name.append(f->name());
-    if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
-      if (depth == 0) continue;
-      if (f->is_repeated()) {
-        if (r->FieldSize(m, f) == 0) continue;
-        path.steps.emplace_back(f, 0);
-        path.name += "[0]";
-        CollectFields(r->GetRepeatedMessage(m, f, 0), skip, path, depth - 1, out);
-      } else {
-        path.steps.emplace_back(f, -1);
-        CollectFields(r->GetMessage(m, f), skip, path, depth - 1, out);
-      }
-      continue;
-    }
-    if (!IsNumeric(f)) continue;
-    if (f->is_repeated()) {
-      if (r->FieldSize(m, f) == 0) continue;
-      path.steps.emplace_back(f, 0);
-      path.name += "[0]";
-    } else {
-      path.steps.emplace_back(f, -1);
-    }
-    out->push_back(std::move(path));
-  }
-}
-
-struct BadValue {
-  std::string name;
-  bool non_finite = false;  // NaN or an infinity: always INVALID_ARGUMENT
-  std::function<bool(Message*, const FieldDescriptor*, int)> set;  // false: not for this type
-};
-
-template <typename T>
-void SetNumber(Message* m, const FieldDescriptor* f, int index, T v) {
-  const auto* r = m->GetReflection();
-  switch (f->cpp_type()) {
-    case FieldDescriptor::CPPTYPE_DOUBLE:
-      index < 0 ? r->SetDouble(m, f, static_cast<double>(v))
-                : r->SetRepeatedDouble(m, f, index, static_cast<double>(v));
-      break;
-    case FieldDescriptor::CPPTYPE_FLOAT:
-      index < 0 ? r->SetFloat(m, f, static_cast<float>(v))
-                : r->SetRepeatedFloat(m, f, index, static_cast<float>(v));
-      break;
-    case FieldDescriptor::CPPTYPE_INT32:
-      index < 0 ? r->SetInt32(m, f, static_cast<std::int32_t>(v))
-                : r->SetRepeatedInt32(m, f, index, static_cast<std::int32_t>(v));
-      break;
-    case FieldDescriptor::CPPTYPE_INT64:
-      index < 0 ? r->SetInt64(m, f, static_cast<std::int64_t>(v))
-                : r->SetRepeatedInt64(m, f, index, static_cast<std::int64_t>(v));
-      break;
-    case FieldDescriptor::CPPTYPE_UINT32:
-      index < 0 ? r->SetUInt32(m, f, static_cast<std::uint32_t>(v))
-                : r->SetRepeatedUInt32(m, f, index, static_cast<std::uint32_t>(v));
-      break;
-    case FieldDescriptor::CPPTYPE_UINT64:
-      index < 0 ? r->SetUInt64(m, f, static_cast<std::uint64_t>(v))
-                : r->SetRepeatedUInt64(m, f, index, static_cast<std::uint64_t>(v));
-      break;
-    case FieldDescriptor::CPPTYPE_ENUM:
-      index < 0 ? r->SetEnumValue(m, f, static_cast<int>(v))
-                : r->SetRepeatedEnumValue(m, f, index, static_cast<int>(v));
-      break;
-    default:
-      break;
-  }
-}
-
-bool IsFloating(const FieldDescriptor* f) {
-  return f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE ||
-         f->cpp_type() == FieldDescriptor::CPPTYPE_FLOAT;
-}
-
-std::vector<BadValue> BadValues() {
-  const double inf = std::numeric_limits<double>::infinity();
-  auto floating = [](double v) {
-    return [v](Message* m, const FieldDescriptor* f, int i) {
-      if (!IsFloating(f)) return false;
-      SetNumber(m, f, i, v);
-      return true;
-    };
-  };
-  auto any = [](double floating_value, std::int64_t integer_value) {
-    return [=](Message* m, const FieldDescriptor* f, int i) {
-      if (IsFloating(f)) {
-        SetNumber(m, f, i, floating_value);
-      } else {
-        SetNumber(m, f, i, integer_value);
-      }
-      return true;
-    };
-  };
-  return {
-      {"NaN", true, floating(std::numeric_limits<double>::quiet_NaN())},
-      {"+inf", true, floating(inf)},
-      {"-inf", true, floating(-inf)},
-      {"negative", false, any(-1.0, -1)},
-      {"zero", false, any(0.0, 0)},
-      // Beyond every limit of the API (for unsigned fields their largest value): the limit + 1
-      // of each numbered limit, and then some.
-      {"huge", false, any(1e12, std::numeric_limits<std::int64_t>::max())},
-      {"2^31", false, any(2147483648.0, std::int64_t{1} << 31)},
-  };
-}
-
-// Codes a refused input may get; anything else (UNKNOWN, INTERNAL, UNAVAILABLE: a crash)
-// fails the row.
-bool IsClean(grpc::StatusCode c) {
-  return c == grpc::OK || c == grpc::INVALID_ARGUMENT || c == grpc::RESOURCE_EXHAUSTED ||
-         c == grpc::FAILED_PRECONDITION || c == grpc::OUT_OF_RANGE;
-}
-
-grpc::StatusCode CloseSession(v1::Ferret::Stub& stub, const std::string& id) {
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-  v1::CloseSessionRequest request;
-  request.set_session_id(id);
-  v1::Session s;
-  return stub.CloseSession(&ctx, request, &s).error_code();
-}
 
 // Steps a session of its own in a loop until stopped, counting errors: the client that must
 // not notice the misbehaving one.
@@ -257,100 +87,16 @@ TEST_F(HardeningTest, EveryNumericFieldOfEveryRequestGetsACleanAnswer) {
   const sim::Scene scene = LoadScene("table_2");
   const std::int64_t rss_before = server_.ResidentBytes();
   WellBehavedRobot robot(server_.Stub().release(), scene);
-
-  v1::CreateSessionRequest create;
-  *create.mutable_config() = client::SessionConfigFor(scene);
-  create.mutable_config()->mutable_default_budget()->set_simulations(50);
-  create.mutable_config()->mutable_target()->mutable_expected_size()->set_x(0.08);
-  std::vector<FieldPath> config_fields;
-  CollectFields(create, {"request_id", "seed"}, {}, 5, &config_fields);
-
-  v1::StepRequest step;
-  step.set_sequence(1);
-  *step.mutable_observation() = FirstObservation(scene);
-  step.mutable_budget()->set_simulations(50);
-  std::vector<FieldPath> step_fields;
-  CollectFields(step, {"session_id", "sequence"}, {}, 5, &step_fields);
-
-  v1::OverrideNextActionRequest override_request;
-  override_request.mutable_action()->mutable_move_base()->set_index(0);
-  std::vector<FieldPath> override_fields;
-  CollectFields(override_request, {"session_id"}, {}, 4, &override_fields);
-  ASSERT_GT(config_fields.size(), 40u);
-  ASSERT_GT(step_fields.size(), 15u);
-
-  int rows = 0;
-  auto fresh_session = [&] {
-    grpc::ClientContext ctx;
-    v1::Session s;
-    EXPECT_TRUE(stub->CreateSession(&ctx, create, &s).ok());
-    return s.id();
-  };
-  std::string session = fresh_session();
-  for (const BadValue& value : BadValues()) {
-    for (const FieldPath& path : config_fields) {
-      v1::CreateSessionRequest bad = create;
-      Message* leaf = Leaf(&bad, path);
-      if (!value.set(leaf, path.steps.back().first, path.steps.back().second)) continue;
-      ++rows;
-      grpc::ClientContext ctx;
-      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-      v1::Session created;
-      const grpc::Status st = stub->CreateSession(&ctx, bad, &created);
-      const std::string row = fmt::format("CreateSession {} = {}", path.name, value.name);
-      if (value.non_finite) {
-        EXPECT_EQ(st.error_code(), grpc::INVALID_ARGUMENT) << row << ": " << st.error_message();
-      }
-      EXPECT_TRUE(IsClean(st.error_code())) << row << ": " << st.error_message();
-      if (!st.ok()) continue;
-      // Accepted: its first step must be answered cleanly too.
-      v1::StepReply reply;
-      v1::PlanningBudget budget;
-      budget.set_simulations(50);
-      const grpc::Status stepped =
-          Step(*stub, created.id(), 1, FirstObservation(scene), &reply, budget);
-      EXPECT_TRUE(IsClean(stepped.error_code())) << row << ", step: " << stepped.error_message();
-      EXPECT_EQ(CloseSession(*stub, created.id()), grpc::OK) << row;
-    }
-    for (const FieldPath& path : step_fields) {
-      v1::StepRequest bad = step;
-      bad.set_session_id(session);
-      Message* leaf = Leaf(&bad, path);
-      if (!value.set(leaf, path.steps.back().first, path.steps.back().second)) continue;
-      ++rows;
-      grpc::ClientContext ctx;
-      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-      v1::StepReply reply;
-      const grpc::Status st = stub->Step(&ctx, bad, &reply);
-      const std::string row = fmt::format("Step {} = {}", path.name, value.name);
-      if (value.non_finite) {
-        EXPECT_EQ(st.error_code(), grpc::INVALID_ARGUMENT) << row << ": " << st.error_message();
-      }
-      EXPECT_TRUE(IsClean(st.error_code())) << row << ": " << st.error_message();
-      if (st.ok()) {
-        EXPECT_EQ(CloseSession(*stub, session), grpc::OK);
-        session = fresh_session();
-      }
-    }
-    for (const FieldPath& path : override_fields) {
-      v1::OverrideNextActionRequest bad = override_request;
-      bad.set_session_id(session);
-      Message* leaf = Leaf(&bad, path);
-      if (!value.set(leaf, path.steps.back().first, path.steps.back().second)) continue;
-      ++rows;
-      grpc::ClientContext ctx;
-      v1::Session s;
-      const grpc::Status st = stub->OverrideNextAction(&ctx, bad, &s);
-      EXPECT_TRUE(IsClean(st.error_code())) << "OverrideNextAction " << path.name << " = "
-                                            << value.name << ": " << st.error_message();
-    }
-  }
+  const MatrixResult matrix = RunBadInputMatrix(*stub, scene);
   robot.Stop();
   std::printf(
       "bad-input matrix: %d rows (%zu CreateSession fields, %zu Step fields, %zu "
       "OverrideNextAction fields); the well-behaved robot stepped %d times beside it\n",
-      rows, config_fields.size(), step_fields.size(), override_fields.size(), robot.steps());
-  EXPECT_GT(rows, 300);
+      matrix.rows, matrix.create_fields, matrix.step_fields, matrix.override_fields, robot.steps());
+  EXPECT_GT(matrix.create_fields, 40u);
+  EXPECT_GT(matrix.step_fields, 15u);
+  EXPECT_GT(matrix.rows, 300);
+  for (const std::string& failure : matrix.failures) ADD_FAILURE() << failure;
   EXPECT_TRUE(robot.errors().empty()) << robot.errors().front();
   EXPECT_GT(robot.steps(), 0);
   // Still serving, and no input made it hoard memory.
@@ -440,6 +186,68 @@ TEST(HardeningConfigTest, LimitsAreReadFromTheConfigFile) {
   EXPECT_EQ(FerretdProcess::RunToExit({"--config", config, "--store", probe.dir() + "/x.db"}, &out),
             2);
   EXPECT_NE(out.find("max_tree_depth"), std::string::npos) << out;
+}
+
+// Each WatchSession stream holds a server thread: a principal may hold a few open, the next is
+// refused by name, and a stream that ends frees its place.
+TEST(HardeningConfigTest, WatchStreamsPerPrincipalAreCapped) {
+  FerretdProcess probe;
+  const std::string config = probe.dir() + "/watches.yaml";
+  std::ofstream(config) << "max_watches_per_principal: 2\n";
+  FerretdProcess server({"--config", config});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const v1::Session s = CreateSession(*stub, LoadScene("table_2"), 1);
+  v1::WatchSessionRequest request;
+  request.set_session_id(s.id());
+  std::vector<std::unique_ptr<grpc::ClientContext>> contexts;
+  std::vector<std::unique_ptr<grpc::ClientReader<v1::SessionEvent>>> streams;
+  auto open = [&] {
+    contexts.push_back(std::make_unique<grpc::ClientContext>());
+    streams.push_back(stub->WatchSession(contexts.back().get(), request));
+    v1::SessionEvent first;
+    return streams.back()->Read(&first);
+  };
+  EXPECT_TRUE(open());
+  EXPECT_TRUE(open());
+  EXPECT_FALSE(open());
+  const grpc::Status refused = streams.back()->Finish();
+  EXPECT_EQ(refused.error_code(), grpc::RESOURCE_EXHAUSTED);
+  EXPECT_NE(refused.error_message().find("limit max_watches_per_principal = 2"), std::string::npos)
+      << refused.error_message();
+  contexts[0]->TryCancel();
+  (void)streams[0]->Finish();
+  bool reopened = false;
+  for (int i = 0; i < 50 && !reopened; ++i) {  // the server sees the cancel within 200 ms
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    reopened = open();
+    if (!reopened) (void)streams.back()->Finish();
+  }
+  EXPECT_TRUE(reopened);
+  for (std::size_t i = 1; i < contexts.size(); ++i) contexts[i]->TryCancel();
+}
+
+// Closed sessions leave memory after evict_closed_after_seconds; the store keeps them.
+TEST(HardeningConfigTest, ClosedSessionsAreEvictedFromMemory) {
+  FerretdProcess probe;
+  const std::string config = probe.dir() + "/evict.yaml";
+  std::ofstream(config) << "evict_closed_after_seconds: 0\n";
+  FerretdProcess server({"--config", config});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_2");
+  const v1::Session closed = CreateSession(*stub, scene, 1);
+  EXPECT_EQ(CloseSession(*stub, closed.id()), grpc::OK);
+  const v1::Session open = CreateSession(*stub, scene, 2);  // the next creation evicts
+  grpc::ClientContext ctx;
+  v1::GetSessionRequest request;
+  request.set_session_id(closed.id());
+  v1::Session got;
+  const grpc::Status st = stub->GetSession(&ctx, request, &got);
+  EXPECT_EQ(st.error_code(), grpc::NOT_FOUND);
+  EXPECT_NE(st.error_message().find("no longer in memory"), std::string::npos)
+      << st.error_message();
+  EXPECT_EQ(GetSession(*stub, open.id()).state(), v1::SESSION_STATE_WAITING);
 }
 
 // A search in simulations with no deadline would run for minutes: closing the session ends it
