@@ -206,8 +206,8 @@ MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& sce
   result.override_fields = override_fields.size();
   int& rows = result.rows;
   auto fail = [&](const std::string& row, const grpc::Status& st) {
-    result.failures.push_back(fmt::format("{}: code {}, {}", row, static_cast<int>(st.error_code()),
-                                          st.error_message()));
+    result.failures.push_back(
+        fmt::format("{}: code {}, {}", row, static_cast<int>(st.error_code()), st.error_message()));
   };
   auto check = [&](const std::string& row, const BadValue& value, const grpc::Status& st) {
     if ((value.non_finite && st.error_code() != grpc::INVALID_ARGUMENT) ||
@@ -289,6 +289,5 @@ grpc::StatusCode CloseSession(v1::Ferret::Stub& stub, const std::string& id) {
   v1::Session s;
   return stub.CloseSession(&ctx, request, &s).error_code();
 }
-
 
 }  // namespace ferret::testing

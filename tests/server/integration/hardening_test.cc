@@ -250,6 +250,42 @@ TEST(HardeningConfigTest, ClosedSessionsAreEvictedFromMemory) {
   EXPECT_EQ(GetSession(*stub, open.id()).state(), v1::SESSION_STATE_WAITING);
 }
 
+// A failed authentication is logged with the peer and the reason, never with the token, and
+// at most once a second; a token without a principal name stops the server at start.
+TEST(HardeningAuthTest, FailedAuthenticationIsLoggedWithoutTheToken) {
+  FerretdProcess probe;
+  const std::string tokens = probe.dir() + "/tokens";
+  std::ofstream(tokens) << "robot robot-1 s3cret-robot-token\n";
+  FerretdProcess server({"--token-file", tokens});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  for (int i = 0; i < 20; ++i) {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", "Bearer guessed-token-number-" + std::to_string(i));
+    v1::GetSessionRequest request;
+    request.set_session_id("s-x");
+    v1::Session s;
+    EXPECT_EQ(stub->GetSession(&ctx, request, &s).error_code(), grpc::UNAUTHENTICATED);
+  }
+  const std::string log = server.log();
+  EXPECT_NE(log.find("GetSession from ipv4:127.0.0.1"), std::string::npos) << log;
+  EXPECT_NE(log.find("authentication failed: unknown token"), std::string::npos) << log;
+  EXPECT_EQ(log.find("guessed-token"), std::string::npos) << log;
+  std::size_t lines = 0;
+  for (std::size_t at = log.find("authentication failed"); at != std::string::npos;
+       at = log.find("authentication failed", at + 1)) {
+    ++lines;
+  }
+  EXPECT_LT(lines, 5u);  // 20 failures within well under a few seconds
+
+  const std::string config = probe.dir() + "/nameless.yaml";
+  std::ofstream(config) << "tokens:\n  - {token: abcdefgh, name: '', role: robot}\n";
+  std::string out;
+  EXPECT_EQ(FerretdProcess::RunToExit({"--config", config, "--store", probe.dir() + "/n.db"}, &out),
+            2);
+  EXPECT_NE(out.find("empty principal name"), std::string::npos) << out;
+}
+
 // A search in simulations with no deadline would run for minutes: closing the session ends it
 // within a moment, and the step is still answered (with what its search ran).
 TEST_F(HardeningTest, ClosingASessionEndsItsLongSearch) {

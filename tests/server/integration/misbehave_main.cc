@@ -14,9 +14,9 @@
 #include <thread>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <grpcpp/create_channel.h>
+#include <CLI/CLI.hpp>
 
 #include "client/convert/scene_convert.h"
 #include "sim/scene_yaml.h"
@@ -54,20 +54,22 @@ std::vector<std::string> KnownAttacks(v1::Ferret::Stub& stub, const sim::Scene& 
     if (st.ok()) (void)CloseSession(stub, s.id());
   };
   create("300 base poses", [](v1::SessionConfig& c) {
-    for (int i = 0; i < 300; ++i) *c.mutable_workspace()->add_base_poses() = c.workspace().base_poses(0);
+    for (int i = 0; i < 300; ++i)
+      *c.mutable_workspace()->add_base_poses() = c.workspace().base_poses(0);
   });
-  create("rollouts of 2^30 steps",
-         [](v1::SessionConfig& c) { c.mutable_planner_options()->set_rollout_max_steps(1u << 30); });
+  create("rollouts of 2^30 steps", [](v1::SessionConfig& c) {
+    c.mutable_planner_options()->set_rollout_max_steps(1u << 30);
+  });
   create("a 64-million-cell grid", [](v1::SessionConfig& c) {
     c.mutable_workspace()->mutable_bounds()->mutable_max()->set_x(160.0);
     c.mutable_workspace()->mutable_bounds()->mutable_max()->set_y(160.0);
   });
   create("20,000 labels", [](v1::SessionConfig& c) {
-    for (int i = 0; i < 20'000; ++i) (*c.mutable_labels())[fmt::format("label{}", i)].assign(8, 'v');
+    for (int i = 0; i < 20'000; ++i)
+      (*c.mutable_labels())[fmt::format("label{}", i)].assign(8, 'v');
   });
-  create("a PNG claiming 16384 x 16384", [](v1::SessionConfig& c) {
-    c.mutable_target()->add_images(PngHeader(16384, 16384));
-  });
+  create("a PNG claiming 16384 x 16384",
+         [](v1::SessionConfig& c) { c.mutable_target()->add_images(PngHeader(16384, 16384)); });
   // A search of 10,000,000 simulations without a deadline, closed 200 ms into it.
   const v1::Session s = CreateSession(stub, scene, 1);
   v1::PlanningBudget budget;
@@ -101,8 +103,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "ferret-misbehave: %s\n", std::string(scene.status().message()).c_str());
     return 2;
   }
-  auto stub = ferret::v1::Ferret::NewStub(
-      grpc::CreateChannel(server, grpc::InsecureChannelCredentials()));
+  auto stub =
+      ferret::v1::Ferret::NewStub(grpc::CreateChannel(server, grpc::InsecureChannelCredentials()));
   const auto start = std::chrono::steady_clock::now();
   int passes = 0;
   int rows = 0;
