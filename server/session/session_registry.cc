@@ -171,13 +171,18 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Princ
 void SessionRegistry::EvictClosedLocked() {
   const double now =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  std::erase_if(in_order_, [&](const std::shared_ptr<ServerSession>& s) {
+  std::vector<std::shared_ptr<ServerSession>> kept;
+  kept.reserve(in_order_.size());
+  for (std::shared_ptr<ServerSession>& s : in_order_) {
     const std::optional<double> closed = s->closed_at();
-    if (!closed || now - *closed < limits_.evict_closed_after_seconds) return false;
+    if (!closed || now - *closed < limits_.evict_closed_after_seconds) {
+      kept.push_back(std::move(s));
+      continue;
+    }
     by_id_.erase(s->id());
     evicted_.insert(s->id());
-    return true;
-  });
+  }
+  in_order_ = std::move(kept);
 }
 
 // Bytes of sessions one ListSessions page holds at most (beyond its first session).
