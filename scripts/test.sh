@@ -15,5 +15,6 @@ scripts/check-tidy.sh build/release
 scripts/check-thread-safety.sh build/release
 ctest --preset release -j "$(nproc)"
 fuzz_seconds=${FERRET_FUZZ_SECONDS:-60}
-if [ "$fuzz_seconds" -gt 0 ]; then scripts/fuzz.sh "$fuzz_seconds"; fi
+# All five at once: each still runs its 60 s, and CI waits one minute instead of three.
+if [ "$fuzz_seconds" -gt 0 ]; then FERRET_FUZZ_JOBS=${FERRET_FUZZ_JOBS:-5} scripts/fuzz.sh "$fuzz_seconds"; fi
 echo "test.sh: finished in $((SECONDS - start)) s"
