@@ -171,11 +171,17 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Princ
 void SessionRegistry::EvictClosedLocked() {
   const double now =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  auto due = [&](const ServerSession& s) {
+    const std::optional<double> closed = s.closed_at();
+    return closed && now - *closed >= limits_.evict_closed_after_seconds;
+  };
+  if (std::none_of(in_order_.begin(), in_order_.end(), [&](const auto& s) { return due(*s); })) {
+    return;  // the common case: nothing to rebuild
+  }
   std::vector<std::shared_ptr<ServerSession>> kept;
   kept.reserve(in_order_.size());
   for (std::shared_ptr<ServerSession>& s : in_order_) {
-    const std::optional<double> closed = s->closed_at();
-    if (!closed || now - *closed < limits_.evict_closed_after_seconds) {
+    if (!due(*s)) {
       kept.push_back(std::move(s));
       continue;
     }

@@ -180,8 +180,7 @@ bool IsClean(grpc::StatusCode c) {
 
 }  // namespace
 
-MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& scene) {
-  v1::Ferret::Stub* stub = &stub_ref;
+MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub, const sim::Scene& scene) {
   MatrixResult result;
   v1::CreateSessionRequest create;
   *create.mutable_config() = client::SessionConfigFor(scene);
@@ -218,7 +217,7 @@ MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& sce
   auto fresh_session = [&] {
     grpc::ClientContext ctx;
     v1::Session s;
-    const grpc::Status st = stub->CreateSession(&ctx, create, &s);
+    const grpc::Status st = stub.CreateSession(&ctx, create, &s);
     if (!st.ok()) fail("CreateSession of the matrix's own session", st);
     return s.id();
   };
@@ -232,7 +231,7 @@ MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& sce
       grpc::ClientContext ctx;
       ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
       v1::Session created;
-      const grpc::Status st = stub->CreateSession(&ctx, bad, &created);
+      const grpc::Status st = stub.CreateSession(&ctx, bad, &created);
       const std::string row = fmt::format("CreateSession {} = {}", path.name, value.name);
       check(row, value, st);
       if (!st.ok()) continue;
@@ -241,9 +240,9 @@ MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& sce
       v1::PlanningBudget budget;
       budget.set_simulations(50);
       const grpc::Status stepped =
-          Step(*stub, created.id(), 1, FirstObservation(scene), &reply, budget);
+          Step(stub, created.id(), 1, FirstObservation(scene), &reply, budget);
       if (!IsClean(stepped.error_code())) fail(row + ", its first step", stepped);
-      if (const grpc::StatusCode closed = CloseSession(*stub, created.id()); closed != grpc::OK) {
+      if (const grpc::StatusCode closed = CloseSession(stub, created.id()); closed != grpc::OK) {
         fail(row + ", closing it", grpc::Status(closed, ""));
       }
     }
@@ -256,10 +255,10 @@ MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& sce
       grpc::ClientContext ctx;
       ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
       v1::StepReply reply;
-      const grpc::Status st = stub->Step(&ctx, bad, &reply);
+      const grpc::Status st = stub.Step(&ctx, bad, &reply);
       check(fmt::format("Step {} = {}", path.name, value.name), value, st);
       if (st.ok()) {
-        (void)CloseSession(*stub, session);
+        (void)CloseSession(stub, session);
         session = fresh_session();
       }
     }
@@ -271,13 +270,13 @@ MatrixResult RunBadInputMatrix(v1::Ferret::Stub& stub_ref, const sim::Scene& sce
       ++rows;
       grpc::ClientContext ctx;
       v1::Session s;
-      const grpc::Status st = stub->OverrideNextAction(&ctx, bad, &s);
+      const grpc::Status st = stub.OverrideNextAction(&ctx, bad, &s);
       if (!IsClean(st.error_code())) {
         fail(fmt::format("OverrideNextAction {} = {}", path.name, value.name), st);
       }
     }
   }
-  (void)CloseSession(*stub, session);
+  (void)CloseSession(stub, session);
   return result;
 }
 

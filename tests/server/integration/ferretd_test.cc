@@ -226,12 +226,7 @@ TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
   auto stub = server_.Stub();
   const sim::Scene scene = LoadScene("table_2");
   auto create = [&](const std::function<void(v1::SessionConfig&)>& spoil) {
-    grpc::ClientContext ctx;
-    v1::CreateSessionRequest request;
-    *request.mutable_config() = client::SessionConfigFor(scene);
-    spoil(*request.mutable_config());
-    v1::Session s;
-    return stub->CreateSession(&ctx, request, &s).error_code();
+    return CreateSpoiled(*stub, scene, spoil).error_code();
   };
   EXPECT_EQ(create([](auto& c) { c.clear_workspace(); }), grpc::INVALID_ARGUMENT);
   EXPECT_EQ(create([](auto& c) { c.mutable_robot()->set_name("hal9000"); }),

@@ -112,12 +112,7 @@ TEST_F(HardeningTest, EachInputLimitIsRefusedByName) {
   auto stub = server_.Stub();
   const sim::Scene scene = LoadScene("table_2");
   auto create = [&](const std::function<void(v1::SessionConfig&)>& spoil) {
-    grpc::ClientContext ctx;
-    v1::CreateSessionRequest request;
-    *request.mutable_config() = client::SessionConfigFor(scene);
-    spoil(*request.mutable_config());
-    v1::Session s;
-    return stub->CreateSession(&ctx, request, &s);
+    return CreateSpoiled(*stub, scene, spoil);
   };
   struct Case {
     const char* limit;

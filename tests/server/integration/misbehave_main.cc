@@ -41,13 +41,8 @@ std::string PngHeader(std::uint32_t width, std::uint32_t height) {
 std::vector<std::string> KnownAttacks(v1::Ferret::Stub& stub, const sim::Scene& scene) {
   std::vector<std::string> failures;
   auto create = [&](const char* what, const std::function<void(v1::SessionConfig&)>& spoil) {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-    v1::CreateSessionRequest request;
-    *request.mutable_config() = client::SessionConfigFor(scene);
-    spoil(*request.mutable_config());
     v1::Session s;
-    const grpc::Status st = stub.CreateSession(&ctx, request, &s);
+    const grpc::Status st = CreateSpoiled(stub, scene, spoil, &s);
     if (st.error_code() != grpc::INVALID_ARGUMENT && st.error_code() != grpc::RESOURCE_EXHAUSTED) {
       failures.push_back(fmt::format("{}: code {}", what, static_cast<int>(st.error_code())));
     }

@@ -1,5 +1,7 @@
 #include "tests/server/integration/rpc_helpers.h"
 
+#include <chrono>
+
 #include <gtest/gtest.h>
 
 #include "client/convert/scene_convert.h"
@@ -40,6 +42,18 @@ v1::Session CreateSession(v1::Ferret::Stub& stub, const sim::Scene& scene, std::
   const grpc::Status st = stub.CreateSession(&ctx, request, &s);
   EXPECT_TRUE(st.ok()) << st.error_message();
   return s;
+}
+
+grpc::Status CreateSpoiled(v1::Ferret::Stub& stub, const sim::Scene& scene,
+                           const std::function<void(v1::SessionConfig&)>& spoil,
+                           v1::Session* created) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  v1::CreateSessionRequest request;
+  *request.mutable_config() = client::SessionConfigFor(scene);
+  spoil(*request.mutable_config());
+  v1::Session s;
+  return stub.CreateSession(&ctx, request, created != nullptr ? created : &s);
 }
 
 grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t sequence,

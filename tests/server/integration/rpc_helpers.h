@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include <grpcpp/grpcpp.h>
@@ -25,6 +26,11 @@ v1::Observation FirstObservation(const sim::Scene& scene, std::uint64_t seed = 1
 // created. `token`: sent as the bearer token when not empty.
 v1::Session CreateSession(v1::Ferret::Stub& stub, const sim::Scene& scene, std::uint64_t seed,
                           const std::string& token = "");
+
+// CreateSession with `scene`'s config after `spoil` changed it (20 s deadline).
+grpc::Status CreateSpoiled(v1::Ferret::Stub& stub, const sim::Scene& scene,
+                           const std::function<void(v1::SessionConfig&)>& spoil,
+                           v1::Session* created = nullptr);
 
 grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t sequence,
                   const v1::Observation& observation, v1::StepReply* reply,
