@@ -16,12 +16,14 @@ namespace ferret::perception {
 
 absl::Status SplitOptions::Validate() const {
   if (!(min_width >= 0) || !(tolerance >= 0) || !(cell > 0) || !(min_fill > 0 && min_fill <= 1) ||
-      !(min_part_side >= 0) || min_part_points < 1 || !(height_step >= 0)) {
+      !(min_part_side >= 0) || min_part_points < 1 || !(height_step >= 0) ||
+      !(min_part_width >= 0)) {
     return absl::InvalidArgumentError(fmt::format(
         "SplitOptions: min_width = {} (>= 0), tolerance = {} (>= 0), cell = {} (> 0), min_fill "
         "= {} (in (0, 1]), min_part_side = {} (>= 0), min_part_points = {} (>= 1), height_step "
-        "= {} (>= 0)",
-        min_width, tolerance, cell, min_fill, min_part_side, min_part_points, height_step));
+        "= {} (>= 0), min_part_width = {} (>= 0)",
+        min_width, tolerance, cell, min_fill, min_part_side, min_part_points, height_step,
+        min_part_width));
   }
   return absl::OkStatus();
 }
@@ -46,12 +48,44 @@ bool Narrow(const cv::RotatedRect& r, double min_width) {
   return std::min(r.size.width, r.size.height) < min_width;
 }
 
-// Parts with fewer than `min_points` points join the large part nearest to their centroid;
-// with fewer than two large parts nothing is split.
-Parts AbsorbFragments(const std::vector<Eigen::Vector3d>& points, Parts parts, int min_points) {
+// Which parts of a cue are fragments rather than objects.
+enum class Fragments {
+  // Too few points, or a line: fewer than two of the footprint's sides and the height reach
+  // min_part_width (the far rim of a lid; a face seen alone is a line from above but stands
+  // up, and stays).
+  kSmallOrLines,
+  // Also any part thinner than min_part_width across its footprint: where the tops of a
+  // surface's cells step, a strip that narrow is a surface seen edge-on (the silhouette of a
+  // cylinder, whose points there lie below its rim), not an object standing beside another.
+  kSmallOrThin,
+};
+
+bool IsFragment(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& part,
+                const SplitOptions& options, Fragments kind) {
+  if (static_cast<int>(part.size()) < options.min_part_points) return true;
+  if (!(options.min_part_width > 0)) return false;
+  const cv::RotatedRect r = Footprint(points, part);
+  const double narrow = std::min(r.size.width, r.size.height);
+  const double wide = std::max(r.size.width, r.size.height);
+  if (kind == Fragments::kSmallOrThin && narrow < options.min_part_width) return true;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int i : part) {
+    lo = std::min(lo, points[static_cast<std::size_t>(i)].z());
+    hi = std::max(hi, points[static_cast<std::size_t>(i)].z());
+  }
+  const int sides = (narrow >= options.min_part_width ? 1 : 0) +
+                    (wide >= options.min_part_width ? 1 : 0) +
+                    (hi - lo >= options.min_part_width ? 1 : 0);
+  return sides < 2;
+}
+
+// Fragments (above) join the large part nearest to their centroid; with fewer than two large
+// parts nothing is split.
+Parts AbsorbFragments(const std::vector<Eigen::Vector3d>& points, Parts parts,
+                      const SplitOptions& options, Fragments kind) {
   Parts large, small;
   for (auto& p : parts) {
-    (static_cast<int>(p.size()) >= min_points ? large : small).push_back(std::move(p));
+    (IsFragment(points, p, options, kind) ? small : large).push_back(std::move(p));
   }
   if (large.size() < 2) {
     std::vector<int> all;
@@ -178,7 +212,7 @@ Parts SplitByHeight(const std::vector<Eigen::Vector3d>& points, const std::vecto
   if (regions < 2) return {members};
   Parts parts(static_cast<std::size_t>(regions));
   for (int i : members) parts[static_cast<std::size_t>(region[cell_of(i)])].push_back(i);
-  return AbsorbFragments(points, std::move(parts), options.min_part_points);
+  return AbsorbFragments(points, std::move(parts), options, Fragments::kSmallOrThin);
 }
 
 // Cue 3 of the file comment on one part.
@@ -259,7 +293,7 @@ Parts SplitByShape(const std::vector<Eigen::Vector3d>& points, const std::vector
     parts[static_cast<std::size_t>(label[static_cast<std::size_t>(cell.y()) * nx + cell.x()])]
         .push_back(members[m]);
   }
-  return AbsorbFragments(points, std::move(parts), options.min_part_points);
+  return AbsorbFragments(points, std::move(parts), options, Fragments::kSmallOrLines);
 }
 
 }  // namespace
@@ -274,7 +308,7 @@ std::vector<std::vector<int>> SplitTouching(const std::vector<Eigen::Vector3d>& 
   Parts by_gaps = {members};
   if (options.tolerance > 0) {
     by_gaps = AbsorbFragments(points, EuclideanComponents(points, members, options.tolerance),
-                              options.min_part_points);
+                              options, Fragments::kSmallOrLines);
   }
   Parts out;
   for (const auto& part : by_gaps) {

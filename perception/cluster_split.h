@@ -4,11 +4,14 @@
 // pick up. SplitTouching cuts such a cluster apart with three cues, each only where it applies:
 //  1. gaps: the cluster's points are clustered again at a tolerance just above the fused map's
 //     voxel size, so that a gap of a voxel or two separates; fragments too small to be an
-//     object (sparse or noisy surface) go back to the nearest part;
+//     object (sparse or noisy surface, a lid's rim seen as a line) go back to the nearest
+//     part;
 //  2. height: on a grid of `cell` seen from above, each cell's top (its highest point); cells
 //     joined where neighbouring tops differ by at most `height_step` are one object, so a cup
 //     standing between two taller boxes comes apart from them even where no gap shows; a
-//     slope (a bowl's inside, a cylinder's rim) changes little from cell to cell and stays;
+//     slope (a bowl's inside, a cylinder's rim) changes little from cell to cell and stays,
+//     and a strip narrower than `min_part_width` (the silhouette of a cylinder, seen below its
+//     rim) is a fragment;
 //  3. shape: a part whose footprint, seen from above on a grid of `cell`, fills less than
 //     `min_fill` of its minimum-area rectangle (a U of three boxes, an L of two) is cut into
 //     rectangles, the largest filled one first, each at least `min_part_side` on both sides;
@@ -36,6 +39,11 @@ struct SplitOptions {
   double min_fill = 0.65;        // footprints filling at least this share are one object
   double min_part_side = 0.025;  // metres; cue 3 is off when 0
   int min_part_points = 40;      // fewer points are a fragment, not an object
+  // Metres: a part of a cue reaching this on fewer than two of its footprint's sides and its
+  // height is a line of a surface (a lid's far rim), not an object; a part of the height cue
+  // thinner than this across its footprint is a strip of a surface seen edge-on (a cylinder's
+  // silhouette). Both go back to the nearest part. 0 turns the test off.
+  double min_part_width = 0.015;
 
   absl::Status Validate() const;
 };

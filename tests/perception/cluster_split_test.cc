@@ -154,6 +154,37 @@ TEST(ClusterSplitTest, SingleObjectsStayWhole) {
   }
 }
 
+TEST(ClusterSplitTest, APotWithStripsAtItsSilhouetteStaysWhole) {
+  // A 16 cm pot as the fused map held it in a rendered frame: its near half and lid, strips
+  // of points below the rim just outside its silhouettes (tops 14 cm and 10 cm under the rim)
+  // and its far rim 8 mm behind the lid. Each strip passes the point count; none is an
+  // object.
+  world::Rng rng(6);
+  Surfaces s;
+  const Eigen::Vector2d c(1.0, -0.45);
+  const double r = 0.08;
+  s.Cylinder(0, c, r, 0.70, 0.95, &rng);
+  for (const double side : {1.0, -1.0}) {
+    for (int line = 0; line < 3; ++line) {
+      const double y = c.y() + side * (r + 0.004 + 0.003 * line);
+      const double top = side > 0 ? 0.81 : 0.85;
+      for (double z = 0.71; z <= top; z += kStep / 2) {
+        s.points.emplace_back(c.x() - 0.01 + 0.001 * rng.Normal(), y, z);
+        s.owner.push_back(0);
+      }
+    }
+  }
+  for (double a = -0.7; a <= 0.7; a += kStep / r) {
+    s.points.emplace_back(c.x() + (r + 0.008) * std::cos(a), c.y() + (r + 0.008) * std::sin(a),
+                          0.95);
+    s.owner.push_back(0);
+  }
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 1));
+  SplitOptions no_width;  // the strips and the rim were objects of their own before the test
+  no_width.min_part_width = 0;
+  EXPECT_GT(SplitTouching(s.points, s.All(), no_width).size(), 1u);
+}
+
 TEST(ClusterSplitTest, NarrowClustersAreLeftAlone) {
   // Two thin boxes side by side, 8 cm deep together: a gripper takes the cluster as it is.
   world::Rng rng(4);
