@@ -4,7 +4,9 @@
 // For each scene, one pipeline sees the frames of every robot configuration in turn (the
 // fused map grows as on a robot looking around); each frame is rendered from the true base pose
 // with depth noise, while the reported base pose carries an injected error (5 cm in a random
-// direction, 5 degrees of random sign) that scan matching must remove.
+// direction, 5 degrees of random sign by default: --pose-error-m, --pose-error-deg) that scan
+// matching must remove. ferret-bench's simulated robot reports its true pose, so
+// `--pose-error-m 0 --pose-error-deg 0` shows perception as the task-success figures meet it.
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -102,9 +104,47 @@ bool SameBox(const world::Box& box, const world::Box& truth) {
   return close(a0, b0) && close(a1, b1) && close(box.extents.z(), truth.extents.z());
 }
 
+// A track this frame started, with the nearest track that lived before it: the trace of why
+// association did not keep an object's track.
+void TraceNewTracks(const std::string& scene, const world::Configuration& c,
+                    const std::vector<pc::Track>& before, const std::vector<pc::Track>& after) {
+  for (const pc::Track& t : after) {
+    const bool old = std::any_of(before.begin(), before.end(),
+                                 [&t](const pc::Track& b) { return b.id == t.id; });
+    if (old) continue;
+    const pc::Track* near = nullptr;
+    double best = 1e9;
+    for (const pc::Track& b : before) {
+      const double d = (b.box.center - t.box.center).head<2>().norm();
+      if (d < best) {
+        best = d;
+        near = &b;
+      }
+    }
+    const world::Box& n = t.box;
+    std::fprintf(stderr, "%s c%d%d%d new track %llu at (%.3f, %.3f, %.3f) %.3f x %.3f x %.3f",
+                 scene.c_str(), c.base, c.head, c.lift, static_cast<unsigned long long>(t.id),
+                 n.center.x(), n.center.y(), n.center.z(), n.extents.x(), n.extents.y(),
+                 n.extents.z());
+    if (near != nullptr) {
+      const world::Box& b = near->box;
+      std::fprintf(stderr, "; nearest track %llu at %.3f m: (%.3f, %.3f, %.3f) %.3f x %.3f x %.3f",
+                   static_cast<unsigned long long>(near->id), best, b.center.x(), b.center.y(),
+                   b.center.z(), b.extents.x(), b.extents.y(), b.extents.z());
+    }
+    std::fprintf(stderr, "\n");
+  }
+}
+
+// The error injected into each frame's reported base pose.
+struct PoseError {
+  double metres = 0.05;  // in a random direction
+  double degrees = 5.0;  // of random sign
+};
+
 int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
-             const std::vector<std::string>& without, const pc::PipelineOptions& options,
-             Figures* f) {
+             const std::vector<std::string>& without, const PoseError& error,
+             const pc::PipelineOptions& options, Figures* f) {
   auto scene = sim::LoadSceneFile(path);
   if (!scene.ok()) {
     std::fprintf(stderr, "ferret-perfbench: %s\n", std::string(scene.status().message()).c_str());
@@ -152,8 +192,9 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         frame.intrinsics = w.robot.camera;
         frame.camera_in_base = truth.ToIsometry().inverse() * camera.camera_to_map();
         frame.base_estimate = {
-            truth.x + 0.05 * std::cos(dir), truth.y + 0.05 * std::sin(dir),
-            truth.yaw + (rng.Bernoulli(0.5) ? 1 : -1) * 5.0 * std::numbers::pi / 180};
+            truth.x + error.metres * std::cos(dir), truth.y + error.metres * std::sin(dir),
+            truth.yaw + (rng.Bernoulli(0.5) ? 1 : -1) * error.degrees * std::numbers::pi / 180};
+        const std::vector<pc::Track> tracks_before = (*pipeline)->tracker().tracks();
         auto result = (*pipeline)->Process(frame);
         if (!result.ok()) {
           std::fprintf(stderr, "ferret-perfbench: %s frame %d: %s\n", scene->name.c_str(), frames,
@@ -191,6 +232,9 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         f->max_tracks =
             std::max(f->max_tracks, static_cast<int>((*pipeline)->tracker().tracks().size()));
         f->tracks_created = static_cast<int>((*pipeline)->tracker().next_id() - 1);
+        if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+          TraceNewTracks(scene->name, c, tracks_before, (*pipeline)->tracker().tracks());
+        }
         if (target >= 0 && present[static_cast<std::size_t>(target)]) {
           const sim::SceneObject& goal = scene->objects[static_cast<std::size_t>(target)];
           const int seen =
@@ -501,6 +545,13 @@ int main(int argc, char** argv) {
   app.add_option("--real", real_dir, "also run on the real milk scene found under this directory");
   app.add_option("--seed", seed, "noise and injected pose errors");
   app.add_option("--scenes", scenes, "scene names in scenes/ or YAML paths");
+  int frames = 1000;
+  app.add_option("--frames", frames, "at most this many frames per scene (every configuration)");
+  PoseError error;
+  app.add_option("--pose-error-m", error.metres,
+                 "metres of error in each frame's reported base pose (random direction)");
+  app.add_option("--pose-error-deg", error.degrees,
+                 "degrees of error in each frame's reported base yaw (random sign)");
   std::vector<std::string> without;
   app.add_option("--without", without,
                  "objects taken away before the frames (by name, in every scene that has them), "
@@ -515,7 +566,7 @@ int main(int argc, char** argv) {
                                  ? s
                                  : std::string(FERRET_SOURCE_DIR) + "/scenes/" + s + ".yaml";
     Figures one;
-    if (int rc = RunScene(path, quick ? 6 : 1000, seed++, without, options, &one); rc != 0)
+    if (int rc = RunScene(path, quick ? 6 : frames, seed++, without, error, options, &one); rc != 0)
       return rc;
     per_scene[std::filesystem::path(path).stem().string()] = Report(one);
     Pool(one, &f);
