@@ -245,6 +245,22 @@ RegistrationResult Align(const std::vector<Eigen::Vector3d>& points_in_base,
   result.information = eig.eigenvalues().minCoeff();
   result.converged = result.information >= options.min_information;
   result.pose = result.converged ? pose : initial;
+  if (!result.converged && options.correct_observed_directions) {
+    // The correction in the directions the view does observe (eigenvalues at least
+    // min_information), the reported pose in the others: a table's front face fixes x and yaw
+    // though not y, and a yaw error of a few degrees is the larger error at a metre.
+    const Eigen::Vector3d step(pose.x - initial.x, pose.y - initial.y, pose.yaw - initial.yaw);
+    Eigen::Vector3d kept = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      if (eig.eigenvalues()[k] < options.min_information) continue;
+      const Eigen::Vector3d v = eig.eigenvectors().col(k);
+      kept += v * v.dot(step);
+      ++result.observed_directions;
+    }
+    result.pose = {initial.x + kept.x(), initial.y + kept.y(), initial.yaw + kept.z()};
+  } else if (result.converged) {
+    result.observed_directions = 3;
+  }
   result.correspondences = correspondences;
   result.fitness = static_cast<double>(inliers) / static_cast<double>(points_in_base.size());
   result.rmse = inliers > 0 ? std::sqrt(sq / inliers) : 0.0;

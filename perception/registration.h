@@ -7,7 +7,8 @@
 // on the closest furniture box, and only correspondences on vertical faces (the ones that say
 // anything about x, y and yaw) enter the Gauss-Newton step; the correspondence distance shrinks
 // over `max_distances`. A direction the view cannot observe (for example along a single wall)
-// keeps the reported value: the step is damped, never guessed.
+// keeps the reported value: the step is damped, never guessed, and only its part along the
+// observed directions is kept.
 //
 // When the furniture alone cannot fix the pose, the objects already in the fused map serve as
 // landmarks (the paper's alignment of a frame to the fused map) in a second attempt: a point
@@ -39,17 +40,23 @@ struct RegistrationOptions {
   // per correspondence (a dimensionless share for x and y) at least this, else `converged` is
   // false (for example only the front face of a table is in view: y is not observable).
   double min_information = 0.003;
+  // A view that leaves a direction open still corrects the directions it observes (the pose
+  // is then the reported one only along the open directions, and `converged` stays false).
+  bool correct_observed_directions = true;
 
   absl::Status Validate() const;
 };
 
 struct RegistrationResult {
-  Pose2D pose;  // corrected base pose (the reported one when not converged)
+  // The corrected base pose; when not converged, corrected only along the observed directions
+  // (see the options).
+  Pose2D pose;
   bool converged = false;
-  double fitness = 0.0;      // fraction of points within the last stage's distance of the map
-  double rmse = 0.0;         // metres, over those points
-  int correspondences = 0;   // on vertical faces, in the last iteration
-  double information = 0.0;  // the smallest eigenvalue per correspondence, see the options
+  int observed_directions = 0;  // of (x, y, yaw), by the normal equations' eigenvectors
+  double fitness = 0.0;         // fraction of points within the last stage's distance of the map
+  double rmse = 0.0;            // metres, over those points
+  int correspondences = 0;      // on vertical faces, in the last iteration
+  double information = 0.0;     // the smallest eigenvalue per correspondence, see the options
   int iterations = 0;
   bool used_landmarks = false;
 };

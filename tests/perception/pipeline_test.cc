@@ -101,6 +101,34 @@ TEST(RegistrationTest, ReportsAViewThatCannotFixThePose) {
   EXPECT_DOUBLE_EQ(result.pose.yaw, start.yaw);
 }
 
+TEST(RegistrationTest, AViewOfOneFaceCorrectsTheDirectionsItObserves) {
+  // From table_12's front pose the objects hide the table's sides: its front face fixes x
+  // and yaw, not y. The yaw error (5 degrees, 9 cm at the table) is removed, y keeps the
+  // reported error.
+  Rendered r = RenderAt("table_12", {0, 0, 0});
+  std::vector<Eigen::Vector3d> in_base;
+  for (const auto& p : r.frame.cloud.points) {
+    if (p.allFinite()) in_base.push_back(r.frame.camera_in_base * p.cast<double>());
+  }
+  std::vector<world::Box> furniture;
+  for (const auto& f : r.scene.workspace.furniture) {
+    for (const auto& b : f.OccluderBoxes()) furniture.push_back(b);
+  }
+  const Pose2D wrong{r.truth.x + 0.035, r.truth.y - 0.035,
+                     r.truth.yaw + 5.0 * std::numbers::pi / 180};
+  const std::vector<Eigen::Vector3d> sample = Downsample(in_base, 0.02);
+  const RegistrationResult result = RegisterToMap(sample, furniture, true, wrong, {});
+  EXPECT_FALSE(result.converged);
+  EXPECT_EQ(result.observed_directions, 2);
+  EXPECT_LT(std::abs(result.pose.x - r.truth.x), 0.01);
+  EXPECT_LT(std::abs(result.pose.yaw - r.truth.yaw) * 180 / std::numbers::pi, 1.0);
+  EXPECT_NEAR(result.pose.y - r.truth.y, -0.035, 0.01);
+  RegistrationOptions keep;
+  keep.correct_observed_directions = false;  // the reported pose as it came
+  const RegistrationResult kept = RegisterToMap(sample, furniture, true, wrong, keep);
+  EXPECT_DOUBLE_EQ(kept.pose.yaw, wrong.yaw);
+}
+
 TEST(FusionTest, CarvesWhatTheViewSeesThroughAndStaysWithinItsBudget) {
   Rendered r = RenderAt("table_2", {0, 0, 0});
   FusionOptions options;
