@@ -7,43 +7,89 @@
 
 namespace ferret::perception {
 
+namespace {
+
+// The share of `sample` found in `keys` (both sorted), or 0 when either is empty.
+double Shared(const std::vector<std::int64_t>& sample, const std::vector<std::int64_t>& keys) {
+  if (sample.empty() || keys.empty()) return 0.0;
+  std::size_t found = 0;
+  for (const std::int64_t k : sample) {
+    if (std::binary_search(keys.begin(), keys.end(), k)) ++found;
+  }
+  return static_cast<double>(found) / static_cast<double>(sample.size());
+}
+
+// At most `n` of the sorted `keys`, evenly spaced (the same keys give the same sample).
+std::vector<std::int64_t> Sample(const std::vector<std::int64_t>& keys, std::size_t n) {
+  if (keys.size() <= n) return keys;
+  std::vector<std::int64_t> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) out.push_back(keys[i * keys.size() / n]);
+  return out;
+}
+
+}  // namespace
+
 std::vector<std::uint64_t> Tracker::Associate(const std::vector<world::Box>& boxes) {
-  std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;  // distance, box, track
-  for (std::size_t b = 0; b < boxes.size(); ++b) {
+  std::vector<Observed> clusters;
+  clusters.reserve(boxes.size());
+  for (const world::Box& b : boxes) clusters.push_back({b, {}});
+  return Associate(clusters);
+}
+
+std::vector<std::uint64_t> Tracker::Associate(const std::vector<Observed>& clusters) {
+  // (-share, distance, cluster, track): voxel pairs first, the largest share first.
+  std::vector<std::tuple<double, double, std::size_t, std::size_t>> pairs;
+  // Clusters holding the voxels of more than one track: objects joined for this frame.
+  std::vector<int> voxel_tracks(clusters.size(), 0);
+  for (std::size_t b = 0; b < clusters.size(); ++b) {
     for (std::size_t t = 0; t < tracks_.size(); ++t) {
-      const auto& a = boxes[b];
-      const auto& k = tracks_[t].box;
+      const world::Box& a = clusters[b].box;
+      const world::Box& k = tracks_[t].box;
       const double d = (a.center - k.center).head<2>().norm();
+      const double shared = Shared(tracks_[t].voxels, clusters[b].voxels);
+      if (min_shared_ > 0 && shared >= min_shared_) {
+        pairs.emplace_back(-shared, d, b, t);
+        ++voxel_tracks[b];
+        continue;
+      }
+      // Geometry only where one side has no voxels to compare.
+      if (min_shared_ > 0 && !tracks_[t].voxels.empty() && !clusters[b].voxels.empty()) continue;
       const bool overlap = a.FootprintContains(k.center.x(), k.center.y()) ||
                            k.FootprintContains(a.center.x(), a.center.y());
-      if (d <= max_distance_ || overlap) pairs.emplace_back(d, b, t);
+      if (d <= max_distance_ || overlap) pairs.emplace_back(0.0, d, b, t);
     }
   }
   std::sort(pairs.begin(), pairs.end());
-  std::vector<std::uint64_t> ids(boxes.size(), 0);
+  std::vector<std::uint64_t> ids(clusters.size(), 0);
   std::vector<bool> track_used(tracks_.size(), false);
-  for (const auto& [d, b, t] : pairs) {
+  for (const auto& [share, d, b, t] : pairs) {
     if (ids[b] != 0 || track_used[t]) continue;
     ids[b] = tracks_[t].id;
     track_used[t] = true;
-    tracks_[t].box = boxes[b];
+    tracks_[t].box = clusters[b].box;
+    // A joined cluster's voxels would make the track a sample of both objects, which neither
+    // part matches once they come apart: the track keeps its own.
+    if (!clusters[b].voxels.empty() && voxel_tracks[b] <= 1) {
+      tracks_[t].voxels = Sample(clusters[b].voxels, kVoxelSample);
+    }
     ++tracks_[t].frames_seen;
   }
-  // New tracks in the order of their boxes' centres, not of the boxes: the clusters come in
+  // New tracks in the order of their boxes' centres, not of the clusters: the clusters come in
   // the fused map's hash order, which a restored map does not share, and the ids must not
   // depend on it.
   std::vector<std::size_t> fresh;
-  for (std::size_t b = 0; b < boxes.size(); ++b) {
+  for (std::size_t b = 0; b < clusters.size(); ++b) {
     if (ids[b] == 0) fresh.push_back(b);
   }
-  std::sort(fresh.begin(), fresh.end(), [&boxes](std::size_t a, std::size_t b) {
-    const Eigen::Vector3d& p = boxes[a].center;
-    const Eigen::Vector3d& q = boxes[b].center;
+  std::sort(fresh.begin(), fresh.end(), [&clusters](std::size_t a, std::size_t b) {
+    const Eigen::Vector3d& p = clusters[a].box.center;
+    const Eigen::Vector3d& q = clusters[b].box.center;
     return std::tie(p.x(), p.y(), p.z()) < std::tie(q.x(), q.y(), q.z());
   });
   for (const std::size_t b : fresh) {
     ids[b] = next_id_++;
-    tracks_.push_back(Track{ids[b], boxes[b], 1});
+    tracks_.push_back(Track{ids[b], clusters[b].box, 1, Sample(clusters[b].voxels, kVoxelSample)});
   }
   return ids;
 }

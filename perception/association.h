@@ -1,11 +1,20 @@
 // Data association (appendix C): clusters of successive frames are matched to tracks with
-// stable ids, greedily by the distance between box centres (closest pairs first). A pair is a
-// candidate when the centres are within `max_distance`, or when either box's footprint holds
-// the other's centre (an object seen more fully grows its box and moves its centre); an
-// unmatched cluster starts a new track (new ids in the order of the boxes' centres, so that
-// they do not depend on the order the boxes come in). Ids start at `first_id` and are
-// never reused. A retired track (the robot took its object away) is matched no more: what is
-// seen where it stood afterwards is another object and starts a track of its own.
+// stable ids, greedily, the most alike pairs first. Two cues make a pair:
+//  - shared voxels: each track keeps a sample of the fused map's voxels its latest cluster
+//    held; a cluster holding at least `min_shared` of them is the same object, however far
+//    its box has moved (an object seen more fully, the half of a board another view shows,
+//    an object joined to a neighbour in one frame and apart again in the next: the map's
+//    voxels stay where they are while the boxes fitted to them move). Pairs rank by the
+//    share, then by distance. A matched track takes the cluster's voxels as its sample,
+//    unless the cluster holds the voxels of other tracks too (objects joined for a frame);
+//  - geometry, for clusters without voxels (a frame that was not fused, a track restored
+//    from a state that kept none), and for all of them when `min_shared` is 0: the centres within
+//    `max_distance`, or either box's footprint holding the other's centre. These pairs rank after
+//    every voxel pair, by distance.
+// An unmatched cluster starts a new track (new ids in the order of the boxes' centres, so that
+// they do not depend on the order the clusters come in). Ids start at `first_id` and are never
+// reused. A retired track (the robot took its object away) is matched no more: what is seen
+// where it stood afterwards is another object and starts a track of its own.
 #pragma once
 
 #include <cstdint>
@@ -20,14 +29,26 @@ struct Track {
   std::uint64_t id = 0;
   world::Box box;  // the latest estimate
   int frames_seen = 0;
+  // At most Tracker::kVoxelSample keys of the latest cluster's voxels, sorted.
+  std::vector<std::int64_t> voxels;
+};
+
+// One cluster of a frame.
+struct Observed {
+  world::Box box;
+  std::vector<std::int64_t> voxels;  // the keys of the cluster's voxels, sorted; may be empty
 };
 
 class Tracker {
  public:
-  explicit Tracker(double max_distance = 0.06, std::uint64_t first_id = 1)
-      : max_distance_(max_distance), next_id_(first_id) {}
+  static constexpr std::size_t kVoxelSample = 64;
 
-  // The track id of each box, in order.
+  explicit Tracker(double max_distance = 0.06, std::uint64_t first_id = 1, double min_shared = 0.3)
+      : max_distance_(max_distance), min_shared_(min_shared), next_id_(first_id) {}
+
+  // The track id of each cluster, in order.
+  std::vector<std::uint64_t> Associate(const std::vector<Observed>& clusters);
+  // The same for boxes alone (geometry only).
   std::vector<std::uint64_t> Associate(const std::vector<world::Box>& boxes);
 
   // Ends track `id`; returns its last box, or nullopt for an id that is not a live track.
@@ -43,6 +64,7 @@ class Tracker {
 
  private:
   double max_distance_;
+  double min_shared_;
   std::uint64_t next_id_;
   std::vector<Track> tracks_;
 };

@@ -49,6 +49,8 @@ class VoxelMap {
   std::size_t size() const { return voxels_.size(); }
   bool saturated() const { return saturated_; }
   std::size_t memory_bytes() const;
+  // The key of the voxel holding map point `p` (a voxel's centroid lies in its own voxel).
+  std::int64_t Key(const Eigen::Vector3d& p) const;
 
   // The voxels as bytes, and back (INVALID_ARGUMENT for bytes that are not such a map).
   std::string Serialize() const;
@@ -60,7 +62,6 @@ class VoxelMap {
     std::uint32_t count = 0;
     std::uint32_t r = 0, g = 0, b = 0;
   };
-  std::int64_t Key(const Eigen::Vector3d& p) const;
   static Eigen::Vector3d Centroid(const Voxel& v) {
     return Eigen::Vector3d(v.sx, v.sy, v.sz) / v.count;
   }

@@ -23,11 +23,13 @@ absl::Status PipelineOptions::Validate() const {
     if (absl::Status s = semantic.Validate(); !s.ok()) return s;
   }
   if (!(association_distance > 0) || !(min_object_size >= 0) || !(fusion_crop_margin >= 0) ||
-      !(max_object_diagonal > 0)) {
+      !(max_object_diagonal > 0) || !(association_min_shared >= 0 && association_min_shared <= 1)) {
     return absl::InvalidArgumentError(fmt::format(
         "PipelineOptions: association_distance = {} (> 0), min_object_size = {} (>= 0), "
-        "fusion_crop_margin = {} (>= 0), max_object_diagonal = {} (> 0)",
-        association_distance, min_object_size, fusion_crop_margin, max_object_diagonal));
+        "fusion_crop_margin = {} (>= 0), max_object_diagonal = {} (> 0), "
+        "association_min_shared = {} (in [0, 1])",
+        association_distance, min_object_size, fusion_crop_margin, max_object_diagonal,
+        association_min_shared));
   }
   return absl::OkStatus();
 }
@@ -47,7 +49,8 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 }
 
 constexpr std::uint32_t kStateMagic = 0x50455246;  // "FREP"
-constexpr std::uint32_t kStateVersion = 1;
+// Version 2 adds each track's voxel sample; version 1 (none) is still read.
+constexpr std::uint32_t kStateVersion = 2;
 
 }  // namespace
 
@@ -66,7 +69,10 @@ struct Pipeline::Impl {
   std::vector<double> lift_heights;
 
   Impl(const world::Workspace& w, const PipelineOptions& o)
-      : workspace(w), options(o), map(o.fusion), tracker(o.association_distance) {}
+      : workspace(w),
+        options(o),
+        map(o.fusion),
+        tracker(o.association_distance, 1, o.association_min_shared) {}
 
   absl::Status Check(const Frame& frame) const;
   absl::StatusOr<PipelineResult> Process(const Frame& frame);
@@ -196,8 +202,21 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
   }
   const Clock::time_point t4 = Clock::now();
 
-  // 6. Association.
-  const std::vector<std::uint64_t> ids = tracker.Associate(boxes);
+  // 6. Association, by the fused map's voxels where the frame was fused (a frame segmented
+  // on its own holds voxels of its own pose, not the map's).
+  std::vector<Observed> observed;
+  observed.reserve(boxes.size());
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    Observed o{boxes[i], {}};
+    if (fuse && options.association_min_shared > 0) {
+      o.voxels.reserve(kept[i]->points.size());
+      for (const Eigen::Vector3d& p : kept[i]->points) o.voxels.push_back(map.Key(p));
+      std::sort(o.voxels.begin(), o.voxels.end());
+      o.voxels.erase(std::unique(o.voxels.begin(), o.voxels.end()), o.voxels.end());
+    }
+    observed.push_back(std::move(o));
+  }
+  const std::vector<std::uint64_t> ids = tracker.Associate(observed);
   const Clock::time_point t5 = Clock::now();
 
   // 7. Visibility and detection (the semantic detector once per frame).
@@ -354,6 +373,8 @@ std::string Pipeline::SaveState() const {
     w.PutArray(t.box.center.data(), 3);
     w.Put(t.box.yaw);
     w.PutArray(t.box.extents.data(), 3);
+    w.Put<std::uint64_t>(t.voxels.size());
+    w.PutArray(t.voxels.data(), t.voxels.size());
   }
   w.Put<std::uint64_t>(impl_->visited.size());
   for (const Pose2D& p : impl_->visited) w.Put(p);
@@ -365,7 +386,8 @@ absl::Status Pipeline::RestoreState(std::string_view bytes) {
   world::ByteReader r(bytes);
   std::uint32_t magic = 0, version = 0;
   std::uint64_t next_id = 0, n = 0;
-  if (!r.Get(&magic) || !r.Get(&version) || magic != kStateMagic || version != kStateVersion) {
+  if (!r.Get(&magic) || !r.Get(&version) || magic != kStateMagic || version < 1 ||
+      version > kStateVersion) {
     return absl::InvalidArgumentError("not a perception state of this version");
   }
   if (!r.Get(&next_id) || !r.GetCount(&n, 64)) {
@@ -376,6 +398,15 @@ absl::Status Pipeline::RestoreState(std::string_view bytes) {
     if (!r.Get(&t.id) || !r.Get(&t.frames_seen) || !r.GetArray(t.box.center.data(), 3) ||
         !r.Get(&t.box.yaw) || !r.GetArray(t.box.extents.data(), 3)) {
       return absl::InvalidArgumentError("perception state is truncated (tracks)");
+    }
+    std::uint64_t voxels = 0;
+    if (version >= 2 &&
+        (!r.GetCount(&voxels, sizeof(std::int64_t)) || voxels > Tracker::kVoxelSample)) {
+      return absl::InvalidArgumentError("perception state is truncated (track voxels)");
+    }
+    t.voxels.resize(voxels);
+    if (!r.GetArray(t.voxels.data(), voxels) || !std::is_sorted(t.voxels.begin(), t.voxels.end())) {
+      return absl::InvalidArgumentError("perception state has a damaged track");
     }
   }
   if (!r.GetCount(&n, sizeof(Pose2D))) {

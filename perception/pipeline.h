@@ -51,7 +51,10 @@ struct PipelineOptions {
   SiftOptions sift;
   MoveabilityOptions moveability;
   double association_distance = 0.05;  // metres between box centres
-  double min_object_size = 0.02;       // metres: thinner boxes are deepened away from the camera
+  // The share of a track's voxels a cluster must hold to continue it (association.h); 0
+  // matches by geometry alone.
+  double association_min_shared = 0.3;
+  double min_object_size = 0.02;  // metres: thinner boxes are deepened away from the camera
   // Metres, footprint diagonal: a larger cluster is not an object (a map smeared by a pose
   // error), and is left out. Large things that stand on a support (a board, a crate) are
   // objects: they hide what is behind them, and the robot learns it cannot take them.

@@ -67,5 +67,61 @@ TEST(AssociationTest, KeepsIdsWhileBoxesGrowAndStartsNewOnesForNewObjects) {
   EXPECT_NE(third[0], third[1]);
 }
 
+// Voxel keys a..b (sorted), standing for a cluster's voxels in the fused map.
+std::vector<std::int64_t> Keys(std::int64_t a, std::int64_t b) {
+  std::vector<std::int64_t> k;
+  for (std::int64_t i = a; i < b; ++i) k.push_back(i);
+  return k;
+}
+
+TEST(AssociationTest, SharedVoxelsKeepATrackWhoseBoxMovedAway) {
+  // A 5 cm thin crate, seen first at its end: the second view shows the rest of it, and the
+  // box fitted to it moves 8 cm across its thin side. The boxes no longer overlap, the voxels
+  // seen first are still the map's.
+  world::Box first{Eigen::Vector3d(1.25, -0.13, 0.85), 0.0, Eigen::Vector3d(0.22, 0.05, 0.3)};
+  world::Box full = first;
+  full.center.y() = -0.05;
+  {
+    Tracker tracker;
+    const auto a = tracker.Associate(std::vector<Observed>{{first, Keys(0, 300)}});
+    const auto b = tracker.Associate(std::vector<Observed>{{full, Keys(0, 900)}});
+    EXPECT_EQ(a[0], b[0]);
+    EXPECT_EQ(tracker.tracks().size(), 1u);
+  }
+  {
+    Tracker tracker;  // by the boxes alone it becomes a second object
+    const auto a = tracker.Associate({first});
+    const auto b = tracker.Associate({full});
+    EXPECT_NE(a[0], b[0]);
+  }
+}
+
+TEST(AssociationTest, ANearbyClusterOfOtherVoxelsIsAnotherObject) {
+  // A can's track, and in the next frame the can again plus a new object 3 cm from the can's
+  // first box (nearer than the can's new box, which moved 5 cm as more of it showed).
+  world::Box can{Eigen::Vector3d(1.25, -0.42, 0.76), 0.0, Eigen::Vector3d(0.07, 0.06, 0.12)};
+  world::Box can_now = can;
+  can_now.center += Eigen::Vector3d(0.04, 0.03, 0.0);
+  world::Box other = can;
+  other.center.x() -= 0.03;
+  Tracker tracker;
+  const auto a = tracker.Associate(std::vector<Observed>{{can, Keys(0, 100)}});
+  const auto b =
+      tracker.Associate(std::vector<Observed>{{other, Keys(1000, 1100)}, {can_now, Keys(0, 160)}});
+  EXPECT_EQ(b[1], a[0]);
+  EXPECT_NE(b[0], a[0]);
+  // Two objects joined into one cluster for a frame, apart again in the next: both keep their
+  // tracks, and no third is made.
+  world::Box joined = can;
+  joined.extents.y() = 0.2;
+  const auto c = tracker.Associate(std::vector<Observed>{{joined, Keys(0, 1100)}});
+  const auto d =
+      tracker.Associate(std::vector<Observed>{{other, Keys(1000, 1100)}, {can_now, Keys(0, 160)}});
+  EXPECT_TRUE(c[0] == a[0] || c[0] == b[0]);
+  EXPECT_EQ(d[0], b[0]);
+  EXPECT_EQ(d[1], a[0]);
+  EXPECT_EQ(tracker.next_id(), 3u);
+}
+
 }  // namespace
 }  // namespace ferret::perception

@@ -18,6 +18,7 @@
 #include "perception/sift_detector.h"
 #include "sim/render/scene_renderer.h"
 #include "sim/scene_yaml.h"
+#include "world/byte_codec.h"
 
 namespace ferret::perception {
 namespace {
@@ -322,7 +323,7 @@ TEST(PipelineTest, ReportsStableTracksAcrossFrames) {
   ASSERT_TRUE(first.ok()) << first.status();
   ASSERT_GE(first->objects.size(), 3u);
   const std::string state = (*pipeline)->SaveState();
-  const std::size_t tracks_at_save = (*pipeline)->tracker().tracks().size();
+  const std::vector<Track> tracks_at_save = (*pipeline)->tracker().tracks();
   Rendered again = RenderAt("table_4", {3, 0, 1}, 2);
   auto second = (*pipeline)->Process(again.frame);
   ASSERT_TRUE(second.ok());
@@ -337,8 +338,42 @@ TEST(PipelineTest, ReportsStableTracksAcrossFrames) {
   auto restored = Pipeline::Create(r.scene.workspace, {}, {});
   ASSERT_TRUE(restored.ok());
   ASSERT_TRUE((*restored)->RestoreState(state).ok());
-  EXPECT_EQ((*restored)->tracker().tracks().size(), tracks_at_save);
+  const std::vector<Track>& tracks = (*restored)->tracker().tracks();
+  ASSERT_EQ(tracks.size(), tracks_at_save.size());
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    EXPECT_EQ(tracks[i].id, tracks_at_save[i].id);
+    EXPECT_FALSE(tracks[i].voxels.empty());
+    EXPECT_EQ(tracks[i].voxels, tracks_at_save[i].voxels);
+  }
   EXPECT_FALSE((*restored)->RestoreState("not a state").ok());
+}
+
+TEST(PipelineTest, AStateWithoutVoxelSamplesStillRestores) {
+  // The state a server wrote before tracks kept voxels (version 1): one track, no poses, an
+  // empty map. Its track matches by geometry.
+  world::ByteWriter w;
+  w.Put<std::uint32_t>(0x50455246);
+  w.Put<std::uint32_t>(1);
+  w.Put<std::uint64_t>(2);  // next id
+  w.Put<std::uint64_t>(1);
+  const world::Box box{Eigen::Vector3d(1.0, 0.0, 0.76), 0.0, Eigen::Vector3d(0.07, 0.07, 0.12)};
+  w.Put<std::uint64_t>(1);
+  w.Put<int>(3);
+  w.PutArray(box.center.data(), 3);
+  w.Put(box.yaw);
+  w.PutArray(box.extents.data(), 3);
+  w.Put<std::uint64_t>(0);
+  w.PutBytes(VoxelMap(FusionOptions{}).Serialize());
+  Rendered r = RenderAt("table_4", {3, 0, 1});
+  auto pipeline = Pipeline::Create(r.scene.workspace, {}, {});
+  ASSERT_TRUE(pipeline.ok());
+  ASSERT_TRUE((*pipeline)->RestoreState(w.Take()).ok());
+  ASSERT_EQ((*pipeline)->tracker().tracks().size(), 1u);
+  EXPECT_TRUE((*pipeline)->tracker().tracks()[0].voxels.empty());
+  Tracker tracker = (*pipeline)->tracker();
+  world::Box moved = box;
+  moved.center.x() += 0.02;
+  EXPECT_EQ(tracker.Associate(std::vector<Observed>{{moved, {1, 2, 3}}})[0], 1u);
 }
 
 // The robot takes the box in front of the cup's pocket away: what perception then sees there
