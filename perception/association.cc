@@ -53,8 +53,13 @@ std::vector<std::uint64_t> Tracker::Associate(const std::vector<Observed>& clust
         ++voxel_tracks[b];
         continue;
       }
-      // Geometry only where one side has no voxels to compare.
-      if (min_shared_ > 0 && !tracks_[t].voxels.empty() && !clusters[b].voxels.empty()) continue;
+      // Geometry where one side has no voxels to compare, or where the cluster holds some of
+      // the track's (a part of an object whose cluster was cut differently): never for a
+      // cluster of other voxels only.
+      if (min_shared_ > 0 && shared == 0.0 && !tracks_[t].voxels.empty() &&
+          !clusters[b].voxels.empty()) {
+        continue;
+      }
       const bool overlap = a.FootprintContains(k.center.x(), k.center.y()) ||
                            k.FootprintContains(a.center.x(), a.center.y());
       if (d <= max_distance_ || overlap) pairs.emplace_back(0.0, d, b, t);

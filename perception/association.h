@@ -8,9 +8,11 @@
 //    share, then by distance. A matched track takes the cluster's voxels as its sample,
 //    unless the cluster holds the voxels of other tracks too (objects joined for a frame);
 //  - geometry, for clusters without voxels (a frame that was not fused, a track restored
-//    from a state that kept none), and for all of them when `min_shared` is 0: the centres within
-//    `max_distance`, or either box's footprint holding the other's centre. These pairs rank after
-//    every voxel pair, by distance.
+//    from a state that kept none), for a cluster holding some but too few of a track's voxels
+//    (a part of an object its cluster was cut differently from), and for all of them when
+//    `min_shared` is 0: the centres within `max_distance`, or either box's footprint holding
+//    the other's centre. Never for a cluster holding none of the track's voxels. These pairs
+//    rank after every voxel pair, by distance.
 // An unmatched cluster starts a new track (new ids in the order of the boxes' centres, so that
 // they do not depend on the order the clusters come in). Ids start at `first_id` and are never
 // reused. A retired track (the robot took its object away) is matched no more: what is seen
