@@ -68,20 +68,32 @@ std::vector<Eigen::Vector3d> MapPoints(const Rendered& r) {
   return out;
 }
 
-TEST(RegistrationTest, RemovesAnInjectedBaseError) {
-  Rendered r = RenderAt("table_4", {1, 0, 0});  // front_left: table front and side in view
+// A rendered frame as registration takes it: its points in the base frame (2 cm voxels), the
+// furniture's boxes, and a reported pose 3.5 cm and 5 degrees off the truth.
+struct RegistrationInput {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<world::Box> furniture;
+  Pose2D wrong;
+};
+
+RegistrationInput ForRegistration(const Rendered& r) {
+  RegistrationInput in;
   std::vector<Eigen::Vector3d> in_base;
   for (const auto& p : r.frame.cloud.points) {
     if (p.allFinite()) in_base.push_back(r.frame.camera_in_base * p.cast<double>());
   }
-  std::vector<world::Box> furniture;
+  in.points = Downsample(in_base, 0.02);
   for (const auto& f : r.scene.workspace.furniture) {
-    for (const auto& b : f.OccluderBoxes()) furniture.push_back(b);
+    for (const auto& b : f.OccluderBoxes()) in.furniture.push_back(b);
   }
-  const Pose2D wrong{r.truth.x + 0.035, r.truth.y - 0.035,
-                     r.truth.yaw + 5.0 * std::numbers::pi / 180};
-  const RegistrationResult result =
-      RegisterToMap(Downsample(in_base, 0.02), furniture, true, wrong, {});
+  in.wrong = {r.truth.x + 0.035, r.truth.y - 0.035, r.truth.yaw + 5.0 * std::numbers::pi / 180};
+  return in;
+}
+
+TEST(RegistrationTest, RemovesAnInjectedBaseError) {
+  Rendered r = RenderAt("table_4", {1, 0, 0});  // front_left: table front and side in view
+  const RegistrationInput in = ForRegistration(r);
+  const RegistrationResult result = RegisterToMap(in.points, in.furniture, true, in.wrong, {});
   ASSERT_TRUE(result.converged);
   EXPECT_LT(std::hypot(result.pose.x - r.truth.x, result.pose.y - r.truth.y), 0.01);
   EXPECT_LT(std::abs(result.pose.yaw - r.truth.yaw) * 180 / std::numbers::pi, 1.0);
@@ -107,18 +119,8 @@ TEST(RegistrationTest, AViewOfOneFaceCorrectsTheDirectionsItObserves) {
   // and yaw, not y. The yaw error (5 degrees, 9 cm at the table) is removed, y keeps the
   // reported error.
   Rendered r = RenderAt("table_12", {0, 0, 0});
-  std::vector<Eigen::Vector3d> in_base;
-  for (const auto& p : r.frame.cloud.points) {
-    if (p.allFinite()) in_base.push_back(r.frame.camera_in_base * p.cast<double>());
-  }
-  std::vector<world::Box> furniture;
-  for (const auto& f : r.scene.workspace.furniture) {
-    for (const auto& b : f.OccluderBoxes()) furniture.push_back(b);
-  }
-  const Pose2D wrong{r.truth.x + 0.035, r.truth.y - 0.035,
-                     r.truth.yaw + 5.0 * std::numbers::pi / 180};
-  const std::vector<Eigen::Vector3d> sample = Downsample(in_base, 0.02);
-  const RegistrationResult result = RegisterToMap(sample, furniture, true, wrong, {});
+  const RegistrationInput in = ForRegistration(r);
+  const RegistrationResult result = RegisterToMap(in.points, in.furniture, true, in.wrong, {});
   EXPECT_FALSE(result.converged);
   EXPECT_EQ(result.observed_directions, 2);
   EXPECT_LT(std::abs(result.pose.x - r.truth.x), 0.01);
@@ -126,8 +128,8 @@ TEST(RegistrationTest, AViewOfOneFaceCorrectsTheDirectionsItObserves) {
   EXPECT_NEAR(result.pose.y - r.truth.y, -0.035, 0.01);
   RegistrationOptions keep;
   keep.correct_observed_directions = false;  // the reported pose as it came
-  const RegistrationResult kept = RegisterToMap(sample, furniture, true, wrong, keep);
-  EXPECT_DOUBLE_EQ(kept.pose.yaw, wrong.yaw);
+  const RegistrationResult kept = RegisterToMap(in.points, in.furniture, true, in.wrong, keep);
+  EXPECT_DOUBLE_EQ(kept.pose.yaw, in.wrong.yaw);
 }
 
 TEST(FusionTest, CarvesWhatTheViewSeesThroughAndStaysWithinItsBudget) {
