@@ -194,7 +194,10 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         frame.base_estimate = {
             truth.x + error.metres * std::cos(dir), truth.y + error.metres * std::sin(dir),
             truth.yaw + (rng.Bernoulli(0.5) ? 1 : -1) * error.degrees * std::numbers::pi / 180};
-        const std::vector<pc::Track> tracks_before = (*pipeline)->tracker().tracks();
+        // The tracks before the frame, for the trace of the ones it starts (copied only then).
+        const bool trace = std::getenv("FERRET_PERFBENCH_TRACE") != nullptr;
+        const std::vector<pc::Track> tracks_before =
+            trace ? (*pipeline)->tracker().tracks() : std::vector<pc::Track>{};
         auto result = (*pipeline)->Process(frame);
         if (!result.ok()) {
           std::fprintf(stderr, "ferret-perfbench: %s frame %d: %s\n", scene->name.c_str(), frames,
@@ -232,7 +235,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         f->max_tracks =
             std::max(f->max_tracks, static_cast<int>((*pipeline)->tracker().tracks().size()));
         f->tracks_created = static_cast<int>((*pipeline)->tracker().next_id() - 1);
-        if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+        if (trace) {
           TraceNewTracks(scene->name, c, tracks_before, (*pipeline)->tracker().tracks());
         }
         if (target >= 0 && present[static_cast<std::size_t>(target)]) {
