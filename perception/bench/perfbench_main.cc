@@ -66,6 +66,17 @@ double QuarterWrap(double a) {  // yaw difference of boxes, modulo a quarter tur
 }
 
 constexpr int kFractionBins = 4;
+// Lower edges of the visible-pixel bins of the detection-by-size figures.
+constexpr std::array<int, 6> kPixelBins{0, 150, 300, 600, 1200, 2400};
+
+int PixelBin(int pixels) {
+  int bin = 0;
+  while (bin + 1 < static_cast<int>(kPixelBins.size()) &&
+         pixels >= kPixelBins[static_cast<std::size_t>(bin + 1)]) {
+    ++bin;
+  }
+  return bin;
+}
 
 struct Figures {
   int frames = 0;
@@ -89,6 +100,11 @@ struct Figures {
   // ... and how many octants perception reported visible there (a histogram over 0..8).
   std::array<std::array<int, world::kOctants + 1>, kFractionBins> fraction_octants{};
   std::vector<double> full_view_scores;  // the target's where >= 3/4 of it shows
+  // The detector by apparent size: views showing >= 3/4 of an object, binned by its visible
+  // pixels (kPixelBins): the target's frames, measured and hit (scored >= 0.5), and the
+  // distractors' measured views and hits.
+  std::array<int, kPixelBins.size()> pixel_frames{}, pixel_measured{}, pixel_hits{},
+      pixel_other_measured{}, pixel_other_hits{};
   int scene_objects = 0;
 };
 
@@ -296,6 +312,9 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
                   : -1;
           const bool counted = static_cast<int>(i) == target && alone[i] > 0 && seen > 0;
           if (counted) ++f->fraction_frames[static_cast<std::size_t>(bin)];
+          const bool full_view = alone[i] > 0 && bin == kFractionBins - 1;
+          const auto pixel_bin = static_cast<std::size_t>(PixelBin(seen));
+          if (full_view && static_cast<int>(i) == target) ++f->pixel_frames[pixel_bin];
           if (best < 0) {
             if (expected) ++f->expected;
             continue;
@@ -325,6 +344,16 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
           }
           if (counted && bin == kFractionBins - 1) {
             f->full_view_scores.push_back(po.measurement.detection_probability);
+          }
+          if (full_view) {
+            const bool hit = po.measurement.detection_probability >= 0.5;
+            if (static_cast<int>(i) == target) {
+              ++f->pixel_measured[pixel_bin];
+              f->pixel_hits[pixel_bin] += hit ? 1 : 0;
+            } else {
+              ++f->pixel_other_measured[pixel_bin];
+              f->pixel_other_hits[pixel_bin] += hit ? 1 : 0;
+            }
           }
           if (counted) {
             ++f->fraction_octants[static_cast<std::size_t>(bin)][static_cast<std::size_t>(
@@ -378,6 +407,13 @@ void Pool(const Figures& s, Figures* f) {
       f->fraction_octants[u][o] += s.fraction_octants[u][o];
     }
   }
+  for (std::size_t k = 0; k < kPixelBins.size(); ++k) {
+    f->pixel_frames[k] += s.pixel_frames[k];
+    f->pixel_measured[k] += s.pixel_measured[k];
+    f->pixel_hits[k] += s.pixel_hits[k];
+    f->pixel_other_measured[k] += s.pixel_other_measured[k];
+    f->pixel_other_hits[k] += s.pixel_other_hits[k];
+  }
   f->max_tracks = std::max(f->max_tracks, s.max_tracks);
   f->tracks_created += s.tracks_created;
   f->scene_objects += s.scene_objects;
@@ -426,6 +462,16 @@ nlohmann::json Report(const Figures& f) {
                     {"octants", f.fraction_octants[u]}});
   }
   j["target_by_visible_fraction"] = bins;
+  nlohmann::json by_pixels = nlohmann::json::array();
+  for (std::size_t k = 0; k < kPixelBins.size(); ++k) {
+    by_pixels.push_back({{"pixels_from", kPixelBins[k]},
+                         {"target_frames", f.pixel_frames[k]},
+                         {"target_measured", f.pixel_measured[k]},
+                         {"target_hits", f.pixel_hits[k]},
+                         {"distractor_measured", f.pixel_other_measured[k]},
+                         {"distractor_hits", f.pixel_other_hits[k]}});
+  }
+  j["detection_by_visible_pixels"] = by_pixels;
   const auto fired = std::count_if(f.other_scores.begin(), f.other_scores.end(),
                                    [](double v) { return v >= 0.5; });
   j["distractor_hit_rate"] =
@@ -618,6 +664,19 @@ int main(int argc, char** argv) {
                 b["hits"].get<int>(),
                 measured > 0 ? static_cast<double>(b["hits"].get<int>()) / measured : std::nan(""),
                 b["octants"].dump().c_str());
+  }
+  std::printf(
+      "detection by visible pixels, views showing >= 3/4 of the object (target frames / "
+      "measured / hits; distractors measured / hits):\n");
+  for (const auto& b : report["detection_by_visible_pixels"]) {
+    const int tm = b["target_measured"].get<int>();
+    const int dm = b["distractor_measured"].get<int>();
+    std::printf("  pixels >= %5d  %5d / %5d / %5d (hit rate %.2f)  %6d / %5d (%.3f)\n",
+                b["pixels_from"].get<int>(), b["target_frames"].get<int>(), tm,
+                b["target_hits"].get<int>(),
+                tm > 0 ? static_cast<double>(b["target_hits"].get<int>()) / tm : std::nan(""), dm,
+                b["distractor_hits"].get<int>(),
+                dm > 0 ? static_cast<double>(b["distractor_hits"].get<int>()) / dm : std::nan(""));
   }
   std::printf("share scoring >= t: full views of the target / distractor views\n");
   for (const auto& t : report["threshold_sweep"]) {
