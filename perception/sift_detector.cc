@@ -241,6 +241,14 @@ absl::StatusOr<DetectionScore> ScorePixels(const SiftDetector& detector, const I
       }
     }
   }
+  // ... then shrunk back (a closing): the gaps between the points stay filled, but the mask no
+  // longer reaches `pad` pixels past the object's outermost points into the background, which
+  // on a small object is as many pixels as the object itself and hides its colours.
+  if (pad > 0) {
+    cv::Mat m(ch, cw, CV_8UC1, mask.data());
+    cv::erode(m, m, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * pad + 1, 2 * pad + 1)),
+              cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(255));
+  }
   return detector.Score(image, u0, v0, cw, ch, mask);
 }
 

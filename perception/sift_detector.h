@@ -73,8 +73,10 @@ class SiftDetector {
 };
 
 // Scores an object seen at image `pixels` (indices v * width + u): the crop is their bounding
-// rectangle grown by `pad`, the mask their pixels grown by `pad` (the points of a fused map are
-// sparser than the image's pixels). INVALID_ARGUMENT for no pixels or pixels outside the image.
+// rectangle grown by `pad`, the mask their pixels closed with a square of side 2 pad + 1 (grown
+// by `pad`, then shrunk by it: the points of a fused map are sparser than the image's pixels,
+// and the mask should fill the gaps between them without taking in the background around
+// them). INVALID_ARGUMENT for no pixels or pixels outside the image.
 absl::StatusOr<DetectionScore> ScorePixels(const SiftDetector& detector, const Image& image,
                                            const std::vector<int>& pixels, int pad);
 

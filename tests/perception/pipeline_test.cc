@@ -317,6 +317,35 @@ TEST(DetectorTest, TheTargetScoresAboveTheOtherObjectsFromAStandOffPose) {
   }
 }
 
+TEST(DetectorTest, ASmallTargetSeenThroughSparsePointsKeepsItsColours) {
+  // The 3.5 cm eraser from the front pose, its occluder taken away: about 200 pixels. Its
+  // points in the fused map are sparser than the image's pixels (here every third pixel
+  // across and down), so the mask must fill the gaps between them, but not spill past them
+  // into the table around the eraser: that ring is as large as the eraser itself.
+  Rendered r = RenderAt("eraser", {0, 0, 0}, 1, {"crackers"});
+  auto detector = SiftDetector::Create(r.renderer->TargetImages(4, 0.45), {});
+  ASSERT_TRUE(detector.ok()) << detector.status();
+  std::vector<bool> present(r.scene.objects.size(), true);
+  for (std::size_t k = 0; k < present.size(); ++k)
+    present[k] = r.scene.objects[k].name != "crackers";
+  const sim::RenderedFrame f = r.renderer->Render(r.camera, present, nullptr);
+  auto score_of = [&](int label) {
+    std::vector<int> pixels;
+    for (std::size_t i = 0; i < f.labels.size(); ++i) {
+      const int u = static_cast<int>(i) % f.image.width, v = static_cast<int>(i) / f.image.width;
+      if (f.labels[i] == label && u % 3 == 0 && v % 3 == 0) pixels.push_back(static_cast<int>(i));
+    }
+    if (pixels.empty()) return -1.0;
+    auto s = ScorePixels(**detector, f.image, pixels, 2);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? s->score : -1.0;
+  };
+  EXPECT_GE(score_of(0), 0.5);
+  for (std::size_t k = 1; k < r.scene.objects.size(); ++k) {
+    EXPECT_LT(score_of(static_cast<int>(k)), 0.5) << r.scene.objects[k].name;
+  }
+}
+
 TEST(PipelineTest, ReportsStableTracksAcrossFrames) {
   Rendered r = RenderAt("table_4", {3, 0, 1});
   auto pipeline = Pipeline::Create(r.scene.workspace, {}, r.renderer->TargetImages(4, 0.45));
