@@ -8,6 +8,8 @@
 
 #include <Eigen/Geometry>
 
+#include "world/geometry.h"
+
 namespace ferret::world {
 
 // Pinhole intrinsics of an undistorted image.
@@ -38,6 +40,11 @@ class Camera {
   bool InFrustum(const Eigen::Vector3d& p) const;
   // Pixel (u, v) and depth of map point `p`; false when behind the camera.
   bool Project(const Eigen::Vector3d& p, double* u, double* v, double* depth) const;
+  // How many pixels `box` covers in the image when nothing hides it: its silhouette's area
+  // seen along the ray to its centre (each face's area times the cosine to that ray), scaled
+  // to the centre's depth. 0 when the centre is behind the camera. An estimate for boxes far
+  // from the image's edge; it ignores perspective within the box and the image's borders.
+  double ProjectedPixels(const Box& box) const;
 
  private:
   Eigen::Isometry3d camera_to_map_ = Eigen::Isometry3d::Identity();

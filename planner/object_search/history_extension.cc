@@ -21,7 +21,7 @@ bool ExtendRecordedStep(const ObjectSearchModel& grown, int first_new, Action ac
     const std::uint32_t mask = grown.VisibleOctants(s, j);
     if (mask == 0) continue;
     const double p = s.target == j ? mo.detection_true_positive : mo.detection_false_positive;
-    o.Set(j, mask, grown.DetectorSees(mask) && rng.Bernoulli(p));
+    o.Set(j, mask, grown.DetectorSees(mask) && rng.Bernoulli(p * grown.DetectionScale(s, j)));
   }
   grown.ApplyObservation(s, o);
   return approximate;

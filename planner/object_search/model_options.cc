@@ -17,6 +17,9 @@ absl::Status ModelOptions::Validate() const {
     return bad("detection_false_positive", detection_false_positive,
                "must be in [0, detection_true_positive)");
   }
+  if (!(detection_full_pixels >= 0.0 && std::isfinite(detection_full_pixels))) {
+    return bad("detection_full_pixels", detection_full_pixels, "must be finite and >= 0");
+  }
   if (detection_min_octants < 1 || detection_min_octants > 8) {
     return bad("detection_min_octants", detection_min_octants, "must be in [1, 8]");
   }

@@ -19,6 +19,16 @@ struct ModelOptions {
   // fraction: 0.99 above 3/4 of the target, 0.7 from 1/2 to 3/4, at most 0.5 below), so
   // counting those views as misses rules the target out and lets the robot take it away.
   int detection_min_octants = 1;
+  // >= 0: the detector fires less on an object that looks small. A view of an object whose
+  // box covers P pixels (Camera::ProjectedPixels, occluders ignored) fires with f * p_tp on
+  // the target and f * p_fp on the others, f = min(1, P / detection_full_pixels): a hit is as
+  // telling as ever (f cancels in p_tp / p_fp), a miss tells less the smaller the object looks
+  // (its log-likelihood ratio log((1 - f p_tp) / (1 - f p_fp)) goes to 0 with f, and its
+  // log-odds step is l_miss times that ratio over the ratio at f = 1). 0 (the paper's model):
+  // f = 1 for every view. A real detector misses a target of a few hundred pixels in most
+  // views (ferret-perfbench's detection by visible pixels); counted at full weight, those
+  // misses rule it out and let the robot take it away.
+  double detection_full_pixels = 0.0;
   double log_odds_hit = 1.0;        // l_hit: a visible octant's log-odds after "target detected"
   double log_odds_miss = 1.0;       // l_miss: ... decrease after "not the target"
   int n_odds = 2;                   // octants averaged by the declare/remove tests (appendix I)

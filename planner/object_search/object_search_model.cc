@@ -56,6 +56,14 @@ bool ObjectSearchModel::FurnitureBlocks(const Eigen::Vector3d& from,
 }
 
 void ObjectSearchModel::Precompute() {
+  const double full_miss = DetectionLogLikelihoodRatio(false, 1.0);
+  for (int k = 0; k <= kScaleSteps; ++k) {
+    const double f = static_cast<double>(k) / kScaleSteps;
+    // A detector that never misses (p_tp = 1) makes a full miss infinitely telling: weigh
+    // smaller views linearly there.
+    miss_weights_[static_cast<std::size_t>(k)] = static_cast<float>(
+        std::isfinite(full_miss) ? DetectionLogLikelihoodRatio(false, f) / full_miss : f);
+  }
   for (const Furniture& f : workspace_->furniture) {
     for (const Box& b : f.OccluderBoxes()) furniture_boxes_.emplace_back(b);
   }
@@ -79,6 +87,8 @@ void ObjectSearchModel::Precompute() {
         const Eigen::Vector3d from = camera.position();
         for (int j = 0; j < n; ++j) {
           OctantView& view = views_[static_cast<std::size_t>(ci * n + j)];
+          view.detection_scale = static_cast<float>(
+              ScaleOfPixels(camera.ProjectedPixels(objects_[static_cast<std::size_t>(j)].box)));
           for (int o = 0; o < kOctants; ++o) {
             const Eigen::Vector3d& p =
                 octant_centers_[static_cast<std::size_t>(j)][static_cast<std::size_t>(o)];
@@ -102,6 +112,27 @@ void ObjectSearchModel::Precompute() {
       }
     }
   }
+}
+
+double ObjectSearchModel::ScaleOfPixels(double pixels) const {
+  if (!(options_.detection_full_pixels > 0.0)) return 1.0;
+  return std::clamp(pixels / options_.detection_full_pixels, 0.0, 1.0);
+}
+
+double ObjectSearchModel::DetectionScale(const State& s, int object) const {
+  if (!(options_.detection_full_pixels > 0.0)) return 1.0;
+  const int ci = workspace_->ConfigurationIndex(s.config());
+  if (object != kGuess) return View(ci, object).detection_scale;
+  Box guess;
+  guess.center = s.guess();
+  guess.extents = options_.target_size;
+  return ScaleOfPixels(cameras_[static_cast<std::size_t>(ci)].ProjectedPixels(guess));
+}
+
+double ObjectSearchModel::DetectionLogLikelihoodRatio(bool detected, double scale) const {
+  const double tp = options_.detection_true_positive, fp = options_.detection_false_positive;
+  if (detected) return std::log(tp / fp);
+  return std::log((1.0 - scale * tp) / (1.0 - scale * fp));
 }
 
 PreparedBox ObjectSearchModel::PreparedGuessBox(const State& s) const {
@@ -158,9 +189,13 @@ SearchObservation ObjectSearchModel::Observe(State& s, Rng& rng) const {
   const auto draw = [&](int object, std::uint32_t mask) {
     if (mask == 0) return;
     const bool is_target = s.target == object;
-    obs.Set(object, mask,
-            DetectorSees(mask) && rng.Bernoulli(is_target ? options_.detection_true_positive
-                                                          : options_.detection_false_positive));
+    if (!DetectorSees(mask)) {
+      obs.Set(object, mask, false);
+      return;
+    }
+    const double p =
+        is_target ? options_.detection_true_positive : options_.detection_false_positive;
+    obs.Set(object, mask, rng.Bernoulli(p * DetectionScale(s, object)));
   };
   for (int j = 0; j < num_objects(); ++j) draw(j, VisibleOctants(s, j));
   draw(kGuess, VisibleOctants(s, kGuess));
@@ -173,8 +208,11 @@ void ObjectSearchModel::ApplyObservation(State& s, const Observation& o) const {
     const std::uint32_t mask = o.Mask(object);
     if (!DetectorSees(mask)) return;
     auto& lo = s.log_odds[static_cast<std::size_t>(object)];
-    const float delta =
-        static_cast<float>(o.Detected(object) ? options_.log_odds_hit : -options_.log_odds_miss);
+    float delta = static_cast<float>(options_.log_odds_hit);
+    if (!o.Detected(object)) {
+      delta = -static_cast<float>(options_.log_odds_miss);
+      if (options_.detection_full_pixels > 0.0) delta *= MissWeight(DetectionScale(s, object));
+    }
     for (int k = 0; k < kOctants; ++k) {
       if ((mask >> k) & 1u) lo[static_cast<std::size_t>(k)] += delta;
     }

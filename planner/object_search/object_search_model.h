@@ -21,8 +21,10 @@
 // object (and the guess when it is the target, i.e. physically there), the mask of octants
 // whose centre is in the frustum and whose ray from the camera hits no other non-removed box
 // nor furniture (with ModelOptions::self_occlusion, and that show the camera an outer face),
-// and, when the mask is not empty, a detection bit drawn with p_tp (target) or
-// p_fp (other). Each visible octant's log-odds moves by +l_hit (detected) or -l_miss.
+// and, when the mask is not empty, a detection bit drawn with f * p_tp (target) or
+// f * p_fp (other), f the view's detection scale (ModelOptions::detection_full_pixels; 1 by
+// default). Each visible octant's log-odds moves by +l_hit (detected) or -l_miss times the
+// miss's weight at f (1 at f = 1).
 //
 // Real objects' octant visibility is precomputed per configuration as "blocked by which
 // objects, or by furniture", so that any set of removed objects is a mask test; only the
@@ -33,6 +35,7 @@
 
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -180,6 +183,13 @@ class ObjectSearchModel {
   }
   // The visible-octant mask of object i (or kGuess) in state `s` from its configuration.
   std::uint32_t VisibleOctants(const State& s, int object) const;
+  // The detection scale f in (0, 1] of a view of object i (or kGuess) from the configuration
+  // of `s`: min(1, pixels / detection_full_pixels), 1 when that option is 0.
+  double DetectionScale(const State& s, int object) const;
+  // The log-likelihood ratio, target against not, of a view with detection scale `scale`
+  // that detected the object (or did not): log(p_tp / p_fp), or
+  // log((1 - f p_tp) / (1 - f p_fp)).
+  double DetectionLogLikelihoodRatio(bool detected, double scale) const;
 
   // The declare/remove tests on one object's (or the guess's) log-odds.
   bool Declarable(const State& s, int object) const;
@@ -194,8 +204,17 @@ class ObjectSearchModel {
   // it; blockers[o] the objects whose boxes block its ray.
   struct OctantView {
     std::uint8_t in_view = 0;
+    float detection_scale = 1.0f;  // DetectionScale from there
     std::array<std::uint32_t, 8> blockers{};
   };
+  // f from the pixels a box covers (ModelOptions::detection_full_pixels > 0).
+  double ScaleOfPixels(double pixels) const;
+  // The weight of a miss at scale f: its log-likelihood ratio over the ratio at f = 1, from a
+  // table of kScaleSteps + 1 values (f rounded to the nearest step).
+  static constexpr int kScaleSteps = 64;
+  float MissWeight(double scale) const {
+    return miss_weights_[static_cast<std::size_t>(std::lround(scale * kScaleSteps))];
+  }
   const OctantView& View(int config_index, int object) const {
     return views_[static_cast<std::size_t>(config_index * num_objects() + object)];
   }
@@ -213,6 +232,7 @@ class ObjectSearchModel {
   std::vector<PreparedBox> object_boxes_;                              // objects_[i].box, prepared
   std::vector<std::array<Eigen::Vector3d, kOctants>> octant_centers_;  // per object
   std::vector<OctantView> views_;                                      // [config * n + object]
+  std::array<float, kScaleSteps + 1> miss_weights_{};                  // MissWeight's table
 };
 
 }  // namespace ferret::planner::object_search

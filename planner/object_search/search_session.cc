@@ -510,15 +510,11 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   // What every particle shares, and the posterior over the target.
   model_->ApplyObservation(knowledge_, seen_old);
   model_->ApplyObservation(knowledge_, seen_new);
-  const ModelOptions& mo = options_.model;
-  const double llr_hit = std::log(mo.detection_true_positive / mo.detection_false_positive);
-  const double llr_miss =
-      std::log((1.0 - mo.detection_true_positive) / (1.0 - mo.detection_false_positive));
   for (int j = 0; j < static_cast<int>(objects_.size()); ++j) {
     const SearchObservation& o = j < old_count ? seen_old : seen_new;
     if (!model_->DetectorSees(o.Mask(j))) continue;
     objects_[static_cast<std::size_t>(j)].log_likelihood_ratio +=
-        o.Detected(j) ? llr_hit : llr_miss;
+        model_->DetectionLogLikelihoodRatio(o.Detected(j), model_->DetectionScale(rep, j));
   }
   const std::vector<double> weights = PosteriorWeights();
   DrawParticles(weights);

@@ -23,6 +23,10 @@ absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError
 // 0.7, less in at most half (ferret-perfbench's detection by visible fraction over the suite):
 // counted with the model's p_tp, such views' misses ruled the target out.
 constexpr int kImageTargetDetectionMinOctants = 6;
+// ... and it hits every view of a target showing 3/4 of itself over at least this many pixels,
+// but a 3.5 cm eraser of some 200 pixels in only part of them (ferret-perfbench's detection by
+// visible pixels): below it, the model scales the detector's odds down with the pixels.
+constexpr double kImageTargetDetectionFullPixels = 600.0;
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -275,6 +279,15 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config, const In
   } else if (t.images_size() > 0) {
     o.model.detection_min_octants = kImageTargetDetectionMinOctants;
   }
+  if (!(p.detection_full_pixels() >= 0.0 && std::isfinite(p.detection_full_pixels()))) {
+    return Bad(fmt::format("planner_options.detection_full_pixels = {}, must be finite and >= 0",
+                           p.detection_full_pixels()));
+  }
+  if (p.detection_full_pixels() != 0.0) {
+    o.model.detection_full_pixels = p.detection_full_pixels();
+  } else if (t.images_size() > 0) {
+    o.model.detection_full_pixels = kImageTargetDetectionFullPixels;
+  }
   if (p.particles() != 0) {
     o.pomcp.particles = static_cast<int>(p.particles());
     o.pomcp.max_particles_per_node = o.pomcp.particles;
@@ -345,6 +358,7 @@ v1::SessionConfig Complete(const v1::SessionConfig& config, const DomainConfig& 
   p->set_reward_failed_remove(o.model.reward_failed_remove);
   p->set_failed_removal_discount(o.model.failed_removal_discount);
   p->set_detection_min_octants(static_cast<std::uint32_t>(o.model.detection_min_octants));
+  p->set_detection_full_pixels(o.model.detection_full_pixels);
   p->set_n_odds(static_cast<std::uint32_t>(o.model.n_odds));
   p->set_declare_threshold(o.model.declare_threshold);
   p->set_remove_threshold(o.model.remove_threshold);

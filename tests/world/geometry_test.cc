@@ -86,6 +86,31 @@ TEST(GeometryTest, FrontCameraSeesTheTableAndNotBehindIt) {
   EXPECT_NEAR(w.CameraAt({0, 0, 1}).position().z() - cam.position().z(), 0.3, 1e-9);
 }
 
+TEST(GeometryTest, ABoxCoversFewerPixelsFartherAwayAndSeenEdgeOn) {
+  const Workspace w = TableWorkspace();
+  const Camera cam = w.CameraAt({0, 0, 0});
+  // A 10 cm cube straight ahead, 1 m and 2 m along the optical axis.
+  Box cube;
+  cube.extents = {0.1, 0.1, 0.1};
+  cube.center = cam.camera_to_map() * Eigen::Vector3d(0, 0, 1.0);
+  const double near = cam.ProjectedPixels(cube);
+  cube.center = cam.camera_to_map() * Eigen::Vector3d(0, 0, 2.0);
+  const double far = cam.ProjectedPixels(cube);
+  // At least one face's worth (0.01 m^2 * fx * fy at 1 m), at most the three faces a cube
+  // can show together, and a quarter of it at twice the distance.
+  const double face = 0.01 * w.robot.camera.fx * w.robot.camera.fy;
+  EXPECT_GE(near, face);
+  EXPECT_LE(near, std::sqrt(3.0) * face);
+  EXPECT_NEAR(far, near / 4.0, 1e-6 * near);
+  // A flat plate seen along its plane covers nothing; behind the camera, nothing either.
+  Box plate;
+  plate.extents = {0.1, 0.1, 1e-9};
+  plate.center = cam.position() + Eigen::Vector3d(1.0, 0.0, 0.0);
+  EXPECT_LT(cam.ProjectedPixels(plate), 1e-3);
+  cube.center = cam.camera_to_map() * Eigen::Vector3d(0, 0, -1.0);
+  EXPECT_EQ(cam.ProjectedPixels(cube), 0.0);
+}
+
 TEST(WorkspaceTest, ValidateNamesTheProblem) {
   Workspace w = TableWorkspace();
   w.lift_levels.clear();

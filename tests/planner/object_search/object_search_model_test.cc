@@ -153,6 +153,65 @@ TEST_F(ObjectSearchModelTest, APartlyHiddenViewTellsNothingWithAMinimumOfOctants
   EXPECT_FALSE(o.Validate().ok());
 }
 
+TEST_F(ObjectSearchModelTest, AMissOnAnObjectThatLooksSmallTellsLittle) {
+  // A 3.5 cm eraser and an 8 cm cup side by side at the table's back, both in full view.
+  const KnownObject eraser{OnTable(1.2, -0.15, 0.035, 0.05, 0.02), 0.9};
+  const KnownObject cup{OnTable(1.2, 0.15, 0.08, 0.08, 0.12), 0.9};
+  const ModelOptions paper;
+  ModelOptions sized;
+  sized.detection_full_pixels = 1000.0;
+  const ObjectSearchModel plain = Make({eraser, cup}, paper);
+  const ObjectSearchModel scaled = Make({eraser, cup}, sized);
+  SearchState s;
+  ASSERT_EQ(scaled.VisibleOctants(s, 0), 0xFFu);
+  ASSERT_EQ(scaled.VisibleOctants(s, 1), 0xFFu);
+  const double f_eraser = scaled.DetectionScale(s, 0);
+  const double f_cup = scaled.DetectionScale(s, 1);
+  EXPECT_EQ(plain.DetectionScale(s, 0), 1.0);  // the paper's model: every view alike
+  EXPECT_LT(f_eraser, 0.5);
+  EXPECT_GT(f_cup, 2.0 * f_eraser);
+  // A hit is as telling at any size; a miss on the eraser far less than on the cup.
+  EXPECT_EQ(scaled.DetectionLogLikelihoodRatio(true, f_eraser),
+            plain.DetectionLogLikelihoodRatio(true, 1.0));
+  const double miss_eraser = scaled.DetectionLogLikelihoodRatio(false, f_eraser);
+  EXPECT_LT(miss_eraser, 0.0);
+  EXPECT_GT(miss_eraser, 0.3 * scaled.DetectionLogLikelihoodRatio(false, 1.0));
+  // The octants' log-odds after a miss move by l_miss times the same share.
+  SearchObservation missed;
+  missed.Set(0, 0xFFu, false);
+  missed.Set(1, 0xFFu, false);
+  SearchState t = s;
+  scaled.ApplyObservation(t, missed);
+  SearchState u = s;
+  plain.ApplyObservation(u, missed);
+  EXPECT_FLOAT_EQ(u.log_odds[0][0], -1.0f);
+  EXPECT_GT(t.log_odds[0][0], -0.3f);
+  EXPECT_LT(t.log_odds[0][0], 0.0f);
+  EXPECT_LT(t.log_odds[1][0], t.log_odds[0][0]);
+  // The drawn detections follow f * p_tp: the eraser as the target fires far less often.
+  Rng rng(11);
+  int eraser_hits = 0, cup_hits = 0;
+  constexpr int kDraws = 4000;
+  for (int i = 0; i < kDraws; ++i) {
+    SearchState a = s;
+    a.target = 0;
+    eraser_hits += scaled.Observe(a, rng).Detected(0) ? 1 : 0;
+    SearchState b = s;
+    b.target = 1;
+    cup_hits += scaled.Observe(b, rng).Detected(1) ? 1 : 0;
+  }
+  const double p_tp = sized.detection_true_positive;
+  EXPECT_NEAR(eraser_hits / static_cast<double>(kDraws), f_eraser * p_tp, 0.03);
+  EXPECT_NEAR(cup_hits / static_cast<double>(kDraws), f_cup * p_tp, 0.03);
+  // The guess looks as large as the target's expected size from where it stands.
+  SearchState g;
+  g.set_guess_center(OnTable(1.2, 0.15, 0.08, 0.08, 0.12).center);
+  sized.target_size = {0.08, 0.08, 0.12};
+  EXPECT_NEAR(Make({}, sized).DetectionScale(g, kGuess), f_cup, 1e-6);
+  sized.detection_full_pixels = -1.0;
+  EXPECT_FALSE(sized.Validate().ok());
+}
+
 TEST_F(ObjectSearchModelTest, TheGuessIsDeclarableInsideTheTreeOnly) {
   const ObjectSearchModel m = Make({near_});
   SearchState s;

@@ -176,6 +176,41 @@ TEST_F(SearchSessionTest, DetectionsMoveTheTargetPosterior) {
   EXPECT_LT(p[1], 0.01);
 }
 
+TEST_F(SearchSessionTest, ASmallTargetTheDetectorMissesIsNotRuledOut) {
+  // An eraser and a cup, both in full view, both scored as misses view after view (a real
+  // detector's lot on a few hundred pixels). With the detector's scale by size the eraser's
+  // posterior barely moves; the cup, a full-size miss, is ruled out as before. Without it, the
+  // eraser is ruled out as fast as the cup.
+  const Box eraser = OnTable(1.2, -0.15, 0.035, 0.05, 0.02);
+  const Box cup = OnTable(1.2, 0.15, 0.08, 0.08, 0.12);
+  // The posterior after the first view and after four more.
+  auto run = [&](double full_pixels) {
+    SessionOptions o;
+    o.planner = PlannerKind::kGpomcp;
+    o.pomcp.particles = 200;
+    o.model.detection_full_pixels = full_pixels;
+    auto session = SearchSession::Create(workspace_, o, 7);
+    EXPECT_TRUE(session.ok()) << session.status();
+    Measurement m;
+    m.objects.push_back(Seen(1, eraser, 0.4));
+    m.objects.push_back(Seen(2, cup, 0.1));
+    std::vector<std::vector<double>> p;
+    for (int i = 0; i < 5 && !(*session)->done(); ++i) {
+      m.config = workspace_.initial;
+      EXPECT_TRUE((*session)->Step(m, StopCondition::Simulations(200)).ok());
+      if (i == 0 || i == 4) p.push_back((*session)->TargetProbabilities());
+    }
+    return p;
+  };
+  const auto paper = run(0.0);
+  const auto sized = run(1000.0);
+  ASSERT_EQ(paper.size(), 2u);
+  ASSERT_EQ(sized.size(), 2u);
+  EXPECT_LT(paper[1][0], 1e-3 * paper[0][0]);
+  EXPECT_LT(sized[1][1], 1e-3 * sized[0][1]);
+  EXPECT_GT(sized[1][0], 0.1 * sized[0][0]);
+}
+
 // Walks two trees from their roots in step, matching action nodes by action and observation
 // children by observation value, and reports the first node where visits, values or the
 // approximate counts differ, or a visited child one tree has and the other lacks. Unvisited

@@ -2,6 +2,8 @@
 // the default that fits how the session sees its target.
 #include "server/convert/session_config_convert.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "client/convert/scene_convert.h"
@@ -36,6 +38,33 @@ TEST(SessionConfigConvertTest, ATargetGivenByImagesIgnoresPartlyHiddenViews) {
   auto bad = FromProto(config);
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.status().message().find("detection_min_octants"), std::string::npos);
+}
+
+TEST(SessionConfigConvertTest, ATargetGivenByImagesWeighsMissesBySize) {
+  v1::SessionConfig config = Table();
+  auto measured = FromProto(config);
+  ASSERT_TRUE(measured.ok()) << measured.status();
+  EXPECT_EQ(measured->options.model.detection_full_pixels, 0.0);  // the paper's model
+
+  config.mutable_target()->add_images("not decoded here");
+  auto imaged = FromProto(config);
+  ASSERT_TRUE(imaged.ok()) << imaged.status();
+  EXPECT_GT(imaged->options.model.detection_full_pixels, 0.0);
+  // What the server chose is what a client reads back.
+  EXPECT_EQ(Complete(config, *imaged).planner_options().detection_full_pixels(),
+            imaged->options.model.detection_full_pixels);
+
+  config.mutable_planner_options()->set_detection_full_pixels(1.0);  // off for any real object
+  auto chosen = FromProto(config);
+  ASSERT_TRUE(chosen.ok()) << chosen.status();
+  EXPECT_EQ(chosen->options.model.detection_full_pixels, 1.0);
+
+  for (const double bad_value : {-1.0, std::nan("")}) {
+    config.mutable_planner_options()->set_detection_full_pixels(bad_value);
+    auto bad = FromProto(config);
+    EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(bad.status().message().find("detection_full_pixels"), std::string::npos);
+  }
 }
 
 }  // namespace
