@@ -7,6 +7,7 @@
 #include <utility>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "server/convert/sensor_frame_convert.h"
@@ -159,6 +160,10 @@ std::vector<std::uint64_t> ServerSession::RetireRemovedTrack(std::uint64_t objec
       spdlog::debug("session {}: object {} removed: {}", id_, object_id,
                     std::string(ended.status().message()));
       return {};
+    }
+    if (ended->size() > 1) {
+      spdlog::debug("session {}: object {} removed: its track and the tracks inside it end: {}",
+                    id_, object_id, fmt::join(*ended, ", "));
     }
     return *std::move(ended);
   }
