@@ -587,13 +587,20 @@ int main(int argc, char** argv) {
   bool quick = false, json = false;
   std::string real_dir;
   std::uint64_t seed = 1;
-  std::vector<std::string> scenes = {"table_2",  "table_4",  "table_6", "table_8",
-                                     "table_10", "hidden_1", "hidden_2"};
+  // Default: every scene of the suite, in name order (each scene's seed is --seed plus its
+  // position in the list).
+  std::vector<std::string> scenes;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(FERRET_SOURCE_DIR) + "/scenes")) {
+    if (e.path().extension() == ".yaml") scenes.push_back(e.path().stem().string());
+  }
+  std::sort(scenes.begin(), scenes.end());
   app.add_flag("--quick", quick, "two scenes, six frames each (CI smoke run)");
   app.add_flag("--json", json, "print one JSON object instead of a table");
   app.add_option("--real", real_dir, "also run on the real milk scene found under this directory");
   app.add_option("--seed", seed, "noise and injected pose errors");
-  app.add_option("--scenes", scenes, "scene names in scenes/ or YAML paths");
+  app.add_option("--scenes", scenes,
+                 "scene names in scenes/ or YAML paths (default: all of scenes/)");
   int frames = 1000;
   app.add_option("--frames", frames, "at most this many frames per scene (every configuration)");
   PoseError error;
