@@ -200,6 +200,31 @@ SearchObservation SearchSession::RealObservation(const ObjectSearchModel& model,
   return o;
 }
 
+SearchObservation SearchSession::JudgedObservation(const ObjectSearchModel& model,
+                                                   const SearchState& rep, const Measurement& m,
+                                                   const std::vector<int>& assoc, int first,
+                                                   int last) const {
+  SearchObservation o;
+  std::vector<int> measured(objects_.size(), -1);
+  for (std::size_t k = 0; k < assoc.size(); ++k) {
+    if (assoc[k] >= 0) measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
+  }
+  for (int j = first; j < last; ++j) {
+    const std::uint32_t mask = model.VisibleOctants(rep, j);
+    const int k = measured[static_cast<std::size_t>(j)];
+    const MeasuredObject* seen = k >= 0 ? &m.objects[static_cast<std::size_t>(k)] : nullptr;
+    const bool model_judges = model.DetectorSees(mask);
+    const bool measured_judges = seen != nullptr && model.DetectorSees(seen->visible_octants);
+    if (seen != nullptr && seen->detection_probability >= 0.5 &&
+        (model_judges || measured_judges)) {
+      o.Set(j, model_judges ? mask : 0xFFu, true);
+    } else if (model_judges && (seen == nullptr || measured_judges)) {
+      o.Set(j, mask, false);
+    }
+  }
+  return o;
+}
+
 std::vector<double> SearchSession::PosteriorWeights() const {
   std::vector<double> w;
   w.reserve(objects_.size() + 1);
@@ -497,6 +522,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   // grows.
   const SearchState rep = Representative();
   const SearchObservation seen_old = RealObservation(*model_, rep, m, assoc, 0, old_count);
+  const SearchObservation judged_old = JudgedObservation(*model_, rep, m, assoc, 0, old_count);
   if (last_action_ != kNoAction) {
     st.kept_visits = planner_->AdvanceTree(last_action_, seen_old);
     st.inherited_visits = st.kept_visits;
@@ -504,14 +530,14 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   if (new_count > 0) {
     if (absl::Status s = RebuildModel(); !s.ok()) return s;
   }
-  const SearchObservation seen_new =
-      RealObservation(*model_, rep, m, assoc, old_count, static_cast<int>(objects_.size()));
 
   // What every particle shares, and the posterior over the target.
-  model_->ApplyObservation(knowledge_, seen_old);
-  model_->ApplyObservation(knowledge_, seen_new);
+  const SearchObservation judged_new =
+      JudgedObservation(*model_, rep, m, assoc, old_count, static_cast<int>(objects_.size()));
+  model_->ApplyObservation(knowledge_, judged_old);
+  model_->ApplyObservation(knowledge_, judged_new);
   for (int j = 0; j < static_cast<int>(objects_.size()); ++j) {
-    const SearchObservation& o = j < old_count ? seen_old : seen_new;
+    const SearchObservation& o = j < old_count ? judged_old : judged_new;
     if (!model_->DetectorSees(o.Mask(j))) continue;
     objects_[static_cast<std::size_t>(j)].log_likelihood_ratio +=
         model_->DetectionLogLikelihoodRatio(o.Detected(j), model_->DetectionScale(rep, j));
@@ -523,7 +549,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     planner_->Reset(particles_);
   } else if (new_count > 0) {
     if (replays_on_growth_) {
-      const auto replays = ExtendHistories(old_count, seen_new, weights);
+      const auto replays = ExtendHistories(old_count, judged_new, weights);
       const auto rs = planner_->Rebuild(particles_, replays);
       st.replayed = rs.replayed;
       st.replayed_approximate = rs.approximate;

@@ -185,9 +185,19 @@ class SearchSession {
                                                             const SearchObservation& seen_new,
                                                             const std::vector<double>& weights);
   SearchState Representative() const;
+  // The observation of objects [first, last) as the model's tree sees it: the model's masks
+  // from the real configuration, a detection where the detector hit an object the model sees
+  // well enough to judge.
   SearchObservation RealObservation(const ObjectSearchModel& model, const SearchState& rep,
                                     const Measurement& m, const std::vector<int>& assoc, int first,
                                     int last) const;
+  // ... and as the belief takes it, where the measurement's own visible octants overrule the
+  // model's boxes: a hit counts when either the model's mask or the measured one shows enough
+  // octants to judge (a wrong box of a neighbour must not hide a target the detector scored),
+  // a miss on a measured object only when both do (nor make a sliver of it a full view).
+  SearchObservation JudgedObservation(const ObjectSearchModel& model, const SearchState& rep,
+                                      const Measurement& m, const std::vector<int>& assoc,
+                                      int first, int last) const;
   ActionChoice Describe(Action a) const;
 
   Workspace workspace_;

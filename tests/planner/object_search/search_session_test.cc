@@ -211,6 +211,63 @@ TEST_F(SearchSessionTest, ASmallTargetTheDetectorMissesIsNotRuledOut) {
   EXPECT_GT(sized[1][0], 0.1 * sized[0][0]);
 }
 
+// A session judging like an image-target one: a verdict needs 6 of 8 octants.
+std::unique_ptr<SearchSession> MakeStrict(const Workspace& workspace) {
+  SessionOptions o;
+  o.planner = PlannerKind::kGpomcp;
+  o.pomcp.particles = 200;
+  o.model.detection_min_octants = 6;
+  auto s = SearchSession::Create(workspace, o, 7);
+  EXPECT_TRUE(s.ok()) << s.status();
+  return *std::move(s);
+}
+
+TEST_F(SearchSessionTest, AHitCountsWhereTheMeasurementShowsWhatTheModelsBoxesHide) {
+  // The wall's measured box is too large: by the model it hides the cup behind it, but the
+  // detector saw the cup whole and scored it a hit, view after view. The hits count.
+  const Box wall = OnTable(0.8, 0.0, 0.1, 0.3, 0.3);
+  const Box cup = OnTable(1.2, 0.0, 0.08, 0.08, 0.12);
+  auto session = MakeStrict(workspace_);
+  Measurement m;
+  m.objects.push_back(Seen(1, wall, 0.1));
+  m.objects.push_back(Seen(2, cup, 0.9));
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  const double first = session->TargetProbabilities()[1];
+  for (int i = 0; i < 2 && !session->done(); ++i) {
+    m.config = workspace_.initial;
+    ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  }
+  EXPECT_GT(session->TargetProbabilities()[1], 0.5);
+  EXPECT_GT(session->TargetProbabilities()[1], 10 * first);
+}
+
+TEST_F(SearchSessionTest, AMissOnASliverOfAnObjectDoesNotCount) {
+  // By the model the cup is in full view; the frame showed 2 of its octants (a neighbour's box
+  // the model has too small) and the detector missed it. Such misses do not rule it out; the
+  // same misses on a full measured view do.
+  const Box cup = OnTable(1.2, 0.15, 0.08, 0.08, 0.12);
+  auto run = [&](std::uint32_t measured_octants) {
+    auto session = MakeStrict(workspace_);
+    Measurement m;
+    MeasuredObject o = Seen(1, cup, 0.1);
+    o.visible_octants = measured_octants;
+    m.objects.push_back(o);
+    std::vector<double> p;
+    for (int i = 0; i < 4 && !session->done(); ++i) {
+      m.config = workspace_.initial;
+      EXPECT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+      p.push_back(session->TargetProbabilities()[0]);
+    }
+    return p;
+  };
+  const std::vector<double> sliver = run(0x03);
+  const std::vector<double> whole = run(0xFF);
+  ASSERT_EQ(sliver.size(), 4u);
+  ASSERT_EQ(whole.size(), 4u);
+  EXPECT_NEAR(sliver[3], sliver[0], 1e-9 + 0.05 * sliver[0]);
+  EXPECT_LT(whole[3], 1e-2 * whole[0]);
+}
+
 // Walks two trees from their roots in step, matching action nodes by action and observation
 // children by observation value, and reports the first node where visits, values or the
 // approximate counts differ, or a visited child one tree has and the other lacks. Unvisited
