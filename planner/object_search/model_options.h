@@ -25,7 +25,7 @@ struct ModelOptions {
   // telling as ever (f cancels in p_tp / p_fp), a miss tells less the smaller the object looks
   // (its log-likelihood ratio log((1 - f p_tp) / (1 - f p_fp)) goes to 0 with f, and its
   // log-odds step is l_miss times that ratio over the ratio at f = 1). 0 (the paper's model):
-  // f = 1 for every view. A real detector misses a target of a few hundred pixels in most
+  // f = 1 for every view. A real detector misses a target of a few hundred pixels in many
   // views (ferret-perfbench's detection by visible pixels); counted at full weight, those
   // misses rule it out and let the robot take it away.
   double detection_full_pixels = 0.0;

@@ -183,7 +183,7 @@ class ObjectSearchModel {
   }
   // The visible-octant mask of object i (or kGuess) in state `s` from its configuration.
   std::uint32_t VisibleOctants(const State& s, int object) const;
-  // The detection scale f in (0, 1] of a view of object i (or kGuess) from the configuration
+  // The detection scale f in [0, 1] of a view of object i (or kGuess) from the configuration
   // of `s`: min(1, pixels / detection_full_pixels), 1 when that option is 0.
   double DetectionScale(const State& s, int object) const;
   // The log-likelihood ratio, target against not, of a view with detection scale `scale`
