@@ -180,15 +180,20 @@ SearchState SearchSession::Representative() const {
   return s;
 }
 
+std::vector<int> SearchSession::MeasuredIndex(const std::vector<int>& assoc) const {
+  std::vector<int> measured(objects_.size(), -1);
+  for (std::size_t k = 0; k < assoc.size(); ++k) {
+    if (assoc[k] >= 0) measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
+  }
+  return measured;
+}
+
 SearchObservation SearchSession::RealObservation(const ObjectSearchModel& model,
                                                  const SearchState& rep, const Measurement& m,
                                                  const std::vector<int>& assoc, int first,
                                                  int last) const {
   SearchObservation o;
-  std::vector<int> measured(objects_.size(), -1);
-  for (std::size_t k = 0; k < assoc.size(); ++k) {
-    if (assoc[k] >= 0) measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
-  }
+  const std::vector<int> measured = MeasuredIndex(assoc);
   for (int j = first; j < last; ++j) {
     const std::uint32_t mask = model.VisibleOctants(rep, j);
     if (mask == 0) continue;
@@ -205,10 +210,7 @@ SearchObservation SearchSession::JudgedObservation(const ObjectSearchModel& mode
                                                    const std::vector<int>& assoc, int first,
                                                    int last) const {
   SearchObservation o;
-  std::vector<int> measured(objects_.size(), -1);
-  for (std::size_t k = 0; k < assoc.size(); ++k) {
-    if (assoc[k] >= 0) measured[static_cast<std::size_t>(assoc[k])] = static_cast<int>(k);
-  }
+  const std::vector<int> measured = MeasuredIndex(assoc);
   for (int j = first; j < last; ++j) {
     const std::uint32_t mask = model.VisibleOctants(rep, j);
     const int k = measured[static_cast<std::size_t>(j)];

@@ -185,6 +185,8 @@ class SearchSession {
                                                             const SearchObservation& seen_new,
                                                             const std::vector<double>& weights);
   SearchState Representative() const;
+  // Per object, the index of the measured object associated with it, or -1.
+  std::vector<int> MeasuredIndex(const std::vector<int>& assoc) const;
   // The observation of objects [first, last) as the model's tree sees it: the model's masks
   // from the real configuration, a detection where the detector hit an object the model sees
   // well enough to judge.
