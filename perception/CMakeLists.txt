@@ -34,7 +34,7 @@ target_compile_definitions(ferret_perception PRIVATE ${PCL_DEFINITIONS})
 # ferret-perfbench: latency and accuracy on rendered frames (the simulator's renderer) and on
 # the real milk scene.
 if(FERRET_BUILD_BENCHMARKS)
-  add_executable(ferret-perfbench bench/perfbench_main.cc)
+  add_executable(ferret-perfbench bench/perfbench_main.cc bench/real_scene_bench.cc)
   ferret_target_defaults(ferret-perfbench)
   target_compile_definitions(ferret-perfbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(ferret-perfbench PRIVATE ferret_perception ferret_sim CLI11::CLI11
