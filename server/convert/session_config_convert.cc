@@ -23,9 +23,10 @@ absl::Status Bad(const std::string& message) { return absl::InvalidArgumentError
 // 0.7, less in at most half (ferret-perfbench's detection by visible fraction over the suite):
 // counted with the model's p_tp, such views' misses ruled the target out.
 constexpr int kImageTargetDetectionMinOctants = 6;
-// ... and it hits every view of a target showing 3/4 of itself over at least this many pixels,
-// but a 3.5 cm eraser of some 200 pixels in only part of them (ferret-perfbench's detection by
-// visible pixels): below it, the model scales the detector's odds down with the pixels.
+// ... and it hits 79 of 80 views of a target showing 3/4 of itself over at least this many
+// pixels, but a 3.5 cm eraser of some 200 pixels in only part of them (ferret-perfbench's
+// detection by visible pixels over the suite): below it, the model scales the detector's odds
+// down with the pixels.
 constexpr double kImageTargetDetectionFullPixels = 600.0;
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
