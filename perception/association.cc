@@ -42,12 +42,20 @@ std::vector<std::uint64_t> Tracker::Associate(const std::vector<Observed>& clust
   std::vector<std::tuple<double, double, std::size_t, std::size_t>> pairs;
   // Clusters holding the voxels of more than one track: objects joined for this frame.
   std::vector<int> voxel_tracks(clusters.size(), 0);
+  // The track each cluster holds the largest share of the voxels of (before this frame), the
+  // parent of a new track.
+  std::vector<std::uint64_t> parent(clusters.size(), 0);
+  std::vector<double> parent_share(clusters.size(), 0.0);
   for (std::size_t b = 0; b < clusters.size(); ++b) {
     for (std::size_t t = 0; t < tracks_.size(); ++t) {
       const world::Box& a = clusters[b].box;
       const world::Box& k = tracks_[t].box;
       const double d = (a.center - k.center).head<2>().norm();
       const double shared = Shared(tracks_[t].voxels, clusters[b].voxels);
+      if (shared > parent_share[b]) {
+        parent_share[b] = shared;
+        parent[b] = tracks_[t].id;
+      }
       if (min_shared_ > 0 && shared >= min_shared_) {
         pairs.emplace_back(-shared, d, b, t);
         ++voxel_tracks[b];
@@ -68,10 +76,14 @@ std::vector<std::uint64_t> Tracker::Associate(const std::vector<Observed>& clust
   std::sort(pairs.begin(), pairs.end());
   std::vector<std::uint64_t> ids(clusters.size(), 0);
   std::vector<bool> track_used(tracks_.size(), false);
+  std::vector<world::Box> before;  // the matched tracks' boxes before this frame
+  std::vector<std::pair<std::size_t, std::size_t>> matched;  // (cluster, track)
   for (const auto& [share, d, b, t] : pairs) {
     if (ids[b] != 0 || track_used[t]) continue;
     ids[b] = tracks_[t].id;
     track_used[t] = true;
+    before.push_back(tracks_[t].box);
+    matched.emplace_back(b, t);
     tracks_[t].box = clusters[b].box;
     // A joined cluster's voxels would make the track a sample of both objects, which neither
     // part matches once they come apart: the track keeps its own.
@@ -79,6 +91,31 @@ std::vector<std::uint64_t> Tracker::Associate(const std::vector<Observed>& clust
       tracks_[t].voxels = Sample(clusters[b].voxels, kVoxelSample);
     }
     ++tracks_[t].frames_seen;
+  }
+  // Tracks this frame did not continue whose voxels and box lie in another track's cluster:
+  // parts of its object (a face cut into strips by a grazing view, a box split in two by one
+  // view's cut) that the whole is seen as now (see the header for what keeps an object that
+  // only joined a neighbour's cluster).
+  merged_.clear();
+  if (min_shared_ > 0) {
+    for (std::size_t t = 0; t < tracks_.size(); ++t) {
+      if (track_used[t] || tracks_[t].voxels.empty()) continue;
+      for (std::size_t m = 0; m < matched.size(); ++m) {
+        const auto [b, u] = matched[m];
+        if (Shared(tracks_[t].voxels, clusters[b].voxels) < kMergeShared) continue;
+        if (world::ShareInside(tracks_[t].box, clusters[b].box) < kMergeInside) continue;
+        const bool cut = tracks_[t].parent == tracks_[u].id || tracks_[u].parent == tracks_[t].id;
+        if (!cut && world::ShareInside(tracks_[t].box, before[m]) < kMergeInside) {
+          continue;
+        }
+        merged_.push_back({tracks_[t].id, tracks_[u].id});
+        break;
+      }
+    }
+    std::erase_if(tracks_, [this](const Track& t) {
+      return std::any_of(merged_.begin(), merged_.end(),
+                         [&t](const Merge& m) { return m.part == t.id; });
+    });
   }
   // New tracks in the order of their boxes' centres, not of the clusters: the clusters come in
   // the fused map's hash order, which a restored map does not share, and the ids must not
@@ -94,7 +131,8 @@ std::vector<std::uint64_t> Tracker::Associate(const std::vector<Observed>& clust
   });
   for (const std::size_t b : fresh) {
     ids[b] = next_id_++;
-    tracks_.push_back(Track{ids[b], clusters[b].box, 1, Sample(clusters[b].voxels, kVoxelSample)});
+    tracks_.push_back(
+        Track{ids[b], clusters[b].box, 1, Sample(clusters[b].voxels, kVoxelSample), parent[b]});
   }
   return ids;
 }

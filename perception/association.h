@@ -13,6 +13,13 @@
 //    `min_shared` is 0: the centres within `max_distance`, or either box's footprint holding
 //    the other's centre. Never for a cluster holding none of the track's voxels. These pairs
 //    rank after every voxel pair, by distance.
+// A live track the frame did not continue ends as a part of another (merged()) when at least
+// kMergeShared of its voxels lie in the cluster that continued the other, at least
+// kMergeInside of its box lies in that cluster's box, and it either lay as much inside the
+// other's box before the frame or one of the two was cut off the other (Track::parent): the pieces
+// of one object a view cut it into, seen whole again. An object that only joined a
+// neighbour's cluster for a frame stays: it stood outside the neighbour's box, and its first
+// cluster held none of the neighbour's voxels.
 // An unmatched cluster starts a new track (new ids in the order of the boxes' centres, so that
 // they do not depend on the order the clusters come in). Ids start at `first_id` and are never
 // reused. A retired track (the robot took its object away) is matched no more: what is seen
@@ -33,6 +40,9 @@ struct Track {
   int frames_seen = 0;
   // At most Tracker::kVoxelSample keys of the latest cluster's voxels, sorted.
   std::vector<std::int64_t> voxels;
+  // The live track whose voxels the first cluster held the largest share of (a piece cut off
+  // that track's object), or 0.
+  std::uint64_t parent = 0;
 };
 
 // One cluster of a frame.
@@ -44,6 +54,14 @@ struct Observed {
 class Tracker {
  public:
   static constexpr std::size_t kVoxelSample = 64;
+  static constexpr double kMergeShared = 0.5;
+  static constexpr double kMergeInside = 0.8;
+
+  // A track that ended as a part of another.
+  struct Merge {
+    std::uint64_t part = 0;
+    std::uint64_t into = 0;
+  };
 
   explicit Tracker(double max_distance = 0.06, std::uint64_t first_id = 1, double min_shared = 0.3)
       : max_distance_(max_distance), min_shared_(min_shared), next_id_(first_id) {}
@@ -52,6 +70,9 @@ class Tracker {
   std::vector<std::uint64_t> Associate(const std::vector<Observed>& clusters);
   // The same for boxes alone (geometry only).
   std::vector<std::uint64_t> Associate(const std::vector<world::Box>& boxes);
+
+  // The tracks the last Associate call ended as parts of others, in track order.
+  const std::vector<Merge>& merged() const { return merged_; }
 
   // Ends track `id`; returns its last box, or nullopt for an id that is not a live track.
   std::optional<world::Box> Retire(std::uint64_t id);
@@ -69,6 +90,7 @@ class Tracker {
   double min_shared_;
   std::uint64_t next_id_;
   std::vector<Track> tracks_;
+  std::vector<Merge> merged_;
 };
 
 }  // namespace ferret::perception

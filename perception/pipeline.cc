@@ -49,8 +49,9 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 }
 
 constexpr std::uint32_t kStateMagic = 0x50455246;  // "FREP"
-// Version 2 adds each track's voxel sample; version 1 (none) is still read.
-constexpr std::uint32_t kStateVersion = 2;
+// Version 2 adds each track's voxel sample, version 3 its parent; older versions are still
+// read (no sample, no parent).
+constexpr std::uint32_t kStateVersion = 3;
 
 }  // namespace
 
@@ -217,6 +218,7 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
     observed.push_back(std::move(o));
   }
   const std::vector<std::uint64_t> ids = tracker.Associate(observed);
+  result.merged = tracker.merged();
   const Clock::time_point t5 = Clock::now();
 
   // 7. Visibility and detection (the semantic detector once per frame).
@@ -375,6 +377,7 @@ std::string Pipeline::SaveState() const {
     w.PutArray(t.box.extents.data(), 3);
     w.Put<std::uint64_t>(t.voxels.size());
     w.PutArray(t.voxels.data(), t.voxels.size());
+    w.Put(t.parent);
   }
   w.Put<std::uint64_t>(impl_->visited.size());
   for (const Pose2D& p : impl_->visited) w.Put(p);
@@ -407,6 +410,9 @@ absl::Status Pipeline::RestoreState(std::string_view bytes) {
     t.voxels.resize(voxels);
     if (!r.GetArray(t.voxels.data(), voxels) || !std::is_sorted(t.voxels.begin(), t.voxels.end())) {
       return absl::InvalidArgumentError("perception state has a damaged track");
+    }
+    if (version >= 3 && !r.Get(&t.parent)) {
+      return absl::InvalidArgumentError("perception state is truncated (track parent)");
     }
   }
   if (!r.GetCount(&n, sizeof(Pose2D))) {

@@ -86,6 +86,9 @@ struct PipelineResult {
   RegistrationResult registration;
   Eigen::Isometry3d camera_to_map = Eigen::Isometry3d::Identity();
   std::vector<PerceivedObject> objects;
+  // Tracks this frame ended as parts of others (association.h): the session's objects of those
+  // tracks are gone, what they were is in the other's.
+  std::vector<Tracker::Merge> merged;
   int clusters = 0;  // in the fused map, visible or not
   std::size_t map_voxels = 0;
   bool map_saturated = false;

@@ -76,4 +76,21 @@ bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
   return RayHitsBox(origin, direction, max_t, PreparedBox(box), t_enter);
 }
 
+double ShareInside(const Box& inner, const Box& outer) {
+  constexpr int kCells = 8;
+  const PreparedBox in(inner), out(outer);
+  int inside = 0;
+  for (int i = 0; i < kCells; ++i) {
+    for (int j = 0; j < kCells; ++j) {
+      for (int k = 0; k < kCells; ++k) {
+        const Eigen::Vector3d cell((i + 0.5) / kCells - 0.5, (j + 0.5) / kCells - 0.5,
+                                   (k + 0.5) / kCells - 0.5);
+        const Eigen::Vector3d q = out.ToBox(in.ToMap(cell.cwiseProduct(inner.extents)));
+        if ((q.cwiseAbs().array() <= out.half.array()).all()) ++inside;
+      }
+    }
+  }
+  return static_cast<double>(inside) / (kCells * kCells * kCells);
+}
+
 }  // namespace ferret::world

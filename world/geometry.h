@@ -71,4 +71,9 @@ bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
 bool RayHitsBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_t,
                 const PreparedBox& box, double* t_enter = nullptr);
 
+// The share of `inner`'s volume that lies inside `outer`, in [0, 1]: the share of the centres
+// of an 8 x 8 x 8 grid of equal cells of `inner` that `outer` contains (exact to 1/512 for
+// boxes of one yaw whose faces fall on the grid, a close estimate otherwise).
+double ShareInside(const Box& inner, const Box& outer);
+
 }  // namespace ferret::world

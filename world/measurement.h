@@ -28,8 +28,8 @@ struct Measurement {
   std::vector<MeasuredObject> objects;
   // Tracks that ended since the last measurement because their object is gone: taken away
   // with the object the robot removed (perception had seen it as part of that object, or
-  // inside its box). The session treats their objects as removed. Ids it does not know are
-  // ignored.
+  // inside its box), or found to be a part of another tracked object. The session treats their
+  // objects as removed. Ids it does not know are ignored.
   std::vector<std::uint64_t> gone_track_ids;
 };
 

@@ -129,6 +129,10 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
             o.measurement.moveability);
       }
     }
+    for (const perception::Tracker::Merge& m : perceived->merged) {
+      spdlog::debug("session {}: track {} ends as a part of track {}", id_, m.part, m.into);
+      gone.push_back(m.part);
+    }
     frame->measurement.objects = perceived->Measurements();
     frame->measurement.gone_track_ids = std::move(gone);
     step.perception_seconds = perceived->timings.total_ms / 1000.0;

@@ -123,5 +123,55 @@ TEST(AssociationTest, ANearbyClusterOfOtherVoxelsIsAnotherObject) {
   EXPECT_EQ(tracker.next_id(), 3u);
 }
 
+TEST(AssociationTest, AFaceOneViewCutIntoStripsIsOneTrackOnceSeenWhole) {
+  // A box's front face, then the same face seen at a grazing angle as three strips (gaps
+  // between the strips of pixels), then whole again: one object, one track.
+  const world::Box face{Eigen::Vector3d(1.17, 0.0, 0.84), 0.0, Eigen::Vector3d(0.02, 0.18, 0.28)};
+  std::vector<Observed> strips;
+  for (int i = 0; i < 3; ++i) {
+    world::Box strip = face;
+    strip.center.y() = -0.06 + 0.06 * i;
+    strip.extents.y() = 0.05;
+    strips.push_back({strip, Keys(300 * i, 300 * i + 250)});
+  }
+  Tracker tracker;
+  const auto a = tracker.Associate(std::vector<Observed>{{face, Keys(0, 900)}});
+  const auto b = tracker.Associate(strips);
+  EXPECT_EQ(b[1], a[0]);  // the middle strip continues the face
+  EXPECT_EQ(tracker.tracks().size(), 3u);
+  EXPECT_TRUE(tracker.merged().empty());
+  const auto c = tracker.Associate(std::vector<Observed>{{face, Keys(0, 900)}});
+  EXPECT_EQ(c[0], a[0]);
+  ASSERT_EQ(tracker.tracks().size(), 1u);
+  ASSERT_EQ(tracker.merged().size(), 2u);
+  EXPECT_EQ(tracker.merged()[0].part, b[0]);
+  EXPECT_EQ(tracker.merged()[1].part, b[2]);
+  EXPECT_EQ(tracker.merged()[0].into, a[0]);
+  // The next frame ends nothing more.
+  tracker.Associate(std::vector<Observed>{{face, Keys(0, 900)}});
+  EXPECT_TRUE(tracker.merged().empty());
+}
+
+TEST(AssociationTest, AnObjectJoinedToItsNeighbourForAFrameKeepsItsTrack) {
+  // A cup beside a box, then one cluster of both (the cup's box lies inside the joined one),
+  // then apart again: the cup was never a part of the box, its track stays.
+  const world::Box box{Eigen::Vector3d(1.2, 0.0, 0.84), 0.0, Eigen::Vector3d(0.06, 0.18, 0.28)};
+  const world::Box cup{Eigen::Vector3d(1.2, 0.14, 0.76), 0.0, Eigen::Vector3d(0.07, 0.07, 0.12)};
+  world::Box joined = box;
+  joined.center.y() = 0.04;
+  joined.extents.y() = 0.27;
+  Tracker tracker;
+  const auto a =
+      tracker.Associate(std::vector<Observed>{{box, Keys(0, 900)}, {cup, Keys(900, 1100)}});
+  const auto b = tracker.Associate(std::vector<Observed>{{joined, Keys(0, 1100)}});
+  EXPECT_EQ(b[0], a[0]);
+  EXPECT_TRUE(tracker.merged().empty());
+  EXPECT_EQ(tracker.tracks().size(), 2u);
+  const auto c =
+      tracker.Associate(std::vector<Observed>{{box, Keys(0, 900)}, {cup, Keys(900, 1100)}});
+  EXPECT_EQ(c[0], a[0]);
+  EXPECT_EQ(c[1], a[1]);
+}
+
 }  // namespace
 }  // namespace ferret::perception

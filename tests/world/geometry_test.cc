@@ -58,6 +58,23 @@ TEST(GeometryTest, FootprintAndContainmentRespectYaw) {
   EXPECT_FALSE(b.Contains({1.0, 1.45, 1.1}));
 }
 
+TEST(GeometryTest, TheShareOfABoxInsideAnotherFollowsTheirOverlapAndYaw) {
+  const Box outer{Eigen::Vector3d(1.0, 0.0, 0.8), 0.0, Eigen::Vector3d(0.2, 0.4, 0.3)};
+  Box inner{Eigen::Vector3d(1.0, 0.1, 0.8), 0.0, Eigen::Vector3d(0.02, 0.1, 0.2)};
+  EXPECT_DOUBLE_EQ(ShareInside(inner, outer), 1.0);
+  EXPECT_LT(ShareInside(outer, inner), 0.05);  // the other way round: a small part
+  inner.center.y() = 0.2;                      // half beyond the outer box's side
+  EXPECT_DOUBLE_EQ(ShareInside(inner, outer), 0.5);
+  inner.center.y() = 0.3;
+  EXPECT_DOUBLE_EQ(ShareInside(inner, outer), 0.0);
+  // A long thin box along the outer box's y axis fits; turned a quarter it sticks out of the
+  // 0.2 m side.
+  Box stick{Eigen::Vector3d(1.0, 0.0, 0.8), 0.0, Eigen::Vector3d(0.02, 0.36, 0.1)};
+  EXPECT_DOUBLE_EQ(ShareInside(stick, outer), 1.0);
+  stick.yaw = std::numbers::pi / 2;
+  EXPECT_NEAR(ShareInside(stick, outer), 0.2 / 0.36, 0.07);
+}
+
 TEST(GeometryTest, FrontCameraSeesTheTableAndNotBehindIt) {
   const Workspace w = TableWorkspace();
   ASSERT_TRUE(w.Validate().ok()) << w.Validate();
