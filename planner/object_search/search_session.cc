@@ -168,6 +168,36 @@ std::vector<int> SearchSession::Associate(const Measurement& m, int* new_count) 
   return assoc;
 }
 
+void SearchSession::DropRemovedObjects(std::vector<int>& assoc, int left_out) {
+  std::vector<int> index(objects_.size(), -1);
+  std::vector<TrackedObject> kept;
+  SearchState k = knowledge_;
+  k.removed = 0;
+  k.movable = 0;
+  for (std::size_t j = 0; j < objects_.size(); ++j) {
+    if (objects_[j].removed) continue;
+    const int to = static_cast<int>(kept.size());
+    index[j] = to;
+    k.log_odds[static_cast<std::size_t>(to)] = knowledge_.log_odds[j];
+    if ((knowledge_.movable >> j) & 1u) k.movable |= 1u << to;
+    kept.push_back(objects_[j]);
+  }
+  for (std::size_t j = kept.size(); j < static_cast<std::size_t>(kMaxObjects); ++j) {
+    k.log_odds[j] = {};
+  }
+  if (k.target >= 0 && k.target != kGuess) {
+    const int to = index[static_cast<std::size_t>(k.target)];
+    k.target = static_cast<std::int8_t>(to >= 0 ? to : kGuess);
+  }
+  for (int& a : assoc) {
+    if (a < 0) continue;
+    const int to = index[static_cast<std::size_t>(a)];
+    a = to >= 0 ? to : left_out;
+  }
+  objects_ = std::move(kept);
+  knowledge_ = k;
+}
+
 SearchState SearchSession::Representative() const {
   SearchState s;
   s.base = static_cast<std::int8_t>(config_.base);
@@ -438,24 +468,6 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
 
   int new_count = 0;
   std::vector<int> assoc = Associate(m, &new_count);
-  // Beyond kMaxObjects the new objects most likely to be the target are kept; the others are
-  // left out of this step as if unseen (they come again with the next measurement).
-  constexpr int kLeftOut = -2;
-  if (const int room = kMaxObjects - static_cast<int>(objects_.size()); new_count > room) {
-    std::vector<int> fresh;
-    for (std::size_t k = 0; k < assoc.size(); ++k) {
-      if (assoc[k] < 0) fresh.push_back(static_cast<int>(k));
-    }
-    std::stable_sort(fresh.begin(), fresh.end(), [&m](int a, int b) {
-      return m.objects[static_cast<std::size_t>(a)].detection_probability >
-             m.objects[static_cast<std::size_t>(b)].detection_probability;
-    });
-    for (std::size_t i = static_cast<std::size_t>(std::max(room, 0)); i < fresh.size(); ++i) {
-      assoc[static_cast<std::size_t>(fresh[i])] = kLeftOut;
-    }
-    st.left_out_objects = new_count - std::max(room, 0);
-    new_count -= st.left_out_objects;
-  }
   // From here on nothing fails: the session changes.
   config_ = m.config;
   knowledge_.base = static_cast<std::int8_t>(config_.base);
@@ -478,6 +490,36 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
       objects_[j].removed = true;
       knowledge_.removed |= 1u << j;
     }
+  }
+
+  // A session short of room for its new objects makes room by dropping the objects gone from
+  // the table (removed, or found to be parts of others): their indices are taken by the new
+  // ones, so the tree, whose histories name objects by index, starts afresh.
+  constexpr int kLeftOut = -2;
+  bool compacted = false;
+  if (new_count > kMaxObjects - static_cast<int>(objects_.size()) &&
+      std::any_of(objects_.begin(), objects_.end(),
+                  [](const TrackedObject& o) { return o.removed; })) {
+    DropRemovedObjects(assoc, kLeftOut);
+    if (absl::Status s = RebuildModel(); !s.ok()) return s;
+    compacted = true;
+  }
+  // Beyond kMaxObjects the new objects most likely to be the target are kept; the others are
+  // left out of this step as if unseen (they come again with the next measurement).
+  if (const int room = kMaxObjects - static_cast<int>(objects_.size()); new_count > room) {
+    std::vector<int> fresh;
+    for (std::size_t k = 0; k < assoc.size(); ++k) {
+      if (assoc[k] < 0) fresh.push_back(static_cast<int>(k));
+    }
+    std::stable_sort(fresh.begin(), fresh.end(), [&m](int a, int b) {
+      return m.objects[static_cast<std::size_t>(a)].detection_probability >
+             m.objects[static_cast<std::size_t>(b)].detection_probability;
+    });
+    for (std::size_t i = static_cast<std::size_t>(std::max(room, 0)); i < fresh.size(); ++i) {
+      assoc[static_cast<std::size_t>(fresh[i])] = kLeftOut;
+    }
+    st.left_out_objects = new_count - std::max(room, 0);
+    new_count -= st.left_out_objects;
   }
 
   // New objects, with the grid world's mass under them (before this view) as their prior.
@@ -525,7 +567,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   const SearchState rep = Representative();
   const SearchObservation seen_old = RealObservation(*model_, rep, m, assoc, 0, old_count);
   const SearchObservation judged_old = JudgedObservation(*model_, rep, m, assoc, 0, old_count);
-  if (last_action_ != kNoAction) {
+  if (last_action_ != kNoAction && !compacted) {
     st.kept_visits = planner_->AdvanceTree(last_action_, seen_old);
     st.inherited_visits = st.kept_visits;
   }
@@ -547,8 +589,9 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   const std::vector<double> weights = PosteriorWeights();
   DrawParticles(weights);
 
-  if (last_action_ == kNoAction) {
+  if (last_action_ == kNoAction || compacted) {
     planner_->Reset(particles_);
+    st.inherited_visits = 0;
   } else if (new_count > 0) {
     if (replays_on_growth_) {
       const auto replays = ExtendHistories(old_count, judged_new, weights);

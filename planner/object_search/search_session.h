@@ -175,6 +175,9 @@ class SearchSession {
   // Indices into objects_ per measured object (new objects appended).
   std::vector<int> Associate(const Measurement& m, int* new_count);
   absl::Status RebuildModel();
+  // Drops the removed objects, renumbering the others (in order) in objects_, knowledge_ and
+  // `assoc` (a measurement associated with a dropped object becomes `left_out`).
+  void DropRemovedObjects(std::vector<int>& assoc, int left_out);
   // Unnormalised posterior weights: [objects..., not among them].
   std::vector<double> PosteriorWeights() const;
   void DrawParticles(const std::vector<double>& weights);

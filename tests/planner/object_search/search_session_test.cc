@@ -135,6 +135,44 @@ TEST_F(SearchSessionTest, MoreObjectsThanTrackedKeepTheLikeliestTargets) {
   EXPECT_EQ(session->objects().size(), static_cast<std::size_t>(kMaxObjects));
 }
 
+// A full session whose objects are partly gone (removed, or parts of others) makes room for
+// the object that appears next: it is not left out, and the search goes on with it.
+TEST_F(SearchSessionTest, AFullSessionMakesRoomFromTheObjectsThatAreGone) {
+  auto session = Make(PlannerKind::kGpomcp);
+  Measurement m;
+  for (int i = 0; i < kMaxObjects; ++i) {
+    m.objects.push_back(Seen(static_cast<std::uint64_t>(10 + i),
+                             OnTable(0.65 + 0.03 * (i % 24), -0.5 + 0.04 * i, 0.02, 0.02, 0.05),
+                             0.1));
+  }
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  ASSERT_EQ(session->objects().size(), static_cast<std::size_t>(kMaxObjects));
+  // Four of them turn out to be gone; a cup that looks like the target shows up.
+  Measurement next;
+  next.config = m.config;
+  next.last_action_outcome = ActionOutcome::kFailed;
+  for (int i = 4; i < kMaxObjects; ++i)
+    next.objects.push_back(m.objects[static_cast<std::size_t>(i)]);
+  next.gone_track_ids = {10, 11, 12, 13};
+  next.objects.push_back(Seen(99, OnTable(1.3, 0.4, 0.07, 0.07, 0.12), 0.9));
+  const absl::StatusOr<SessionStep> r = session->Step(next, StopCondition::Simulations(500));
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->left_out_objects, 0);
+  EXPECT_EQ(r->new_objects, 1);
+  ASSERT_EQ(session->objects().size(), static_cast<std::size_t>(kMaxObjects - 3));
+  for (const TrackedObject& o : session->objects()) EXPECT_FALSE(o.removed);
+  EXPECT_EQ(session->objects().front().id, 5u);  // ids stay what they were
+  EXPECT_EQ(session->objects().back().track_id, 99u);
+  const std::vector<double> p = session->TargetProbabilities();
+  EXPECT_EQ(std::max_element(p.begin(), p.end()) - p.begin(), kMaxObjects - 4);
+  // The next step and a snapshot carry on from the smaller list.
+  next.gone_track_ids.clear();
+  ASSERT_TRUE(session->Step(next, StopCondition::Simulations(300)).ok());
+  auto restored = SearchSession::Restore(workspace_, session->options(), 7, session->Snapshot());
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ((*restored)->objects().size(), session->objects().size());
+}
+
 TEST_F(SearchSessionTest, AssociationKeepsIdsStable) {
   auto session = Make(PlannerKind::kPomcpF);
   Measurement m;
