@@ -9,8 +9,10 @@
 //     geometry (and with it the tree's observations) stays fixed, while the actions name the
 //     object by its latest box (a tracked object seen more fully, or partly taken away, has
 //     moved its centre; the robot acts where it is now). A session holds at most
-//     kMaxObjects objects, removed ones included: beyond that the new objects with the highest
-//     detection scores are kept and the rest left out of the step, never an error;
+//     kMaxObjects objects, removed ones included: when the new ones do not fit, the removed
+//     ones (taken away, or tracks perception found to be parts of others) are dropped, the
+//     others renumbered and the tree started afresh; beyond that the new objects with the
+//     highest detection scores are kept and the rest left out of the step, never an error;
 //  3. updates the grid world of the guessed target from the view;
 //  4. moves the tree to the child of (executed action, observation of the known objects). The
 //     observation is the model's predicted octant masks for the real configuration with the
