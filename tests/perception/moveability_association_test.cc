@@ -128,9 +128,9 @@ TEST(AssociationTest, AFaceOneViewCutIntoStripsIsOneTrackOnceSeenWhole) {
   // between the strips of pixels), then whole again: one object, one track.
   const world::Box face{Eigen::Vector3d(1.17, 0.0, 0.84), 0.0, Eigen::Vector3d(0.02, 0.18, 0.28)};
   std::vector<Observed> strips;
-  for (int i = 0; i < 3; ++i) {
+  for (std::int64_t i = 0; i < 3; ++i) {
     world::Box strip = face;
-    strip.center.y() = -0.06 + 0.06 * i;
+    strip.center.y() = -0.06 + 0.06 * static_cast<double>(i);
     strip.extents.y() = 0.05;
     strips.push_back({strip, Keys(300 * i, 300 * i + 250)});
   }
