@@ -177,6 +177,8 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
                  std::string(pipeline.status().message()).c_str());
     return 1;
   }
+  // For the trace only: the detector scoring the target's rendered pixels.
+  auto oracle = pc::SiftDetector::Create((*renderer)->TargetImages(4, 0.45), {});
   ferret::world::Rng rng(seed);
   const world::Workspace& w = scene->workspace;
   const int target = scene->TargetIndex();
@@ -331,14 +333,28 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
           (static_cast<int>(i) == target ? f->target_scores : f->other_scores)
               .push_back(po.measurement.detection_probability);
           if (counted && std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+            // The colour cue again on the renderer's own pixels of the target: what a perfect
+            // mask would score, to tell a mask that takes in the background from a target that
+            // looks unlike its reference images.
+            std::vector<int> label_pixels;
+            for (std::size_t q = 0; q < rendered.labels.size(); ++q) {
+              if (rendered.labels[q] == target) label_pixels.push_back(static_cast<int>(q));
+            }
+            double label_d = 1.0;
+            if (oracle.ok() && frame.image && !label_pixels.empty()) {
+              if (auto os = pc::ScorePixels(**oracle, *frame.image, label_pixels, 0); os.ok()) {
+                label_d = os->colour_distance;
+              }
+            }
             std::fprintf(stderr,
                          "%s c%d%d%d target visible %.2f octants %d score %.2f sift %.2f kp %d "
-                         "matches %d inliers %d colour %.2f (d %.2f) points %d\n",
+                         "matches %d inliers %d colour %.2f (d %.2f, %.2f on its own pixels) "
+                         "points %d\n",
                          scene->name.c_str(), b, h, l, static_cast<double>(seen) / alone[i],
                          std::popcount(po.measurement.visible_octants), po.detection.score,
                          po.detection.sift, po.detection.keypoints, po.detection.matches,
                          po.detection.inliers, po.detection.colour, po.detection.colour_distance,
-                         po.points);
+                         label_d, po.points);
           }
           if (counted && bin == kFractionBins - 1) {
             f->full_view_scores.push_back(po.measurement.detection_probability);
