@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
 #include "planner/object_search/history_extension.h"
 
 namespace ferret::planner::object_search {
-
 PomcpOptions SessionOptions::DefaultPomcpOptions() {
   PomcpOptions o;
   o.exploration = -1.0;             // the session uses R_max (ModelOptions::reward_declare)
@@ -34,6 +34,10 @@ absl::Status SessionOptions::Validate() const {
         "GridWorldOptions::resolution = {}, must be below the target's smallest x/y size {} "
         "(appendix H: coarser grids lose the target)",
         grid.resolution, std::min(model.target_size.x(), model.target_size.y())));
+  }
+  if (avoid_revisits_after < 0) {
+    return absl::InvalidArgumentError(fmt::format(
+        "SessionOptions::avoid_revisits_after = {}, must be >= 0", avoid_revisits_after));
   }
   if (!(association_distance > 0.0)) {
     return absl::InvalidArgumentError(fmt::format(
@@ -363,6 +367,48 @@ std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHi
   return replays;
 }
 
+void SearchSession::TrackQuietSteps(bool scene_changed) {
+  constexpr double kMoved = 0.01;  // a change of P(target) that counts
+  std::vector<double> p = TargetProbabilities();
+  double elsewhere = 1.0;
+  for (double v : p) elsewhere -= v;
+  p.push_back(elsewhere);
+  bool moved = scene_changed || p.size() != quiet_.probabilities.size();
+  for (std::size_t i = 0; !moved && i < p.size(); ++i) {
+    moved = std::abs(p[i] - quiet_.probabilities[i]) >= kMoved;
+  }
+  if (moved) {
+    quiet_.probabilities = std::move(p);
+    quiet_.visited.assign(1, config_);
+    quiet_.steps = 0;
+    return;
+  }
+  ++quiet_.steps;
+  if (std::find(quiet_.visited.begin(), quiet_.visited.end(), config_) == quiet_.visited.end()) {
+    quiet_.visited.push_back(config_);
+  }
+}
+
+bool SearchSession::RevisitsQuietView(Action a) const {
+  if (a == kNoAction) return false;
+  int index = 0;
+  Configuration next = config_;
+  switch (model_->Decode(a, &index)) {
+    case ObjectSearchModel::Kind::kMoveBase:
+      next.base = index;
+      break;
+    case ObjectSearchModel::Kind::kMoveHead:
+      next.head = index;
+      break;
+    case ObjectSearchModel::Kind::kMoveLift:
+      next.lift = index;
+      break;
+    default:
+      return false;
+  }
+  return std::find(quiet_.visited.begin(), quiet_.visited.end(), next) != quiet_.visited.end();
+}
+
 ActionChoice SearchSession::Describe(Action a) const {
   ActionChoice c;
   c.action = a;
@@ -474,9 +520,11 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   knowledge_.head = static_cast<std::int8_t>(config_.head);
   knowledge_.lift = static_cast<std::int8_t>(config_.lift);
   int last_index = 0;
+  bool scene_changed = new_count > 0;
   if (last_action_ != kNoAction &&
       model_->Decode(last_action_, &last_index) == ObjectSearchModel::Kind::kRemove &&
       m.last_action_outcome == ActionOutcome::kSucceeded) {
+    scene_changed = true;
     objects_[static_cast<std::size_t>(last_index)].removed = true;
     knowledge_.removed |= 1u << last_index;
   } else if (last_action_ != kNoAction &&
@@ -611,14 +659,27 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   st.particles = static_cast<int>(particles_.size());
   for (double p : TargetProbabilities())
     st.best_target_probability = std::max(st.best_target_probability, p);
+  TrackQuietSteps(scene_changed || compacted);
+  st.quiet_steps = quiet_.steps;
   st.update_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
       st.replay_seconds;
 
   const PlanResult plan = planner_->Plan(stop);
+  Action chosen = plan.action;
+  if (options_.avoid_revisits_after > 0 && quiet_.steps >= options_.avoid_revisits_after &&
+      RevisitsQuietView(chosen)) {
+    double best = -std::numeric_limits<double>::infinity();
+    for (const ActionValue& v : plan.root) {
+      if (v.visits == 0 || v.value <= best || RevisitsQuietView(v.action)) continue;
+      best = v.value;
+      chosen = v.action;
+    }
+    st.avoided_revisit = chosen != plan.action;
+  }
   st.plan = plan.stats;
-  st.action = Describe(plan.action);
-  last_action_ = plan.action;
+  st.action = Describe(chosen);
+  last_action_ = chosen;
   ++steps_;
   if (st.action.done || steps_ >= options_.max_steps || plan.action == kNoAction) {
     st.action.done = true;

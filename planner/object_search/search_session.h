@@ -35,7 +35,14 @@
 //         reverse; steps whose old observations the new objects would have changed are marked
 //         approximate) and the tree is rebuilt from them (Algorithms 2, 3, 5);
 //       otherwise (pomcp_f, pomcp): the tree restarts from scratch;
-//  8. plans within the stop condition and returns the action with statistics.
+//  8. plans within the stop condition and returns the action with statistics; after
+//     `avoid_revisits_after` steps in a row that changed no probability (no new object, no
+//     successful removal, no P(target) moving by 0.01), an action that would move the robot
+//     back to a configuration it stood in during those steps is replaced by the root's best
+//     other action. The model takes every view as a fresh draw of the detector, but a real
+//     detector answers the same view of an unchanged scene the same way: without this the
+//     tree keeps paying to look again, and the robot shuttles between a few configurations
+//     until the step limit.
 // The first Step has no executed action: it only sets up the belief from what is seen.
 //
 // Thread-safety: none (one Step at a time); Step itself uses PomcpOptions::threads threads.
@@ -89,6 +96,10 @@ struct SessionOptions {
   // Validate() refuses a grid resolution at or above the target's smallest x/y size (appendix H:
   // it measurably fails); ablations that want to show it set this.
   bool allow_coarse_grid = false;
+  // >= 0: steps in a row that changed no probability after which the session does not move
+  // back to a configuration it stood in during them (see Step, 8.); 0 never avoids one (the
+  // paper's loop, right for a detector that draws afresh at every view).
+  int avoid_revisits_after = 0;
 
   static PomcpOptions DefaultPomcpOptions();
   absl::Status Validate() const;
@@ -118,6 +129,10 @@ struct SessionStep {
   std::uint64_t replayed_approximate = 0;
   double replay_seconds = 0.0;
   double update_seconds = 0.0;  // association, grid, particles, growth (without replay)
+  int quiet_steps = 0;          // steps in a row, this one included, that changed nothing
+  // The planner's choice would have moved back to a configuration of those steps, and
+  // `action` is the root's best other action (SessionOptions::avoid_revisits_after).
+  bool avoided_revisit = false;
 };
 
 class SearchSession {
@@ -206,6 +221,10 @@ class SearchSession {
                                       const Measurement& m, const std::vector<int>& assoc,
                                       int first, int last) const;
   ActionChoice Describe(Action a) const;
+  // Starts a new quiet streak at this step, or extends the current one (Step, 8.).
+  void TrackQuietSteps(bool scene_changed);
+  // Whether `a` moves the robot to a configuration of the quiet streak.
+  bool RevisitsQuietView(Action a) const;
 
   Workspace workspace_;
   SessionOptions options_;
@@ -224,6 +243,14 @@ class SearchSession {
   int steps_ = 0;
   bool done_ = false;
   bool replays_on_growth_ = false;  // the variant's
+  // The steps since the belief last moved: P(target) per object and elsewhere when it did,
+  // the configurations the robot viewed from since, and how many steps that is.
+  struct QuietStreak {
+    std::vector<double> probabilities;
+    std::vector<Configuration> visited;
+    int steps = 0;
+  };
+  QuietStreak quiet_;
 };
 
 }  // namespace ferret::planner::object_search

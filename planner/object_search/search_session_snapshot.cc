@@ -22,7 +22,9 @@ constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
 // Version 5: the grid world's log-odds per (cell, support level); older snapshots hold one per
 // cell, which every level of the cell takes. At the end, each object's failed removals (0
 // before).
-constexpr std::uint32_t kSnapshotVersion = 5;
+// Version 6: the quiet streak (SearchSession::QuietStreak) after the failed removals; older
+// snapshots restore with none.
+constexpr std::uint32_t kSnapshotVersion = 6;
 constexpr std::uint32_t kOldestSnapshotVersion = 3;
 
 static_assert(std::is_trivially_copyable_v<SearchState>);
@@ -154,6 +156,15 @@ void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) 
   // Since version 5, after the histories: each object's failed removals.
   w.Put(static_cast<std::uint64_t>(objects_.size()));
   for (const TrackedObject& o : objects_) w.Put(static_cast<std::int32_t>(o.failed_removals));
+  w.Put(static_cast<std::int32_t>(quiet_.steps));
+  w.Put(static_cast<std::uint64_t>(quiet_.probabilities.size()));
+  for (double p : quiet_.probabilities) w.Put(p);
+  w.Put(static_cast<std::uint64_t>(quiet_.visited.size()));
+  for (const Configuration& c : quiet_.visited) {
+    w.Put(static_cast<std::int32_t>(c.base));
+    w.Put(static_cast<std::int32_t>(c.head));
+    w.Put(static_cast<std::int32_t>(c.lift));
+  }
   w.Flush();
 }
 
@@ -296,6 +307,27 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
       std::int32_t failed = 0;
       if (!r.Get(&failed) || failed < 0) return corrupt("failed removals");
       o.failed_removals = failed;
+    }
+  }
+  if (version >= 6) {
+    std::int32_t quiet = 0;
+    if (!r.Get(&quiet) || quiet < 0) return corrupt("quiet steps");
+    s->quiet_.steps = quiet;
+    if (!r.GetCount(&n, sizeof(double)) || n > s->objects_.size() + 1) {
+      return corrupt("quiet probability count");
+    }
+    s->quiet_.probabilities.resize(n);
+    for (double& p : s->quiet_.probabilities) {
+      if (!r.Get(&p) || !std::isfinite(p)) return corrupt("quiet probabilities");
+    }
+    if (!r.GetCount(&n, 3 * sizeof(std::int32_t))) return corrupt("quiet configuration count");
+    s->quiet_.visited.resize(n);
+    for (Configuration& c : s->quiet_.visited) {
+      std::int32_t b = 0, h = 0, l = 0;
+      if (!r.Get(&b) || !r.Get(&h) || !r.Get(&l) || !ValidConfiguration(workspace, b, h, l)) {
+        return corrupt("quiet configuration");
+      }
+      c = {b, h, l};
     }
   }
   if (!r.done()) return corrupt("trailing bytes");

@@ -28,6 +28,9 @@ constexpr int kImageTargetDetectionMinOctants = 6;
 // detection by visible pixels over the suite): below it, the model scales the detector's odds
 // down with the pixels.
 constexpr double kImageTargetDetectionFullPixels = 600.0;
+// Quiet steps after which a session whose target is given by images stops moving back to the
+// views of them (ferretd's detector gives the same answer to the same view).
+constexpr int kImageTargetAvoidRevisitsAfter = 2;
 
 Eigen::Vector3d ToEigen(const v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
 
@@ -289,6 +292,17 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config, const In
   } else if (t.images_size() > 0) {
     o.model.detection_full_pixels = kImageTargetDetectionFullPixels;
   }
+  if (p.avoid_revisits_after() > static_cast<std::uint32_t>(limits.max_session_steps)) {
+    return Bad(
+        fmt::format("planner_options.avoid_revisits_after = {}, must be at most the "
+                    "server's step limit {}",
+                    p.avoid_revisits_after(), limits.max_session_steps));
+  }
+  if (p.avoid_revisits_after() != 0) {
+    o.avoid_revisits_after = static_cast<int>(p.avoid_revisits_after());
+  } else if (t.images_size() > 0) {
+    o.avoid_revisits_after = kImageTargetAvoidRevisitsAfter;
+  }
   if (p.particles() != 0) {
     o.pomcp.particles = static_cast<int>(p.particles());
     o.pomcp.max_particles_per_node = o.pomcp.particles;
@@ -360,6 +374,7 @@ v1::SessionConfig Complete(const v1::SessionConfig& config, const DomainConfig& 
   p->set_failed_removal_discount(o.model.failed_removal_discount);
   p->set_detection_min_octants(static_cast<std::uint32_t>(o.model.detection_min_octants));
   p->set_detection_full_pixels(o.model.detection_full_pixels);
+  p->set_avoid_revisits_after(static_cast<std::uint32_t>(o.avoid_revisits_after));
   p->set_n_odds(static_cast<std::uint32_t>(o.model.n_odds));
   p->set_declare_threshold(o.model.declare_threshold);
   p->set_remove_threshold(o.model.remove_threshold);

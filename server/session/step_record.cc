@@ -31,6 +31,12 @@ std::string ObservationSummary(const os::Measurement& m, const os::SessionStep& 
     s += fmt::format("; {} new objects left out (a session holds at most {})", st.left_out_objects,
                      os::kMaxObjects);
   }
+  if (st.avoided_revisit) {
+    s += fmt::format(
+        "; {} steps changed no probability: the planner's move back to a view of "
+        "them was replaced by its best other action",
+        st.quiet_steps);
+  }
   return s;
 }
 

@@ -249,6 +249,89 @@ TEST_F(SearchSessionTest, ASmallTargetTheDetectorMissesIsNotRuledOut) {
   EXPECT_GT(sized[1][0], 0.1 * sized[0][0]);
 }
 
+// Where a chosen action takes the robot from `c`.
+Configuration After(const ActionChoice& a, Configuration c) {
+  switch (a.kind) {
+    case ObjectSearchModel::Kind::kMoveBase:
+      c.base = a.index;
+      break;
+    case ObjectSearchModel::Kind::kMoveHead:
+      c.head = a.index;
+      break;
+    case ObjectSearchModel::Kind::kMoveLift:
+      c.lift = a.index;
+      break;
+    default:
+      break;
+  }
+  return c;
+}
+
+TEST_F(SearchSessionTest, ViewsThatTellNothingAreNotTakenAgain) {
+  // A table where the detector never sees anything: no view changes any probability. The
+  // paper's loop keeps going back to views it has had; with avoid_revisits_after = 2, from the
+  // second such step on no move returns to a configuration of the streak.
+  auto run = [&](int avoid_after, int* revisits_in_streak, int* replaced) {
+    SessionOptions o;
+    o.planner = PlannerKind::kGpomcp;
+    o.pomcp.particles = 200;
+    o.avoid_revisits_after = avoid_after;
+    auto session = SearchSession::Create(workspace_, o, 7);
+    ASSERT_TRUE(session.ok()) << session.status();
+    Measurement m;
+    m.config = workspace_.initial;
+    std::vector<Configuration> streak;
+    for (int i = 0; i < 16 && !(*session)->done(); ++i) {
+      auto st = (*session)->Step(m, StopCondition::Simulations(300));
+      ASSERT_TRUE(st.ok()) << st.status();
+      if (st->quiet_steps == 0) streak.clear();
+      streak.push_back(m.config);
+      const Configuration next = After(st->action, m.config);
+      if (st->quiet_steps >= 2 && next != m.config &&
+          std::find(streak.begin(), streak.end(), next) != streak.end()) {
+        ++*revisits_in_streak;
+      }
+      if (st->avoided_revisit) ++*replaced;
+      m.config = next;
+    }
+  };
+  int paper_revisits = 0, paper_replaced = 0, revisits = 0, replaced = 0;
+  run(0, &paper_revisits, &paper_replaced);
+  run(2, &revisits, &replaced);
+  EXPECT_GT(paper_revisits, 0);
+  EXPECT_EQ(paper_replaced, 0);
+  EXPECT_EQ(revisits, 0);
+  EXPECT_GT(replaced, 0);
+}
+
+TEST_F(SearchSessionTest, ARestoredSessionRemembersItsQuietViews) {
+  SessionOptions o;
+  o.planner = PlannerKind::kGpomcp;
+  o.pomcp.particles = 200;
+  o.avoid_revisits_after = 2;
+  auto running = SearchSession::Create(workspace_, o, 7);
+  ASSERT_TRUE(running.ok()) << running.status();
+  Measurement m;
+  m.config = workspace_.initial;
+  for (int i = 0; i < 5; ++i) {
+    auto st = (*running)->Step(m, StopCondition::Simulations(300));
+    ASSERT_TRUE(st.ok()) << st.status();
+    m.config = After(st->action, m.config);
+  }
+  auto restored = SearchSession::Restore(workspace_, o, 7, (*running)->Snapshot());
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  for (int i = 0; i < 3; ++i) {
+    const auto a = (*running)->Step(m, StopCondition::Simulations(300));
+    const auto b = (*restored)->Step(m, StopCondition::Simulations(300));
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_EQ(b->quiet_steps, a->quiet_steps);
+    EXPECT_GE(a->quiet_steps, 5);
+    EXPECT_EQ(b->avoided_revisit, a->avoided_revisit);
+    EXPECT_EQ(b->action.action, a->action.action);
+    m.config = After(a->action, m.config);
+  }
+}
+
 // A session judging like an image-target one: a verdict needs 6 of 8 octants.
 std::unique_ptr<SearchSession> MakeStrict(const Workspace& workspace) {
   SessionOptions o;
@@ -561,10 +644,35 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SteppedSession(const Workspace& w
   return session;
 }
 
+// The closing bytes version 6 added: the quiet streak of a session after its first step (the
+// steps, P(target) per object and elsewhere, the one configuration it viewed from).
+std::size_t QuietStreakBytes(const SearchSession& s) {
+  return 4 + 8 + 8 * (s.objects().size() + 1) + 8 + 12;
+}
+
+TEST(SearchSessionSnapshotTest, VersionFiveSnapshotsStillRestore) {
+  const Workspace w = TableWorkspace();
+  SessionOptions o;
+  o.pomcp.particles = 50;
+  auto session = SteppedSession(w, o);
+  ASSERT_TRUE(session.ok()) << session.status();
+  std::string old = (*session)->Snapshot();
+  ASSERT_EQ(old[8], 6);  // the version follows the 8-byte magic, little-endian
+  old[8] = 5;
+  old.resize(old.size() - QuietStreakBytes(**session));
+  auto restored = SearchSession::Restore(w, o, 1, old);
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ((*restored)->TargetProbabilities(), (*session)->TargetProbabilities());
+  old[8] = 6;  // a version-6 snapshot without its quiet streak is damaged
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 // Version 4 held the grid world as one log-odds per cell and no failed removals. On a table
-// whose footprint is the whole workspace every cell has exactly one level, so a version-5
-// snapshot relabelled as version 4, without its closing failed-removal counts (a count and one
-// int32 per object), is a genuine version-4 snapshot: it restores to the same belief.
+// whose footprint is the whole workspace every cell has exactly one level, so a version-6
+// snapshot relabelled as version 4, without its closing quiet streak and failed-removal counts
+// (a count and one int32 per object), is a genuine version-4 snapshot: it restores to the same
+// belief.
 TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   const Workspace w = TableWorkspace();
   SessionOptions o;
@@ -574,9 +682,9 @@ TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   ASSERT_EQ((*session)->grid().num_level_cells(),
             static_cast<std::size_t>((*session)->grid().rows() * (*session)->grid().cols()));
   std::string old = (*session)->Snapshot();
-  ASSERT_EQ(old[8], 5);  // the version follows the 8-byte magic, little-endian
+  ASSERT_EQ(old[8], 6);  // the version follows the 8-byte magic, little-endian
   old[8] = 4;
-  old.resize(old.size() - 8 - 4 * (*session)->objects().size());
+  old.resize(old.size() - QuietStreakBytes(**session) - 8 - 4 * (*session)->objects().size());
   auto restored = SearchSession::Restore(w, o, 1, old);
   ASSERT_TRUE(restored.ok()) << restored.status();
   EXPECT_EQ((*restored)->grid().Probabilities(), (*session)->grid().Probabilities());
@@ -584,7 +692,7 @@ TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   old[8] = 5;  // a version-5 snapshot without its closing counts is damaged
   EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
             absl::StatusCode::kInvalidArgument);
-  old[8] = 6;  // from the future
+  old[8] = 7;  // from the future
   EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
             absl::StatusCode::kInvalidArgument);
 }

@@ -40,6 +40,29 @@ TEST(SessionConfigConvertTest, ATargetGivenByImagesIgnoresPartlyHiddenViews) {
   EXPECT_NE(bad.status().message().find("detection_min_octants"), std::string::npos);
 }
 
+TEST(SessionConfigConvertTest, ATargetGivenByImagesDoesNotGoBackToViewsThatToldNothing) {
+  v1::SessionConfig config = Table();
+  auto measured = FromProto(config);
+  ASSERT_TRUE(measured.ok()) << measured.status();
+  EXPECT_EQ(measured->options.avoid_revisits_after, 0);  // the paper's loop
+
+  config.mutable_target()->add_images("not decoded here");
+  auto imaged = FromProto(config);
+  ASSERT_TRUE(imaged.ok()) << imaged.status();
+  EXPECT_EQ(imaged->options.avoid_revisits_after, 2);
+  EXPECT_EQ(Complete(config, *imaged).planner_options().avoid_revisits_after(), 2u);
+
+  config.mutable_planner_options()->set_avoid_revisits_after(5);
+  auto chosen = FromProto(config);
+  ASSERT_TRUE(chosen.ok()) << chosen.status();
+  EXPECT_EQ(chosen->options.avoid_revisits_after, 5);
+
+  config.mutable_planner_options()->set_avoid_revisits_after(4'000'000'000u);
+  auto bad = FromProto(config);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("avoid_revisits_after"), std::string::npos);
+}
+
 TEST(SessionConfigConvertTest, ATargetGivenByImagesWeighsMissesBySize) {
   v1::SessionConfig config = Table();
   auto measured = FromProto(config);
