@@ -10,6 +10,7 @@
 #include "planner/object_search/history_extension.h"
 
 namespace ferret::planner::object_search {
+
 PomcpOptions SessionOptions::DefaultPomcpOptions() {
   PomcpOptions o;
   o.exploration = -1.0;             // the session uses R_max (ModelOptions::reward_declare)
