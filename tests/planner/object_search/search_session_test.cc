@@ -644,36 +644,25 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SteppedSession(const Workspace& w
   return session;
 }
 
-// The closing bytes version 6 added: the quiet streak of a session after its first step (the
-// steps, P(target) per object and elsewhere, the one configuration it viewed from).
-std::size_t QuietStreakBytes(const SearchSession& s) {
-  return 4 + 8 + 8 * (s.objects().size() + 1) + 8 + 12;
+// A snapshot of a session after its first step (SteppedSession) as `version` wrote it: the
+// version follows the 8-byte magic, little-endian; version 6 added the closing quiet streak
+// (the steps, P(target) per object and elsewhere, the one configuration viewed from), version
+// 5 before it the failed-removal counts (a count and one int32 per object).
+std::string AsVersion(const SearchSession& s, char version) {
+  std::string old = s.Snapshot();
+  EXPECT_EQ(old[8], 6);
+  old[8] = version;
+  const std::size_t n = s.objects().size();
+  if (version < 6) old.resize(old.size() - (4 + 8 + (8 * (n + 1)) + 8 + 12));
+  if (version < 5) old.resize(old.size() - (8 + 4 * n));
+  return old;
 }
 
-TEST(SearchSessionSnapshotTest, VersionFiveSnapshotsStillRestore) {
-  const Workspace w = TableWorkspace();
-  SessionOptions o;
-  o.pomcp.particles = 50;
-  auto session = SteppedSession(w, o);
-  ASSERT_TRUE(session.ok()) << session.status();
-  std::string old = (*session)->Snapshot();
-  ASSERT_EQ(old[8], 6);  // the version follows the 8-byte magic, little-endian
-  old[8] = 5;
-  old.resize(old.size() - QuietStreakBytes(**session));
-  auto restored = SearchSession::Restore(w, o, 1, old);
-  ASSERT_TRUE(restored.ok()) << restored.status();
-  EXPECT_EQ((*restored)->TargetProbabilities(), (*session)->TargetProbabilities());
-  old[8] = 6;  // a version-6 snapshot without its quiet streak is damaged
-  EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
-            absl::StatusCode::kInvalidArgument);
-}
-
-// Version 4 held the grid world as one log-odds per cell and no failed removals. On a table
-// whose footprint is the whole workspace every cell has exactly one level, so a version-6
-// snapshot relabelled as version 4, without its closing quiet streak and failed-removal counts
-// (a count and one int32 per object), is a genuine version-4 snapshot: it restores to the same
-// belief.
-TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
+// Version 4 held the grid world as one log-odds per cell and no failed removals, version 5 no
+// quiet streak. On a table whose footprint is the whole workspace every cell has exactly one
+// level, so a version-6 snapshot relabelled as an older version without what came after it is
+// a genuine snapshot of that version: it restores to the same belief.
+TEST(SearchSessionSnapshotTest, OlderSnapshotsStillRestore) {
   const Workspace w = TableWorkspace();
   SessionOptions o;
   o.pomcp.particles = 50;
@@ -681,20 +670,19 @@ TEST(SearchSessionSnapshotTest, VersionFourSnapshotsStillRestore) {
   ASSERT_TRUE(session.ok()) << session.status();
   ASSERT_EQ((*session)->grid().num_level_cells(),
             static_cast<std::size_t>((*session)->grid().rows() * (*session)->grid().cols()));
-  std::string old = (*session)->Snapshot();
-  ASSERT_EQ(old[8], 6);  // the version follows the 8-byte magic, little-endian
-  old[8] = 4;
-  old.resize(old.size() - QuietStreakBytes(**session) - 8 - 4 * (*session)->objects().size());
-  auto restored = SearchSession::Restore(w, o, 1, old);
-  ASSERT_TRUE(restored.ok()) << restored.status();
-  EXPECT_EQ((*restored)->grid().Probabilities(), (*session)->grid().Probabilities());
-  EXPECT_EQ((*restored)->TargetProbabilities(), (*session)->TargetProbabilities());
-  old[8] = 5;  // a version-5 snapshot without its closing counts is damaged
-  EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
-            absl::StatusCode::kInvalidArgument);
-  old[8] = 7;  // from the future
-  EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  for (char version : {4, 5}) {
+    std::string old = AsVersion(**session, version);
+    auto restored = SearchSession::Restore(w, o, 1, old);
+    ASSERT_TRUE(restored.ok()) << restored.status();
+    EXPECT_EQ((*restored)->grid().Probabilities(), (*session)->grid().Probabilities());
+    EXPECT_EQ((*restored)->TargetProbabilities(), (*session)->TargetProbabilities());
+    old[8] = static_cast<char>(version + 1);  // the next version without its closing bytes
+    EXPECT_EQ(SearchSession::Restore(w, o, 1, old).status().code(),
+              absl::StatusCode::kInvalidArgument)
+        << int{version};
+  }
+  EXPECT_EQ(SearchSession::Restore(w, o, 1, AsVersion(**session, 7)).status().code(),
+            absl::StatusCode::kInvalidArgument);  // from the future
 }
 
 TEST(SearchSessionSnapshotTest, DamagedSnapshotsAreRefused) {
