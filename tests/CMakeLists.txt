@@ -40,6 +40,7 @@ ferret_add_test(planner_test
     planner/object_search/object_search_model_test.cc
     planner/object_search/grid_world_test.cc
     planner/object_search/search_session_test.cc
+    planner/object_search/search_session_snapshot_test.cc
     planner/object_search/reuse_bound_test.cc
   LIBS ferret_planner ferret_sim)
 target_include_directories(planner_test PRIVATE ${PROJECT_SOURCE_DIR})

@@ -177,8 +177,12 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
                  std::string(pipeline.status().message()).c_str());
     return 1;
   }
-  // For the trace only: the detector scoring the target's rendered pixels.
-  auto oracle = pc::SiftDetector::Create((*renderer)->TargetImages(4, 0.45), {});
+  // FERRET_PERFBENCH_TRACE; for the trace only, the detector scoring the target's rendered
+  // pixels.
+  const bool tracing = std::getenv("FERRET_PERFBENCH_TRACE") != nullptr;
+  absl::StatusOr<std::unique_ptr<pc::SiftDetector>> oracle =
+      absl::FailedPreconditionError("not tracing");
+  if (tracing) oracle = pc::SiftDetector::Create((*renderer)->TargetImages(4, 0.45), {});
   ferret::world::Rng rng(seed);
   const world::Workspace& w = scene->workspace;
   const int target = scene->TargetIndex();
@@ -211,9 +215,8 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
             truth.x + error.metres * std::cos(dir), truth.y + error.metres * std::sin(dir),
             truth.yaw + (rng.Bernoulli(0.5) ? 1 : -1) * error.degrees * std::numbers::pi / 180};
         // The tracks before the frame, for the trace of the ones it starts (copied only then).
-        const bool trace = std::getenv("FERRET_PERFBENCH_TRACE") != nullptr;
         const std::vector<pc::Track> tracks_before =
-            trace ? (*pipeline)->tracker().tracks() : std::vector<pc::Track>{};
+            tracing ? (*pipeline)->tracker().tracks() : std::vector<pc::Track>{};
         auto result = (*pipeline)->Process(frame);
         if (!result.ok()) {
           std::fprintf(stderr, "ferret-perfbench: %s frame %d: %s\n", scene->name.c_str(), frames,
@@ -231,7 +234,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         f->moveability.push_back(t.moveability_ms);
         const pc::Pose2D& p = result->registration.pose;
         if (result->registration.converged) ++f->registration_converged;
-        if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+        if (tracing) {
           std::fprintf(stderr,
                        "%s c%d%d%d registration %d lm %d %.0f ms info %.5f corr %d fit %.2f err "
                        "%.4f m %.3f deg\n",
@@ -251,7 +254,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
         f->max_tracks =
             std::max(f->max_tracks, static_cast<int>((*pipeline)->tracker().tracks().size()));
         f->tracks_created = static_cast<int>((*pipeline)->tracker().next_id() - 1);
-        if (trace) {
+        if (tracing) {
           TraceNewTracks(scene->name, c, tracks_before, (*pipeline)->tracker().tracks());
         }
         if (target >= 0 && present[static_cast<std::size_t>(target)]) {
@@ -297,7 +300,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
           }
           const bool expected = std::min(o.box.extents.x(), o.box.extents.y()) >= 0.04 &&
                                 alone[i] > 0 && seen >= 0.3 * alone[i];
-          if (std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+          if (tracing) {
             std::fprintf(
                 stderr,
                 "%s c%d%d%d %-8s seen %5d/%5d expected %d found %d (%zu objects, %d clusters)\n",
@@ -332,7 +335,7 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
           }
           (static_cast<int>(i) == target ? f->target_scores : f->other_scores)
               .push_back(po.measurement.detection_probability);
-          if (counted && std::getenv("FERRET_PERFBENCH_TRACE") != nullptr) {
+          if (counted && tracing) {
             // The colour cue again on the renderer's own pixels of the target: what a perfect
             // mask would score, to tell a mask that takes in the background from a target that
             // looks unlike its reference images.

@@ -368,9 +368,8 @@ std::vector<std::vector<SearchSession::Planner::Replay>> SearchSession::ExtendHi
   return replays;
 }
 
-void SearchSession::TrackQuietSteps(bool scene_changed) {
+void SearchSession::TrackQuietSteps(std::vector<double> p, bool scene_changed) {
   constexpr double kMoved = 0.01;  // a change of P(target) that counts
-  std::vector<double> p = TargetProbabilities();
   double elsewhere = 1.0;
   for (double v : p) elsewhere -= v;
   p.push_back(elsewhere);
@@ -391,23 +390,27 @@ void SearchSession::TrackQuietSteps(bool scene_changed) {
 }
 
 bool SearchSession::RevisitsQuietView(Action a) const {
-  if (a == kNoAction) return false;
-  int index = 0;
-  Configuration next = config_;
-  switch (model_->Decode(a, &index)) {
+  const ActionChoice c = Describe(a);
+  if (!c.IsMove()) return false;
+  const Configuration next = c.After(config_);
+  return std::find(quiet_.visited.begin(), quiet_.visited.end(), next) != quiet_.visited.end();
+}
+
+Configuration ActionChoice::After(Configuration c) const {
+  switch (kind) {
     case ObjectSearchModel::Kind::kMoveBase:
-      next.base = index;
+      c.base = index;
       break;
     case ObjectSearchModel::Kind::kMoveHead:
-      next.head = index;
+      c.head = index;
       break;
     case ObjectSearchModel::Kind::kMoveLift:
-      next.lift = index;
+      c.lift = index;
       break;
     default:
-      return false;
+      break;
   }
-  return std::find(quiet_.visited.begin(), quiet_.visited.end(), next) != quiet_.visited.end();
+  return c;
 }
 
 ActionChoice SearchSession::Describe(Action a) const {
@@ -658,15 +661,17 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
   }
   st.new_objects = new_count;
   st.particles = static_cast<int>(particles_.size());
-  for (double p : TargetProbabilities())
+  std::vector<double> probabilities = TargetProbabilities();
+  for (double p : probabilities)
     st.best_target_probability = std::max(st.best_target_probability, p);
-  TrackQuietSteps(scene_changed || compacted);
+  TrackQuietSteps(std::move(probabilities), scene_changed || compacted);
   st.quiet_steps = quiet_.steps;
   st.update_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
       st.replay_seconds;
 
   const PlanResult plan = planner_->Plan(stop);
+  st.plan = plan.stats;
   Action chosen = plan.action;
   if (options_.avoid_revisits_after > 0 && quiet_.steps >= options_.avoid_revisits_after &&
       RevisitsQuietView(chosen)) {
@@ -677,8 +682,8 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
       chosen = v.action;
     }
     st.avoided_revisit = chosen != plan.action;
+    if (st.avoided_revisit) st.plan.expected_value = best;
   }
-  st.plan = plan.stats;
   st.action = Describe(chosen);
   last_action_ = chosen;
   ++steps_;

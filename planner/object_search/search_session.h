@@ -112,6 +112,15 @@ struct ActionChoice {
   int index = 0;                // pose, preset or level index; object index for remove/declare
   std::uint64_t object_id = 0;  // for remove / declare
   bool done = false;            // a declaration, or the step limit
+
+  bool IsMove() const {
+    return action != kNoAction && (kind == ObjectSearchModel::Kind::kMoveBase ||
+                                   kind == ObjectSearchModel::Kind::kMoveHead ||
+                                   kind == ObjectSearchModel::Kind::kMoveLift);
+  }
+  // The configuration the robot stands in after this action from `c` (`c` itself for anything
+  // but a move).
+  Configuration After(Configuration c) const;
 };
 
 struct SessionStep {
@@ -131,7 +140,8 @@ struct SessionStep {
   double update_seconds = 0.0;  // association, grid, particles, growth (without replay)
   int quiet_steps = 0;          // steps in a row, this one included, that changed nothing
   // The planner's choice would have moved back to a configuration of those steps, and
-  // `action` is the root's best other action (SessionOptions::avoid_revisits_after).
+  // `action` is the root's best other action (SessionOptions::avoid_revisits_after; then
+  // plan.expected_value is that action's value).
   bool avoided_revisit = false;
 };
 
@@ -222,7 +232,8 @@ class SearchSession {
                                       int first, int last) const;
   ActionChoice Describe(Action a) const;
   // Starts a new quiet streak at this step, or extends the current one (Step, 8.).
-  void TrackQuietSteps(bool scene_changed);
+  // `probabilities`: TargetProbabilities() after this step's update.
+  void TrackQuietSteps(std::vector<double> probabilities, bool scene_changed);
   // Whether `a` moves the robot to a configuration of the quiet streak.
   bool RevisitsQuietView(Action a) const;
 
