@@ -144,13 +144,9 @@ void MeasurementWorld::Execute(const planner::object_search::ActionChoice& a,
   const int object = static_cast<int>(target_track) - 1;
   switch (a.kind) {
     case planner::object_search::ObjectSearchModel::Kind::kMoveBase:
-      config_.base = a.index;
-      break;
     case planner::object_search::ObjectSearchModel::Kind::kMoveHead:
-      config_.head = a.index;
-      break;
     case planner::object_search::ObjectSearchModel::Kind::kMoveLift:
-      config_.lift = a.index;
+      config_ = a.After(config_);
       break;
     case planner::object_search::ObjectSearchModel::Kind::kRemove: {
       const bool ok = object >= 0 && object < static_cast<int>(scene_.objects.size()) &&
