@@ -17,13 +17,13 @@ namespace ferret::perception {
 absl::Status SplitOptions::Validate() const {
   if (!(min_width >= 0) || !(tolerance >= 0) || !(cell > 0) || !(min_fill > 0 && min_fill <= 1) ||
       !(min_part_side >= 0) || min_part_points < 1 || !(height_step >= 0) ||
-      !(min_part_width >= 0)) {
+      !(min_part_width >= 0) || !(min_cover > 0 && min_cover <= 1)) {
     return absl::InvalidArgumentError(fmt::format(
         "SplitOptions: min_width = {} (>= 0), tolerance = {} (>= 0), cell = {} (> 0), min_fill "
         "= {} (in (0, 1]), min_part_side = {} (>= 0), min_part_points = {} (>= 1), height_step "
-        "= {} (>= 0), min_part_width = {} (>= 0)",
+        "= {} (>= 0), min_part_width = {} (>= 0), min_cover = {} (in (0, 1])",
         min_width, tolerance, cell, min_fill, min_part_side, min_part_points, height_step,
-        min_part_width));
+        min_part_width, min_cover));
   }
   return absl::OkStatus();
 }
@@ -46,6 +46,10 @@ cv::RotatedRect Footprint(const std::vector<Eigen::Vector3d>& points,
 
 bool Narrow(const cv::RotatedRect& r, double min_width) {
   return std::min(r.size.width, r.size.height) < min_width;
+}
+
+bool Small(const cv::RotatedRect& r, double min_width) {
+  return std::max(r.size.width, r.size.height) < min_width;
 }
 
 // Which parts of a cue are fragments rather than objects.
@@ -79,8 +83,10 @@ bool IsFragment(const std::vector<Eigen::Vector3d>& points, const std::vector<in
   return sides < 2;
 }
 
-// Fragments (above) join the large part nearest to their centroid; with fewer than two large
-// parts nothing is split.
+// Fragments (above) join the large part nearest to their centroid among those that reach as
+// high as the fragment (within height_step): a strip of a tall box's side seen above a cup
+// beside it is the box's, however near the cup's rim it comes. With fewer than two large parts
+// nothing is split.
 Parts AbsorbFragments(const std::vector<Eigen::Vector3d>& points, Parts parts,
                       const SplitOptions& options, Fragments kind) {
   Parts large, small;
@@ -105,13 +111,25 @@ Parts AbsorbFragments(const std::vector<Eigen::Vector3d>& points, Parts parts,
       probes.emplace_back(points[static_cast<std::size_t>(large[k][i])], k);
     }
   }
+  auto top = [&](const std::vector<int>& part) {
+    double z = -std::numeric_limits<double>::infinity();
+    for (int i : part) z = std::max(z, points[static_cast<std::size_t>(i)].z());
+    return z;
+  };
+  std::vector<double> tops;
+  tops.reserve(large.size());
+  for (const auto& p : large) tops.push_back(top(p));
+  const double highest = *std::max_element(tops.begin(), tops.end());
   for (const auto& fragment : small) {
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int i : fragment) centroid += points[static_cast<std::size_t>(i)];
     centroid /= static_cast<double>(fragment.size());
+    // A fragment above every part goes to the nearest of all.
+    const double reach = std::min(top(fragment), highest) - options.height_step;
     std::size_t best = 0;
     double best_d = std::numeric_limits<double>::infinity();
     for (const auto& [p, k] : probes) {
+      if (options.height_step > 0 && tops[k] < reach) continue;
       const double d = (p - centroid).squaredNorm();
       if (d < best_d) {
         best_d = d;
@@ -159,7 +177,7 @@ Rect LargestRectangle(const std::vector<char>& free, int nx, int ny) {
 // from every neighbour's belong to different objects.
 Parts SplitByHeight(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& members,
                     const SplitOptions& options) {
-  if (!(options.height_step > 0) || Narrow(Footprint(points, members), options.min_width)) {
+  if (!(options.height_step > 0) || Small(Footprint(points, members), options.min_width)) {
     return {members};
   }
   Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
@@ -249,16 +267,28 @@ Parts SplitByShape(const std::vector<Eigen::Vector3d>& points, const std::vector
     occupied[static_cast<std::size_t>(cell.y()) * nx + cell.x()] = 1;
   }
   const auto filled = std::count(occupied.begin(), occupied.end(), 1);
-  if (static_cast<double>(filled) >= options.min_fill * nx * ny) return {members};
+  const bool fills = static_cast<double>(filled) >= options.min_fill * nx * ny;
+  if (fills) {
+    if (!(options.min_cover < 1)) return {members};
+    // Only a footprint with a notch an object's side fits in (a U's inside) is cut.
+    std::vector<char> empty(occupied.size());
+    for (std::size_t k = 0; k < empty.size(); ++k) empty[k] = occupied[k] == 0 ? 1 : 0;
+    const Rect notch = LargestRectangle(empty, nx, ny);
+    if (std::min(notch.w, notch.h) < side) return {members};
+  }
 
   // Rectangles, the largest first.
   std::vector<int> label(occupied.size(), -1);
   std::vector<char> free = occupied;
   int rectangles = 0;
+  bool stubby = false;
   constexpr int kMaxParts = 16;
   while (rectangles < kMaxParts) {
     const Rect rect = LargestRectangle(free, nx, ny);
     if (std::min(rect.w, rect.h) < side) break;
+    // The walls of a U are long; a cut of a full footprint into squares of the smallest side
+    // is a cut across objects.
+    stubby = stubby || std::max(rect.w, rect.h) < 2 * side;
     for (int y = rect.y; y < rect.y + rect.h; ++y) {
       for (int x = rect.x; x < rect.x + rect.w; ++x) {
         const std::size_t k = static_cast<std::size_t>(y) * nx + x;
@@ -269,6 +299,13 @@ Parts SplitByShape(const std::vector<Eigen::Vector3d>& points, const std::vector
     ++rectangles;
   }
   if (rectangles < 2) return {members};
+  if (fills) {
+    if (stubby) return {members};
+    const auto covered = std::count_if(label.begin(), label.end(), [](int l) { return l >= 0; });
+    if (static_cast<double>(covered) < options.min_cover * static_cast<double>(filled)) {
+      return {members};
+    }
+  }
   // Every other cell takes the label of the nearest rectangle (breadth first, 4-neighbours).
   std::deque<int> queue;
   for (int k = 0; k < nx * ny; ++k) {
@@ -301,12 +338,13 @@ Parts SplitByShape(const std::vector<Eigen::Vector3d>& points, const std::vector
 std::vector<std::vector<int>> SplitTouching(const std::vector<Eigen::Vector3d>& points,
                                             const std::vector<int>& members,
                                             const SplitOptions& options) {
+  const cv::RotatedRect footprint = Footprint(points, members);
   if (members.size() < 2 * static_cast<std::size_t>(options.min_part_points) ||
-      Narrow(Footprint(points, members), options.min_width)) {
+      Small(footprint, options.min_width)) {
     return {members};
   }
   Parts by_gaps = {members};
-  if (options.tolerance > 0) {
+  if (options.tolerance > 0 && !Narrow(footprint, options.min_width)) {
     by_gaps = AbsorbFragments(points, EuclideanComponents(points, members, options.tolerance),
                               options, Fragments::kSmallOrLines);
   }

@@ -270,6 +270,15 @@ int RunScene(const std::string& path, int max_frames, std::uint64_t seed,
               if (SameBox(po.measurement.box, goal.box)) hit = &po;
               if (po.measurement.box.FootprintContains(goal.box.center.x(), goal.box.center.y())) {
                 merged = true;
+                if (tracing && !SameBox(po.measurement.box, goal.box)) {
+                  const Eigen::Vector3d& e = po.measurement.box.extents;
+                  std::fprintf(stderr,
+                               "%s c%d%d%d target merged into a box at (%.3f, %.3f, %.3f) of "
+                               "%.3f x %.3f x %.3f, %d points\n",
+                               scene->name.c_str(), b, h, l, po.measurement.box.center.x(),
+                               po.measurement.box.center.y(), po.measurement.box.center.z(), e.x(),
+                               e.y(), e.z(), po.points);
+                }
               }
             }
             if (hit != nullptr) {

@@ -96,6 +96,31 @@ TEST(ClusterSplitTest, ThreeTouchingBoxesInAUAreThreeObjects) {
   EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 3));
 }
 
+TEST(ClusterSplitTest, AUWhoseWallsTheMapThickenedIsStillThreeObjects) {
+  // The U above as a fused map may hold it, each wall 2.5 cm thicker than it is: the
+  // footprint fills 70 % of its rectangle, but its inside is still a notch a cup fits in.
+  world::Rng rng(7);
+  Surfaces s;
+  s.Box(0, {1.22, -0.10, 0.7}, {1.28, 0.10, 1.0}, true, &rng);
+  s.Box(1, {1.28, -0.10, 0.7}, {1.40, -0.045, 1.0}, true, &rng, false);
+  s.Box(2, {1.28, 0.045, 0.7}, {1.40, 0.10, 1.0}, true, &rng, false);
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 3));
+  SplitOptions by_fill_alone;
+  by_fill_alone.min_cover = 1;
+  EXPECT_EQ(SplitTouching(s.points, s.All(), by_fill_alone).size(), 1u);
+}
+
+TEST(ClusterSplitTest, ACanAsTallAsTheBoxesBesideItIsNotCutIntoSquares) {
+  // Nothing tells the can from the boxes 5 mm beside it (no gap, no step in height): the
+  // largest rectangles would run across all three, so the cluster stays as it was.
+  world::Rng rng(5);
+  Surfaces s;
+  s.Box(0, {1.28, -0.07, 0.7}, {1.40, -0.04, 1.0}, true, &rng);
+  s.Box(1, {1.28, 0.04, 0.7}, {1.40, 0.07, 1.0}, true, &rng);
+  s.Cylinder(2, {1.34, 0.0}, 0.035, 0.70, 1.0, &rng);
+  EXPECT_EQ(SplitTouching(s.points, s.All(), {}).size(), 1u);
+}
+
 TEST(ClusterSplitTest, ACupInANookOfBoxesIsAnObjectOfItsOwn) {
   // Two boxes 5 mm from the cup on either side, nearer than segmentation's tolerance.
   world::Rng rng(2);
@@ -119,6 +144,45 @@ TEST(ClusterSplitTest, ACupTouchingTallerBoxesComesApartByItsHeight) {
   EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), no_gaps), 3, 0.9));
   no_gaps.height_step = 0;
   EXPECT_EQ(SplitTouching(s.points, s.All(), no_gaps).size(), 1u);
+}
+
+TEST(ClusterSplitTest, ACupAgainstOneWallComesApartThoughTheClusterIsNarrow) {
+  // The nook with its front and one wall taken away: a 6 cm cup 5 mm from a 2 cm wall, a
+  // cluster under 9 cm across. Only the height cue applies to so narrow a cluster, and it
+  // parts them.
+  world::Rng rng(6);
+  Surfaces s;
+  s.Box(0, {1.28, 0.035, 0.7}, {1.40, 0.055, 1.0}, true, &rng);
+  s.Cylinder(1, {1.34, 0.0}, 0.03, 0.70, 0.80, &rng);
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 2, 0.9));
+  SplitOptions no_height;
+  no_height.height_step = 0;
+  EXPECT_EQ(SplitTouching(s.points, s.All(), no_height).size(), 1u);
+}
+
+TEST(ClusterSplitTest, AWallsSideSeenAboveACupStaysWithTheWall) {
+  // A wall 5 mm beside a cup, seen from the front and low: of the wall only its front face, the
+  // front edge of its top and strips of its side above the cup's rim show, the strips' tops broken
+  // where the sampling thins out. The strips are fragments; they reach higher than the cup ever
+  // does, so they go to the wall, not to the cup whose rim they touch.
+  world::Rng rng(8);
+  Surfaces s;
+  auto add = [&](int id, double x, double y, double z) {
+    s.points.emplace_back(x + 0.001 * rng.Normal(), y + 0.001 * rng.Normal(),
+                          z + 0.001 * rng.Normal());
+    s.owner.push_back(id);
+  };
+  for (double y = 0.035; y <= 0.055; y += kStep) {
+    for (double z = 0.7; z <= 1.0; z += kStep) add(0, 1.28, y, z);
+    for (double x = 1.28; x <= 1.30; x += kStep) add(0, x, y, 1.0);  // the top's front edge
+  }
+  for (double x = 1.29; x <= 1.40; x += kStep) {
+    const double top = x < 1.34 ? 0.89 + 0.8 * (x - 1.29) : 0.86 + 0.8 * (x - 1.34);
+    for (double z = 0.80; z <= top; z += kStep) add(0, x, 0.037, z);
+  }
+  s.Cylinder(1, {1.34, 0.0}, 0.03, 0.70, 0.80, &rng);
+  // The cup's outermost points share the strips' cells.
+  EXPECT_TRUE(s.OnePartPerObject(SplitTouching(s.points, s.All(), {}), 2, 0.95));
 }
 
 TEST(ClusterSplitTest, SingleObjectsStayWhole) {
@@ -186,7 +250,8 @@ TEST(ClusterSplitTest, APotWithStripsAtItsSilhouetteStaysWhole) {
 }
 
 TEST(ClusterSplitTest, NarrowClustersAreLeftAlone) {
-  // Two thin boxes side by side, 8 cm deep together: a gripper takes the cluster as it is.
+  // Two thin boxes of one height side by side, 8 cm deep together: a gripper takes the
+  // cluster as it is.
   world::Rng rng(4);
   Surfaces s;
   s.Box(0, {1.0, -0.10, 0.7}, {1.04, 0.10, 0.9}, true, &rng);
