@@ -40,6 +40,10 @@ absl::Status SessionOptions::Validate() const {
     return absl::InvalidArgumentError(fmt::format(
         "SessionOptions::avoid_revisits_after = {}, must be >= 0", avoid_revisits_after));
   }
+  if (!(refresh_slabs_up_to >= 0.0)) {
+    return absl::InvalidArgumentError(
+        fmt::format("SessionOptions::refresh_slabs_up_to = {}, must be >= 0", refresh_slabs_up_to));
+  }
   if (!(association_distance > 0.0)) {
     return absl::InvalidArgumentError(fmt::format(
         "SessionOptions::association_distance = {}, must be > 0", association_distance));
@@ -139,6 +143,20 @@ absl::Status SearchSession::CheckMeasurement(const Measurement& m) const {
     }
   }
   return absl::OkStatus();
+}
+
+void SearchSession::RefreshSlabs() {
+  // A slab must turn into a body at least this much thicker: measurement noise on a thin
+  // object's box does not change the model.
+  constexpr double kThicker = 0.01;
+  for (TrackedObject& o : objects_) {
+    const double first = o.box.extents.minCoeff();
+    if (o.removed || first > options_.refresh_slabs_up_to ||
+        o.latest_box.extents.minCoeff() < first + kThicker) {
+      continue;
+    }
+    o.box = o.latest_box;
+  }
 }
 
 std::vector<int> SearchSession::Associate(const Measurement& m, int* new_count) {
@@ -624,6 +642,7 @@ absl::StatusOr<SessionStep> SearchSession::Step(const Measurement& m, const Stop
     st.inherited_visits = st.kept_visits;
   }
   if (new_count > 0) {
+    RefreshSlabs();
     if (absl::Status s = RebuildModel(); !s.ok()) return s;
   }
 

@@ -8,7 +8,10 @@
 //     get the next object ids; a known object keeps its first box, so that the model's
 //     geometry (and with it the tree's observations) stays fixed, while the actions name the
 //     object by its latest box (a tracked object seen more fully, or partly taken away, has
-//     moved its centre; the robot acts where it is now). A session holds at most
+//     moved its centre; the robot acts where it is now). Only a first box that was a slab
+//     (`refresh_slabs_up_to`) gives way to a thicker latest box, and only when new objects
+//     rebuild the model anyway: a sliver's box hides nothing behind it and holds no target,
+//     and it would stay so for the whole search. A session holds at most
 //     kMaxObjects objects, removed ones included: when the new ones do not fit, the removed
 //     ones (taken away, or tracks perception found to be parts of others) are dropped, the
 //     others renumbered and the tree started afresh; beyond that the new objects with the
@@ -100,6 +103,11 @@ struct SessionOptions {
   // back to a configuration it stood in during them (see Step, 8.); 0 never avoids one (the
   // paper's loop, right for a detector that draws afresh at every view).
   int avoid_revisits_after = 0;
+  // Metres: a known object whose first box is at most this thin on its thinnest side (a face
+  // seen edge-on, the sliver of an object showing beside its occluder) takes its latest box as
+  // its geometry when the model grows anyway, if that box is at least 1 cm thicker (see Step,
+  // 2.). 0 keeps every first box.
+  double refresh_slabs_up_to = 0.025;
 
   static PomcpOptions DefaultPomcpOptions();
   absl::Status Validate() const;
@@ -202,6 +210,8 @@ class SearchSession {
   // Indices into objects_ per measured object (new objects appended).
   std::vector<int> Associate(const Measurement& m, int* new_count);
   absl::Status RebuildModel();
+  // Step 2.'s slab refresh, before RebuildModel.
+  void RefreshSlabs();
   // Drops the removed objects, renumbering the others (in order) in objects_, knowledge_ and
   // `assoc` (a measurement associated with a dropped object becomes `left_out`).
   void DropRemovedObjects(std::vector<int>& assoc, int left_out);

@@ -197,6 +197,38 @@ TEST_F(SearchSessionTest, AssociationKeepsIdsStable) {
   EXPECT_EQ((*restored)->objects()[0].latest_box.center.x(), moved.center.x());
 }
 
+TEST_F(SearchSessionTest, ACupFirstSeenAsASliverTakesItsWholeBoxWhenTheModelGrows) {
+  // Seen first as a 2 cm sliver beside an occluder, then whole: the sliver stays the model's
+  // geometry until new objects rebuild the model, then the whole cup's box does. A thin object
+  // measured thin keeps its box.
+  auto session = Make(PlannerKind::kGpomcp);
+  const Box sliver = OnTable(0.9, -0.2, 0.02, 0.08, 0.1);
+  const Box board = OnTable(1.2, 0.3, 0.015, 0.2, 0.15);
+  Measurement m;
+  m.objects = {Seen(1, sliver, 0.2), Seen(2, board, 0.1)};
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  m.config = workspace_.initial;
+  m.objects[0].box = mug_;
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  EXPECT_EQ(session->objects()[0].box.extents.x(), sliver.extents.x());  // no growth yet
+  m.objects.push_back(Seen(3, OnTable(1.0, 0.2, 0.07, 0.07, 0.12), 0.1));
+  ASSERT_TRUE(session->Step(m, StopCondition::Simulations(200)).ok());
+  ASSERT_EQ(session->objects().size(), 3u);
+  EXPECT_EQ(session->objects()[0].box.extents.x(), mug_.extents.x());
+  EXPECT_EQ(session->objects()[0].box.center.x(), mug_.center.x());
+  EXPECT_EQ(session->objects()[1].box.extents.x(), board.extents.x());
+  SessionOptions keep = session->options();
+  keep.refresh_slabs_up_to = 0;
+  auto kept = SearchSession::Create(workspace_, keep, 7);
+  ASSERT_TRUE(kept.ok());
+  m.objects = {Seen(1, sliver, 0.2), Seen(2, board, 0.1)};
+  ASSERT_TRUE((*kept)->Step(m, StopCondition::Simulations(200)).ok());
+  m.objects = {Seen(1, mug_, 0.2), Seen(2, board, 0.1),
+               Seen(3, OnTable(1.0, 0.2, 0.07, 0.07, 0.12), 0.1)};
+  ASSERT_TRUE((*kept)->Step(m, StopCondition::Simulations(200)).ok());
+  EXPECT_EQ((*kept)->objects()[0].box.extents.x(), sliver.extents.x());
+}
+
 TEST_F(SearchSessionTest, DetectionsMoveTheTargetPosterior) {
   auto session = Make(PlannerKind::kGpomcp);
   Measurement m;
