@@ -175,11 +175,10 @@ Rect LargestRectangle(const std::vector<char>& free, int nx, int ny) {
 
 // Cue 2 of the file comment on one part: cells whose tops differ by more than height_step
 // from every neighbour's belong to different objects.
+// `footprint` is Footprint(points, members).
 Parts SplitByHeight(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& members,
-                    const SplitOptions& options) {
-  if (!(options.height_step > 0) || Small(Footprint(points, members), options.min_width)) {
-    return {members};
-  }
+                    const cv::RotatedRect& footprint, const SplitOptions& options) {
+  if (!(options.height_step > 0) || Small(footprint, options.min_width)) return {members};
   Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
   for (int i : members) {
     lo = lo.cwiseMin(points[static_cast<std::size_t>(i)].head<2>());
@@ -343,15 +342,22 @@ std::vector<std::vector<int>> SplitTouching(const std::vector<Eigen::Vector3d>& 
       Small(footprint, options.min_width)) {
     return {members};
   }
-  Parts by_gaps = {members};
-  if (options.tolerance > 0 && !Narrow(footprint, options.min_width)) {
-    by_gaps = AbsorbFragments(points, EuclideanComponents(points, members, options.tolerance),
-                              options, Fragments::kSmallOrLines);
-  }
   Parts out;
-  for (const auto& part : by_gaps) {
-    for (const auto& level : SplitByHeight(points, part, options)) {
-      for (auto& p : SplitByShape(points, level, options)) out.push_back(std::move(p));
+  if (Narrow(footprint, options.min_width)) {
+    // The height cue alone (SplitOptions::min_width); its parts are as narrow.
+    out = SplitByHeight(points, members, footprint, options);
+  } else {
+    Parts by_gaps = {members};
+    if (options.tolerance > 0) {
+      by_gaps = AbsorbFragments(points, EuclideanComponents(points, members, options.tolerance),
+                                options, Fragments::kSmallOrLines);
+    }
+    for (const auto& part : by_gaps) {
+      const cv::RotatedRect part_footprint =
+          by_gaps.size() == 1 ? footprint : Footprint(points, part);
+      for (const auto& level : SplitByHeight(points, part, part_footprint, options)) {
+        for (auto& p : SplitByShape(points, level, options)) out.push_back(std::move(p));
+      }
     }
   }
   for (auto& p : out) std::sort(p.begin(), p.end());
