@@ -149,6 +149,7 @@ void SearchSession::RefreshSlabs() {
   // A slab must turn into a body at least this much thicker: measurement noise on a thin
   // object's box does not change the model.
   constexpr double kThicker = 0.01;
+  if (!(options_.refresh_slabs_up_to > 0)) return;
   for (TrackedObject& o : objects_) {
     const double first = o.box.extents.minCoeff();
     if (o.removed || first > options_.refresh_slabs_up_to ||
