@@ -34,18 +34,43 @@ class ObservationTable {
   // Precondition: id < size().
   const Observation& Get(ObservationId id) const { return values_[id]; }
   std::size_t size() const { return values_.size(); }
+  // Keeps only the observations `old_ids` names, renumbered: new id i is old id old_ids[i].
+  // In place, keeping the tables' memory. Precondition: the ids are distinct and < size().
+  void Renumber(const std::vector<ObservationId>& old_ids) {
+    constexpr ObservationId kDropped = ~ObservationId{0};
+    new_ids_.assign(values_.size(), kDropped);
+    spare_.clear();
+    for (std::size_t i = 0; i < old_ids.size(); ++i) {
+      new_ids_[old_ids[i]] = static_cast<ObservationId>(i);
+      spare_.push_back(std::move(values_[old_ids[i]]));
+    }
+    values_.swap(spare_);
+    spare_.clear();
+    for (auto it = ids_.begin(); it != ids_.end();) {
+      const ObservationId id = new_ids_[it->second];
+      if (id == kDropped) {
+        ids_.erase(it++);
+      } else {
+        it->second = id;
+        ++it;
+      }
+    }
+  }
   void clear() {
     ids_.clear();
     values_.clear();
   }
   std::size_t MemoryBytes() const {
-    return values_.capacity() * sizeof(Observation) +
+    return (values_.capacity() + spare_.capacity()) * sizeof(Observation) +
+           new_ids_.capacity() * sizeof(ObservationId) +
            ids_.capacity() * (sizeof(Observation) + sizeof(ObservationId) + 1);
   }
 
  private:
   absl::flat_hash_map<Observation, ObservationId> ids_;
   std::vector<Observation> values_;
+  std::vector<Observation> spare_;      // Renumber's, kept to reuse its memory
+  std::vector<ObservationId> new_ids_;  // Renumber's old id -> new id
 };
 
 }  // namespace ferret::planner

@@ -23,6 +23,10 @@ struct PlanStats {
   bool node_budget_reached = false;
   double expected_value = 0.0;  // merged Q of the chosen action
   int threads = 1;
+  // Each thread's time in its search loop, summed over threads: with several threads, the
+  // rest of threads * elapsed_seconds is time a thread waited (for the slowest one to finish
+  // its share of a budget in simulations, or to be started).
+  double thread_search_seconds = 0.0;
   std::uint64_t trajectories = 0;  // recorded simulation histories, all threads
   std::size_t trajectory_bytes = 0;
   bool trajectory_budget_reached = false;

@@ -169,6 +169,7 @@ class Pomcp {
     const std::size_t nodes_before = TotalNodes();
     for (Worker& w : workers_) {
       w.simulations = 0;
+      w.search_seconds = 0.0;
       w.max_depth = 0;
       w.termination = Termination::kSimulations;
       w.tree.clear_budget_flag();
@@ -202,6 +203,7 @@ class Pomcp {
     st.termination = workers_[0].termination;
     for (Worker& w : workers_) {
       st.simulations += w.simulations;
+      st.thread_search_seconds += w.search_seconds;
       st.max_depth = std::max(st.max_depth, w.max_depth);
       st.rollout_cut = st.rollout_cut || w.rollout_cut;
       st.node_budget_reached = st.node_budget_reached || w.tree.budget_reached();
@@ -362,15 +364,13 @@ class Pomcp {
       if (options_.reuse_tree && matching[i] != kNoNode) {
         std::vector<ObservationId> old_ids;
         w.tree.Reroot(matching[i], &old_ids);
-        ObservationTable<Observation> table;
-        for (ObservationId old : old_ids) table.Intern(w.observations.Get(old));
-        w.observations = std::move(table);
+        w.observations.Renumber(old_ids);
         inherited_visits_ += w.tree.v(w.tree.root()).visits;
       } else {
         w.tree.Clear();
         w.observations.clear();
       }
-      w.particle_slots.clear();
+      w.slots_used = 0;
       if (options_.record_trajectories) {
         const auto equal = [](const Observation& a, const Observation& b) { return a == b; };
         if constexpr (HasReplayStep<M>) {
@@ -393,10 +393,15 @@ class Pomcp {
   struct alignas(128) Worker {
     SearchTree tree;
     ObservationTable<Observation> observations;
+    // Particles of tree nodes; the first slots_used are in use. Slots past it keep their
+    // memory for the next plan (freed and allocated again at every move, they were faulted in
+    // again, and two threads faulting at once wait on each other).
     std::vector<std::vector<State>> particle_slots;
+    std::size_t slots_used = 0;
     Trajectories trajectories;
     Rng rng;
     std::uint64_t simulations = 0;
+    double search_seconds = 0.0;  // the last Search's
     int max_depth = 0;
     Termination termination = Termination::kSimulations;
     bool rollout_cut = false;             // a rollout of this plan ended at MustAbandon
@@ -407,7 +412,7 @@ class Pomcp {
   void ClearWorker(Worker& w) {
     w.tree.Clear();
     w.observations.clear();
-    w.particle_slots.clear();
+    w.slots_used = 0;
     w.trajectories.Clear();
     inherited_visits_ = 0;
   }
@@ -485,6 +490,7 @@ class Pomcp {
   void Search(Worker& w, const StopCondition& stop) {
     const auto n = static_cast<std::uint32_t>(belief_.size());
     const bool record = options_.record_trajectories;
+    const auto start = std::chrono::steady_clock::now();
     w.stop = &stop;
     w.rollout_cut = false;
     while (!stop.ShouldStop(w.simulations, &w.termination)) {
@@ -501,6 +507,8 @@ class Pomcp {
       }
     }
     w.stop = nullptr;
+    w.search_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
   bool ExpandNode(Worker& w, NodeId v, const State& s) {
@@ -625,8 +633,12 @@ class Pomcp {
   void StoreParticle(Worker& w, NodeId c, const State& s) {
     std::int32_t slot = w.tree.v(c).particle_slot;
     if (slot < 0) {
-      slot = static_cast<std::int32_t>(w.particle_slots.size());
-      w.particle_slots.emplace_back();
+      slot = static_cast<std::int32_t>(w.slots_used++);
+      if (w.particle_slots.size() < w.slots_used) {
+        w.particle_slots.emplace_back();
+      } else {
+        w.particle_slots[static_cast<std::size_t>(slot)].clear();
+      }
       w.tree.v(c).particle_slot = slot;
     }
     auto& particles = w.particle_slots[static_cast<std::size_t>(slot)];

@@ -1,5 +1,7 @@
 #include "planner/search_tree.h"
 
+#include <algorithm>
+#include <limits>
 #include <utility>
 
 namespace ferret::planner {
@@ -78,55 +80,85 @@ std::int64_t SearchTree::FindAction(NodeId v, Action action) const {
 }
 
 void SearchTree::Reroot(NodeId new_root, std::vector<ObservationId>* obs_old_ids) {
-  SearchTree out(node_budget_);
-  absl::flat_hash_map<ObservationId, ObservationId> obs_map;
-  obs_old_ids->clear();
-  auto map_obs = [&](ObservationId old) {
-    auto [it, inserted] = obs_map.try_emplace(old, static_cast<ObservationId>(obs_map.size()));
-    if (inserted) obs_old_ids->push_back(old);
-    return it->second;
-  };
-
-  // Depth-first copy with an explicit stack of (old vnode, new vnode).
-  out.vnodes_.reserve(vnodes_.size());
-  out.qnodes_.reserve(qnodes_.size());
-  out.vnodes_.emplace_back();
-  out.root_ = 0;
-  std::vector<std::pair<NodeId, NodeId>> stack;
-  stack.emplace_back(new_root, 0);
-  while (!stack.empty()) {
-    auto [old_v, new_v] = stack.back();
-    stack.pop_back();
-    const VNode& src = vnodes_[old_v];
-    {
-      VNode& dst = out.vnodes_[new_v];
-      dst.visits = src.visits;
-      dst.particle_slot = -1;
-      dst.num_q = src.num_q;
-      dst.first_q = static_cast<std::uint32_t>(out.qnodes_.size());
-    }
-    const std::uint32_t first_q = out.vnodes_[new_v].first_q;
-    for (std::uint32_t i = 0; i < src.num_q; ++i) {
-      QNode copy = qnodes_[src.first_q + i];
-      copy.first_child = kNoNode;
-      copy.num_children = 0;
-      out.qnodes_.push_back(copy);
-    }
-    for (std::uint32_t i = 0; i < src.num_q; ++i) {
-      const std::uint32_t new_q = first_q + i;
-      for (NodeId c = qnodes_[src.first_q + i].first_child; c != kNoNode;
-           c = vnodes_[c].next_sibling) {
-        const NodeId nc = out.AddChild(new_q, map_obs(vnodes_[c].obs));
-        stack.emplace_back(c, nc);
+  // In place, so that both vectors keep their capacity from one move to the next: a tree
+  // copied into fresh vectors at every move faulted its pages in again while the search grew
+  // it, and two search threads of one process faulting at once wait on each other in the
+  // kernel. Every node's id is larger than its parent's (AddChild appends, and this keeps the
+  // order), so one pass in id order from `new_root` reaches each kept node after its parent
+  // marked it, and moving kept nodes down to their ranks never overwrites one not yet read.
+  constexpr std::uint32_t kDropped = std::numeric_limits<std::uint32_t>::max();
+  constexpr std::uint32_t kKept = kDropped - 1;
+  new_v_.assign(vnodes_.size(), kDropped);
+  new_q_.assign(qnodes_.size(), kDropped);
+  new_v_[new_root] = kKept;
+  std::uint32_t kept_v = 0;
+  for (std::size_t v = new_root; v < vnodes_.size(); ++v) {
+    if (new_v_[v] == kDropped) continue;
+    new_v_[v] = kept_v++;
+    const VNode& vn = vnodes_[v];
+    for (std::uint32_t q = vn.first_q; q < vn.first_q + vn.num_q; ++q) {
+      new_q_[q] = kKept;
+      for (NodeId c = qnodes_[q].first_child; c != kNoNode; c = vnodes_[c].next_sibling) {
+        new_v_[c] = kKept;
       }
     }
   }
-  *this = std::move(out);
+  std::uint32_t kept_q = 0;
+  for (std::uint32_t& id : new_q_) {
+    if (id != kDropped) id = kept_q++;
+  }
+
+  // Observation ids, densely in order of first appearance (old id -> new id).
+  std::uint32_t max_obs = 0;
+  for (std::size_t v = new_root + 1; v < vnodes_.size(); ++v) {
+    if (new_v_[v] != kDropped) max_obs = std::max(max_obs, vnodes_[v].obs);
+  }
+  new_obs_.assign(static_cast<std::size_t>(max_obs) + 1, kDropped);
+  obs_old_ids->clear();
+
+  for (std::size_t q = 0; q < qnodes_.size(); ++q) {
+    if (new_q_[q] == kDropped) continue;
+    QNode& dst = qnodes_[new_q_[q]];
+    dst = qnodes_[q];
+    if (dst.first_child != kNoNode) dst.first_child = new_v_[dst.first_child];
+  }
+  for (std::size_t v = new_root; v < vnodes_.size(); ++v) {
+    if (new_v_[v] == kDropped) continue;
+    VNode& dst = vnodes_[new_v_[v]];
+    dst = vnodes_[v];
+    dst.particle_slot = -1;
+    dst.first_q = dst.num_q > 0 ? new_q_[dst.first_q] : 0;
+    if (v == new_root) {
+      dst.obs = 0;
+      dst.next_sibling = kNoNode;
+      continue;
+    }
+    if (dst.next_sibling != kNoNode) dst.next_sibling = new_v_[dst.next_sibling];
+    std::uint32_t& obs = new_obs_[dst.obs];
+    if (obs == kDropped) {
+      obs = static_cast<std::uint32_t>(obs_old_ids->size());
+      obs_old_ids->push_back(dst.obs);
+    }
+    dst.obs = obs;
+  }
+  vnodes_.resize(kept_v);
+  qnodes_.resize(kept_q);
+  root_ = 0;
+  budget_reached_ = false;
+
+  edges_.clear();
+  for (std::uint32_t q = 0; q < kept_q; ++q) {
+    if (qnodes_[q].num_children <= kScanLimit) continue;
+    for (NodeId c = qnodes_[q].first_child; c != kNoNode; c = vnodes_[c].next_sibling) {
+      edges_.emplace(EdgeKey(q, vnodes_[c].obs), c);
+    }
+  }
 }
 
 std::size_t SearchTree::MemoryBytes() const {
   return vnodes_.capacity() * sizeof(VNode) + qnodes_.capacity() * sizeof(QNode) +
-         edges_.capacity() * (sizeof(std::uint64_t) + sizeof(NodeId) + 1);
+         edges_.capacity() * (sizeof(std::uint64_t) + sizeof(NodeId) + 1) +
+         (new_v_.capacity() + new_q_.capacity() + new_obs_.capacity()) * sizeof(std::uint32_t);
 }
 
 }  // namespace ferret::planner

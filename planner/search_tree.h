@@ -74,9 +74,11 @@ class SearchTree {
   // The action node of `action` below `v`, or -1 when `v` lacks it.
   std::int64_t FindAction(NodeId v, Action action) const;
 
-  // Makes the subtree below `new_root` the whole tree, renumbering nodes depth-first and
-  // observation ids densely. `obs_old_ids` receives, for each new observation id, the old one.
-  // Particle slots are reset to -1 everywhere. Precondition: new_root is a node of this tree.
+  // Makes the subtree below `new_root` the whole tree, in place: nodes keep their order (ids
+  // are renumbered densely, every child's still above its parent's, siblings in the same
+  // order) and observation ids are renumbered densely. `obs_old_ids` receives, for each new
+  // observation id, the old one. Particle slots are reset to -1 everywhere. The vectors keep
+  // their capacity, as Clear() does. Precondition: new_root is a node of this tree.
   void Reroot(NodeId new_root, std::vector<ObservationId>* obs_old_ids);
 
   std::size_t num_vnodes() const { return vnodes_.size(); }
@@ -96,6 +98,8 @@ class SearchTree {
   std::vector<VNode> vnodes_;
   std::vector<QNode> qnodes_;
   absl::flat_hash_map<std::uint64_t, NodeId> edges_;  // for actions past kScanLimit children
+  // Reroot's old id -> new id maps, kept to reuse their memory.
+  std::vector<std::uint32_t> new_v_, new_q_, new_obs_;
   NodeId root_ = kNoNode;
   std::size_t node_budget_;
   bool budget_reached_ = false;
