@@ -28,6 +28,7 @@ struct EpisodeResult {
   bool terminal = false;
   std::uint64_t simulations = 0;
   double planning_seconds = 0.0;
+  double thread_search_seconds = 0.0;  // PlanStats::thread_search_seconds, summed
   std::size_t peak_tree_nodes = 0;
   int depletions = 0;        // updates whose matching child had too few particles
   bool belief_lost = false;  // an update found no consistent particle; the episode stopped
@@ -69,6 +70,7 @@ requires HasInitialBelief<M> EpisodeResult RunEpisode(const M& model, const Pomc
     const PlanResult plan = planner.Plan(stop);
     r.simulations += plan.stats.simulations;
     r.planning_seconds += plan.stats.elapsed_seconds;
+    r.thread_search_seconds += plan.stats.thread_search_seconds;
     r.peak_tree_nodes = std::max(r.peak_tree_nodes, plan.stats.tree_nodes);
     if (plan.action == kNoAction) break;
     const auto out = model.Step(truth, plan.action, world_rng);

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "planner/bench/episode_runner.h"
+#include "planner/bench/thread_scaling.h"
 #include "planner/domains/rocksample.h"
 #include "planner/domains/tag.h"
 #include "planner/domains/tiger.h"
@@ -63,12 +65,50 @@ std::vector<EpisodeResult> RunAll(const M& model, const PomcpOptions& options,
   return results;
 }
 
+struct EpisodeSummary {
+  double mean = 0, stderr_return = 0, mean_undiscounted = 0, mean_steps = 0;
+  double sims_per_second = 0, sims_per_move = 0, thread_busy = 0;
+  std::size_t peak_nodes = 0;
+  int lost = 0, depletions = 0;
+};
+
+EpisodeSummary Summarise(const std::vector<EpisodeResult>& results, int threads) {
+  EpisodeSummary e;
+  const double n = static_cast<double>(results.size());
+  double sum = 0, sum_sq = 0, undiscounted = 0, steps = 0, plan_s = 0, search_s = 0;
+  std::uint64_t total_sims = 0;
+  for (const EpisodeResult& r : results) {
+    sum += r.discounted_return;
+    sum_sq += r.discounted_return * r.discounted_return;
+    undiscounted += r.undiscounted_return;
+    steps += r.steps;
+    total_sims += r.simulations;
+    plan_s += r.planning_seconds;
+    search_s += r.thread_search_seconds;
+    e.peak_nodes = std::max(e.peak_nodes, r.peak_tree_nodes);
+    e.lost += r.belief_lost ? 1 : 0;
+    e.depletions += r.depletions;
+  }
+  e.mean = sum / n;
+  const double var = n > 1 ? std::max(0.0, (sum_sq - n * e.mean * e.mean) / (n - 1)) : 0.0;
+  e.stderr_return = std::sqrt(var / n);
+  e.mean_undiscounted = undiscounted / n;
+  e.mean_steps = steps / n;
+  // Planning time is summed over episodes run at once, so this is per search thread-set.
+  e.sims_per_second = plan_s > 0 ? static_cast<double>(total_sims) / plan_s : 0.0;
+  e.sims_per_move = steps > 0 ? static_cast<double>(total_sims) / steps : 0.0;
+  e.thread_busy = plan_s > 0 ? search_s / (plan_s * threads) : 0.0;
+  return e;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"ferret-planbench: POMCP engine episodes on Tiger, RockSample or Tag"};
   std::string domain = "rocksample";
-  int size = 7, rocks = 8, episodes = 20, threads = 1, jobs = 1, max_steps = 100;
+  int size = 7, rocks = 8, episodes = 20, jobs = 1, max_steps = 100;
+  std::vector<int> thread_counts = {1};
+  int scaling_plans = 0;
   std::uint64_t sims = 0, seed = 1;
   double seconds = 0.0, exploration = -1.0;
   std::string knowledge = "legal";
@@ -83,7 +123,15 @@ int main(int argc, char** argv) {
   app.add_option("--sims", sims, "simulations per move (default 1000 unless --seconds)");
   app.add_option("--seconds", seconds, "planning seconds per move")->check(CLI::Range(0.0, 600.0));
   app.add_option("--episodes", episodes, "episodes to run")->check(CLI::Range(1, 100000));
-  app.add_option("--threads", threads, "search threads per planner")->check(CLI::Range(1, 256));
+  app.add_option("--threads", thread_counts,
+                 "search threads per planner; a list (1,2) runs each and compares them on the "
+                 "same work")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 256));
+  app.add_option("--scaling-plans", scaling_plans,
+                 "plans from the initial belief per thread count for the same-work comparison "
+                 "(default 20 when --threads lists several counts, else none)")
+      ->check(CLI::Range(0, 100000));
   app.add_option("--jobs", jobs, "episodes run at once (each with --threads threads)")
       ->check(CLI::Range(1, 256));
   app.add_option("--knowledge", knowledge,
@@ -125,8 +173,14 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (scaling_plans == 0 && thread_counts.size() > 1) scaling_plans = 20;
+  if (scaling_plans > 0 && seconds > 0) {
+    std::cerr << "ferret-planbench: the same-work comparison needs --sims (per thread)\n";
+    return 2;
+  }
+
   PomcpOptions options;
-  options.threads = threads;
+  options.threads = thread_counts.front();
   options.exploration = exploration;
   options.particles = particles;
   options.reuse_tree = !no_reuse;
@@ -160,76 +214,102 @@ int main(int argc, char** argv) {
     };
   }
 
-  std::vector<EpisodeResult> results;
-  std::string name = domain;
-  if (domain == "rocksample") {
-    name = fmt::format("rocksample({},{})", size, rocks);
-    const ferret::planner::domains::RockSample model(size, rocks);
-    results = RunAll(model, options, episode, episodes, seed, jobs, progress);
-  } else if (domain == "tag") {
-    const ferret::planner::domains::Tag model;
-    results = RunAll(model, options, episode, episodes, seed, jobs, progress);
-  } else {
-    const ferret::planner::domains::Tiger model;
-    results = RunAll(model, options, episode, episodes, seed, jobs, progress);
-  }
-
-  const double n = static_cast<double>(results.size());
-  double sum = 0, sum_sq = 0, undiscounted = 0, steps = 0, plan_s = 0;
-  std::uint64_t total_sims = 0;
-  std::size_t peak_nodes = 0;
-  int lost = 0, depletions = 0;
-  for (const EpisodeResult& r : results) {
-    sum += r.discounted_return;
-    sum_sq += r.discounted_return * r.discounted_return;
-    undiscounted += r.undiscounted_return;
-    steps += r.steps;
-    total_sims += r.simulations;
-    plan_s += r.planning_seconds;
-    peak_nodes = std::max(peak_nodes, r.peak_tree_nodes);
-    lost += r.belief_lost ? 1 : 0;
-    depletions += r.depletions;
-  }
-  const double mean = sum / n;
-  const double var = n > 1 ? std::max(0.0, (sum_sq - n * mean * mean) / (n - 1)) : 0.0;
-  const double stderr_return = std::sqrt(var / n);
-  // Planning time is summed over episodes run at once, so this is per search thread-set.
-  const double sims_per_second = plan_s > 0 ? static_cast<double>(total_sims) / plan_s : 0.0;
-
-  nlohmann::json out = {
-      {"domain", name},
-      {"episodes", results.size()},
-      {"sims_per_move", seconds > 0 ? nlohmann::json(nullptr) : nlohmann::json(sims)},
-      {"seconds_per_move", seconds > 0 ? nlohmann::json(seconds) : nlohmann::json(nullptr)},
-      {"threads", threads},
-      {"jobs", jobs},
-      {"knowledge", knowledge},
-      {"tree_knowledge", tree_knowledge},
-      {"tree_reuse", !no_reuse},
-      {"mean_discounted_return", mean},
-      {"stderr_discounted_return", stderr_return},
-      {"mean_undiscounted_return", undiscounted / n},
-      {"mean_steps", steps / n},
-      {"sims_per_second", sims_per_second},
-      {"mean_sims_per_move", steps > 0 ? static_cast<double>(total_sims) / steps : 0.0},
-      {"peak_tree_nodes", peak_nodes},
-      {"peak_rss_mb", PeakRssMb()},
-      {"belief_lost_episodes", lost},
-      {"depleted_updates", depletions},
-      {"seed", seed},
+  // Runs `body(model)` with the domain's model.
+  const auto with_model = [&](auto&& body) {
+    if (domain == "rocksample") {
+      body(ferret::planner::domains::RockSample(size, rocks));
+    } else if (domain == "tag") {
+      body(ferret::planner::domains::Tag());
+    } else {
+      body(ferret::planner::domains::Tiger());
+    }
   };
-  if (json) {
-    std::cout << out.dump() << "\n";
-    return 0;
-  }
-  std::cout << fmt::format(
+  const std::string name =
+      domain == "rocksample" ? fmt::format("rocksample({},{})", size, rocks) : domain;
+  const std::string per_move =
+      seconds > 0 ? fmt::format("{} s", seconds) : fmt::format("{} sims", sims);
+
+  std::vector<nlohmann::json> runs;
+  std::string table =
       "| domain | episodes | per move | threads | knowledge | discounted return | undiscounted "
       "| steps | sims/s | peak nodes | peak RSS MB |\n|---|---|---|---|---|---|---|---|---|---|"
-      "---|\n| {} | {} | {} | {} | {} | {:.2f} +- {:.2f} | {:.2f} | {:.1f} | {:.0f} | {} | "
-      "{:.1f} |\n",
-      name, results.size(),
-      seconds > 0 ? fmt::format("{} s", seconds) : fmt::format("{} sims", sims), threads, knowledge,
-      mean, stderr_return, undiscounted / n, steps / n, sims_per_second, peak_nodes, PeakRssMb());
-  if (lost > 0) std::cout << fmt::format("belief lost in {} episodes\n", lost);
+      "---|\n";
+  std::string notes;
+  for (int threads : thread_counts) {
+    options.threads = threads;
+    std::vector<EpisodeResult> results;
+    with_model([&](const auto& model) {
+      results = RunAll(model, options, episode, episodes, seed, jobs, progress);
+    });
+    const EpisodeSummary e = Summarise(results, threads);
+    runs.push_back({
+        {"domain", name},
+        {"episodes", results.size()},
+        {"sims_per_move", seconds > 0 ? nlohmann::json(nullptr) : nlohmann::json(sims)},
+        {"seconds_per_move", seconds > 0 ? nlohmann::json(seconds) : nlohmann::json(nullptr)},
+        {"threads", threads},
+        {"jobs", jobs},
+        {"knowledge", knowledge},
+        {"tree_knowledge", tree_knowledge},
+        {"tree_reuse", !no_reuse},
+        {"mean_discounted_return", e.mean},
+        {"stderr_discounted_return", e.stderr_return},
+        {"mean_undiscounted_return", e.mean_undiscounted},
+        {"mean_steps", e.mean_steps},
+        {"sims_per_second", e.sims_per_second},
+        {"thread_busy", e.thread_busy},
+        {"mean_sims_per_move", e.sims_per_move},
+        {"peak_tree_nodes", e.peak_nodes},
+        {"peak_rss_mb", PeakRssMb()},
+        {"belief_lost_episodes", e.lost},
+        {"depleted_updates", e.depletions},
+        {"seed", seed},
+    });
+    table += fmt::format(
+        "| {} | {} | {} | {} | {} | {:.2f} +- {:.2f} | {:.2f} | {:.1f} | {:.0f} | {} | {:.1f} |\n",
+        name, results.size(), per_move, threads, knowledge, e.mean, e.stderr_return,
+        e.mean_undiscounted, e.mean_steps, e.sims_per_second, e.peak_nodes, PeakRssMb());
+    if (e.lost > 0)
+      notes += fmt::format("threads {}: belief lost in {} episodes\n", threads, e.lost);
+  }
+
+  std::vector<nlohmann::json> scaling;
+  if (scaling_plans > 0) {
+    table += fmt::format(
+        "\nSame work ({} plans from the initial belief, {} simulations per thread each):\n\n"
+        "| threads | root-parallel sims/s | independent searches sims/s | ratio | busy |\n"
+        "|---|---|---|---|---|\n",
+        scaling_plans, sims);
+    for (int threads : thread_counts) {
+      ferret::planner::bench::ScalingResult r;
+      with_model([&](const auto& model) {
+        if constexpr (ferret::planner::HasInitialBelief<std::decay_t<decltype(model)>>) {
+          r = ferret::planner::bench::MeasureScaling(model, options, threads, sims, scaling_plans,
+                                                     seed);
+        }
+      });
+      const double ratio = r.independent_sims_per_second > 0
+                               ? r.root_parallel_sims_per_second / r.independent_sims_per_second
+                               : 0.0;
+      scaling.push_back({{"threads", threads},
+                         {"root_parallel_sims_per_second", r.root_parallel_sims_per_second},
+                         {"independent_sims_per_second", r.independent_sims_per_second},
+                         {"ratio", ratio},
+                         {"thread_busy", r.thread_busy}});
+      table += fmt::format("| {} | {:.0f} | {:.0f} | {:.3f} | {:.3f} |\n", threads,
+                           r.root_parallel_sims_per_second, r.independent_sims_per_second, ratio,
+                           r.thread_busy);
+    }
+  }
+
+  if (json) {
+    if (runs.size() == 1 && scaling.empty()) {
+      std::cout << runs.front().dump() << "\n";
+    } else {
+      std::cout << nlohmann::json{{"runs", runs}, {"scaling", scaling}}.dump() << "\n";
+    }
+    return 0;
+  }
+  std::cout << table << notes;
   return 0;
 }
