@@ -370,7 +370,7 @@ class Pomcp {
         w.tree.Clear();
         w.observations.clear();
       }
-      w.slots_used = 0;
+      w.particle_slots.clear();
       if (options_.record_trajectories) {
         const auto equal = [](const Observation& a, const Observation& b) { return a == b; };
         if constexpr (HasReplayStep<M>) {
@@ -393,11 +393,7 @@ class Pomcp {
   struct alignas(128) Worker {
     SearchTree tree;
     ObservationTable<Observation> observations;
-    // Particles of tree nodes; the first slots_used are in use. Slots past it keep their
-    // memory for the next plan (freed and allocated again at every move, they were faulted in
-    // again, and two threads faulting at once wait on each other).
     std::vector<std::vector<State>> particle_slots;
-    std::size_t slots_used = 0;
     Trajectories trajectories;
     Rng rng;
     std::uint64_t simulations = 0;
@@ -412,7 +408,7 @@ class Pomcp {
   void ClearWorker(Worker& w) {
     w.tree.Clear();
     w.observations.clear();
-    w.slots_used = 0;
+    w.particle_slots.clear();
     w.trajectories.Clear();
     inherited_visits_ = 0;
   }
@@ -633,12 +629,8 @@ class Pomcp {
   void StoreParticle(Worker& w, NodeId c, const State& s) {
     std::int32_t slot = w.tree.v(c).particle_slot;
     if (slot < 0) {
-      slot = static_cast<std::int32_t>(w.slots_used++);
-      if (w.particle_slots.size() < w.slots_used) {
-        w.particle_slots.emplace_back();
-      } else {
-        w.particle_slots[static_cast<std::size_t>(slot)].clear();
-      }
+      slot = static_cast<std::int32_t>(w.particle_slots.size());
+      w.particle_slots.emplace_back();
       w.tree.v(c).particle_slot = slot;
     }
     auto& particles = w.particle_slots[static_cast<std::size_t>(slot)];
