@@ -20,6 +20,7 @@ add_library(ferret_service STATIC
   work/checkpointer.cc
   work/store_writer.cc
   work/commit_lead.cc
+  work/memory_trimmer.cc
   auth/authenticator.cc
   session/server_session.cc
   session/session_step.cc

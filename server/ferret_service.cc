@@ -168,6 +168,7 @@ grpc::Status FerretService::CloseSession(grpc::ServerContext* ctx,
     if (!s.ok()) return s.status();
     auto closed = (*s)->Close();
     if (!closed.ok()) return closed.status();
+    if (options_.trimmer != nullptr) options_.trimmer->SessionClosed();
     *response = *std::move(closed);
     return absl::OkStatus();
   });

@@ -22,6 +22,7 @@
 #include "server/work/checkpointer.h"
 #include "server/work/commit_lead.h"
 #include "server/work/latency_recorder.h"
+#include "server/work/memory_trimmer.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
 
@@ -39,6 +40,7 @@ struct ServiceOptions {
   double commit_lead_seconds = 0.005;  // StepContext::commit_lead_seconds
   int max_watches_per_principal = 32;  // ServerOptions::max_watches_per_principal
   CommitLead* commit_lead = nullptr;   // StepContext::commit_lead (borrowed)
+  MemoryTrimmer* trimmer = nullptr;    // told when a session closes (borrowed, optional)
   std::string version = "0.1.0";
 };
 

@@ -94,6 +94,8 @@ absl::Status Ferretd::Start() {
   so.commit_lead_seconds = options_.commit_lead_seconds;
   so.max_watches_per_principal = options_.max_watches_per_principal;
   so.commit_lead = commit_lead_.get();
+  trimmer_ = std::make_unique<MemoryTrimmer>();
+  so.trimmer = trimmer_.get();
   service_ = std::make_unique<FerretService>(registry_.get(), pool_.get(), checkpointer_.get(),
                                              auth_.get(), metrics_.get(), so);
 

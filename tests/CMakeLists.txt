@@ -64,7 +64,7 @@ ferret_add_test(server_test
           server/session/redo_record_test.cc server/session/server_session_test.cc
           server/work/checkpointer_test.cc
           server/work/store_writer_test.cc server/work/planning_pool_test.cc
-          server/work/commit_lead_test.cc
+          server/work/commit_lead_test.cc server/work/memory_trimmer_test.cc
   LIBS ferret_service ferret_client SQLite::SQLite3)
 target_compile_definitions(server_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

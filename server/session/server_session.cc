@@ -220,6 +220,7 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
       belief_.Clear();
     }
     domain_.reset();
+    perception_.reset();  // a sensor session's fused map and tracks: most of its memory
     if (absl::Status s = store_->DropSnapshot(id_); !s.ok()) {
       spdlog::warn("session {}: snapshot not dropped: {}", id_, std::string(s.message()));
     }

@@ -1,0 +1,72 @@
+#include "server/work/memory_trimmer.h"
+
+#include <fstream>
+#include <string>
+
+#include <spdlog/spdlog.h>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+namespace ferret::server {
+namespace {
+
+double RssMb() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+MemoryTrimmer::MemoryTrimmer(std::chrono::milliseconds quiet)
+    : quiet_(quiet), thread_([this] { Loop(); }) {}
+
+MemoryTrimmer::~MemoryTrimmer() {
+  {
+    absl::MutexLock lock(&mu_);
+    stopping_ = true;
+  }
+  thread_.join();
+}
+
+void MemoryTrimmer::SessionClosed() {
+  absl::MutexLock lock(&mu_);
+  pending_ = true;
+  last_close_ = std::chrono::steady_clock::now();
+}
+
+std::uint64_t MemoryTrimmer::trims() const {
+  absl::MutexLock lock(&mu_);
+  return trims_;
+}
+
+void MemoryTrimmer::Loop() {
+  absl::MutexLock lock(&mu_);
+  while (true) {
+    mu_.Await(absl::Condition(this, &MemoryTrimmer::StoppingOrPending));
+    if (stopping_) return;
+    // Quiet for `quiet_` since the last close (a later close moves the time on).
+    const auto due = last_close_ + quiet_;
+    const auto now = std::chrono::steady_clock::now();
+    if (now < due) {
+      mu_.AwaitWithTimeout(absl::Condition(&stopping_), absl::FromChrono(due - now));
+      continue;
+    }
+    pending_ = false;
+    mu_.Unlock();
+#if defined(__GLIBC__)
+    const double before = RssMb();
+    malloc_trim(0);
+    spdlog::debug("memory trimmed after sessions closed: RSS {:.0f} -> {:.0f} MB", before, RssMb());
+#endif
+    mu_.Lock();
+    ++trims_;
+  }
+}
+
+}  // namespace ferret::server

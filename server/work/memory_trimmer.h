@@ -1,0 +1,49 @@
+// MemoryTrimmer: gives the memory of closed sessions back to the operating system. glibc keeps
+// what a program frees in its arenas for the next allocation, so a server whose sessions
+// closed stayed at its peak RSS (64 measurement sessions: 97 MB at start, 965 MB at the peak,
+// still 964 MB after all of them closed). Told that a session closed, one background thread
+// waits until no session has closed for `quiet` (a benchmark closing 64 sessions trims once,
+// not 64 times), then runs malloc_trim(0), which walks every arena and releases its free
+// pages; planning threads that allocate meanwhile wait for the arena being walked (a few
+// milliseconds per gigabyte), which is why it runs after closes, never after steps.
+//
+// Thread-safety: all methods may be called from any thread. Without glibc it does nothing.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <thread>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+
+namespace ferret::server {
+
+class MemoryTrimmer {
+ public:
+  explicit MemoryTrimmer(std::chrono::milliseconds quiet = std::chrono::milliseconds(1000));
+  ~MemoryTrimmer();  // stops the thread without a last trim
+  MemoryTrimmer(const MemoryTrimmer&) = delete;
+  MemoryTrimmer& operator=(const MemoryTrimmer&) = delete;
+
+  // A session closed: trim once none has for `quiet`.
+  void SessionClosed();
+  // Trims run so far.
+  std::uint64_t trims() const;
+
+ private:
+  void Loop() ABSL_LOCKS_EXCLUDED(mu_);
+  bool StoppingOrPending() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return stopping_ || pending_;
+  }
+
+  const std::chrono::milliseconds quiet_;
+  mutable absl::Mutex mu_;
+  bool pending_ ABSL_GUARDED_BY(mu_) = false;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::chrono::steady_clock::time_point last_close_ ABSL_GUARDED_BY(mu_);
+  std::uint64_t trims_ ABSL_GUARDED_BY(mu_) = 0;
+  std::thread thread_;
+};
+
+}  // namespace ferret::server

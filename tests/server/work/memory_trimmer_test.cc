@@ -1,0 +1,44 @@
+#include "server/work/memory_trimmer.h"
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+namespace ferret::server {
+namespace {
+
+using std::chrono::milliseconds;
+
+// Waits (up to 10 s, the machines are shared) until `trimmer` has trimmed `n` times.
+bool WaitForTrims(const MemoryTrimmer& trimmer, std::uint64_t n) {
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (trimmer.trims() < n) {
+    if (std::chrono::steady_clock::now() > give_up) return false;
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  return true;
+}
+
+TEST(MemoryTrimmerTest, ABurstOfClosesTrimsOnceAfterTheLast) {
+  MemoryTrimmer trimmer(milliseconds(50));
+  for (int i = 0; i < 64; ++i) trimmer.SessionClosed();
+  ASSERT_TRUE(WaitForTrims(trimmer, 1));
+  std::this_thread::sleep_for(milliseconds(200));
+  EXPECT_EQ(trimmer.trims(), 1u);
+  trimmer.SessionClosed();  // a later close trims again
+  EXPECT_TRUE(WaitForTrims(trimmer, 2));
+}
+
+TEST(MemoryTrimmerTest, NothingClosedNothingTrimmedAndStopsAtOnce) {
+  auto trimmer = std::make_unique<MemoryTrimmer>(std::chrono::hours(1));
+  std::this_thread::sleep_for(milliseconds(50));
+  EXPECT_EQ(trimmer->trims(), 0u);
+  trimmer->SessionClosed();  // due in an hour: the destructor must not wait for it
+  trimmer.reset();
+}
+
+}  // namespace
+}  // namespace ferret::server
