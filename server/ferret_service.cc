@@ -2,10 +2,6 @@
 
 #include "absl/cleanup/cleanup.h"
 
-#include <unistd.h>
-
-#include <fstream>
-
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -34,13 +30,6 @@ void SetLatency(const LatencySummary& s, v1::LatencyStats* out) {
   out->set_p90_seconds(s.p90);
   out->set_p99_seconds(s.p99);
   out->set_max_seconds(s.max);
-}
-
-std::uint64_t ResidentBytes() {
-  std::ifstream statm("/proc/self/statm");
-  std::uint64_t size = 0, resident = 0;
-  statm >> size >> resident;
-  return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
 }
 
 v1::StepError ToStepError(const absl::Status& s, std::uint64_t expected) {

@@ -1,7 +1,8 @@
 #include "server/work/memory_trimmer.h"
 
+#include <unistd.h>
+
 #include <fstream>
-#include <string>
 
 #include <spdlog/spdlog.h>
 
@@ -12,16 +13,16 @@
 namespace ferret::server {
 namespace {
 
-double RssMb() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return 0.0;
-}
+double RssMb() { return static_cast<double>(ResidentBytes()) / (1024.0 * 1024.0); }
 
 }  // namespace
+
+std::uint64_t ResidentBytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::uint64_t size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+}
 
 MemoryTrimmer::MemoryTrimmer(std::chrono::milliseconds quiet)
     : quiet_(quiet), thread_([this] { Loop(); }) {}

@@ -19,6 +19,9 @@
 
 namespace ferret::server {
 
+// This process's resident set in bytes (/proc/self/statm; 0 where there is none).
+std::uint64_t ResidentBytes();
+
 class MemoryTrimmer {
  public:
   explicit MemoryTrimmer(std::chrono::milliseconds quiet = std::chrono::milliseconds(1000));
