@@ -62,6 +62,7 @@ ferret_add_test(server_test
           server/convert/planner_kind_convert_test.cc server/convert/session_config_convert_test.cc
           server/store/snapshot_codec_test.cc server/store/sqlite_session_store_test.cc
           server/session/redo_record_test.cc server/session/server_session_test.cc
+          server/session/event_feed_test.cc
           server/work/checkpointer_test.cc
           server/work/store_writer_test.cc server/work/planning_pool_test.cc
           server/work/commit_lead_test.cc server/work/memory_trimmer_test.cc

@@ -30,6 +30,12 @@ std::uint64_t EventFeed::Wait(std::uint64_t after, std::chrono::milliseconds tim
   return last_event_;
 }
 
+void EventFeed::KeepLast(std::size_t n) {
+  absl::MutexLock lock(&mu_);
+  while (events_.size() > n) events_.pop_front();
+  events_.shrink_to_fit();
+}
+
 void EventFeed::Wake() const { cv_.SignalAll(); }
 
 }  // namespace ferret::server

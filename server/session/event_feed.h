@@ -25,6 +25,9 @@ class EventFeed {
   // not null); returns the number of the last event.
   std::uint64_t Wait(std::uint64_t after, std::chrono::milliseconds timeout,
                      std::vector<v1::SessionEvent>* out) const ABSL_LOCKS_EXCLUDED(mu_);
+  // Drops all but the last `n` events (a closed session's feed: a watcher that comes later
+  // starts from a snapshot of the session anyway). Numbering goes on.
+  void KeepLast(std::size_t n) ABSL_LOCKS_EXCLUDED(mu_);
   // Signals every waiter; each goes on waiting until an event or its timeout.
   void Wake() const;
 

@@ -218,6 +218,9 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
                                              : v1::SESSION_OUTCOME_CLOSED;
       if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
       belief_.Clear();
+      // A closed session stays listed until evicted (evict_closed_after_seconds) but keeps
+      // only its last events, enough for a watcher still reading them.
+      events_.KeepLast(kEventsKeptWhenClosed);
     }
     domain_.reset();
     perception_.reset();  // a sensor session's fused map and tracks: most of its memory

@@ -99,6 +99,8 @@ struct StepContext {
 
 class ServerSession final : public Checkpointable {
  public:
+  // Events a closed session keeps for its watchers (EventFeed keeps kMaxEvents while open).
+  static constexpr std::size_t kEventsKeptWhenClosed = 8;
   // A new session from its row (config completed and serialized, seed drawn). The row is
   // written to the store. INVALID_ARGUMENT for a config the domain or perception refuses (a
   // target class the semantic model does not have).

@@ -63,7 +63,10 @@ void MemoryTrimmer::Loop() {
 #if defined(__GLIBC__)
     const double before = RssMb();
     malloc_trim(0);
-    spdlog::debug("memory trimmed after sessions closed: RSS {:.0f} -> {:.0f} MB", before, RssMb());
+    // In use by the program (live allocations), against what the process holds.
+    const double in_use = static_cast<double>(mallinfo2().uordblks) / (1024.0 * 1024.0);
+    spdlog::debug("memory trimmed after sessions closed: RSS {:.0f} -> {:.0f} MB, {:.0f} MB in use",
+                  before, RssMb(), in_use);
 #endif
     mu_.Lock();
     ++trims_;
