@@ -136,6 +136,11 @@ if(FERRET_BUILD_BENCHMARKS)
   set_tests_properties(planbench_quick PROPERTIES PASS_REGULAR_EXPRESSION "\"mean_discounted_return\"")
   add_test(NAME planbench_quick_tag_threads COMMAND ferret-planbench --quick --domain tag --threads 2)
   set_tests_properties(planbench_quick_tag_threads PROPERTIES PASS_REGULAR_EXPRESSION "\\| tag \\|")
+  # Both thread counts and the same-work comparison's table.
+  add_test(NAME planbench_quick_thread_comparison
+           COMMAND ferret-planbench --quick --threads 1,2 --scaling-plans 2)
+  set_tests_properties(planbench_quick_thread_comparison PROPERTIES PASS_REGULAR_EXPRESSION
+                       "\\| 500 sims \\| 2 \\|.*Same work.*\\| 2 \\| [0-9]+ \\| [0-9]+ \\| [0-9.]+ \\|")
   add_test(NAME searchbench_quick
            COMMAND ferret-searchbench --quick --planners gpomcp,gpomcp_ucb1,pomcp_f,pomcp
                    --scenes ${PROJECT_SOURCE_DIR}/scenes/table_2.yaml

@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 256));
   app.add_option("--scaling-plans", scaling_plans,
                  "plans from the initial belief per thread count for the same-work comparison "
-                 "(default 20 when --threads lists several counts, else none)")
+                 "(default 20 when --threads lists several counts and --sims is given, else none)")
       ->check(CLI::Range(0, 100000));
   app.add_option("--jobs", jobs, "episodes run at once (each with --threads threads)")
       ->check(CLI::Range(1, 256));
@@ -173,7 +173,8 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  if (scaling_plans == 0 && thread_counts.size() > 1) scaling_plans = 20;
+  // By default only with a budget in simulations (the comparison gives each thread --sims).
+  if (scaling_plans == 0 && thread_counts.size() > 1 && seconds <= 0) scaling_plans = 20;
   if (scaling_plans > 0 && seconds > 0) {
     std::cerr << "ferret-planbench: the same-work comparison needs --sims (per thread)\n";
     return 2;
