@@ -1,6 +1,7 @@
 #include "planner/search_tree.h"
 
 #include <algorithm>
+#include <cassert>
 #include <limits>
 #include <utility>
 
@@ -80,12 +81,11 @@ std::int64_t SearchTree::FindAction(NodeId v, Action action) const {
 }
 
 void SearchTree::Reroot(NodeId new_root, std::vector<ObservationId>* obs_old_ids) {
-  // In place, so that both vectors keep their capacity from one move to the next: a tree
-  // copied into fresh vectors at every move faulted its pages in again while the search grew
-  // it, and two search threads of one process faulting at once wait on each other in the
-  // kernel. Every node's id is larger than its parent's (AddChild appends, and this keeps the
-  // order), so one pass in id order from `new_root` reaches each kept node after its parent
-  // marked it, and moving kept nodes down to their ranks never overwrites one not yet read.
+  // In place, so that the tree does not exist twice at each move and its vectors keep their
+  // capacity (a copy into fresh vectors faulted its pages in again while the search grew it).
+  // Every node's id is larger than its parent's (AddChild appends, and this keeps the order),
+  // so one pass in id order from `new_root` reaches each kept node after its parent marked
+  // it, and moving kept nodes down to their ranks never overwrites one not yet read.
   constexpr std::uint32_t kDropped = std::numeric_limits<std::uint32_t>::max();
   constexpr std::uint32_t kKept = kDropped - 1;
   new_v_.assign(vnodes_.size(), kDropped);
@@ -99,6 +99,7 @@ void SearchTree::Reroot(NodeId new_root, std::vector<ObservationId>* obs_old_ids
     for (std::uint32_t q = vn.first_q; q < vn.first_q + vn.num_q; ++q) {
       new_q_[q] = kKept;
       for (NodeId c = qnodes_[q].first_child; c != kNoNode; c = vnodes_[c].next_sibling) {
+        assert(c > v);  // a child added before its parent would be missed
         new_v_[c] = kKept;
       }
     }
