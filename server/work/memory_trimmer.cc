@@ -61,12 +61,17 @@ void MemoryTrimmer::Loop() {
     pending_ = false;
     mu_.Unlock();
 #if defined(__GLIBC__)
-    const double before = RssMb();
+    const bool report = spdlog::should_log(spdlog::level::debug);
+    const double before = report ? RssMb() : 0.0;
     malloc_trim(0);
-    // In use by the program (live allocations), against what the process holds.
-    const double in_use = static_cast<double>(mallinfo2().uordblks) / (1024.0 * 1024.0);
-    spdlog::debug("memory trimmed after sessions closed: RSS {:.0f} -> {:.0f} MB, {:.0f} MB in use",
-                  before, RssMb(), in_use);
+    if (report) {
+      // In use by the program (live allocations), against what the process holds; mallinfo2
+      // walks every arena, so only when it is logged.
+      const double in_use = static_cast<double>(mallinfo2().uordblks) / (1024.0 * 1024.0);
+      spdlog::debug(
+          "memory trimmed after sessions closed: RSS {:.0f} -> {:.0f} MB, {:.0f} MB in use", before,
+          RssMb(), in_use);
+    }
 #endif
     mu_.Lock();
     ++trims_;
