@@ -9,7 +9,6 @@
 #include <mutex>
 #include <string>
 #include <thread>
-#include <type_traits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -284,10 +283,8 @@ int main(int argc, char** argv) {
     for (int threads : thread_counts) {
       ferret::planner::bench::ScalingResult r;
       with_model([&](const auto& model) {
-        if constexpr (ferret::planner::HasInitialBelief<std::decay_t<decltype(model)>>) {
-          r = ferret::planner::bench::MeasureScaling(model, options, threads, sims, scaling_plans,
-                                                     seed);
-        }
+        r = ferret::planner::bench::MeasureScaling(model, options, threads, sims, scaling_plans,
+                                                   seed);
       });
       const double ratio = r.independent_sims_per_second > 0
                                ? r.root_parallel_sims_per_second / r.independent_sims_per_second

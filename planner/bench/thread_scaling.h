@@ -40,8 +40,9 @@ requires HasInitialBelief<M> ScalingResult MeasureScaling(const M& model, PomcpO
   Rng belief_rng(seed ^ 0xD1B54A32D192ED03ULL);
   std::vector<typename M::State> belief;
   belief.reserve(static_cast<std::size_t>(options.particles));
-  for (int i = 0; i < options.particles; ++i)
+  for (int i = 0; i < options.particles; ++i) {
     belief.push_back(model.SampleInitialState(belief_rng));
+  }
 
   ScalingResult r;
   r.threads = threads;

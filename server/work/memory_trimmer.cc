@@ -63,14 +63,18 @@ void MemoryTrimmer::Loop() {
 #if defined(__GLIBC__)
     const bool report = spdlog::should_log(spdlog::level::debug);
     const double before = report ? RssMb() : 0.0;
+    const auto start = std::chrono::steady_clock::now();
     malloc_trim(0);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (report) {
       // In use by the program (live allocations), against what the process holds; mallinfo2
       // walks every arena, so only when it is logged.
       const double in_use = static_cast<double>(mallinfo2().uordblks) / (1024.0 * 1024.0);
       spdlog::debug(
-          "memory trimmed after sessions closed: RSS {:.0f} -> {:.0f} MB, {:.0f} MB in use", before,
-          RssMb(), in_use);
+          "memory trimmed after sessions closed in {:.1f} ms: RSS {:.0f} -> {:.0f} MB, {:.0f} MB "
+          "in use",
+          ms, before, RssMb(), in_use);
     }
 #endif
     mu_.Lock();

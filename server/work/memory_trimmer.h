@@ -1,11 +1,13 @@
 // MemoryTrimmer: gives the memory of closed sessions back to the operating system. glibc keeps
 // what a program frees in its arenas for the next allocation, so a server whose sessions
-// closed stayed at its peak RSS (64 measurement sessions: 97 MB at start, 965 MB at the peak,
-// still 964 MB after all of them closed). Told that a session closed, one background thread
-// waits until no session has closed for `quiet` (a benchmark closing 64 sessions trims once,
-// not 64 times), then runs malloc_trim(0), which walks every arena and releases its free
-// pages; planning threads that allocate meanwhile wait for the arena being walked (a few
-// milliseconds per gigabyte), which is why it runs after closes, never after steps.
+// closed stayed at its peak RSS (64 robots' measurement sessions for a minute: 97 MB at start,
+// 965 MB at the peak, still 964 MB after all of them closed). Told that a session closed, one
+// background thread waits until no session has closed for `quiet` (a benchmark closing 64
+// sessions at its end trims once, not 64 times), then runs malloc_trim(0), which walks every
+// arena and releases its free pages. Planning threads that allocate meanwhile wait for the
+// arena being walked: measured 9 ms for a trim that released 10-20 MB while sessions ran,
+// 158 ms for one that released 400 MB after the last close. So it runs after closes, never
+// after steps.
 //
 // Thread-safety: all methods may be called from any thread. Without glibc it does nothing.
 #pragma once
