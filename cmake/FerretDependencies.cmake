@@ -32,6 +32,7 @@ ferret_require(OpenSSL libssl-dev)  # SHA-256 and constant-time compares of bear
 ferret_require(zstd libzstd-dev CONFIG)
 ferret_require(CLI11 libcli11-dev CONFIG)
 ferret_require(yaml-cpp libyaml-cpp-dev CONFIG)
+ferret_require(prometheus-cpp prometheus-cpp-dev CONFIG)  # ferretd --metrics-listen
 ferret_require(nlohmann_json nlohmann-json3-dev CONFIG)
 ferret_require(OpenCV libopencv-dev COMPONENTS core imgproc imgcodecs features2d calib3d dnn)
 # Only the PCL components perception uses; each pulls fewer headers than the whole of PCL.

@@ -29,9 +29,9 @@ RUN useradd --system --home /var/lib/ferret --create-home ferret
 USER ferret
 WORKDIR /var/lib/ferret
 VOLUME /var/lib/ferret
-EXPOSE 50051
+EXPOSE 50051 9464
 # Inside a container the port must be reachable from outside; give ferretd tokens (and TLS)
 # in production, see the README's deployment note.
 ENTRYPOINT ["ferretd"]
-CMD ["--listen", "0.0.0.0:50051", "--store", "/var/lib/ferret/ferret.db", "--allow-insecure-remote"]
+CMD ["--listen", "0.0.0.0:50051", "--store", "/var/lib/ferret/ferret.db", "--metrics-listen", "0.0.0.0:9464", "--allow-insecure-remote"]
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s CMD ["ferret", "health"]

@@ -1,5 +1,7 @@
 # ferretd with a few simulated robots:  docker compose -f docker/compose.yaml up --build
 # The store lives in the named volume "ferret-store"; the robots wait for ferretd's health.
+# Prometheus scrapes ferretd's metrics (http://localhost:9090); import
+# docker/grafana-dashboard.json into a Grafana that reads that Prometheus.
 services:
   ferretd:
     build:
@@ -30,5 +32,15 @@ services:
     entrypoint: ["ferret-sim"]
     command: ["--server", "ferretd:50051", "--scene", "/opt/ferret/scenes/hidden_2.yaml",
               "--mode", "measurement", "--planner", "pomcp_f", "--budget-seconds", "1", "--json"]
+  prometheus:
+    build:
+      context: prometheus
+    image: ferret-prometheus:latest
+    depends_on:
+      - ferretd
+    ports:
+      - "9090:9090"
+    volumes:
+      - ./prometheus/prometheus.yml:/etc/prometheus/prometheus.yml:ro
 volumes:
   ferret-store:

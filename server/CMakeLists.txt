@@ -15,7 +15,9 @@ add_library(ferret_service STATIC
   store/sqlite_session_store.cc
   store/snapshot_codec.cc
   store/store_lock.cc
-  work/latency_recorder.cc
+  metrics/latency_recorder.cc
+  metrics/prometheus_collector.cc
+  metrics/metrics_endpoint.cc
   work/planning_pool.cc
   work/checkpointer.cc
   work/store_writer.cc
@@ -47,7 +49,8 @@ target_link_libraries(ferret_service
   PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor
          absl::synchronization gRPC::grpc++
   PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 zstd::libzstd_shared yaml-cpp gRPC::grpc++_reflection
-          opencv_core opencv_imgproc opencv_imgcodecs OpenSSL::Crypto)
+          opencv_core opencv_imgproc opencv_imgcodecs OpenSSL::Crypto
+          prometheus-cpp::core prometheus-cpp::pull)
 
 add_executable(ferretd ferretd_main.cc)
 ferret_target_defaults(ferretd)

@@ -107,7 +107,7 @@ grpc::Status FerretService::Handle(const char* method, grpc::ServerContext* ctx,
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  metrics_->Record(method, seconds, !status.ok());
+  metrics_->RecordCall(method, seconds, status.code());
   if (status.code() == absl::StatusCode::kInternal) {
     spdlog::error("{}: {}", method, std::string(status.message()));
   }
@@ -199,9 +199,17 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<v1::StepReply> reply =
       session->Step(message.sequence(), message.observation(), message.budget(), step);
+  if (reply.ok() && reply->replayed() && options_.counters != nullptr) {
+    options_.counters->Add(options_.counters->replayed_steps, 1);
+  }
   if (reply.ok() && !reply->replayed()) {
     // What the server adds inside the call: validation, conversion, the store, the reply.
     const v1::PlanStats& st = reply->stats();
+    if (StepCounters* c = options_.counters; c != nullptr) {
+      c->Add(c->steps, 1);
+      c->Add(c->simulations_fresh, st.simulations_fresh());
+      c->Add(c->simulations_replayed, st.simulations_replayed());
+    }
     metrics_->Record(
         "step_overhead",
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
@@ -282,10 +290,11 @@ grpc::Status FerretService::Connect(
         if (session) reply->set_session_id(session->id());
         *reply->mutable_error() = ToStepError(r.status(), session ? session->next_sequence() : 0);
       }
-      metrics_->Record(
+      metrics_->RecordCall(
           "Connect.step",
           std::chrono::duration<double>(std::chrono::steady_clock::now() - step_start).count(),
-          reply->has_error());
+          reply->has_error() ? static_cast<absl::StatusCode>(reply->error().code())
+                             : absl::StatusCode::kOk);
     } else {
       v1::StepReply* reply = out.mutable_step();
       *reply->mutable_error() = ToStepError(absl::InvalidArgumentError("empty RobotMessage"), 0);
@@ -295,13 +304,13 @@ grpc::Status FerretService::Connect(
     if (in.has_observation() && session) checkpointer_->Schedule(session);
     if (!written) break;
   }
-  metrics_->Record("Connect",
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  if (draining_.load()) {
-    return ToGrpcStatus(
-        absl::UnavailableError("the server is shutting down; reconnect and resend"));
-  }
-  return grpc::Status::OK;
+  const absl::Status ended =
+      draining_.load() ? absl::UnavailableError("the server is shutting down; reconnect and resend")
+                       : absl::OkStatus();
+  metrics_->RecordCall(
+      "Connect", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+      ended.code());
+  return ToGrpcStatus(ended);
 }
 
 grpc::Status FerretService::GetBelief(grpc::ServerContext* ctx, const v1::GetBeliefRequest* request,

@@ -18,10 +18,11 @@
 #include "absl/synchronization/mutex.h"
 #include "ferret/v1/service.grpc.pb.h"
 #include "server/auth/authenticator.h"
+#include "server/metrics/latency_recorder.h"
+#include "server/metrics/step_counters.h"
 #include "server/session/session_registry.h"
 #include "server/work/checkpointer.h"
 #include "server/work/commit_lead.h"
-#include "server/work/latency_recorder.h"
 #include "server/work/memory_trimmer.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
@@ -41,6 +42,7 @@ struct ServiceOptions {
   int max_watches_per_principal = 32;  // ServerOptions::max_watches_per_principal
   CommitLead* commit_lead = nullptr;   // StepContext::commit_lead (borrowed)
   MemoryTrimmer* trimmer = nullptr;    // told when a session closes (borrowed, optional)
+  StepCounters* counters = nullptr;    // each step's counts added (borrowed, optional)
   std::string version = "0.1.0";
 };
 

@@ -1,5 +1,6 @@
 #include "server/ferretd.h"
 
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -58,6 +59,7 @@ Ferretd::~Ferretd() {
 
 absl::Status Ferretd::Start() {
   if (absl::Status s = options_.Validate(); !s.ok()) return s;
+  const auto started = std::chrono::system_clock::now();
   auto store = SqliteSessionStore::Open(options_.store);
   if (!store.ok()) return store.status();
   store_ = *std::move(store);
@@ -96,6 +98,8 @@ absl::Status Ferretd::Start() {
   so.commit_lead = commit_lead_.get();
   trimmer_ = std::make_unique<MemoryTrimmer>();
   so.trimmer = trimmer_.get();
+  counters_ = std::make_unique<StepCounters>();
+  so.counters = counters_.get();
   service_ = std::make_unique<FerretService>(registry_.get(), pool_.get(), checkpointer_.get(),
                                              auth_.get(), metrics_.get(), so);
 
@@ -148,9 +152,26 @@ absl::Status Ferretd::Start() {
   }
   grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
   health->SetServingStatus(false);
+  const auto restore_start = std::chrono::steady_clock::now();
   auto restored = registry_->RestoreAll();
   if (!restored.ok()) return restored.status();
   restored_ = *restored;
+  if (!options_.metrics_listen.empty()) {
+    MetricsSources sources;
+    sources.latencies = metrics_.get();
+    sources.counters = counters_.get();
+    sources.registry = registry_.get();
+    sources.pool = pool_.get();
+    sources.store_path = options_.store;
+    sources.version = so.version;
+    sources.started = started;
+    sources.restore_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - restore_start).count();
+    sources.restored_sessions = restored_;
+    auto endpoint = MetricsEndpoint::Start(options_.metrics_listen, sources, auth_.get());
+    if (!endpoint.ok()) return endpoint.status();
+    metrics_endpoint_ = *std::move(endpoint);
+  }
   // Sessions restored by re-executing steps get their snapshot soon.
   for (const auto& session : registry_->All()) checkpointer_->Schedule(session);
   service_->SetReady(true);

@@ -9,6 +9,7 @@
 
 #include "absl/status/status.h"
 #include "server/ferret_service.h"
+#include "server/metrics/metrics_endpoint.h"
 #include "server/server_options.h"
 #include "server/store/sqlite_session_store.h"
 
@@ -29,6 +30,8 @@ class Ferretd {
   // to drain_seconds to finish (their steps are committed), then everything stops.
   void Drain();
   int restored_sessions() const { return restored_; }
+  // The bound metrics port; 0 without ServerOptions::metrics_listen.
+  int metrics_port() const { return metrics_endpoint_ ? metrics_endpoint_->port() : 0; }
 
  private:
   ServerOptions options_;
@@ -37,6 +40,7 @@ class Ferretd {
   std::unique_ptr<PlanningPool> pool_;
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<LatencyRecorder> metrics_;
+  std::unique_ptr<StepCounters> counters_;
   std::unique_ptr<Checkpointer> checkpointer_;  // after metrics_ and the sessions' store
   std::unique_ptr<CommitLead> commit_lead_;     // before the writers (their writes report to it)
   std::unique_ptr<StoreWriter> writer_;         // after them too (their writes use them)
@@ -44,6 +48,7 @@ class Ferretd {
   std::unique_ptr<MemoryTrimmer> trimmer_;  // before the service (it tells it of closes)
   std::unique_ptr<FerretService> service_;
   std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<MetricsEndpoint> metrics_endpoint_;  // reads everything above while it runs
   int port_ = 0;
   int restored_ = 0;
 };

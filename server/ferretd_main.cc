@@ -63,6 +63,13 @@ int main(int argc, char** argv) {
   app.add_option("--semantic-classes", semantic_classes,
                  "its class names, one per line in class order (coco.names)");
   app.add_option("--port-file", port_file, "write the bound port to this file once serving");
+  auto* metrics_listen =
+      app.add_option("--metrics-listen", flags.metrics_listen,
+                     "serve Prometheus metrics at http://HOST:PORT/metrics (port 0: any free "
+                     "port; off by default)");
+  std::string metrics_port_file;
+  app.add_option("--metrics-port-file", metrics_port_file,
+                 "write the bound metrics port to this file once serving");
   CLI11_PARSE(app, argc, argv);
 
   ServerOptions options;
@@ -76,6 +83,7 @@ int main(int argc, char** argv) {
   }
   if (*listen) options.listen = flags.listen;
   if (*store) options.store = flags.store;
+  if (*metrics_listen) options.metrics_listen = flags.metrics_listen;
   if (*workers) options.workers = flags.workers;
   if (*max_sessions) options.limits.max_sessions = flags.limits.max_sessions;
   if (*max_queued) options.max_queued_steps = flags.max_queued_steps;
@@ -140,6 +148,15 @@ int main(int argc, char** argv) {
   }
   if (options.tokens.empty() && options.tls_cert.empty() && options.listens_on_loopback()) {
     spdlog::info("no TLS and no tokens configured: serving loopback only");
+  }
+  if (server.metrics_port() != 0) {
+    const std::string metrics_host =
+        options.metrics_listen.substr(0, options.metrics_listen.rfind(':'));
+    spdlog::info("metrics at http://{}:{}/metrics{}", metrics_host, server.metrics_port(),
+                 options.tokens.empty() ? "" : " (basic auth: an operator's name and token)");
+  }
+  if (!metrics_port_file.empty()) {
+    std::ofstream(metrics_port_file) << server.metrics_port() << "\n";
   }
   if (!port_file.empty()) {
     std::ofstream(port_file) << server.port() << "\n";

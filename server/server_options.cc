@@ -20,15 +20,34 @@ absl::StatusOr<Role> ParseRole(const std::string& s) {
 
 }  // namespace
 
-bool ServerOptions::listens_on_loopback() const {
-  const std::string host = listen.substr(0, listen.rfind(':'));
+bool IsLoopbackAddress(const std::string& host_port) {
+  const std::string host = host_port.substr(0, host_port.rfind(':'));
   return host == "127.0.0.1" || host == "localhost" || host == "[::1]" || host == "::1";
 }
+
+bool ServerOptions::listens_on_loopback() const { return IsLoopbackAddress(listen); }
 
 absl::Status ServerOptions::Validate() const {
   const auto colon = listen.rfind(':');
   if (colon == std::string::npos || colon + 1 == listen.size()) {
     return Bad(fmt::format("listen = '{}', must be HOST:PORT", listen));
+  }
+  if (!metrics_listen.empty()) {
+    const auto mc = metrics_listen.rfind(':');
+    if (mc == std::string::npos || mc == 0 || mc + 1 == metrics_listen.size() ||
+        metrics_listen.find_first_not_of("0123456789", mc + 1) != std::string::npos) {
+      return Bad(fmt::format("metrics_listen = '{}', must be HOST:PORT", metrics_listen));
+    }
+    if (metrics_listen == listen && metrics_listen.substr(mc + 1) != "0") {
+      return Bad(fmt::format("metrics_listen = '{}' is the gRPC address too", metrics_listen));
+    }
+    if (!IsLoopbackAddress(metrics_listen) && tokens.empty() && !allow_insecure_remote) {
+      return Bad(fmt::format(
+          "metrics_listen = '{}' is not loopback and no tokens are configured: anyone could "
+          "read every session's metrics; configure tokens (scrapes then authenticate as an "
+          "operator), or pass --allow-insecure-remote to do it anyway",
+          metrics_listen));
+    }
   }
   if (store.empty()) return Bad("store must name a file");
   if (workers < 0 || workers > 1024) {
@@ -219,6 +238,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.tls_key = v.as<std::string>();
       else if (key == "tls_client_ca")
         o.tls_client_ca = v.as<std::string>();
+      else if (key == "metrics_listen")
+        o.metrics_listen = v.as<std::string>();
       else if (key == "allow_insecure_remote")
         o.allow_insecure_remote = v.as<bool>();
       else if (key == "log_level")

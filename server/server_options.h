@@ -18,8 +18,12 @@ namespace ferret::server {
 struct ServerOptions {
   std::string listen = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free one
   std::string store = "ferret.db";         // SQLite file
-  int workers = 0;                         // planning workers; 0 = one per core
-  int max_queued_steps = 256;              // steps waiting for a worker
+  // Prometheus metrics over HTTP at http://HOST:PORT/metrics (metrics_endpoint.h); empty: off.
+  // Beyond loopback as `listen`: only with tokens (scrapes then authenticate as an operator)
+  // or allow_insecure_remote.
+  std::string metrics_listen;
+  int workers = 0;             // planning workers; 0 = one per core
+  int max_queued_steps = 256;  // steps waiting for a worker
   // Each open stream holds one of gRPC's threads: WatchSession streams one principal may hold
   // open at once, and gRPC's threads for all calls together (its ResourceQuota; beyond,
   // RESOURCE_EXHAUSTED before the call reaches ferret).
@@ -60,6 +64,9 @@ struct ServerOptions {
   absl::Status Validate() const;
   bool listens_on_loopback() const;
 };
+
+// Whether HOST:PORT names a loopback host (127.0.0.1, localhost, ::1).
+bool IsLoopbackAddress(const std::string& host_port);
 
 // Reads the YAML config file (keys as the fields above, RegistryLimits' and InputLimits' at the
 // top level by their field names, e.g. max_labels: 64; tokens as a list of

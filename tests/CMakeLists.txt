@@ -66,12 +66,14 @@ ferret_add_test(server_test
           server/work/checkpointer_test.cc
           server/work/store_writer_test.cc server/work/planning_pool_test.cc
           server/work/commit_lead_test.cc server/work/memory_trimmer_test.cc
+          server/metrics/latency_recorder_test.cc
   LIBS ferret_service ferret_client SQLite::SQLite3)
 target_compile_definitions(server_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # A real ferretd process on loopback with its SQLite store, driven through the client library.
 ferret_add_test(ferretd_test
-  SOURCES server/integration/ferretd_test.cc server/integration/ferretd_process.cc
+  SOURCES server/integration/ferretd_test.cc server/integration/metrics_test.cc
+          server/integration/ferretd_process.cc
   LIBS ferret_bad_input SQLite::SQLite3
   FIXTURES test_data)
 target_include_directories(ferretd_test PRIVATE ${PROJECT_SOURCE_DIR})

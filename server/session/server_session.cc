@@ -86,6 +86,11 @@ v1::Session ServerSession::Describe() const {
   return DescribeLocked();
 }
 
+v1::SessionState ServerSession::state() const {
+  absl::MutexLock lock(&mu_);
+  return planning_ ? v1::SESSION_STATE_PLANNING : static_cast<v1::SessionState>(row_.state);
+}
+
 absl::Status ServerSession::EndedLocked() const {
   if (row_.state == v1::SESSION_STATE_FAILED) {
     return absl::FailedPreconditionError(

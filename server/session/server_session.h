@@ -56,6 +56,7 @@
 #include "server/convert/budget_convert.h"
 #include "server/convert/observation_convert.h"
 #include "server/convert/session_config_convert.h"
+#include "server/metrics/latency_recorder.h"
 #include "server/session/event_feed.h"
 #include "server/session/redo_log.h"
 #include "server/session/session_perception.h"
@@ -63,7 +64,6 @@
 #include "server/store/session_store.h"
 #include "server/work/checkpointer.h"
 #include "server/work/commit_lead.h"
-#include "server/work/latency_recorder.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
 
@@ -129,6 +129,8 @@ class ServerSession final : public Checkpointable {
   const v1::SessionConfig& config() const { return config_; }
 
   v1::Session Describe() const ABSL_LOCKS_EXCLUDED(mu_);
+  // Describe().state() without copying the rest.
+  v1::SessionState state() const ABSL_LOCKS_EXCLUDED(mu_);
   bool closed() const ABSL_LOCKS_EXCLUDED(mu_);
   // When it was closed (Unix seconds), nullopt while it is not.
   std::optional<double> closed_at() const ABSL_LOCKS_EXCLUDED(mu_);

@@ -16,7 +16,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
-#include "server/work/latency_recorder.h"
+#include "server/metrics/latency_recorder.h"
 
 namespace ferret::server {
 

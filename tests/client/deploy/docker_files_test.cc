@@ -4,7 +4,10 @@
 // arguments the file gives it (the server's address, the scenes' path and the budget mapped
 // to this machine).
 
+#include <unistd.h>
+
 #include <filesystem>
+#include <fstream>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -90,15 +93,29 @@ TEST_F(DockerFilesTest, FerretdStartsWithTheImagesArgumentsAndTheComposeRobotsRu
   std::vector<std::string> args = Instruction("CMD");
   ASSERT_FALSE(args.empty());
   std::vector<std::string> extra;
+  const std::string metrics_port_file =
+      ::testing::TempDir() + "/docker-metrics-port-" + std::to_string(getpid());
+  std::string metrics_listen;
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--listen" || args[i] == "--store") {
       ++i;  // FerretdProcess gives its own
+      continue;
+    }
+    if (args[i] == "--metrics-listen" && i + 1 < args.size()) {
+      // Any free port here; the image's port is the one Prometheus is told to scrape.
+      metrics_listen = args[++i];
+      extra.insert(extra.end(),
+                   {"--metrics-listen", "127.0.0.1:0", "--metrics-port-file", metrics_port_file});
       continue;
     }
     extra.push_back(args[i]);
   }
   FerretdProcess server(extra);
   ASSERT_TRUE(server.Start()) << server.log();
+  ASSERT_FALSE(metrics_listen.empty()) << "the image's ferretd serves no metrics";
+  int metrics_port = 0;
+  std::ifstream(metrics_port_file) >> metrics_port;
+  ASSERT_GT(metrics_port, 0) << server.log();
 
   // HEALTHCHECK --... CMD ["ferret", "health"]: the compose robots wait for it.
   const std::size_t health = dockerfile_.find("HEALTHCHECK");
@@ -142,6 +159,44 @@ TEST_F(DockerFilesTest, FerretdStartsWithTheImagesArgumentsAndTheComposeRobotsRu
     EXPECT_NE(out.find("\"outcome\""), std::string::npos) << out;
   }
   EXPECT_GE(robots, 2);
+
+  // Prometheus scrapes the image's metrics port, and its config is valid.
+  const std::string prometheus_yml =
+      std::string(FERRET_SOURCE_DIR) + "/docker/prometheus/prometheus.yml";
+  const YAML::Node prometheus = YAML::LoadFile(prometheus_yml);
+  const std::string port = metrics_listen.substr(metrics_listen.rfind(':'));
+  bool scraped = false;
+  for (const auto& job : prometheus["scrape_configs"]) {
+    for (const auto& target : job["static_configs"][0]["targets"]) {
+      scraped |= target.as<std::string>() == "ferretd" + port;
+    }
+  }
+  EXPECT_TRUE(scraped) << "prometheus.yml does not scrape ferretd" << port;
+  ASSERT_TRUE(compose["services"]["prometheus"]) << "compose.yaml has no prometheus service";
+  out = Capture("promtool check config " + prometheus_yml + " 2>&1", &code);
+  EXPECT_EQ(code, 0) << out;
+
+  // Every series the Grafana dashboard queries is one the server exposes (after the robots'
+  // episodes above, every family has samples).
+  const HttpReply scrape = HttpGet(metrics_port, "/metrics");
+  ASSERT_EQ(scrape.status, 200);
+  const nlohmann::json dashboard = nlohmann::json::parse(
+      ReadAll(std::string(FERRET_SOURCE_DIR) + "/docker/grafana-dashboard.json"));
+  const std::regex metric(R"(\b((ferret|process)_[a-z_]+))");
+  int queried = 0;
+  for (const auto& panel : dashboard.at("panels")) {
+    for (const auto& target : panel.at("targets")) {
+      const std::string expr = target.at("expr").get<std::string>();
+      for (auto it = std::sregex_iterator(expr.begin(), expr.end(), metric);
+           it != std::sregex_iterator(); ++it) {
+        ++queried;
+        const std::string name = (*it)[1];
+        EXPECT_NE(scrape.body.find("\n" + name), std::string::npos)
+            << panel.at("title") << ": " << name << " is not exposed";
+      }
+    }
+  }
+  EXPECT_GE(queried, 10);
 }
 
 }  // namespace

@@ -57,6 +57,14 @@ class FerretdProcess {
 // The whole file at `path` ("" when it cannot be read).
 std::string ReadAll(const std::string& path);
 
+struct HttpReply {
+  int status = 0;  // 0: the server could not be reached
+  std::string body;
+};
+
+// One HTTP/1.0 GET of `path` on 127.0.0.1:`port`, with an Authorization header when given.
+HttpReply HttpGet(int port, const std::string& path, const std::string& authorization = "");
+
 // Runs `command` through the shell and returns its stdout and stderr; *code gets its exit
 // status.
 std::string Capture(const std::string& command, int* code);

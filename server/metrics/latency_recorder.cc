@@ -1,15 +1,19 @@
-#include "server/work/latency_recorder.h"
+#include "server/metrics/latency_recorder.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace ferret::server {
 
-void LatencyRecorder::Record(const std::string& name, double seconds, bool error) {
-  absl::MutexLock lock(&mu_);
+LatencyRecorder::Series& LatencyRecorder::AddLocked(const std::string& name, double seconds,
+                                                    bool error) {
   Series& s = series_[name];
-  ++s.count;
-  if (error) ++s.errors;
+  LatencyHistogram& h = s.histogram;
+  ++h.count;
+  if (error) ++h.errors;
+  h.sum += seconds;
+  const auto bucket = std::lower_bound(kBucketBounds.begin(), kBucketBounds.end(), seconds);
+  ++h.buckets[static_cast<std::size_t>(bucket - kBucketBounds.begin())];
   s.max = std::max(s.max, seconds);
   if (s.ring.size() < window_) {
     s.ring.push_back(seconds);
@@ -17,12 +21,25 @@ void LatencyRecorder::Record(const std::string& name, double seconds, bool error
     s.ring[s.next] = seconds;
     s.next = (s.next + 1) % window_;
   }
+  return s;
+}
+
+void LatencyRecorder::Record(const std::string& name, double seconds, bool error) {
+  absl::MutexLock lock(&mu_);
+  AddLocked(name, seconds, error);
+}
+
+void LatencyRecorder::RecordCall(const std::string& name, double seconds, absl::StatusCode code) {
+  absl::MutexLock lock(&mu_);
+  LatencyHistogram& h = AddLocked(name, seconds, code != absl::StatusCode::kOk).histogram;
+  h.rpc = true;
+  ++h.codes[code];
 }
 
 LatencySummary LatencyRecorder::Summarize(const Series& s) {
   LatencySummary out;
-  out.count = s.count;
-  out.errors = s.errors;
+  out.count = s.histogram.count;
+  out.errors = s.histogram.errors;
   out.max = s.max;
   if (s.ring.empty()) return out;
   std::vector<double> v = s.ring;
@@ -47,6 +64,13 @@ std::map<std::string, LatencySummary> LatencyRecorder::All() const {
   absl::MutexLock lock(&mu_);
   std::map<std::string, LatencySummary> out;
   for (const auto& [name, s] : series_) out[name] = Summarize(s);
+  return out;
+}
+
+std::map<std::string, LatencyHistogram> LatencyRecorder::Histograms() const {
+  absl::MutexLock lock(&mu_);
+  std::map<std::string, LatencyHistogram> out;
+  for (const auto& [name, s] : series_) out[name] = s.histogram;
   return out;
 }
 
