@@ -6,6 +6,7 @@ add_library(ferret_client STATIC
   robot_session.cc
   sensor_frame_packing.cc
   convert/scene_convert.cc
+  sim/simulated_robot.cc
   sim/remote_episode.cc
 )
 add_library(ferret::client ALIAS ferret_client)

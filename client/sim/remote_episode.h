@@ -17,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "client/robot_session.h"
+#include "client/sim/simulated_robot.h"
 #include "ferret/v1/service.grpc.pb.h"
 #include "sim/measurement_world.h"
 #include "sim/render/scene_renderer.h"
@@ -82,26 +83,16 @@ class RemoteEpisode {
   const v1::StepReply& last_reply() const { return last_reply_; }
   // The round trip of the last step's call (without the world's sensing and acting).
   double last_step_seconds() const { return last_step_seconds_; }
-  const v1::Observation* pending() const { return pending_ ? &*pending_ : nullptr; }
-  int last_detections() const { return last_detections_; }
+  int last_detections() const { return robot_->last_detections(); }
   RobotSession& session() { return *session_; }
 
  private:
   RemoteEpisode() = default;
-  // The measured observation's robot state with a rendered frame instead of the measurements.
-  v1::Observation SensorObservation(const v1::Observation& measured);
 
-  sim::Scene scene_;
   RemoteEpisodeOptions options_;
-  std::unique_ptr<sim::MeasurementWorld> world_;
-  std::unique_ptr<sim::SceneRenderer> renderer_;  // sensor level only
-  world::Rng sensor_rng_{1};
+  std::unique_ptr<SimulatedRobot> robot_;
   std::unique_ptr<RobotSession> session_;
   v1::PlannerOptions rewards_;  // the completed options: rewards and discount in force
-  std::optional<v1::Observation> pending_;
-  std::uint64_t last_action_id_ = 0;
-  double discount_ = 1.0;
-  int last_detections_ = 0;
   v1::StepReply last_reply_;
   double last_step_seconds_ = 0.0;
   RemoteEpisodeResult result_;
