@@ -21,6 +21,11 @@ add_executable(ferret-sim sim/ferret_sim_main.cc)
 ferret_target_defaults(ferret-sim)
 target_link_libraries(ferret-sim PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 
+# The simulated world over a pipe, for clients in other languages (client/python).
+add_executable(ferret-world sim/ferret_world_main.cc)
+ferret_target_defaults(ferret-world)
+target_link_libraries(ferret-world PRIVATE ferret_client CLI11::CLI11 nlohmann_json::nlohmann_json)
+
 add_executable(ferret-loadbench bench/ferret_loadbench_main.cc)
 ferret_target_defaults(ferret-loadbench)
 target_compile_definitions(ferret-loadbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -41,3 +46,6 @@ ferret_target_defaults(ferret-bench)
 target_compile_definitions(ferret-bench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(ferret-bench
   PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The Python client (client/python): its generated stubs and its tests.
+add_subdirectory(python)

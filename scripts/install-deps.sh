@@ -26,6 +26,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # ferret-bench plots
   python3-matplotlib
+  # the Python client (client/python): its stubs, its tests, pip install into a venv offline
+  python3-grpcio python3-grpc-tools python3-numpy python3-pytest python3-venv python3-pip
+  python3-setuptools python3-wheel
   # writes the constant YOLOv5-shaped model the semantic detector's tests load
   python3-onnx
   # the operator CLI test drives a terminal

@@ -1,0 +1,200 @@
+"""The Python client against a real ferretd on loopback: episodes at the measurement and the
+sensor level, resends after a lost answer and after a killed server, errors as exceptions
+with their status codes, the belief as arrays."""
+
+import math
+
+import grpc
+import numpy as np
+import pytest
+
+import ferret
+from ferret import errors
+from ferret.sim import World
+
+from conftest import scene
+
+
+def run_episode(client, world, seed=3, sims=400, max_steps=40):
+    config = world.config()
+    config.seed = seed
+    session = client.create_session(config)
+    rewards = session.session.config.planner_options
+    budget = ferret.budget(simulations=sims)
+    replies = []
+    while world.running and len(replies) < max_steps:
+        reply = session.step(world.observe(), budget)
+        replies.append(reply)
+        world.execute(reply.action, rewards)
+    return session, replies
+
+
+def test_measurement_episode_finds_the_target(ferretd):
+    with ferret.Client(ferretd.address) as client, World(scene("table_4"), seed=3) as world:
+        session, replies = run_episode(client, world)
+        assert world.outcome == "found", world.actions
+        assert [r.sequence for r in replies] == list(range(1, len(replies) + 1))
+        assert all(not r.replayed for r in replies)
+        described = session.describe()
+        assert described.steps == len(replies)
+        assert described.state == ferret.v1.session_pb2.SESSION_STATE_DONE
+        # A finished session refuses another observation, with its code.
+        with pytest.raises(errors.FailedPrecondition) as e:
+            session.step(world.observe())
+        assert e.value.code == grpc.StatusCode.FAILED_PRECONDITION
+
+
+def test_a_python_episode_ends_as_the_simulators_own_run(ferretd, tmp_path):
+    """The same scene and seeds through the Python client and through ferret-bench's C++
+    client reach the same outcome in the same number of steps."""
+    import json
+    import os
+    import subprocess
+    bench = os.environ.get("FERRET_BENCH")
+    if not bench:
+        pytest.skip("FERRET_BENCH not set (ctest sets it)")
+    results = tmp_path / "trials.jsonl"
+    subprocess.run([bench, "--servers", ferretd.address, "--mode", "measurement", "--scenes",
+                    scene("table_4"), "--planners", "gpomcp", "--budget-sims", "400",
+                    "--trials", "1", "--seed", "3", "--results", str(results)],
+                   check=True, capture_output=True)
+    trial = [json.loads(line) for line in open(results)][0]
+    session_seed = ferret.Client(ferretd.address).get_session(trial["session_id"]).seed
+    with ferret.Client(ferretd.address) as client, \
+            World(scene("table_4"), seed=trial["trial"] + 3) as world:
+        # ferret-bench's trial k uses world seed = session seed = base seed + k (bench_trials).
+        _, replies = run_episode(client, world, seed=session_seed)
+    assert (world.outcome, world.steps) == (trial["outcome"], trial["steps"])
+
+
+def test_sensor_level_steps_run_perception(ferretd):
+    with ferret.Client(ferretd.address) as client, \
+            World(scene("table_4"), mode="sensor", seed=2) as world:
+        config = world.config()
+        assert len(config.target.images) > 0
+        session = client.create_session(config)
+        observation = world.observe()
+        assert observation.HasField("sensor_frame")
+        cloud = ferret.frames.unpack_cloud(observation.sensor_frame.cloud)
+        assert cloud.shape == (480, 640, 3)
+        reply = session.step(observation, ferret.budget(simulations=200))
+        assert reply.stats.perception_seconds > 0.0
+        assert reply.belief.objects > 0
+        world.execute(reply.action, session.session.config.planner_options)
+        reply = session.step(world.observe(), ferret.budget(simulations=200))
+        assert reply.sequence == 2
+
+
+def test_a_frame_packed_from_numpy_is_accepted(ferretd):
+    """Robot code's own arrays: a flat wall of points in front of the camera, grey pixels."""
+    with ferret.Client(ferretd.address) as client, World(scene("table_4")) as world:
+        session = client.create_session(world.config())
+        h, w = 48, 64
+        v, u = np.mgrid[0:h, 0:w].astype(np.float32)
+        depth = np.full((h, w), 1.2, dtype=np.float32)
+        points = np.dstack([(u - w / 2) / 50 * depth, (v - h / 2) / 50 * depth, depth])
+        pixels = np.full((h, w, 3), 128, dtype=np.uint8)
+        camera = np.eye(4)
+        camera[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]  # optical frame: z forward
+        camera[:3, 3] = [0.1, 0.0, 1.1]
+        frame = ferret.frames.sensor_frame(points, pixels, 50, 50, w / 2, h / 2, camera)
+        robot = world.observe().robot
+        obs = ferret.frames.observation((robot.base_pose.x, robot.base_pose.y,
+                                         robot.base_pose.yaw), robot.head_pan, robot.head_tilt,
+                                        robot.lift_height, frame)
+        reply = session.step(obs, ferret.budget(simulations=100))
+        assert reply.sequence == 1
+        # The same frame with a NaN pose is refused and changes nothing.
+        obs.robot.base_pose.x = math.nan
+        with pytest.raises(errors.InvalidArgument):
+            session.step(obs)
+        assert session.describe().steps == 1
+
+
+def test_a_lost_answer_is_resent_and_answered_from_the_store(ferretd):
+    with ferret.Client(ferretd.address) as client, World(scene("table_4"), seed=5) as world:
+        session = client.create_session(world.config())
+        observation = world.observe()
+        session.send_and_drop(observation, ferret.budget(simulations=200))
+        reply = session.step(observation, ferret.budget(simulations=200))
+        assert reply.replayed
+        assert reply.sequence == 1
+        assert session.describe().steps == 1
+        assert session.next_sequence == 2
+
+
+def test_the_episode_continues_across_a_killed_server(make_ferretd):
+    server = make_ferretd().start()
+    with ferret.Client(server.address) as client, World(scene("table_4"), seed=3) as world:
+        config = world.config()
+        config.seed = 3
+        session = client.create_session(config, step_timeout=10.0, backoff=0.2)
+        rewards = session.session.config.planner_options
+        reply = session.step(world.observe(), ferret.budget(simulations=300))
+        world.execute(reply.action, rewards)
+        server.kill()
+        server.start()  # same port and store: the session is restored
+        while world.running and world.steps < 40:
+            reply = session.step(world.observe(), ferret.budget(simulations=300))
+            world.execute(reply.action, rewards)
+        assert session.reconnects >= 1
+        assert world.outcome == "found"
+        assert session.describe().steps == world.steps
+
+
+def test_errors_are_exceptions_with_their_status_codes(ferretd):
+    with ferret.Client(ferretd.address) as client, World(scene("table_4")) as world:
+        with pytest.raises(errors.NotFound) as e:
+            client.get_session("s-no-such-session")
+        assert e.value.code == grpc.StatusCode.NOT_FOUND
+        assert isinstance(e.value, ferret.FerretError)
+        bad = world.config()
+        bad.workspace.ClearField("base_poses")
+        with pytest.raises(errors.InvalidArgument):
+            client.create_session(bad)
+        session = client.create_session(world.config())
+        observation = world.observe()
+        # A unary Step out of order: ABORTED, with the sequence the server expects.
+        with pytest.raises(errors.OutOfOrder) as e:
+            client.step(session.id, 7, observation)
+        assert e.value.expected_sequence == 1
+        client.close_session(session.id)
+        with pytest.raises(errors.FailedPrecondition):
+            session.step(observation)
+
+
+def test_tokens_are_sent_and_a_wrong_one_is_refused(make_ferretd, tmp_path):
+    tokens = tmp_path / "tokens.txt"
+    tokens.write_text("robot robot-a tok-a\n")
+    server = make_ferretd(["--token-file", str(tokens)]).start()
+    with World(scene("table_4")) as world:
+        with pytest.raises(errors.Unauthenticated):
+            ferret.Client(server.address, token="nope").create_session(world.config())
+        session = ferret.Client(server.address, token="tok-a").create_session(world.config())
+        assert session.describe().owner == "robot-a"
+
+
+def test_the_belief_comes_back_as_arrays(ferretd):
+    with ferret.Client(ferretd.address) as client, World(scene("table_4"), seed=3) as world:
+        session, _ = run_episode(client, world, max_steps=2)
+        belief = session.belief(png=True)
+        g = belief.proto.grid
+        assert belief.probabilities.shape == (g.rows, g.cols)
+        assert belief.probabilities.sum() == pytest.approx(1.0, abs=1e-3)
+        assert belief.log_odds.shape == belief.probabilities.shape
+        assert len(belief.objects) > 0
+        assert belief.png[:8] == b"\x89PNG\r\n\x1a\n"
+        x, y = belief.cell_centre(0, 0)
+        assert x == pytest.approx(g.origin.x + g.resolution / 2)
+        assert y == pytest.approx(g.origin.y + g.resolution / 2)
+
+
+def test_the_readme_example_finds_the_target(ferretd):
+    import os
+    import subprocess
+    import sys
+    example = os.path.join(os.path.dirname(__file__), "..", "examples", "find_target.py")
+    from conftest import SOURCE
+    out = subprocess.run([sys.executable, example, ferretd.address], cwd=SOURCE, check=True,
+                         capture_output=True, text=True, timeout=120).stdout
+    assert out.strip().splitlines()[-1].startswith("found after"), out
