@@ -10,6 +10,7 @@ add_library(ferret_service STATIC
   convert/sensor_frame_convert.cc
   convert/action_convert.cc
   convert/belief_convert.cc
+  convert/belief_picture.cc
   convert/plan_stats_convert.cc
   convert/budget_convert.cc
   store/sqlite_session_store.cc
@@ -43,7 +44,7 @@ add_library(ferret_service STATIC
 add_library(ferret::service ALIAS ferret_service)
 ferret_target_defaults(ferret_service)
 target_include_directories(ferret_service PUBLIC ${PROJECT_SOURCE_DIR})
-# OpenCV's headers stay private: only belief_convert.cc draws the heat map.
+# OpenCV's headers stay private: only belief_picture.cc draws.
 target_include_directories(ferret_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_service
   PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor

@@ -192,6 +192,8 @@ class SearchSession {
   const SessionOptions& options() const { return options_; }
   const std::vector<TrackedObject>& objects() const { return objects_; }
   const GridWorld& grid() const { return *grid_; }
+  // The robot's configuration at the last measurement (the initial one before the first).
+  const Configuration& configuration() const { return config_; }
   // "move_base front", "move_head left", "move_lift high", "remove object 3", "declare object 4".
   std::string ActionName(const ActionChoice& a) const;
   // P(target = j) for each known object (same order as objects()), from the closed-form

@@ -5,9 +5,6 @@
 #include <cstring>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "server/convert/geometry_convert.h"
 
 namespace ferret::server {
@@ -25,6 +22,7 @@ std::string PackFloats(const std::vector<float>& values) {
 
 v1::Belief ToProto(const os::SearchSession& session) {
   v1::Belief b;
+  b.set_base_pose_index(static_cast<std::uint32_t>(session.configuration().base));
   const os::GridWorld& g = session.grid();
   v1::GridWorld* grid = b.mutable_grid();
   grid->set_rows(static_cast<std::uint32_t>(g.rows()));
@@ -83,66 +81,6 @@ v1::Belief ToProto(const os::SearchSession& session) {
     ob->set_times_seen(static_cast<std::uint32_t>(o.times_seen));
   }
   return b;
-}
-
-absl::StatusOr<std::string> RenderBeliefPng(const v1::Belief& belief, int scale) {
-  const v1::GridWorld& g = belief.grid();
-  const int rows = static_cast<int>(g.rows()), cols = static_cast<int>(g.cols());
-  if (rows <= 0 || cols <= 0 ||
-      g.probabilities().size() != static_cast<std::size_t>(rows) * cols * sizeof(float)) {
-    return absl::InternalError("belief grid has no cells or its size disagrees with rows x cols");
-  }
-  scale = std::max(1, scale);
-  std::vector<float> p(static_cast<std::size_t>(rows) * cols);
-  std::memcpy(p.data(), g.probabilities().data(), g.probabilities().size());
-  const float peak = std::max(*std::max_element(p.begin(), p.end()), 1e-12F);
-  cv::Mat gray(rows, cols, CV_8UC1);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) {
-      // Row 0 of the image is the largest y.
-      const float v = p[static_cast<std::size_t>(r) * cols + c] / peak;
-      gray.at<std::uint8_t>(rows - 1 - r, c) =
-          static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0F, 1.0F) * 255.0F));
-    }
-  }
-  cv::Mat colour;
-  cv::applyColorMap(gray, colour, cv::COLORMAP_INFERNO);
-  if (scale > 1) cv::resize(colour, colour, {}, scale, scale, cv::INTER_NEAREST);
-
-  double best = -1.0;
-  int best_index = -1;
-  for (int i = 0; i < belief.objects_size(); ++i) {
-    if (!belief.objects(i).removed() && belief.objects(i).target_probability() > best) {
-      best = belief.objects(i).target_probability();
-      best_index = i;
-    }
-  }
-  const double px = scale / g.resolution();
-  for (int i = 0; i < belief.objects_size(); ++i) {
-    const v1::ObjectBelief& o = belief.objects(i);
-    if (o.removed()) continue;
-    const v1::OrientedBox& b = o.box();
-    const double cx = (b.center().x() - g.origin().x()) * px;
-    const double cy = (rows * scale) - (b.center().y() - g.origin().y()) * px;
-    const cv::RotatedRect rect(
-        {static_cast<float>(cx), static_cast<float>(cy)},
-        {static_cast<float>(b.extents().x() * px), static_cast<float>(b.extents().y() * px)},
-        static_cast<float>(-b.yaw() * 180.0 / M_PI));
-    cv::Point2f corners[4];
-    rect.points(corners);
-    std::vector<cv::Point> poly;
-    for (const cv::Point2f& q : corners) poly.emplace_back(cvRound(q.x), cvRound(q.y));
-    const cv::Scalar colour_line =
-        i == best_index ? cv::Scalar(0, 255, 0) : cv::Scalar(255, 255, 255);
-    cv::polylines(colour, poly, true, colour_line, std::max(1, scale / 4));
-  }
-  std::vector<std::uint8_t> png;
-  try {
-    if (!cv::imencode(".png", colour, png)) return absl::InternalError("PNG encoding failed");
-  } catch (const cv::Exception& e) {
-    return absl::InternalError(std::string("PNG encoding failed: ") + e.what());
-  }
-  return std::string(png.begin(), png.end());
 }
 
 }  // namespace ferret::server

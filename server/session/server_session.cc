@@ -9,6 +9,7 @@
 
 #include "server/convert/action_convert.h"
 #include "server/convert/belief_convert.h"
+#include "server/convert/belief_picture.h"
 #include "server/session/step_record.h"
 
 namespace ferret::server {
@@ -146,6 +147,7 @@ void ServerSession::LockDomain() {
 absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_log_odds,
                                                  int png_scale) const {
   v1::Belief b;
+  v1::Action last_action;
   {
     absl::MutexLock lock(&mu_);
     if (belief_.grid().rows() == 0) {
@@ -153,15 +155,17 @@ absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_
           fmt::format("session {} is closed; its belief is gone (the step log is kept)", id_));
     }
     b = belief_;
+    last_action = last_action_;
+  }
+  if (include_png) {
+    // Drawn with the levels' log-odds (they mark the cells without a surface).
+    auto png = RenderBeliefPicture(b, config_.workspace(), last_action, png_scale);
+    if (!png.ok()) return png.status();
+    b.mutable_grid()->set_png(*std::move(png));
   }
   if (!include_log_odds) {
     b.mutable_grid()->clear_log_odds();
     for (v1::GridLevel& level : *b.mutable_grid()->mutable_levels()) level.clear_log_odds();
-  }
-  if (include_png) {
-    auto png = RenderBeliefPng(b, png_scale);
-    if (!png.ok()) return png.status();
-    b.mutable_grid()->set_png(*std::move(png));
   }
   return b;
 }
