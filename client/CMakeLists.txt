@@ -33,7 +33,7 @@ target_link_libraries(ferret-loadbench
   PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # ferret: the operator CLI.
-add_library(ferret_cli_render STATIC cli/render.cc)
+add_library(ferret_cli_render STATIC cli/render.cc cli/belief_map.cc)
 ferret_target_defaults(ferret_cli_render)
 target_link_libraries(ferret_cli_render PUBLIC ferret_proto PRIVATE ferret_client fmt::fmt)
 target_include_directories(ferret_cli_render PUBLIC ${PROJECT_SOURCE_DIR})

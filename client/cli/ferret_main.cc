@@ -20,6 +20,7 @@
 #include <google/protobuf/util/json_util.h>
 #include <CLI/CLI.hpp>
 
+#include "client/cli/belief_map.h"
 #include "client/cli/render.h"
 #include "client/connection.h"
 #include "ferret/v1/service.grpc.pb.h"
@@ -149,11 +150,25 @@ int Watch(Context& c, const std::string& id) {
     if (e.kind() == v1::SessionEvent::KIND_STEP ||
         (e.kind() == v1::SessionEvent::KIND_SNAPSHOT && e.has_step())) {
       steps.push_back(e);
-      if (steps.size() > 20) steps.pop_front();
+      if (steps.size() > 12) steps.pop_front();  // with the map, a 45-row terminal holds it
     }
-    const std::string screen = client::cli::WatchScreen(
+    std::string screen = client::cli::WatchScreen(
         session, std::vector<v1::SessionEvent>(steps.begin(), steps.end()), Now());
     if (tty) {
+      // Below the steps, the belief map as `ferret belief` draws it (its PNG is the picture).
+      grpc::ClientContext belief_ctx;
+      c.Prepare(&belief_ctx);
+      v1::GetBeliefRequest get;
+      get.set_session_id(id);
+      v1::Belief belief;
+      if (c.stub->GetBelief(&belief_ctx, get, &belief).ok()) {
+        client::cli::BeliefMapOptions map;
+        map.max_cols = 72;
+        map.max_rows = 14;
+        map.compact = true;
+        screen += "\n" + client::cli::BeliefMap(belief, session.config().workspace(),
+                                                session.last_action(), map);
+      }
       std::printf("\033[H\033[2J%s", screen.c_str());  // home, clear, redraw
     } else if (e.kind() == v1::SessionEvent::KIND_STEP) {
       std::printf("step %llu: %s\n", static_cast<unsigned long long>(e.step().sequence()),
@@ -189,8 +204,22 @@ int Belief(Context& c, const std::string& id, const std::string& png, int width)
                 static_cast<unsigned long long>(b.sequence()), png.c_str());
     return 0;
   }
+  // The map needs the workspace and the last action: the session's.
+  grpc::ClientContext session_ctx;
+  c.Prepare(&session_ctx);
+  v1::GetSessionRequest get;
+  get.set_session_id(id);
+  v1::Session session;
+  if (grpc::Status s = c.stub->GetSession(&session_ctx, get, &session); !s.ok()) {
+    return Report(s, c.connection.server);
+  }
   const bool colour = isatty(STDOUT_FILENO) != 0 && std::getenv("NO_COLOR") == nullptr;
-  std::printf("%s", client::cli::BeliefHeatMap(b, width, colour).c_str());
+  client::cli::BeliefMapOptions map;
+  map.max_cols = width;
+  map.colour = colour;
+  std::printf(
+      "%s",
+      client::cli::BeliefMap(b, session.config().workspace(), session.last_action(), map).c_str());
   return 0;
 }
 

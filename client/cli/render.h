@@ -1,5 +1,5 @@
-// What the operator CLI prints: session tables, a session's details, the live watch screen and
-// the grid-world heat map. Pure functions from protos to text, so that they are testable
+// What the operator CLI prints: session tables, a session's details and the live watch screen
+// (the belief map is belief_map.h). Pure functions from protos to text, so that they are testable
 // without a server.
 #pragma once
 
@@ -20,9 +20,6 @@ std::string DescribeAction(const v1::Action& a);
 // The watch screen: the session's header and its last steps, newest last.
 std::string WatchScreen(const v1::Session& s, const std::vector<v1::SessionEvent>& steps,
                         double now);
-// The grid world as rows of characters, at most `max_cols` wide (cells are pooled), ANSI
-// 256-colour backgrounds when `colour`, else a character ramp; objects listed below.
-std::string BeliefHeatMap(const v1::Belief& belief, int max_cols, bool colour);
 std::string StateName(v1::SessionState s);
 
 }  // namespace ferret::client::cli

@@ -52,7 +52,11 @@ int main(int argc, char** argv) {
   std::string target_class;
   app.add_option("--target-class", target_class,
                  "send the target's class name (for a ferretd with --semantic-model)");
-  app.add_option("--belief-png", png_file, "write the final grid-world belief as a PNG");
+  app.add_option("--belief-png", png_file, "write the final belief picture as a PNG");
+  std::string trace_file;
+  app.add_option("--trace", trace_file,
+                 "write each step's action and every object's P(target) as JSON "
+                 "(scripts/plot-trace.py draws it)");
   app.add_flag("--json", json, "end with one JSON line");
   app.add_flag("--keep-open", keep_open, "leave the session open at the end (default: close)");
   app.add_flag("--quiet", quiet, "no per-step lines");
@@ -89,11 +93,34 @@ int main(int argc, char** argv) {
                 scene->objects.size(), planner.c_str());
   }
   absl::Status status;
+  nlohmann::json trace_steps = nlohmann::json::array();
   while (true) {
     absl::StatusOr<bool> more = e.Advance();
     if (!more.ok()) {
       status = more.status();
       break;
+    }
+    if (!trace_file.empty()) {
+      // The belief after this step: every object's P(target) (no picture, no log-odds).
+      grpc::ClientContext ctx;
+      ferret::client::Authorize(connection, &ctx);
+      ferret::v1::GetBeliefRequest request;
+      request.set_session_id(e.result().session_id);
+      ferret::v1::Belief belief;
+      nlohmann::json objects = nlohmann::json::array();
+      if (stub->GetBelief(&ctx, request, &belief).ok()) {
+        for (const auto& o : belief.objects()) {
+          objects.push_back(
+              {{"id", o.object_id()}, {"p", o.target_probability()}, {"removed", o.removed()}});
+        }
+      }
+      const auto& r = e.last_reply();
+      trace_steps.push_back({{"step", e.result().steps},
+                             {"action", e.result().actions.back()},
+                             {"best_p", r.belief().best_target_probability()},
+                             {"base_pose", belief.base_pose_index()},
+                             {"new_objects", r.stats().new_objects()},
+                             {"objects", objects}});
     }
     if (!quiet) {
       const auto& r = e.last_reply();
@@ -126,6 +153,16 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr, "ferret-sim: belief not written: %s\n", s.error_message().c_str());
     }
+  }
+  if (!trace_file.empty()) {
+    const nlohmann::json trace = {{"scene", scene->name},
+                                  {"planner", planner},
+                                  {"session_id", r.session_id},
+                                  {"outcome", outcome},
+                                  {"steps", trace_steps}};
+    std::ofstream out(trace_file);
+    out << trace.dump(1) << "\n";
+    if (!out) std::fprintf(stderr, "ferret-sim: cannot write %s\n", trace_file.c_str());
   }
   if (!keep_open) {
     grpc::ClientContext ctx;

@@ -6,9 +6,14 @@
 #include <chrono>
 #include <cstdio>
 #include <thread>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include "client/cli/belief_map.h"
 #include "client/cli/render.h"
 #include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
@@ -93,7 +98,7 @@ TEST(FerretCliTest, ExitCodesSayWhatWentWrong) {
   EXPECT_NE(out.find("no session 's-nope'"), std::string::npos) << out;
 }
 
-TEST(FerretRenderTest, TableAndHeatMap) {
+TEST(FerretRenderTest, SessionTable) {
   v1::Session s;
   s.set_id("s-abc");
   s.set_state(v1::SESSION_STATE_PAUSED);
@@ -107,28 +112,127 @@ TEST(FerretRenderTest, TableAndHeatMap) {
   EXPECT_NE(table.find("pomcp_f"), std::string::npos);
   EXPECT_NE(table.find("remove object 4"), std::string::npos);
   EXPECT_NE(table.find("30s"), std::string::npos);
+}
 
+// Row and column of `ch` in the map part of `text` (before the legend); {-1, -1} if absent.
+std::pair<int, int> Find(const std::string& text, char ch) {
+  int row = 0;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    const std::size_t end = text.find('\n', start);
+    const std::string line = text.substr(start, end - start);
+    if (line.rfind("x ", 0) == 0) break;  // the legend
+    if (const std::size_t c = line.find(ch); c != std::string::npos) {
+      return {row, static_cast<int>(c)};
+    }
+    ++row;
+    start = end + 1;
+  }
+  return {-1, -1};
+}
+
+TEST(FerretRenderTest, TheBeliefMapPutsObjectsPosesAndFurnitureWhereTheyAre) {
+  // A 1.0 x 0.5 m table at x in [0.5, 1.5]; the grid covers it in 5 cm cells.
+  v1::Workspace ws;
+  v1::Furniture* table = ws.add_furniture();
+  table->mutable_box()->mutable_center()->set_x(1.0);
+  table->mutable_box()->mutable_extents()->set_x(1.0);
+  table->mutable_box()->mutable_extents()->set_y(0.5);
+  for (double y : {0.0, 0.5}) ws.add_base_poses()->mutable_pose()->set_y(y);
   v1::Belief b;
-  b.mutable_grid()->set_rows(2);
-  b.mutable_grid()->set_cols(2);
-  b.mutable_grid()->set_resolution(0.02);
-  const float p[4] = {0.0F, 0.0F, 0.0F, 1.0F};  // all mass in the cell at row 1, col 1
-  b.mutable_grid()->set_probabilities(std::string(reinterpret_cast<const char*>(p), sizeof p));
-  const std::string map = client::cli::BeliefHeatMap(b, 80, false);
-  // Rows 0 and 1 pool into one text row (cells are twice as tall as wide): " @".
-  EXPECT_EQ(map.substr(0, 3), " @\n") << map;
+  v1::GridWorld* g = b.mutable_grid();
+  g->set_rows(10);
+  g->set_cols(20);
+  g->set_resolution(0.05);
+  g->mutable_origin()->set_x(0.5);
+  g->mutable_origin()->set_y(-0.25);
+  std::vector<float> p(200, 0.0F);
+  p[8 * 20 + 3] = 1.0F;  // the guess at (0.675, 0.175)
+  g->set_probabilities(std::string(reinterpret_cast<const char*>(p.data()), p.size() * 4));
+  for (const auto& [x, y, prob] : {std::tuple{0.8, -0.15, 0.2}, std::tuple{1.3, 0.15, 0.7}}) {
+    v1::ObjectBelief* o = b.add_objects();
+    o->set_object_id(static_cast<std::uint64_t>(b.objects_size()) + 2);
+    o->mutable_box()->mutable_center()->set_x(x);
+    o->mutable_box()->mutable_center()->set_y(y);
+    o->set_target_probability(prob);
+  }
+  b.set_base_pose_index(1);
+  v1::Action declare;
+  declare.mutable_declare_target()->set_object_id(4);
+  const std::string map = client::cli::BeliefMap(b, ws, declare, {.max_cols = 60});
+  const auto a = Find(map, 'a'), second = Find(map, 'b'), robot = Find(map, '@');
+  const auto other = Find(map, '0'), guess = Find(map, '%');
+  ASSERT_GE(a.first, 0) << map;
+  ASSERT_GE(second.first, 0) << map;
+  ASSERT_GE(robot.first, 0) << map;
+  ASSERT_GE(other.first, 0) << map;
+  ASSERT_GE(guess.first, 0) << map;
+  EXPECT_LT(second.first, a.first) << "b has the larger y: higher up\n" << map;
+  EXPECT_GT(second.second, a.second) << "and the larger x: further right\n" << map;
+  EXPECT_LT(robot.first, other.first) << "the robot stands at pose 1, y = 0.5\n" << map;
+  EXPECT_LT(robot.second, a.second) << map;
+  EXPECT_LT(guess.second, a.second) << map;
+  EXPECT_NE(map.find('#'), std::string::npos) << map;
+  EXPECT_NE(map.find("most likely  DECLARED"), std::string::npos) << map;
   EXPECT_EQ(map.find("support level"), std::string::npos);  // one level: nothing to split
   // On a shelf, the operator sees which board the guess is on.
-  const float low[4] = {0.0F, 0.0F, 0.0F, 0.75F}, high[4] = {0.0F, 0.0F, 0.0F, 0.25F};
-  for (const auto& [h, v] : {std::pair{0.35, low}, std::pair{0.75, high}}) {
-    v1::GridLevel* level = b.mutable_grid()->add_levels();
+  for (const auto& [h, share] : {std::pair{0.35, 0.75F}, std::pair{0.75, 0.25F}}) {
+    v1::GridLevel* level = g->add_levels();
     level->set_height(h);
-    level->set_probabilities(std::string(reinterpret_cast<const char*>(v), sizeof low));
+    std::vector<float> lp(200, 0.0F);
+    lp[8 * 20 + 3] = share;
+    level->set_probabilities(std::string(reinterpret_cast<const char*>(lp.data()), 800));
   }
-  EXPECT_NE(client::cli::BeliefHeatMap(b, 80, false)
-                .find("guess by support level:  0.35 m 75 %  0.75 m 25 %"),
-            std::string::npos)
-      << client::cli::BeliefHeatMap(b, 80, false);
+  const std::string shelf = client::cli::BeliefMap(b, ws, {}, {.max_cols = 60});
+  EXPECT_NE(shelf.find("guess by support level:  0.35 m 75 %  0.75 m 25 %"), std::string::npos)
+      << shelf;
+  EXPECT_EQ(shelf.find("DECLARED"), std::string::npos);
+}
+
+// `ferret-sim --trace` records what the operator's picture shows over an episode, and
+// scripts/plot-trace.py draws it.
+TEST(FerretSimTraceTest, EachStepsObjectsAndTheirProbabilitiesAreRecordedAndPlotted) {
+  FerretdProcess server;
+  ASSERT_TRUE(server.Start()) << server.log();
+  const std::string dir = server.dir();
+  int code = -1;
+  const std::string out =
+      Capture(std::string(FERRET_BUILD_DIR) + "/client/ferret-sim --server " + server.address() +
+                  " --scene " + FERRET_SOURCE_DIR + "/scenes/hidden_2.yaml --mode measurement " +
+                  "--budget-sims 1500 --seed 3 --quiet --json --trace " + dir + "/trace.json 2>&1",
+              &code);
+  ASSERT_EQ(code, 0) << out;
+  const nlohmann::json result = nlohmann::json::parse(out.substr(out.rfind("{\"")));
+  const nlohmann::json trace = nlohmann::json::parse(ReadAll(dir + "/trace.json"));
+  ASSERT_EQ(trace["steps"].size(), result["steps"].get<std::size_t>());
+  EXPECT_EQ(trace["outcome"], result["outcome"]);
+  std::size_t seen = 0;
+  for (std::size_t i = 0; i < trace["steps"].size(); ++i) {
+    const nlohmann::json& step = trace["steps"][i];
+    EXPECT_EQ(step["action"], result["actions"][i]);
+    // Objects are only ever added, and each step's probabilities sum to at most 1.
+    EXPECT_GE(step["objects"].size(), seen);
+    seen = step["objects"].size();
+    double total = 0.0;
+    for (const auto& o : step["objects"]) total += o["p"].get<double>();
+    EXPECT_LE(total, 1.0 + 1e-6);
+  }
+  // The declared object is the most likely one of the last step.
+  const std::string last = trace["steps"].back()["action"];
+  ASSERT_EQ(last.rfind("declare object ", 0), 0u) << last;
+  const std::uint64_t declared = std::stoull(last.substr(15));
+  std::uint64_t best = 0;
+  double best_p = -1.0;
+  for (const auto& o : trace["steps"].back()["objects"]) {
+    if (o["p"].get<double>() > best_p) best_p = o["p"], best = o["id"];
+  }
+  EXPECT_EQ(best, declared);
+
+  const std::string plot = Capture(std::string(FERRET_SOURCE_DIR) + "/scripts/plot-trace.py " +
+                                       dir + "/trace.json -o " + dir + "/trace.png 2>&1",
+                                   &code);
+  EXPECT_EQ(code, 0) << plot;
+  EXPECT_EQ(ReadAll(dir + "/trace.png").substr(0, 4), "\x89PNG");
 }
 
 }  // namespace
