@@ -37,4 +37,6 @@ if(FERRET_BUILD_TESTS)
   set_tests_properties(python_client PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}:${ferret_python_out};FERRETD=$<TARGET_FILE:ferretd>;FERRET_WORLD=$<TARGET_FILE:ferret-world>;FERRET_SOURCE_DIR=${PROJECT_SOURCE_DIR};FERRET_BENCH=$<TARGET_FILE:ferret-bench>"
     TIMEOUT 300)
+  add_test(NAME python_client_pip_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/pip_install.sh)
+  set_tests_properties(python_client_pip_install PROPERTIES TIMEOUT 120)
 endif()
