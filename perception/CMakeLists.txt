@@ -13,6 +13,7 @@ add_library(ferret_perception STATIC
   pcl_bridge.cc
   pipeline.cc
   point_cloud.cc
+  cloud_normalize.cc
   real_scene.cc
   registration.cc
   segmentation.cc

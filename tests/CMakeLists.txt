@@ -49,7 +49,7 @@ target_compile_definitions(planner_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOU
 ferret_add_test(perception_test
   SOURCES perception/point_cloud_test.cc perception/pipeline_test.cc perception/real_data_test.cc
           perception/yolo_detector_test.cc perception/moveability_association_test.cc
-          perception/cluster_split_test.cc
+          perception/cluster_split_test.cc perception/cloud_normalize_test.cc
   LIBS ferret_perception ferret_sim
   FIXTURES test_data)
 target_compile_definitions(perception_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,10 +1,13 @@
 #include "server/convert/sensor_frame_convert.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include <fmt/format.h>
 
+#include "perception/cloud_normalize.h"
 #include "server/convert/geometry_convert.h"
 #include "server/convert/point_cloud_convert.h"
 
@@ -59,9 +62,32 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
   auto cloud = FromProto(f.cloud(), cloud_limits);
   if (!cloud.ok()) return cloud.status();
   out.frame.cloud = *std::move(cloud);
+  // A driver's raw millimetres become metres (cloud_normalize.h says how it is told).
+  if (const double scale = perception::CloudUnitScale(out.frame.cloud); scale != 1.0) {
+    perception::ScaleCloud(&out.frame.cloud, scale);
+  }
+  auto intrinsics =
+      IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
+  if (!intrinsics.ok()) return intrinsics.status();
   if (!out.frame.cloud.organized()) {
-    return absl::InvalidArgumentError(
-        "sensor_frame.cloud must be organized (width x height on the camera's image grid)");
+    // Points without the image grid (stereo, laser, a PCD file): projected onto the grid of
+    // the frame's intrinsics (the robot model's camera when the frame names none), which is
+    // then as large as an organized cloud may be.
+    const world::Intrinsics& grid = *intrinsics;
+    const std::uint64_t pixels =
+        static_cast<std::uint64_t>(std::max(grid.width, 0)) * std::max(grid.height, 0);
+    if (grid.width <= 0 || grid.height <= 0 || pixels > cloud_limits.max_points) {
+      return absl::InvalidArgumentError(fmt::format(
+          "sensor_frame.intrinsics: a {}x{} image grid for the unorganized cloud, must have "
+          "between 1 and {} pixels",
+          f.intrinsics().width(), f.intrinsics().height(), cloud_limits.max_points));
+    }
+    auto organized = perception::OrganizeOnImageGrid(out.frame.cloud, *intrinsics);
+    if (!organized.ok()) {
+      return absl::InvalidArgumentError(
+          fmt::format("sensor_frame.cloud: {}", std::string(organized.status().message())));
+    }
+    out.frame.cloud = *std::move(organized);
   }
   if (f.has_image()) {
     auto image = ImageFromProto(f.image(), image_limits);
@@ -77,9 +103,6 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
     }
     out.frame.image = *std::move(image);
   }
-  auto intrinsics =
-      IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
-  if (!intrinsics.ok()) return intrinsics.status();
   const world::Intrinsics& in = *intrinsics;
   if (in.width != static_cast<int>(out.frame.cloud.width) ||
       in.height != static_cast<int>(out.frame.cloud.height)) {

@@ -198,3 +198,72 @@ def test_the_readme_example_finds_the_target(ferretd):
     out = subprocess.run([sys.executable, example, ferretd.address], cwd=SOURCE, check=True,
                          capture_output=True, text=True, timeout=120).stdout
     assert out.strip().splitlines()[-1].startswith("found after"), out
+
+
+def test_a_real_sensors_cloud_forms_are_taken(ferretd):
+    """The rendered frame as a real driver might send it: without the image grid, in
+    millimetres, with the colour in the cloud and no image; each finds the same objects as the
+    frame as rendered. What cannot be used is refused with why."""
+    with ferret.Client(ferretd.address) as client, \
+            World(scene("table_4"), mode="sensor", seed=2) as world:
+        frame = world.observe()
+        cloud = ferret.frames.unpack_cloud(frame.sensor_frame.cloud)
+        bgr = np.frombuffer(frame.sensor_frame.image.data, np.uint8).reshape(cloud.shape)
+
+        def objects(change):
+            o = ferret.v1.observation_pb2.Observation()
+            o.CopyFrom(frame)
+            change(o.sensor_frame)
+            session = client.create_session(world.config())
+            return session.step(o, ferret.budget(simulations=100)).belief.objects
+
+        def unorganized(f):
+            points = cloud.reshape(-1, 3)
+            f.cloud.CopyFrom(ferret.frames.pack_cloud(points[~np.isnan(points).any(axis=1)]))
+
+        def millimetres(f):
+            f.cloud.CopyFrom(ferret.frames.pack_cloud(cloud * 1000.0))
+
+        def colour_in_the_cloud(f):
+            f.cloud.CopyFrom(ferret.frames.pack_cloud(cloud, bgr[..., ::-1]))
+            f.ClearField("image")
+
+        def unorganized_millimetres_no_image(f):
+            unorganized(f)
+            f.cloud.CopyFrom(ferret.frames.pack_cloud(
+                ferret.frames.unpack_cloud(f.cloud) * 1000.0))
+            f.ClearField("image")
+
+        rendered = objects(lambda f: None)
+        assert rendered >= 2
+        for change in (unorganized, millimetres, colour_in_the_cloud,
+                       unorganized_millimetres_no_image):
+            assert objects(change) == rendered, change.__name__
+
+        def behind(f):
+            points = cloud.reshape(-1, 3).copy()
+            points[:, 2] *= -1.0
+            f.cloud.CopyFrom(ferret.frames.pack_cloud(points[~np.isnan(points).any(axis=1)]))
+            f.ClearField("image")
+
+        for change, why in ((behind, "optical frame"),
+                            (lambda f: f.ClearField("camera_pose"), "camera_pose")):
+            with pytest.raises(errors.InvalidArgument) as e:
+                objects(change)
+            assert why in e.value.message
+
+
+def test_an_unorganized_clouds_grid_is_bounded(ferretd):
+    """The intrinsics an unorganized cloud is projected with cannot ask for a huge grid."""
+    with ferret.Client(ferretd.address) as client, \
+            World(scene("table_4"), mode="sensor", seed=2) as world:
+        o = world.observe()
+        o.sensor_frame.cloud.CopyFrom(ferret.frames.pack_cloud(np.array([[0.0, 0.0, 1.0]])))
+        o.sensor_frame.ClearField("image")
+        o.sensor_frame.intrinsics.width = 4_000_000_000
+        o.sensor_frame.intrinsics.height = 4_000_000_000
+        session = client.create_session(world.config())
+        with pytest.raises(errors.InvalidArgument) as e:
+            session.step(o)
+        assert "image grid" in e.value.message
+        assert session.describe().steps == 0
