@@ -8,6 +8,8 @@ add_library(ferret_client STATIC
   convert/scene_convert.cc
   sim/simulated_robot.cc
   sim/remote_episode.cc
+  sim/recording.cc
+  sim/replay.cc
 )
 add_library(ferret::client ALIAS ferret_client)
 ferret_target_defaults(ferret_client)
@@ -15,11 +17,12 @@ target_include_directories(ferret_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ferret_client
   PUBLIC ferret_proto ferret_planner ferret_sim Eigen3::Eigen gRPC::grpc++ absl::status
          absl::statusor
-  PRIVATE fmt::fmt)
+  PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(ferret-sim sim/ferret_sim_main.cc)
 ferret_target_defaults(ferret-sim)
-target_link_libraries(ferret-sim PRIVATE ferret_client fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(ferret-sim
+  PRIVATE ferret_client ferret_cli_render fmt::fmt CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # The simulated world over a pipe, for clients in other languages (client/python).
 add_executable(ferret-world sim/ferret_world_main.cc)

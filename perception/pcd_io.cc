@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 
@@ -16,6 +17,7 @@ absl::StatusOr<PointCloud> LoadPcd(const std::string& path) {
     return absl::NotFoundError(fmt::format("no PCD file at {}", path));
   }
   pcl::PointCloud<pcl::PointXYZRGB> cloud;
+  bool colour = false;
   try {
     pcl::PCLPointCloud2 blob;
     if (pcl::io::loadPCDFile(path, blob) != 0) {
@@ -24,13 +26,51 @@ absl::StatusOr<PointCloud> LoadPcd(const std::string& path) {
     // Colours come as "rgb" (float-packed) or "rgba" (uint32); PCL matches fields by name.
     for (auto& field : blob.fields) {
       if (field.name == "rgba") field.name = "rgb";
+      colour |= field.name == "rgb";
     }
-    pcl::fromPCLPointCloud2(blob, cloud);
+    if (colour) {
+      pcl::fromPCLPointCloud2(blob, cloud);
+    } else {
+      pcl::PointCloud<pcl::PointXYZ> xyz;
+      pcl::fromPCLPointCloud2(blob, xyz);
+      pcl::copyPointCloud(xyz, cloud);
+    }
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(fmt::format("{}: {}", path, e.what()));
   }
   if (cloud.empty()) return absl::InvalidArgumentError(fmt::format("{} holds no points", path));
-  return FromPcl(cloud);
+  PointCloud out = FromPcl(cloud);
+  if (!colour) out.rgb.clear();  // no colour, not black
+  return out;
+}
+
+absl::Status SavePcd(const std::string& path, const PointCloud& cloud) {
+  try {
+    int written = 0;
+    if (cloud.rgb.empty()) {
+      pcl::PointCloud<pcl::PointXYZ> out;
+      out.resize(cloud.points.size());
+      for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+        out[i].x = cloud.points[i].x();
+        out[i].y = cloud.points[i].y();
+        out[i].z = cloud.points[i].z();
+      }
+      if (cloud.organized()) {
+        out.width = cloud.width;
+        out.height = cloud.height;
+      }
+      out.is_dense = false;
+      written = pcl::io::savePCDFileBinary(path, out);
+    } else {
+      pcl::PointCloud<pcl::PointXYZRGB> out = ToPcl(cloud);
+      out.is_dense = false;
+      written = pcl::io::savePCDFileBinary(path, out);
+    }
+    if (written != 0) return absl::InvalidArgumentError(fmt::format("cannot write {}", path));
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(fmt::format("cannot write {}: {}", path, e.what()));
+  }
+  return absl::OkStatus();
 }
 
 Image ColourImage(const PointCloud& cloud) {

@@ -2,15 +2,19 @@
 // Prints one line per step and the outcome; with --json the last line is one JSON object.
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "client/cli/render.h"
 #include "client/connection.h"
 #include "client/convert/scene_convert.h"
+#include "client/sim/recording.h"
 #include "client/sim/remote_episode.h"
+#include "client/sim/replay.h"
 #include "planner/object_search/planner_variant.h"
 #include "sim/scene_yaml.h"
 
@@ -22,6 +26,62 @@ namespace sim = ferret::sim;
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "ferret-sim: %s\n", message.c_str());
   return code;
+}
+
+// --replay DIR: each frame of the recording through a new session (replay.h), one line per
+// frame, and with --json one object at the end.
+int Replay(const ferret::client::ConnectionOptions& connection, const std::string& dir,
+           const std::string& planner, double budget_seconds, std::uint64_t budget_sims,
+           std::uint64_t seed, bool json, bool quiet) {
+  auto recording = ferret::client::LoadRecording(dir);
+  if (!recording.ok()) return Fail(std::string(recording.status().message()), 2);
+  auto channel = ferret::client::MakeChannel(connection);
+  if (!channel.ok()) return Fail(std::string(channel.status().message()), 2);
+  auto stub = ferret::v1::Ferret::NewStub(*channel);
+  ferret::client::ReplayOptions options;
+  ferret::client::PlannerKindFromName(planner, &options.planner);
+  options.budget.set_seconds(budget_seconds);
+  options.budget.set_simulations(budget_sims);
+  if (budget_seconds == 0.0 && budget_sims == 0) options.budget.set_seconds(1.0);
+  options.session_seed = seed;
+  options.session.connection = connection;
+  nlohmann::json frames = nlohmann::json::array();
+  std::string session_id;
+  const absl::Status status = ferret::client::ReplayRecording(
+      stub.get(), *recording, options,
+      [&](int k, const ferret::v1::StepReply& r) {
+        const auto& st = r.stats();
+        if (!quiet) {
+          std::printf(
+              "frame %2d  objects %2u (+%u new)  best p %.2f  perception %.0f ms  "
+              "planner: %s\n",
+              k + 1, r.belief().objects(), st.new_objects(), r.belief().best_target_probability(),
+              st.perception_seconds() * 1000.0,
+              ferret::client::cli::DescribeAction(r.action()).c_str());
+          std::fflush(stdout);
+        }
+        frames.push_back({{"frame", k + 1},
+                          {"objects", r.belief().objects()},
+                          {"new_objects", st.new_objects()},
+                          {"best_p", r.belief().best_target_probability()},
+                          {"perception_seconds", st.perception_seconds()},
+                          {"planning_seconds", st.planning_seconds()},
+                          {"action", ferret::client::cli::DescribeAction(r.action())}});
+      },
+      &session_id);
+  if (!status.ok()) {
+    std::fprintf(stderr, "ferret-sim: replay of %s: %s\n", dir.c_str(),
+                 std::string(status.message()).c_str());
+  }
+  if (json) {
+    nlohmann::json j = {{"recording", dir},
+                        {"session_id", session_id},
+                        {"frames_recorded", recording->frames.size()},
+                        {"frames", frames}};
+    if (!status.ok()) j["error"] = std::string(status.message());
+    std::printf("%s\n", j.dump().c_str());
+  }
+  return status.ok() ? 0 : 1;
 }
 
 }  // namespace
@@ -37,7 +97,14 @@ int main(int argc, char** argv) {
   app.add_option("--server", connection.server, "ferretd HOST:PORT (env FERRET_SERVER)");
   app.add_option("--token", connection.token, "bearer token (env FERRET_TOKEN)");
   app.add_option("--tls-ca", connection.tls_ca, "CA of the server's certificate (PEM)");
-  app.add_option("--scene", scene_file, "scene YAML file")->required();
+  std::string record_dir, replay_dir;
+  app.add_option("--record", record_dir,
+                 "sensor mode: write every frame sent to DIR as a recording (PCD, PNG and "
+                 "recording.json) for --replay");
+  app.add_option("--replay", replay_dir,
+                 "stream the recording in DIR through a new session frame by frame and print "
+                 "what perception found and what the planner answered (no --scene)");
+  auto* scene_option = app.add_option("--scene", scene_file, "scene YAML file");
   app.add_option("--mode", mode, "sensor | measurement")
       ->check(CLI::IsMember({"sensor", "measurement"}));
   app.add_option("--planner", planner, os::PlannerVariantNames(" | "))
@@ -61,6 +128,11 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-open", keep_open, "leave the session open at the end (default: close)");
   app.add_flag("--quiet", quiet, "no per-step lines");
   CLI11_PARSE(app, argc, argv);
+  if (!replay_dir.empty()) {
+    return Replay(connection, replay_dir, planner, budget_seconds, budget_sims, seed, json, quiet);
+  }
+  if (!*scene_option) return Fail("--scene is required (or --replay DIR)", 2);
+  if (!record_dir.empty() && mode != "sensor") return Fail("--record needs --mode sensor", 2);
 
   auto scene = sim::LoadSceneFile(scene_file);
   if (!scene.ok()) return Fail(std::string(scene.status().message()), 2);
@@ -81,6 +153,26 @@ int main(int argc, char** argv) {
   options.localization_yaw_sd = localization_yaw_sd;
   options.target_class = target_class;
 
+  std::optional<ferret::client::RecordingWriter> recorder;
+  absl::Status record_status;
+  if (!record_dir.empty()) {
+    // The config as the episode will send it: the same world seed renders the same target
+    // images.
+    ferret::client::SimulatedRobotOptions robot;
+    robot.world_seed = options.world_seed;
+    robot.sensor_frames = true;
+    auto world = ferret::client::SimulatedRobot::Create(*scene, robot);
+    if (!world.ok()) return Fail(std::string(world.status().message()), 2);
+    auto writer = ferret::client::RecordingWriter::Create(record_dir, (*world)->config());
+    if (!writer.ok()) return Fail(std::string(writer.status().message()), 2);
+    recorder = *std::move(writer);
+    options.on_observation = [&](const ferret::v1::Observation& o,
+                                 const ferret::v1::StepReply& reply) {
+      if (absl::Status s = recorder->Add(o, reply.action()); !s.ok() && record_status.ok()) {
+        record_status = s;
+      }
+    };
+  }
   auto episode = ferret::client::RemoteEpisode::Start(stub.get(), *scene, options);
   if (!episode.ok()) {
     return Fail(fmt::format("cannot create a session on {}: {}", connection.server,
@@ -163,6 +255,14 @@ int main(int argc, char** argv) {
     std::ofstream out(trace_file);
     out << trace.dump(1) << "\n";
     if (!out) std::fprintf(stderr, "ferret-sim: cannot write %s\n", trace_file.c_str());
+  }
+  if (recorder && !quiet) {
+    std::printf("recorded %d frames to %s\n", recorder->frames(), record_dir.c_str());
+  }
+  if (!record_status.ok()) {
+    std::fprintf(stderr, "ferret-sim: recording: %s\n",
+                 std::string(record_status.message()).c_str());
+    if (status.ok()) status = record_status;
   }
   if (!keep_open) {
     grpc::ClientContext ctx;

@@ -45,6 +45,7 @@ absl::StatusOr<bool> RemoteEpisode::Advance() {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   result_.step_seconds_total += last_step_seconds_;
   last_reply_ = *reply;
+  if (options_.on_observation) options_.on_observation(observation, *reply);
   const v1::PlanStats& st = reply->stats();
   result_.planning_seconds_total += st.planning_seconds();
   result_.update_seconds_total += st.belief_update_seconds() + st.replay_seconds();

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -46,6 +47,9 @@ struct RemoteEpisodeOptions {
   // Sent as TargetDescription.class_name (for a server with a semantic detector); "" sends
   // none.
   std::string target_class;
+  // Called with each observation the server accepted and its reply (before the action is
+  // executed): what `ferret-sim --record` writes.
+  std::function<void(const v1::Observation&, const v1::StepReply&)> on_observation;
 };
 
 struct RemoteEpisodeResult {

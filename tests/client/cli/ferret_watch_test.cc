@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include <google/protobuf/util/json_util.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -233,6 +234,50 @@ TEST(FerretSimTraceTest, EachStepsObjectsAndTheirProbabilitiesAreRecordedAndPlot
                                    &code);
   EXPECT_EQ(code, 0) << plot;
   EXPECT_EQ(ReadAll(dir + "/trace.png").substr(0, 4), "\x89PNG");
+}
+
+// `ferret-sim --record` writes the frames a sensor-level run sent; `--replay` streams them
+// through a new session and, with the same planner, seed and budget, the planner answers every
+// frame as it did in the recording run.
+TEST(FerretSimRecordingTest, AReplayOfARecordedRunAnswersEveryFrameAsTheRunDid) {
+  FerretdProcess server;
+  ASSERT_TRUE(server.Start()) << server.log();
+  const std::string dir = server.dir() + "/recording";
+  const std::string sim = std::string(FERRET_BUILD_DIR) + "/client/ferret-sim --server " +
+                          server.address() + " --budget-sims 1500 --seed 1 --quiet --json ";
+  int code = -1;
+  const std::string run =
+      Capture(sim + "--scene " + FERRET_SOURCE_DIR +
+                  "/scenes/hidden_1.yaml --mode sensor --record " + dir + " 2>&1",
+              &code);
+  ASSERT_EQ(code, 0) << run;
+  const nlohmann::json result = nlohmann::json::parse(run.substr(run.rfind("{\"")));
+  const nlohmann::json index = nlohmann::json::parse(ReadAll(dir + "/recording.json"));
+  ASSERT_EQ(index["frames"].size(), result["steps"].get<std::size_t>());
+  EXPECT_EQ(index["format"], "ferret-recording-1");
+  EXPECT_FALSE(index["target_images"].empty());
+  EXPECT_FALSE(ReadAll(dir + "/" + index["frames"][0]["cloud"].get<std::string>()).empty());
+
+  const std::string replay = Capture(sim + "--replay " + dir + " 2>&1", &code);
+  ASSERT_EQ(code, 0) << replay;
+  // The last line is the JSON object.
+  const std::string last_line = replay.substr(replay.rfind('\n', replay.size() - 2) + 1);
+  const nlohmann::json replayed = nlohmann::json::parse(last_line);
+  ASSERT_EQ(replayed["frames"].size(), index["frames"].size()) << replay;
+  for (std::size_t k = 0; k < index["frames"].size(); ++k) {
+    v1::Action answered;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(index["frames"][k]["answered"].dump(),
+                                                            &answered)
+                    .ok());
+    EXPECT_EQ(replayed["frames"][k]["action"], client::cli::DescribeAction(answered))
+        << "frame " << k + 1 << "\n"
+        << replay;
+    EXPECT_GT(replayed["frames"][k]["perception_seconds"].get<double>(), 0.0);
+  }
+  // Not a recording: a clear error, exit 2.
+  const std::string missing = Capture(sim + "--replay " + server.dir() + " 2>&1", &code);
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(missing.find("no recording.json"), std::string::npos) << missing;
 }
 
 }  // namespace
