@@ -29,6 +29,12 @@ add_executable(ferret-world sim/ferret_world_main.cc)
 ferret_target_defaults(ferret-world)
 target_link_libraries(ferret-world PRIVATE ferret_client CLI11::CLI11 nlohmann_json::nlohmann_json)
 
+# A real tabletop cloud as a one-frame recording (for ferret-sim --replay).
+add_executable(ferret-wrap-pcd sim/ferret_wrap_pcd_main.cc)
+ferret_target_defaults(ferret-wrap-pcd)
+target_link_libraries(ferret-wrap-pcd
+  PRIVATE ferret_client ferret_perception CLI11::CLI11 nlohmann_json::nlohmann_json)
+
 add_executable(ferret-loadbench bench/ferret_loadbench_main.cc)
 ferret_target_defaults(ferret-loadbench)
 target_compile_definitions(ferret-loadbench PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

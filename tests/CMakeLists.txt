@@ -107,14 +107,16 @@ target_link_libraries(ferret-misbehave PRIVATE ferret_bad_input CLI11::CLI11 fmt
 ferret_add_test(ferret_cli_test
   SOURCES client/cli/ferret_watch_test.cc client/bench/ferret_bench_test.cc
           client/deploy/docker_files_test.cc server/integration/ferretd_process.cc
-  LIBS ferret_client ferret_cli_render nlohmann_json::nlohmann_json yaml-cpp)
+  LIBS ferret_client ferret_cli_render nlohmann_json::nlohmann_json yaml-cpp
+  FIXTURES test_data)
 target_include_directories(ferret_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ferret_cli_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                    FERRETD_PATH="$<TARGET_FILE:ferretd>"
                                                    FERRET_CLI_PATH="$<TARGET_FILE:ferret>"
                                                    FERRET_BENCH_PATH="$<TARGET_FILE:ferret-bench>"
                                                    FERRET_BUILD_DIR="${CMAKE_BINARY_DIR}")
-add_dependencies(ferret_cli_test ferretd ferret ferret-bench ferret-sim ferret-loadbench)
+add_dependencies(ferret_cli_test ferretd ferret ferret-bench ferret-sim ferret-loadbench
+                 ferret-wrap-pcd)
 
 ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc client/convert/scene_convert_test.cc

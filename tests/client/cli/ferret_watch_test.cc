@@ -5,6 +5,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <thread>
 #include <tuple>
 #include <utility>
@@ -19,6 +20,7 @@
 #include "client/convert/scene_convert.h"
 #include "client/sim/remote_episode.h"
 #include "sim/scene_yaml.h"
+#include "tests/perception/test_data.h"
 #include "tests/server/integration/ferretd_process.h"
 
 namespace ferret::testing {
@@ -278,6 +280,57 @@ TEST(FerretSimRecordingTest, AReplayOfARecordedRunAnswersEveryFrameAsTheRunDid) 
   const std::string missing = Capture(sim + "--replay " + server.dir() + " 2>&1", &code);
   EXPECT_EQ(code, 2);
   EXPECT_NE(missing.find("no recording.json"), std::string::npos) << missing;
+}
+
+// The real tabletop clouds Debian ships (python3-pcl's examples), each wrapped as a one-frame
+// recording by ferret-wrap-pcd, go through ferretd's perception on replay: the stereo mug scene
+// gives the mug, the Kinect milk scene (its file in an OpenGL-style camera frame) the carton,
+// the detergent and the bleach bottle, 20 to 30 cm tall on the floor.
+TEST(FerretSimRecordingTest, RealTabletopCloudsReplayThroughPerception) {
+  using perception::testing::RequireTestData;
+  const std::string mug = RequireTestData("table_scene_mug_stereo_textured.pcd");
+  const std::string milk_scene = RequireTestData("milk_cartoon_all_small_clorox.pcd");
+  const std::string milk = RequireTestData("correspondence_grouping/milk.pcd");
+  ASSERT_FALSE(mug.empty() || milk_scene.empty() || milk.empty());
+  FerretdProcess server;
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  auto replay = [&](const std::string& pcd, const std::string& extra) {
+    const std::string dir = server.dir() + "/" + std::filesystem::path(pcd).stem().string();
+    int code = -1;
+    const std::string wrapped = Capture(std::string(FERRET_BUILD_DIR) + "/client/ferret-wrap-pcd " +
+                                            pcd + " --out " + dir + " " + extra + " 2>&1",
+                                        &code);
+    EXPECT_EQ(code, 0) << wrapped;
+    const std::string out = Capture(
+        std::string(FERRET_BUILD_DIR) + "/client/ferret-sim --quiet --json --budget-sims 500 " +
+            "--server " + server.address() + " --replay " + dir + " 2>&1",
+        &code);
+    EXPECT_EQ(code, 0) << out;
+    const nlohmann::json j = nlohmann::json::parse(out.substr(out.rfind('\n', out.size() - 2) + 1));
+    grpc::ClientContext ctx;
+    v1::GetBeliefRequest request;
+    request.set_session_id(j["session_id"].get<std::string>());
+    v1::Belief belief;
+    EXPECT_TRUE(stub->GetBelief(&ctx, request, &belief).ok());
+    return belief;
+  };
+  auto tall = [](const v1::Belief& b, double lo, double hi) {
+    int n = 0;
+    for (const auto& o : b.objects()) n += o.box().extents().z() > lo && o.box().extents().z() < hi;
+    return n;
+  };
+
+  const v1::Belief cup = replay(mug, "");
+  // The mug, 11 cm tall, and the most likely target (its own crop is the reference image).
+  ASSERT_GE(cup.objects_size(), 1);
+  EXPECT_EQ(tall(cup, 0.07, 0.15), 1) << cup.DebugString();
+  double best = 0;
+  for (const auto& o : cup.objects()) best = std::max(best, o.target_probability());
+  EXPECT_GT(best, 0.1);
+
+  const v1::Belief floor = replay(milk_scene, "--target-model " + milk);
+  EXPECT_GE(tall(floor, 0.18, 0.32), 3) << floor.DebugString();
 }
 
 }  // namespace
