@@ -6,6 +6,7 @@ add_library(ferret_client STATIC
   robot_session.cc
   sensor_frame_packing.cc
   convert/scene_convert.cc
+  convert/proto_json.cc
   sim/simulated_robot.cc
   sim/remote_episode.cc
   sim/recording.cc

@@ -16,31 +16,14 @@
 #include <iostream>
 #include <string>
 
-#include <google/protobuf/util/json_util.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "client/convert/proto_json.h"
 #include "client/sim/simulated_robot.h"
 #include "sim/scene_yaml.h"
 
 namespace {
-
-namespace pb = google::protobuf;
-
-std::string ToJson(const pb::Message& m) {
-  std::string out;
-  pb::util::JsonPrintOptions options;
-  options.preserve_proto_field_names = true;
-  (void)pb::util::MessageToJsonString(m, &out, options);
-  return out;
-}
-
-template <typename M>
-bool FromJson(const nlohmann::json& j, M* out, std::string* error) {
-  const pb::util::Status s = pb::util::JsonStringToMessage(j.dump(), out);
-  if (!s.ok()) *error = std::string(s.message());
-  return s.ok();
-}
 
 void Reply(const std::string& line) {
   std::fwrite(line.data(), 1, line.size(), stdout);
@@ -89,20 +72,24 @@ int main(int argc, char** argv) {
     }
     const std::string op = request["op"];
     if (op == "config") {
-      Reply("{\"config\":" + ToJson(world.config()) + "}");
+      Reply("{\"config\":" + ferret::client::ProtoToJson(world.config()) + "}");
     } else if (op == "observe") {
-      Reply("{\"observation\":" + ToJson(world.Observe()) + "}");
+      Reply("{\"observation\":" + ferret::client::ProtoToJson(world.Observe()) + "}");
     } else if (op == "execute") {
       ferret::v1::Action action;
       ferret::v1::PlannerOptions rewards;
-      std::string error;
-      if (!request.contains("action") || !FromJson(request["action"], &action, &error)) {
-        Error("execute: no valid \"action\" " + error);
-        continue;
+      absl::Status valid =
+          request.contains("action")
+              ? ferret::client::ProtoFromJson(request["action"].dump(), "execute: action", &action)
+              : absl::InvalidArgumentError("execute: no \"action\"");
+      if (valid.ok()) {
+        valid = request.contains("planner_options")
+                    ? ferret::client::ProtoFromJson(request["planner_options"].dump(),
+                                                    "execute: planner_options", &rewards)
+                    : absl::InvalidArgumentError("execute: no \"planner_options\"");
       }
-      if (!request.contains("planner_options") ||
-          !FromJson(request["planner_options"], &rewards, &error)) {
-        Error("execute: no valid \"planner_options\" " + error);
+      if (!valid.ok()) {
+        Error(std::string(valid.message()));
         continue;
       }
       if (world.outcome() != ferret::sim::EpisodeOutcome::kRunning) {

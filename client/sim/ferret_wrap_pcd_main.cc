@@ -30,17 +30,6 @@ int Fail(const std::string& message, int code = 1) {
   return code;
 }
 
-void SetPose(const Eigen::Isometry3d& t, v1::Pose* out) {
-  const Eigen::Quaterniond q(t.linear());
-  out->mutable_position()->set_x(t.translation().x());
-  out->mutable_position()->set_y(t.translation().y());
-  out->mutable_position()->set_z(t.translation().z());
-  out->mutable_orientation()->set_w(q.w());
-  out->mutable_orientation()->set_x(q.x());
-  out->mutable_orientation()->set_y(q.y());
-  out->mutable_orientation()->set_z(q.z());
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -167,21 +156,10 @@ int main(int argc, char** argv) {
   o.mutable_robot()->mutable_base_pose()->set_x(base.translation().x());
   o.mutable_robot()->mutable_base_pose()->set_y(base.translation().y());
   o.mutable_robot()->mutable_base_pose()->set_yaw(yaw);
-  v1::SensorFrame* f = o.mutable_sensor_frame();
-  *f->mutable_cloud() =
-      ferret::client::PackXyzOrganized(cloud->points, cloud->width, cloud->height);
-  if (!cloud->rgb.empty()) {
-    const perception::Image colours = perception::ColourImage(*cloud);
-    f->mutable_image()->set_encoding(v1::Image::ENCODING_PNG);
-    f->mutable_image()->set_data(perception::EncodePng(colours));
-  }
-  f->mutable_intrinsics()->set_width(static_cast<std::uint32_t>(scene.intrinsics.width));
-  f->mutable_intrinsics()->set_height(static_cast<std::uint32_t>(scene.intrinsics.height));
-  f->mutable_intrinsics()->set_fx(scene.intrinsics.fx);
-  f->mutable_intrinsics()->set_fy(scene.intrinsics.fy);
-  f->mutable_intrinsics()->set_cx(scene.intrinsics.cx);
-  f->mutable_intrinsics()->set_cy(scene.intrinsics.cy);
-  SetPose(camera_in_base, f->mutable_camera_pose());
+  const perception::Image colours = perception::ColourImage(*cloud);
+  *o.mutable_sensor_frame() = ferret::client::PackSensorFrame(
+      cloud->points, cloud->width, cloud->height, colours.bgr, scene.intrinsics, camera_in_base);
+  if (cloud->rgb.empty()) o.mutable_sensor_frame()->clear_image();  // no colours: no image
 
   auto writer = ferret::client::RecordingWriter::Create(out_dir, config);
   if (!writer.ok()) return Fail(std::string(writer.status().message()), 2);

@@ -6,9 +6,9 @@
 #include <sstream>
 
 #include <fmt/format.h>
-#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 
+#include "client/convert/proto_json.h"
 #include "client/sensor_frame_packing.h"
 #include "perception/image.h"
 #include "perception/pcd_io.h"
@@ -17,24 +17,6 @@ namespace ferret::client {
 namespace {
 
 namespace fs = std::filesystem;
-namespace pb = google::protobuf;
-
-std::string ToJson(const pb::Message& m) {
-  std::string out;
-  pb::util::JsonPrintOptions options;
-  options.preserve_proto_field_names = true;
-  (void)pb::util::MessageToJsonString(m, &out, options);
-  return out;
-}
-
-template <typename M>
-absl::Status FromJson(const nlohmann::json& j, const std::string& what, M* out) {
-  const auto s = pb::util::JsonStringToMessage(j.dump(), out);
-  if (!s.ok()) {
-    return absl::InvalidArgumentError(fmt::format("{}: {}", what, std::string(s.message())));
-  }
-  return absl::OkStatus();
-}
 
 absl::Status WriteFile(const fs::path& path, std::string_view bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -134,7 +116,7 @@ absl::StatusOr<RecordingWriter> RecordingWriter::Create(const std::string& dir,
   w.dir_ = dir;
   v1::SessionConfig stripped = config;
   stripped.mutable_target()->clear_images();
-  w.config_json_ = ToJson(stripped);
+  w.config_json_ = ProtoToJson(stripped);
   for (int i = 0; i < config.target().images_size(); ++i) {
     const std::string& bytes = config.target().images(i);
     const std::string name = fmt::format("target_{}.{}", i, IsJpeg(bytes) ? "jpg" : "png");
@@ -159,12 +141,12 @@ absl::Status RecordingWriter::Add(const v1::Observation& observation, const v1::
     return s;
   }
   nlohmann::json entry = {{"cloud", cloud_name},
-                          {"intrinsics", nlohmann::json::parse(ToJson(f.intrinsics()))},
-                          {"camera_pose", nlohmann::json::parse(ToJson(f.camera_pose()))},
-                          {"robot", nlohmann::json::parse(ToJson(observation.robot()))},
+                          {"intrinsics", nlohmann::json::parse(ProtoToJson(f.intrinsics()))},
+                          {"camera_pose", nlohmann::json::parse(ProtoToJson(f.camera_pose()))},
+                          {"robot", nlohmann::json::parse(ProtoToJson(observation.robot()))},
                           {"stamp", f.stamp()}};
   if (answered.kind_case() != v1::Action::KIND_NOT_SET) {
-    entry["answered"] = nlohmann::json::parse(ToJson(answered));
+    entry["answered"] = nlohmann::json::parse(ProtoToJson(answered));
   }
   if (f.has_image()) {
     auto bytes = ImageFile(f.image());
@@ -208,7 +190,8 @@ absl::StatusOr<Recording> LoadRecording(const std::string& dir) {
   }
   Recording r;
   if (index.contains("session_config")) {
-    if (absl::Status s = FromJson(index["session_config"], "session_config", &r.config); !s.ok()) {
+    if (absl::Status s = ProtoFromJson(index["session_config"].dump(), "session_config", &r.config);
+        !s.ok()) {
       return s;
     }
   }
@@ -226,7 +209,8 @@ absl::StatusOr<Recording> LoadRecording(const std::string& dir) {
     }
     v1::Observation o;
     if (e.contains("robot")) {
-      if (absl::Status s = FromJson(e["robot"], what + ".robot", o.mutable_robot()); !s.ok()) {
+      if (absl::Status s = ProtoFromJson(e["robot"].dump(), what + ".robot", o.mutable_robot());
+          !s.ok()) {
         return s;
       }
     }
@@ -250,21 +234,23 @@ absl::StatusOr<Recording> LoadRecording(const std::string& dir) {
       f->mutable_image()->set_data(*std::move(bytes));
     }
     if (e.contains("intrinsics")) {
-      if (absl::Status s = FromJson(e["intrinsics"], what + ".intrinsics", f->mutable_intrinsics());
+      if (absl::Status s =
+              ProtoFromJson(e["intrinsics"].dump(), what + ".intrinsics", f->mutable_intrinsics());
           !s.ok()) {
         return s;
       }
     }
     if (!e.contains("camera_pose")) return absl::InvalidArgumentError(what + " has no camera_pose");
     if (absl::Status s =
-            FromJson(e["camera_pose"], what + ".camera_pose", f->mutable_camera_pose());
+            ProtoFromJson(e["camera_pose"].dump(), what + ".camera_pose", f->mutable_camera_pose());
         !s.ok()) {
       return s;
     }
     f->set_stamp(e.value("stamp", 0.0));
     v1::Action answered;
     if (e.contains("answered")) {
-      if (absl::Status s = FromJson(e["answered"], what + ".answered", &answered); !s.ok()) {
+      if (absl::Status s = ProtoFromJson(e["answered"].dump(), what + ".answered", &answered);
+          !s.ok()) {
         return s;
       }
     }
