@@ -151,7 +151,6 @@ class _Stream:
         self._requests = queue.Queue()
         self._call = client.stub.Connect(iter(self._requests.get, _CLOSE),
                                          metadata=client.metadata)
-        self._lock = threading.Lock()
         self.timed_out = False
 
     def exchange(self, message, timeout):
