@@ -23,6 +23,20 @@ std::string PackFloats(const std::vector<float>& values) {
 v1::Belief ToProto(const os::SearchSession& session) {
   v1::Belief b;
   b.set_base_pose_index(static_cast<std::uint32_t>(session.configuration().base));
+  // What the planner holds, all search threads together.
+  const os::SearchSession::Planner& planner = session.planner();
+  v1::BeliefStats* stats = b.mutable_stats();
+  stats->set_particles(static_cast<std::uint32_t>(planner.belief().size()));
+  for (int t = 0; t < planner.threads(); ++t) {
+    const planner::SearchTree& tree = planner.tree(t);
+    stats->set_tree_nodes(stats->tree_nodes() + tree.num_nodes());
+    stats->set_tree_bytes(stats->tree_bytes() + tree.MemoryBytes() +
+                          planner.trajectories(t).MemoryBytes());
+    stats->set_stored_histories(stats->stored_histories() + planner.trajectories(t).size());
+    if (tree.root() != planner::kNoNode) {
+      stats->set_root_visits(stats->root_visits() + tree.v(tree.root()).visits);
+    }
+  }
   const os::GridWorld& g = session.grid();
   v1::GridWorld* grid = b.mutable_grid();
   grid->set_rows(static_cast<std::uint32_t>(g.rows()));

@@ -184,6 +184,12 @@ def test_the_belief_comes_back_as_arrays(ferretd):
         assert belief.log_odds.shape == belief.probabilities.shape
         assert len(belief.objects) > 0
         assert belief.png[:8] == b"\x89PNG\r\n\x1a\n"
+        # What the planner holds: the root's particles, the tree, the histories kept for replay.
+        st = belief.proto.stats
+        assert st.particles > 0
+        assert st.tree_nodes > 0 and st.root_visits > 0
+        assert st.tree_bytes > st.tree_nodes  # more than a byte per node
+        assert st.stored_histories > 0
         x, y = belief.cell_centre(0, 0)
         assert x == pytest.approx(g.origin.x + g.resolution / 2)
         assert y == pytest.approx(g.origin.y + g.resolution / 2)
