@@ -185,6 +185,16 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config, const In
   if (absl::Status s = d.workspace.Validate(); !s.ok()) {
     return Bad(fmt::format("workspace: {}", std::string(s.message())));
   }
+  // With one configuration the robot has no action that looks again: after the first view,
+  // until an object is certain enough to remove or declare, the planner has nothing to choose
+  // and the session would end at once.
+  if (d.workspace.base_poses.size() * d.workspace.head_presets.size() *
+          d.workspace.lift_levels.size() <
+      2) {
+    return Bad(
+        "workspace has one robot configuration (one base pose, head preset and lift level): it "
+        "needs at least two, so that the robot can look again");
+  }
 
   const v1::TargetDescription& t = config.target();
   if (t.images_size() > limits.max_target_images) {

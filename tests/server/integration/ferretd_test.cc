@@ -237,6 +237,18 @@ TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
             grpc::INVALID_ARGUMENT);
   EXPECT_EQ(create([](auto& c) { c.mutable_workspace()->clear_base_poses(); }),
             grpc::INVALID_ARGUMENT);
+  // One configuration: the planner would have no action after the first view (the session
+  // ended at once, reported as its step limit).
+  EXPECT_EQ(create([](auto& c) {
+              v1::Workspace* w = c.mutable_workspace();
+              w->mutable_base_poses()->DeleteSubrange(1, w->base_poses_size() - 1);
+              w->mutable_head_presets()->DeleteSubrange(1, w->head_presets_size() - 1);
+              w->mutable_lift_levels()->DeleteSubrange(1, w->lift_levels_size() - 1);
+              w->set_initial_base_pose(0);
+              w->set_initial_head_preset(0);
+              w->set_initial_lift_level(0);
+            }),
+            grpc::INVALID_ARGUMENT);
   // More configurations than the planner's state holds: once a remote crash at the first Step.
   EXPECT_EQ(create([](auto& c) {
               for (int i = 0; i < 300; ++i) {
