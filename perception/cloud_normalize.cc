@@ -10,9 +10,13 @@
 namespace ferret::perception {
 
 double CloudUnitScale(const PointCloud& cloud) {
+  // Every frame pays for this: a sample of a few thousand points tells metres from
+  // millimetres (a factor of 1000 apart) as well as all of them.
+  const std::size_t stride = std::max<std::size_t>(1, cloud.points.size() / 4096);
   std::vector<float> depth;
-  depth.reserve(cloud.points.size());
-  for (const Eigen::Vector3f& p : cloud.points) {
+  depth.reserve(cloud.points.size() / stride + 1);
+  for (std::size_t i = 0; i < cloud.points.size(); i += stride) {
+    const Eigen::Vector3f& p = cloud.points[i];
     if (p.allFinite()) depth.push_back(std::abs(p.z()));
   }
   if (depth.empty()) return 1.0;

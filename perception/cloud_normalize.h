@@ -16,9 +16,10 @@
 
 namespace ferret::perception {
 
-// 1 for a cloud in metres, 0.001 for one in millimetres: decided by the median depth (z) of its
-// valid points, which no depth camera of a tabletop robot puts beyond 30 m (a millimetre cloud
-// has it in the hundreds or thousands). 1 for a cloud without valid points.
+// 1 for a cloud in metres, 0.001 for one in millimetres: decided by the median depth (z) of the
+// valid points among about 4096 evenly spaced ones, which no depth camera of a tabletop robot
+// puts beyond 30 m (a millimetre cloud has it in the hundreds or thousands). 1 when none of
+// them is valid.
 double CloudUnitScale(const PointCloud& cloud);
 
 // Multiplies every coordinate by `scale` (colours and shape kept).

@@ -145,30 +145,35 @@ int Watch(Context& c, const std::string& id) {
   std::deque<v1::SessionEvent> steps;
   v1::SessionEvent e;
   v1::Session session;
+  std::string map;  // the belief map under the steps, redrawn when the belief changes
   while (reader->Read(&e)) {
     session = e.session();
-    if (e.kind() == v1::SessionEvent::KIND_STEP ||
-        (e.kind() == v1::SessionEvent::KIND_SNAPSHOT && e.has_step())) {
+    const bool stepped = e.kind() == v1::SessionEvent::KIND_STEP;
+    if (stepped || (e.kind() == v1::SessionEvent::KIND_SNAPSHOT && e.has_step())) {
       steps.push_back(e);
       if (steps.size() > 12) steps.pop_front();  // with the map, a 45-row terminal holds it
     }
     std::string screen = client::cli::WatchScreen(
         session, std::vector<v1::SessionEvent>(steps.begin(), steps.end()), Now());
     if (tty) {
-      // Below the steps, the belief map as `ferret belief` draws it (its PNG is the picture).
-      grpc::ClientContext belief_ctx;
-      c.Prepare(&belief_ctx);
-      v1::GetBeliefRequest get;
-      get.set_session_id(id);
-      v1::Belief belief;
-      if (c.stub->GetBelief(&belief_ctx, get, &belief).ok()) {
-        client::cli::BeliefMapOptions map;
-        map.max_cols = 72;
-        map.max_rows = 14;
-        map.compact = true;
-        screen += "\n" + client::cli::BeliefMap(belief, session.config().workspace(),
-                                                session.last_action(), map);
+      // The belief map as `ferret belief` draws it (its PNG is the picture): fetched for the
+      // first screen and after each step, kept when the session has closed (its belief is gone).
+      if (stepped || e.kind() == v1::SessionEvent::KIND_SNAPSHOT) {
+        grpc::ClientContext belief_ctx;
+        c.Prepare(&belief_ctx);
+        v1::GetBeliefRequest get;
+        get.set_session_id(id);
+        v1::Belief belief;
+        if (c.stub->GetBelief(&belief_ctx, get, &belief).ok()) {
+          client::cli::BeliefMapOptions options;
+          options.max_cols = 72;
+          options.max_rows = 14;
+          options.compact = true;
+          map = client::cli::BeliefMap(belief, session.config().workspace(), session.last_action(),
+                                       options);
+        }
       }
+      if (!map.empty()) screen += "\n" + map;
       std::printf("\033[H\033[2J%s", screen.c_str());  // home, clear, redraw
     } else if (e.kind() == v1::SessionEvent::KIND_STEP) {
       std::printf("step %llu: %s\n", static_cast<unsigned long long>(e.step().sequence()),

@@ -155,22 +155,23 @@ int main(int argc, char** argv) {
 
   std::optional<ferret::client::RecordingWriter> recorder;
   absl::Status record_status;
+  ferret::client::RemoteEpisode* running = nullptr;  // set once the session exists
   if (!record_dir.empty()) {
-    // The config as the episode will send it: the same world seed renders the same target
-    // images.
-    ferret::client::SimulatedRobotOptions robot;
-    robot.world_seed = options.world_seed;
-    robot.sensor_frames = true;
-    auto world = ferret::client::SimulatedRobot::Create(*scene, robot);
-    if (!world.ok()) return Fail(std::string(world.status().message()), 2);
-    auto writer = ferret::client::RecordingWriter::Create(record_dir, (*world)->config());
-    if (!writer.ok()) return Fail(std::string(writer.status().message()), 2);
-    recorder = *std::move(writer);
+    // The recording starts with the config the session was created with (the server's
+    // completed copy, target images included), at the first frame it accepted.
     options.on_observation = [&](const ferret::v1::Observation& o,
                                  const ferret::v1::StepReply& reply) {
-      if (absl::Status s = recorder->Add(o, reply.action()); !s.ok() && record_status.ok()) {
-        record_status = s;
+      if (!record_status.ok()) return;
+      if (!recorder) {
+        auto writer = ferret::client::RecordingWriter::Create(
+            record_dir, running->session().session().config());
+        if (!writer.ok()) {
+          record_status = writer.status();
+          return;
+        }
+        recorder = *std::move(writer);
       }
+      record_status = recorder->Add(o, reply.action());
     };
   }
   auto episode = ferret::client::RemoteEpisode::Start(stub.get(), *scene, options);
@@ -179,6 +180,7 @@ int main(int argc, char** argv) {
                             std::string(episode.status().message())));
   }
   ferret::client::RemoteEpisode& e = **episode;
+  running = &e;
   if (!quiet) {
     std::printf("session %s on %s: scene %s, %zu objects, planner %s\n",
                 e.result().session_id.c_str(), connection.server.c_str(), scene->name.c_str(),
