@@ -51,7 +51,7 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 constexpr std::uint32_t kStateMagic = 0x50455246;  // "FREP"
 // Version 2 adds each track's voxel sample, version 3 its parent; older versions are still
 // read (no sample, no parent).
-constexpr std::uint32_t kStateVersion = 3;
+constexpr std::uint32_t kStateVersion = 4;
 
 }  // namespace
 
@@ -65,7 +65,14 @@ struct Pipeline::Impl {
   std::unique_ptr<SiftDetector> detector;
   std::unique_ptr<YoloDetector> semantic;
   int target_class_id = -1;
-  std::unique_ptr<Landmarks> landmarks;  // the fused objects after the last fused frame
+  // The fused objects after the last fused frame (downsampled), and their index.
+  std::vector<Eigen::Vector3d> landmark_points;
+  std::unique_ptr<Landmarks> landmarks;
+
+  void SetLandmarks(std::vector<Eigen::Vector3d> points) {
+    landmark_points = std::move(points);
+    landmarks = landmark_points.empty() ? nullptr : std::make_unique<Landmarks>(landmark_points);
+  }
   ReachModel reach;
   std::vector<double> lift_heights;
 
@@ -177,7 +184,7 @@ absl::StatusOr<PipelineResult> Pipeline::Impl::Process(const Frame& frame) {
     for (const Cluster& c : *clusters) {
       object_points.insert(object_points.end(), c.points.begin(), c.points.end());
     }
-    landmarks = std::make_unique<Landmarks>(Downsample(object_points, 0.01));
+    SetLandmarks(Downsample(object_points, 0.01));
   }
   const Clock::time_point t3 = Clock::now();
 
@@ -335,6 +342,8 @@ absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(const world::Workspac
   return std::unique_ptr<Pipeline>(new Pipeline(std::move(impl)));
 }
 
+absl::Status Pipeline::Check(const Frame& frame) const { return impl_->Check(frame); }
+
 absl::StatusOr<PipelineResult> Pipeline::Process(const Frame& frame) {
   // The stages mutate the map and the tracks only after every check passed; an exception in
   // a library call is reported, never thrown across this edge.
@@ -382,6 +391,8 @@ std::string Pipeline::SaveState() const {
   w.Put<std::uint64_t>(impl_->visited.size());
   for (const Pose2D& p : impl_->visited) w.Put(p);
   w.PutBytes(impl_->map.Serialize());
+  w.Put<std::uint64_t>(impl_->landmark_points.size());
+  for (const Eigen::Vector3d& p : impl_->landmark_points) w.PutArray(p.data(), 3);
   return w.Take();
 }
 
@@ -425,14 +436,28 @@ absl::Status Pipeline::RestoreState(std::string_view bytes) {
   if (!r.GetCount(&map_bytes, 1))
     return absl::InvalidArgumentError("perception state is truncated (map)");
   std::string map(map_bytes, '\0');
-  if (!r.GetArray(map.data(), map_bytes) || !r.done()) {
-    return absl::InvalidArgumentError("perception state is truncated or has trailing data");
+  if (!r.GetArray(map.data(), map_bytes)) {
+    return absl::InvalidArgumentError("perception state is truncated (map)");
   }
+  std::vector<Eigen::Vector3d> landmark_points;
+  if (version >= 4) {
+    if (!r.GetCount(&n, 3 * sizeof(double))) {
+      return absl::InvalidArgumentError("perception state is truncated (landmarks)");
+    }
+    landmark_points.resize(n);
+    for (Eigen::Vector3d& p : landmark_points) {
+      if (!r.GetArray(p.data(), 3) || !p.allFinite()) {
+        return absl::InvalidArgumentError("perception state has damaged landmarks");
+      }
+    }
+  }
+  if (!r.done()) return absl::InvalidArgumentError("perception state has trailing data");
   VoxelMap restored(impl_->options.fusion);
   if (absl::Status s = restored.Deserialize(map); !s.ok()) return s;
   impl_->map = std::move(restored);
   impl_->tracker.Restore(std::move(tracks), next_id);
   impl_->visited = std::move(visited);
+  impl_->SetLandmarks(std::move(landmark_points));
   return absl::OkStatus();
 }
 

@@ -119,8 +119,13 @@ class Pipeline {
   // for an id that is not a live track (nothing changes).
   absl::StatusOr<std::vector<std::uint64_t>> ObjectRemoved(std::uint64_t track_id);
 
-  // The state that persists between frames (tracks, visited poses, the fused map) as bytes,
-  // and back into a pipeline created with the same workspace and options.
+  // What Process checks before it changes anything: the same error, or OK.
+  absl::Status Check(const Frame& frame) const;
+
+  // The state that persists between frames (tracks, visited poses, the fused map, the fused
+  // objects registration falls back on) as bytes, and back into a pipeline created with the
+  // same workspace and options: a restored pipeline processes the next frame as the saved one
+  // would.
   std::string SaveState() const;
   absl::Status RestoreState(std::string_view bytes);
 

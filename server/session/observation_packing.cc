@@ -1,0 +1,171 @@
+#include "server/session/observation_packing.h"
+
+#include <zstd.h>
+
+#include <cstdint>
+#include <cstring>
+
+namespace ferret::server {
+namespace {
+
+constexpr char kPlain = 0;
+constexpr char kFrame = 1;
+// Far above what the wire limits let in (4,000,000 points of 16 bytes).
+constexpr unsigned long long kMaxUnpacked = 256ull << 20;
+
+absl::Status Damaged() { return absl::DataLossError("a packed observation is damaged"); }
+
+void PutU64(std::string& out, std::uint64_t v) {
+  char bytes[sizeof(v)];
+  std::memcpy(bytes, &v, sizeof(v));
+  out.append(bytes, sizeof(v));
+}
+
+void PutBytes(std::string& out, std::string_view bytes) {
+  PutU64(out, bytes.size());
+  out.append(bytes);
+}
+
+bool TakeBytes(std::string_view& in, std::string_view* bytes) {
+  std::uint64_t n = 0;
+  if (in.size() < sizeof(n)) return false;
+  std::memcpy(&n, in.data(), sizeof(n));
+  in.remove_prefix(sizeof(n));
+  if (n > in.size()) return false;
+  *bytes = in.substr(0, n);
+  in.remove_prefix(n);
+  return true;
+}
+
+std::string Compress(std::string_view in) {
+  std::string out(ZSTD_compressBound(in.size()), '\0');
+  const std::size_t n = ZSTD_compress(out.data(), out.size(), in.data(), in.size(), 1);
+  // Cannot fail with a bound-sized output and a valid level.
+  out.resize(ZSTD_isError(n) ? 0 : n);
+  return out;
+}
+
+absl::StatusOr<std::string> Decompress(std::string_view in) {
+  const unsigned long long size = ZSTD_getFrameContentSize(in.data(), in.size());
+  if (size == ZSTD_CONTENTSIZE_ERROR || size == ZSTD_CONTENTSIZE_UNKNOWN || size > kMaxUnpacked) {
+    return Damaged();
+  }
+  std::string out(size, '\0');
+  const std::size_t n = ZSTD_decompress(out.data(), out.size(), in.data(), in.size());
+  if (ZSTD_isError(n) || n != size) return Damaged();
+  return out;
+}
+
+// Words (4 bytes) per point of a cloud encoding: a word is XORed with the same coordinate of
+// the point before it.
+std::size_t Stride(v1::PointCloud::Encoding encoding) {
+  switch (encoding) {
+    case v1::PointCloud::ENCODING_XYZ_F32:
+      return 3;
+    case v1::PointCloud::ENCODING_XYZRGB_F32:
+      return 4;
+    default:
+      return 1;
+  }
+}
+
+std::uint32_t Word(const char* p) {
+  std::uint32_t w = 0;
+  std::memcpy(&w, p, sizeof(w));
+  return w;
+}
+
+// Every word XORed with the one `stride` words before it, then byte k of every word for
+// k = 0..3, then the bytes after the last whole word.
+std::string ToPlanes(std::string_view data, std::size_t stride) {
+  const std::size_t words = data.size() / 4;
+  std::string out(data.size(), '\0');
+  for (std::size_t i = 0; i < words; ++i) {
+    std::uint32_t w = Word(data.data() + 4 * i);
+    if (i >= stride) w ^= Word(data.data() + 4 * (i - stride));
+    for (std::size_t k = 0; k < 4; ++k) out[k * words + i] = static_cast<char>(w >> (8 * k));
+  }
+  std::memcpy(out.data() + 4 * words, data.data() + 4 * words, data.size() - 4 * words);
+  return out;
+}
+
+std::string FromPlanes(std::string_view planes, std::size_t stride) {
+  const std::size_t words = planes.size() / 4;
+  std::string out(planes.size(), '\0');
+  for (std::size_t i = 0; i < words; ++i) {
+    std::uint32_t w = 0;
+    for (std::size_t k = 0; k < 4; ++k) {
+      w |= static_cast<std::uint32_t>(static_cast<unsigned char>(planes[k * words + i])) << (8 * k);
+    }
+    if (i >= stride) w ^= Word(out.data() + 4 * (i - stride));
+    std::memcpy(out.data() + 4 * i, &w, sizeof(w));
+  }
+  std::memcpy(out.data() + 4 * words, planes.data() + 4 * words, planes.size() - 4 * words);
+  return out;
+}
+
+bool IsRaw(v1::Image::Encoding e) {
+  return e != v1::Image::ENCODING_PNG && e != v1::Image::ENCODING_JPEG;
+}
+
+}  // namespace
+
+std::string PackObservation(const v1::Observation& observation) {
+  std::string out;
+  if (!observation.has_sensor_frame()) {
+    out.push_back(kPlain);
+    out += observation.SerializeAsString();
+    return out;
+  }
+  const v1::SensorFrame& frame = observation.sensor_frame();
+  v1::Observation rest = observation;
+  rest.mutable_sensor_frame()->mutable_cloud()->clear_data();
+  if (frame.has_image()) rest.mutable_sensor_frame()->mutable_image()->clear_data();
+  out.push_back(kFrame);
+  PutBytes(out, rest.SerializeAsString());
+  PutBytes(out, Compress(ToPlanes(frame.cloud().data(), Stride(frame.cloud().encoding()))));
+  const bool compress_image = frame.has_image() && IsRaw(frame.image().encoding());
+  out.push_back(compress_image ? 1 : 0);
+  PutBytes(out, compress_image ? Compress(frame.image().data()) : frame.image().data());
+  return out;
+}
+
+absl::StatusOr<v1::Observation> UnpackObservation(std::string_view packed) {
+  if (packed.empty()) return Damaged();
+  const char kind = packed.front();
+  packed.remove_prefix(1);
+  v1::Observation observation;
+  if (kind == kPlain) {
+    if (!observation.ParseFromArray(packed.data(), static_cast<int>(packed.size()))) {
+      return Damaged();
+    }
+    return observation;
+  }
+  std::string_view rest, cloud, image;
+  if (kind != kFrame || !TakeBytes(packed, &rest) || !TakeBytes(packed, &cloud) || packed.empty()) {
+    return Damaged();
+  }
+  const char image_compressed = packed.front();
+  packed.remove_prefix(1);
+  if (!TakeBytes(packed, &image) || !packed.empty() || image_compressed > 1 ||
+      !observation.ParseFromArray(rest.data(), static_cast<int>(rest.size())) ||
+      !observation.has_sensor_frame()) {
+    return Damaged();
+  }
+  auto planes = Decompress(cloud);
+  if (!planes.ok()) return planes.status();
+  v1::SensorFrame* frame = observation.mutable_sensor_frame();
+  frame->mutable_cloud()->set_data(FromPlanes(*planes, Stride(frame->cloud().encoding())));
+  if (!frame->has_image()) {
+    if (!image.empty()) return Damaged();
+  } else if (image_compressed == 1) {
+    auto pixels = Decompress(image);
+    if (!pixels.ok()) return pixels.status();
+    frame->mutable_image()->set_data(*std::move(pixels));
+  } else {
+    frame->mutable_image()->set_data(std::string(image));
+  }
+  return observation;
+}
+
+}  // namespace ferret::server

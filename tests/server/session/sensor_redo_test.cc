@@ -1,0 +1,155 @@
+// Sensor steps committed with redo records: the frame the robot sent is the record, a restore
+// runs it through perception again, and a snapshot drops the frames it covers. A real SQLite
+// store, frames rendered from a suite scene.
+#include <unistd.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "client/sim/simulated_robot.h"
+#include "server/session/redo_record.h"
+#include "server/session/server_session.h"
+#include "server/session/session_registry.h"
+#include "server/store/sqlite_session_store.h"
+#include "server/work/planning_pool.h"
+#include "server/work/store_writer.h"
+#include "sim/scene_yaml.h"
+
+namespace ferret::server {
+namespace {
+
+std::string TempStore(const char* name) {
+  std::string path = ::testing::TempDir() + "/" + name + "-" + std::to_string(getpid());
+  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
+  return path;
+}
+
+// The belief as two servers holding the same session must report it (the tree's allocated
+// bytes aside).
+std::string Comparable(const absl::StatusOr<v1::Belief>& belief) {
+  EXPECT_TRUE(belief.ok()) << belief.status();
+  if (!belief.ok()) return {};
+  v1::Belief b = *belief;
+  b.mutable_stats()->clear_tree_bytes();
+  return b.SerializeAsString();
+}
+
+class SensorRedoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/hidden_1.yaml");
+    ASSERT_TRUE(scene.ok()) << scene.status();
+    client::SimulatedRobotOptions options;
+    options.world_seed = 3;
+    options.sensor_frames = true;
+    auto robot = client::SimulatedRobot::Create(*scene, options);
+    ASSERT_TRUE(robot.ok()) << robot.status();
+    robot_ = *std::move(robot);
+    auto store = SqliteSessionStore::Open(TempStore("sensor-redo.db"));
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+    registry_ = std::make_unique<SessionRegistry>(store_.get(), RegistryLimits{});
+    v1::CreateSessionRequest request;
+    *request.mutable_config() = robot_->config();
+    request.mutable_config()->set_planner(v1::PLANNER_KIND_GPOMCP);
+    request.mutable_config()->set_seed(7);
+    auto session = registry_->Create(Principal{}, request);
+    ASSERT_TRUE(session.ok()) << session.status();
+    session_ = *session;
+    budget_.set_simulations(300);
+  }
+
+  void TearDown() override { writer_.Flush(); }
+
+  StepContext Context() {
+    StepContext ctx;
+    ctx.pool = &pool_;
+    ctx.metrics = &metrics_;
+    ctx.redo_limit_seconds = 60.0;
+    ctx.writer = &writer_;
+    return ctx;
+  }
+
+  // Steps the original session with the robot's frame and executes the answer.
+  v1::StepReply StepAndExecute() {
+    auto reply = session_->Step(sequence_, robot_->Observe(), budget_, Context());
+    EXPECT_TRUE(reply.ok()) << reply.status();
+    if (!reply.ok()) return {};
+    ++sequence_;
+    robot_->Execute(reply->action(), session_->config().planner_options());
+    return *reply;
+  }
+
+  // A second server on the store restores the session, and it answers the next frame with
+  // the same perception (objects, boxes, scores) and the same search as the original.
+  void ExpectRestoreContinuesLikeTheOriginal() {
+    SessionRegistry restarted(store_.get(), {});
+    ASSERT_EQ(*restarted.RestoreAll(), 1);
+    auto restored = restarted.Find(Principal{}, session_->id());
+    ASSERT_TRUE(restored.ok());
+    EXPECT_EQ(Comparable((*restored)->Belief(false, false)),
+              Comparable(session_->Belief(false, false)));
+    auto from_restored = (*restored)->Step(sequence_, robot_->Observe(), budget_, Context());
+    ASSERT_TRUE(from_restored.ok()) << from_restored.status();
+    const v1::StepReply original = StepAndExecute();
+    EXPECT_EQ(from_restored->action().SerializeAsString(), original.action().SerializeAsString());
+    EXPECT_EQ(from_restored->stats().tree_nodes(), original.stats().tree_nodes());
+    EXPECT_EQ(from_restored->stats().particles(), original.stats().particles());
+    EXPECT_EQ(from_restored->belief().SerializeAsString(), original.belief().SerializeAsString());
+    EXPECT_EQ(Comparable((*restored)->Belief(false, false)),
+              Comparable(session_->Belief(false, false)));
+  }
+
+  std::unique_ptr<client::SimulatedRobot> robot_;
+  std::unique_ptr<SqliteSessionStore> store_;
+  std::unique_ptr<SessionRegistry> registry_;
+  std::shared_ptr<ServerSession> session_;
+  v1::PlanningBudget budget_;
+  PlanningPool pool_{1, 4};
+  LatencyRecorder metrics_;
+  StoreWriter writer_;
+  std::uint64_t sequence_ = 1;
+};
+
+TEST_F(SensorRedoTest, AFrameIsItsStepsRecordAndARestorePerceivesItAgain) {
+  for (int i = 0; i < 3; ++i) {
+    const v1::StepReply reply = StepAndExecute();
+    EXPECT_GT(reply.stats().perception_seconds(), 0.0);
+  }
+  writer_.Flush();
+  // No snapshot was stored with the steps: each carries the frame it was sent.
+  auto snapshot = store_->LoadSnapshot(session_->id());
+  ASSERT_TRUE(snapshot.ok());
+  EXPECT_FALSE(snapshot->has_value());
+  EXPECT_EQ(metrics_.Summary("snapshot").count, 0u);
+  auto steps = store_->LoadStepsAfter(session_->id(), 0);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 3u);
+  for (const StoredStep& s : *steps) {
+    auto redo = DecodeRedo(s.redo);
+    ASSERT_TRUE(redo.ok()) << redo.status();
+    EXPECT_TRUE(redo->observation.has_sensor_frame());
+    EXPECT_GT(redo->perception_seconds, 0.0);
+    EXPECT_LT(s.redo.size(), redo->observation.ByteSizeLong() / 2);
+    EXPECT_FALSE(s.action.empty());  // the complete row kept the record
+  }
+  ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal());
+
+  // A checkpoint covers the four steps and drops their frames; snapshot plus one more frame
+  // restores exactly too.
+  auto stored = session_->Checkpoint(false);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  EXPECT_TRUE(*stored);
+  auto all = store_->LoadStepsAfter(session_->id(), 0);
+  ASSERT_TRUE(all.ok());
+  ASSERT_EQ(all->size(), 4u);
+  for (const StoredStep& s : *all) EXPECT_TRUE(s.redo.empty()) << s.sequence;
+  StepAndExecute();
+  ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal());
+}
+
+}  // namespace
+}  // namespace ferret::server
