@@ -36,6 +36,7 @@ add_library(ferret_service STATIC
   session/event_feed.cc
   session/redo_log.cc
   session/redo_record.cc
+  session/observation_packing.cc
   session/session_registry.cc
   ferret_service.cc
   server_options.cc

@@ -61,7 +61,8 @@ ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
           server/convert/planner_kind_convert_test.cc server/convert/session_config_convert_test.cc
           server/store/snapshot_codec_test.cc server/store/sqlite_session_store_test.cc
-          server/session/redo_record_test.cc server/session/server_session_test.cc
+          server/session/redo_record_test.cc server/session/observation_packing_test.cc
+          server/session/server_session_test.cc server/session/sensor_redo_test.cc
           server/session/event_feed_test.cc
           server/work/checkpointer_test.cc
           server/work/store_writer_test.cc server/work/planning_pool_test.cc

@@ -6,12 +6,14 @@
 // Every completed step is committed to the store before its reply is returned; when the
 // commit fails the domain session is rolled back to what the store holds and the step fails
 // with UNAVAILABLE, so that memory never runs ahead of the store. A step commits either with
-// its snapshot or, when it can be re-executed exactly (measurement observations, one search
-// thread, less than StepContext::redo_limit_seconds of planning since the last snapshot), with
-// a redo record only (redo_record.h): a few kilobytes instead of a snapshot of every recorded
-// history, which at 50 ms budgets is most of a step's overhead. The snapshot then follows off
-// the reply's path (Checkpoint, run by the server's Checkpointer), and a restore re-executes
-// the steps after the last snapshot.
+// its snapshot or, when it can be re-executed exactly (one search thread, less than
+// StepContext::redo_limit_seconds of planning and perception since the last snapshot), with a
+// redo record only (redo_record.h): the observation as received (a few kilobytes of
+// measurements, or a sensor frame packed to about half its size beside the search) instead of
+// a snapshot of every recorded history and the fused map, which at 50 ms budgets is most of a
+// step's overhead. The snapshot then follows off the reply's path (Checkpoint, run by the
+// server's Checkpointer), and a restore re-executes the steps after the last snapshot, sensor
+// frames through perception again.
 //
 // The commitment: with a StoreWriter, such a step does not wait for its search to end to store
 // the redo record. StepContext::commit_lead_seconds (or what StepContext::commit_lead says)
@@ -215,7 +217,8 @@ class ServerSession final : public Checkpointable {
 
   // --- one step (session_step.cc) ---
   // What one Step carries from phase to phase. Its destructor settles what the step leaves
-  // uncommitted: perception put back, the domain marked settled, domain_mu_ released.
+  // uncommitted: perception put back (the session rolled back to the store: rare, a frame
+  // perception refuses changes nothing), the domain marked settled, domain_mu_ released.
   struct StepInFlight {
     explicit StepInFlight(ServerSession& s) : session(s) {}
     ~StepInFlight();
@@ -234,7 +237,13 @@ class ServerSession final : public Checkpointable {
     bool holds_domain = false;  // this thread holds domain_mu_ for the step
     absl::StatusOr<planner::object_search::Measurement> measurement =
         absl::InternalError("no observation converted");
-    std::string perception_before;  // sensor steps: the state to put back unless committed
+    // A sensor step's perception changed the session's pipeline: unless the step is committed
+    // (or rolled back already), the session is restored from the store (RollBack).
+    bool perception_changed = false;
+    bool rolled_back = false;
+    // Sensor steps that may be redone, with a writer: the frame's write (PostFrame), which
+    // the redo record refers to.
+    std::shared_future<absl::Status> frame_write;
     double perception_seconds = 0.0;
     StepBudget budget;
     double queue_seconds = 0.0;
@@ -244,8 +253,7 @@ class ServerSession final : public Checkpointable {
     // Whether the step may be re-executed from a redo record (Plan decides; Commit reads it).
     bool may_redo = false;
     std::optional<std::future<absl::Status>> intent;
-    std::string intent_redo;
-    std::optional<std::uint64_t> intent_simulations;  // the count intent_redo holds
+    std::optional<std::uint64_t> intent_simulations;  // the count the posted record holds
     std::optional<absl::Status> intent_stored;
     AppliedAction applied;
     bool committed = false;
@@ -262,12 +270,9 @@ class ServerSession final : public Checkpointable {
   absl::Status Perceive(const v1::Observation& observation, const v1::PlanningBudget& budget,
                         const StepContext& ctx, StepInFlight& step)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(step_mu_);
-  // Tells perception that the robot took session object `object_id` away (0: nothing), so
-  // that its track ends (Pipeline::ObjectRemoved); returns the tracks that ended with it
-  // (Measurement::gone_track_ids). An object without a track, or one whose track perception
-  // no longer follows, ends nothing.
-  std::vector<std::uint64_t> RetireRemovedTrack(std::uint64_t object_id)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
+  // Whether this session's steps may be committed with a redo record: a redo limit, and one
+  // search thread (the search is deterministic only then).
+  bool MayRedo(const StepContext& ctx) const;
   // Phase 3: the domain step on a worker of the pool, with the commitment; afterwards the
   // step holds domain_mu_ and, when committed early, knows whether its record was stored.
   absl::Status Plan(const StepContext& ctx, StepInFlight& step)
@@ -291,21 +296,36 @@ class ServerSession final : public Checkpointable {
                                             StepInFlight& step);
   // A step that could not be stored: the domain rolled back to the store, planning over,
   // UNAVAILABLE "nothing changed, resend it".
-  absl::Status FailCommit(std::uint64_t sequence, const absl::Status& why)
+  absl::Status FailCommit(StepInFlight& step, const absl::Status& why)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
   // Queues the commitment's write on `writer`: step `sequence` with its redo record only, and
   // the row counting it (row_ follows once stored); its time from post to stored goes to
   // `lead` when given.
-  std::future<absl::Status> PostIntent(std::uint64_t sequence, std::string redo,
+  // `redo` makes the record's bytes; it runs on the writer's thread and may read the step in
+  // flight (the step waits for the write).
+  std::future<absl::Status> PostIntent(std::uint64_t sequence,
+                                       std::function<absl::StatusOr<std::string>()> redo,
                                        double queue_seconds, StoreWriter& writer,
                                        LatencyRecorder* metrics, CommitLead* lead);
   // Queues the write of the complete step row (action, reply, timings) and the row as it is
   // by then, after a step stored by PostIntent.
   void PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics);
-  // Both: writes `step` with row_ as it is when the write runs; `counts_step` first advances
-  // that row past the step and makes it row_ once stored. Counted in pending_writes_.
-  std::future<absl::Status> PostStepWrite(StoredStep step, bool counts_step, StoreWriter& writer,
-                                          LatencyRecorder* metrics, CommitLead* lead = nullptr);
+  // Both: writes `step` with row_ as it is when the write runs (its redo record made by
+  // `make_redo` first, when given); `counts_step` first advances that row past the step and
+  // makes it row_ once stored. Counted in pending_writes_.
+  std::future<absl::Status> PostStepWrite(
+      StoredStep step, bool counts_step, StoreWriter& writer, LatencyRecorder* metrics,
+      CommitLead* lead = nullptr, std::function<absl::StatusOr<std::string>()> make_redo = {});
+  // The redo record of `step` with `simulations` and `override_action`: without the
+  // observation when the step's frame was written apart (the frame's write failed: its
+  // error), with it packed now otherwise.
+  static absl::StatusOr<std::string> RedoBytes(const StepInFlight& step, std::uint64_t simulations,
+                                               const v1::Action& override_action);
+  // Queues the write of the step's frame (the observation packed, SessionStore::SaveFrame) on
+  // `writer`; `observation` is borrowed until the write is done.
+  std::shared_future<absl::Status> PostFrame(std::uint64_t sequence,
+                                             const v1::Observation& observation,
+                                             StoreWriter& writer, LatencyRecorder* metrics);
   void WriteDone() ABSL_LOCKS_EXCLUDED(mu_);
 
   // --- recovery (session_recovery.cc) ---

@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/convert/plan_stats_convert.h"
+#include "server/convert/sensor_frame_convert.h"
 #include "server/session/redo_record.h"
 #include "server/session/server_session.h"
 #include "server/session/session_snapshot.h"
@@ -181,7 +182,7 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
           fmt::format("session {}: perception state: {}", id_, std::string(s.message())));
     }
   }
-  perception_used_ = !perception_state.empty();
+  bool perception_used = !perception_state.empty();
 
   // Re-execute the steps after the snapshot: the same observation, simulation count and
   // override give the same step (redo_record.h). The limits of the time they were accepted
@@ -192,21 +193,40 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
   any.base_tolerance = any.angle_tolerance = any.lift_tolerance =
       std::numeric_limits<double>::infinity();
   any.max_objects = std::numeric_limits<int>::max();
+  perception::CloudLimits any_cloud;
+  any_cloud.max_points = std::numeric_limits<std::size_t>::max();
+  perception::ImageLimits any_image;
+  any_image.max_width = any_image.max_height = std::numeric_limits<int>::max();
   std::deque<RedoLog::Entry> redo_log;
   for (const StoredStep& step : *steps) {
     if (step.redo.empty()) {
       return absl::DataLossError(fmt::format(
           "session {}: step {} has neither a snapshot nor a redo record", id_, step.sequence));
     }
-    auto record = DecodeRedo(step.redo);
+    auto record = DecodeRedo(step.redo, step.frame);
     if (!record.ok()) {
       return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
                                              std::string(record.status().message())));
     }
-    auto measurement = FromProto(record->observation, domain_config_.workspace, any);
-    if (!measurement.ok()) {
-      return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
-                                             std::string(measurement.status().message())));
+    absl::StatusOr<world::Measurement> measurement = absl::InternalError("not converted");
+    if (record->observation.has_sensor_frame()) {
+      // The frame through perception again, from the state the steps before left.
+      auto frame = SensorFrameFromProto(record->observation, domain_config_.workspace, any,
+                                        any_cloud, any_image);
+      if (!frame.ok()) {
+        measurement = frame.status();
+      } else {
+        auto perceived =
+            PerceiveFrame(**perception, *search, record->removed_object, *std::move(frame), id_);
+        if (perceived.ok()) {
+          measurement = std::move(perceived->measurement);
+          perception_used = true;
+        } else {
+          measurement = perceived.status();
+        }
+      }
+    } else {
+      measurement = FromProto(record->observation, domain_config_.workspace, any);
     }
     auto result =
         search->Step(*measurement, planner::StopCondition::Simulations(record->simulations));
@@ -222,6 +242,7 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
       // Action ids count one per step up to the row's next one.
       RebuiltStep r;
       r.row = step;
+      r.row.redo.clear();  // the stored record stays (SessionStore::CommitStep)
       r.row.observation = ObservationSummary(*measurement, *result, domain_config_.workspace);
       r.row.action = search->ActionName(choice);
       r.row.planning_seconds = result->plan.elapsed_seconds;
@@ -243,8 +264,9 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
       spdlog::error("session {}: step {} re-executed to '{}', the log says '{}'", id_,
                     step.sequence, name, step.action);
     }
-    redo_log.emplace_back(
-        step.sequence, step.action.empty() ? result->plan.elapsed_seconds : step.planning_seconds);
+    redo_log.emplace_back(step.sequence, (step.action.empty() ? result->plan.elapsed_seconds
+                                                              : step.planning_seconds) +
+                                             record->perception_seconds);
     const double spent =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (limit_seconds > 0.0 && spent > limit_seconds && step.sequence != steps->back().sequence) {
@@ -256,6 +278,7 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
   }
   domain_ = std::move(search);
   perception_ = *std::move(perception);
+  perception_used_ = perception_used;
   redo_log_.Replace(std::move(redo_log));
   return absl::OkStatus();
 }

@@ -7,7 +7,6 @@
 #include <utility>
 
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "server/convert/sensor_frame_convert.h"
@@ -34,9 +33,13 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
 }
 
 ServerSession::StepInFlight::~StepInFlight() {
+  // The frame's write reads the request's observation, which ends with the call.
+  if (frame_write.valid()) frame_write.wait();
   // Runs while domain_mu_ is held (when it is), as the step's own code did.
-  if (!committed && !perception_before.empty()) {
-    if (absl::Status s = session.perception_->RestoreState(perception_before); !s.ok()) {
+  if (!committed && perception_changed && !rolled_back) {
+    // Cheaper than a copy of the fused map at every step: failures after perception are
+    // internal errors, a deadline perception used up, a cancelled search.
+    if (absl::Status s = session.RollBack(); !s.ok()) {
       spdlog::error("session {}: perception state not restored: {}", session.id_,
                     std::string(s.message()));
     }
@@ -99,79 +102,51 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
                                      const v1::PlanningBudget& budget, const StepContext& ctx,
                                      StepInFlight& step) ABSL_NO_THREAD_SAFETY_ANALYSIS {
   // Validate and convert before touching anything. A sensor frame then goes through
-  // perception, whose state is put back unless the step is committed (~StepInFlight).
+  // perception, whose changes are taken back unless the step is committed (~StepInFlight).
   auto converted = FromProto(budget, domain_config_, ctx.input_limits);
   if (!converted.ok()) return converted.status();
   step.budget = *converted;
   step.sensor = observation.has_sensor_frame();
+  const auto time_left = [&ctx]() -> absl::Status {
+    if (!ctx.deadline) return absl::OkStatus();
+    const double left =
+        std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now()).count() -
+        ctx.deadline_margin;
+    if (left > 0.0) return absl::OkStatus();
+    return absl::DeadlineExceededError(
+        "the call's deadline leaves no time to plan; give the call at least the step's "
+        "planning budget plus a margin");
+  };
   if (step.sensor) {
     auto frame = SensorFrameFromProto(observation, domain_config_.workspace, ctx.observation_limits,
                                       ctx.cloud_limits, ctx.image_limits);
     if (!frame.ok()) return frame.status();
+    if (absl::Status s = time_left(); !s.ok()) return s;
+    // Stored while perception and the search run; the redo record refers to it. Not for a
+    // step whose budget alone takes the redo log past its limit: it is snapshotted (Commit).
+    if (MayRedo(ctx) && ctx.writer != nullptr &&
+        redo_log_.Seconds() + step.budget.seconds <= ctx.redo_limit_seconds) {
+      step.frame_write = PostFrame(step.sequence, observation, *ctx.writer, ctx.metrics);
+    }
     LockDomain();
     step.holds_domain = true;
     uncommitted_ = true;
-    step.perception_before = perception_->SaveState();
-    perception_used_ = true;
-    std::vector<std::uint64_t> gone = RetireRemovedTrack(step.removed_object);
-    auto perceived = perception_->Process(frame->frame);
+    auto perceived = PerceiveFrame(*perception_, *domain_, step.removed_object, *std::move(frame),
+                                   id_, &step.perception_changed);
+    if (step.perception_changed) perception_used_ = true;
     if (!perceived.ok()) return perceived.status();
-    if (spdlog::should_log(spdlog::level::debug)) {
-      for (const perception::PerceivedObject& o : perceived->objects) {
-        const world::Box& b = o.measurement.box;
-        spdlog::debug(
-            "session {}: track {} at ({:.2f}, {:.2f}, {:.2f}) size {:.2f} x {:.2f} x {:.2f}, "
-            "octants {:#04x}, detection {:.2f} (sift {:.2f}, colour distance {:.2f}), r_move "
-            "{:.2f}",
-            id_, o.measurement.track_id, b.center.x(), b.center.y(), b.center.z(), b.extents.x(),
-            b.extents.y(), b.extents.z(), o.measurement.visible_octants,
-            o.measurement.detection_probability, o.detection.sift, o.detection.colour_distance,
-            o.measurement.moveability);
-      }
-    }
-    for (const perception::Tracker::Merge& m : perceived->merged) {
-      spdlog::debug("session {}: track {} ends as a part of track {}", id_, m.part, m.into);
-      gone.push_back(m.part);
-    }
-    frame->measurement.objects = perceived->Measurements();
-    frame->measurement.gone_track_ids = std::move(gone);
-    step.perception_seconds = perceived->timings.total_ms / 1000.0;
+    step.perception_seconds = perceived->seconds;
     if (ctx.metrics) ctx.metrics->Record("perception", step.perception_seconds);
-    step.measurement = std::move(frame->measurement);
+    step.measurement = std::move(perceived->measurement);
   } else {
     step.measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
   }
   if (!step.measurement.ok()) return step.measurement.status();
-  if (ctx.deadline) {
-    const double left =
-        std::chrono::duration<double>(*ctx.deadline - std::chrono::system_clock::now()).count() -
-        ctx.deadline_margin;
-    if (left <= 0.0) {
-      return absl::DeadlineExceededError(
-          "the call's deadline leaves no time to plan; give the call at least the step's "
-          "planning budget plus a margin");
-    }
-  }
-  return absl::OkStatus();
+  return time_left();
 }
 
-std::vector<std::uint64_t> ServerSession::RetireRemovedTrack(std::uint64_t object_id) {
-  if (object_id == 0 || perception_ == nullptr) return {};
-  for (const planner::object_search::TrackedObject& o : domain_->objects()) {
-    if (o.id != object_id || o.track_id == 0) continue;
-    auto ended = perception_->ObjectRemoved(o.track_id);
-    if (!ended.ok()) {
-      spdlog::debug("session {}: object {} removed: {}", id_, object_id,
-                    std::string(ended.status().message()));
-      return {};
-    }
-    if (ended->size() > 1) {
-      spdlog::debug("session {}: object {} removed: its track and the tracks inside it end: {}",
-                    id_, object_id, fmt::join(*ended, ", "));
-    }
-    return *std::move(ended);
-  }
-  return {};
+bool ServerSession::MayRedo(const StepContext& ctx) const {
+  return ctx.redo_limit_seconds > 0.0 && domain_config_.options.pomcp.threads == 1;
 }
 
 // Returns with domain_mu_ held in every case (see Perceive for why the analysis is off).
@@ -182,10 +157,9 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
     planning_ = true;
   }
   std::atomic<bool> cancel{false};
-  // The commitment (file comment): a measurement step that may be re-executed from its redo
-  // record stores that record while its search finishes.
-  step.may_redo =
-      ctx.redo_limit_seconds > 0.0 && !step.sensor && domain_config_.options.pomcp.threads == 1;
+  // The commitment (file comment): a step that may be re-executed from its redo record stores
+  // that record while its search finishes.
+  step.may_redo = MayRedo(ctx);
   const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
   // The client went away, or the session is being closed.
   const std::function<bool()> cancelled = [&] {
@@ -257,7 +231,7 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
     return ran.ok() ? step.result.status() : ran;
   }
   if (step.intent_stored && !step.intent_stored->ok()) {
-    return FailCommit(step.sequence, *step.intent_stored);
+    return FailCommit(step, *step.intent_stored);
   }
   if (ctx.metrics) {
     ctx.metrics->Record("planning", step.result->plan.elapsed_seconds);

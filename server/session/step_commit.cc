@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/convert/plan_stats_convert.h"
+#include "server/session/observation_packing.h"
 #include "server/session/redo_record.h"
 #include "server/session/server_session.h"
 #include "server/session/step_record.h"
@@ -42,21 +43,58 @@ std::optional<std::uint64_t> ServerSession::CommitIntent(
     if (!(rate > 0.0)) return std::nullopt;
     planned = elapsed + static_cast<double>(total - point.simulations) / rate;
   }
-  if (redo_log_.Seconds() + planned > ctx.redo_limit_seconds) return std::nullopt;
-  RedoRecord redo;
-  redo.simulations = total;
-  redo.observation = *step.observation;
-  redo.override_action = step.pending_override;
-  step.intent_redo = EncodeRedo(redo);
+  if (redo_log_.Seconds() + planned + step.perception_seconds > ctx.redo_limit_seconds) {
+    return std::nullopt;
+  }
   step.intent_simulations = total;
-  step.intent = PostIntent(step.sequence, step.intent_redo, step.queue_seconds, *ctx.writer,
-                           ctx.metrics, ctx.commit_lead);
+  // Encoded on the store's thread: the search goes on meanwhile.
+  step.intent = PostIntent(
+      step.sequence, [&step, total] { return RedoBytes(step, total, step.pending_override); },
+      step.queue_seconds, *ctx.writer, ctx.metrics, ctx.commit_lead);
   return total;
 }
 
-absl::Status ServerSession::FailCommit(std::uint64_t sequence, const absl::Status& why) {
-  spdlog::error("session {}: step {} not committed: {}", id_, sequence, std::string(why.message()));
+absl::StatusOr<std::string> ServerSession::RedoBytes(const StepInFlight& step,
+                                                     std::uint64_t simulations,
+                                                     const v1::Action& override_action) {
+  RedoRecord redo;
+  redo.simulations = simulations;
+  redo.override_action = override_action;
+  redo.removed_object = step.removed_object;
+  redo.perception_seconds = step.perception_seconds;
+  if (step.frame_write.valid()) {
+    // Posted before the record to the same writer: done by now.
+    if (absl::Status stored = step.frame_write.get(); !stored.ok()) return stored;
+    return EncodeRedoWithoutObservation(redo);
+  }
+  redo.observation = *step.observation;
+  return EncodeRedo(redo);
+}
+
+std::shared_future<absl::Status> ServerSession::PostFrame(std::uint64_t sequence,
+                                                          const v1::Observation& observation,
+                                                          StoreWriter& writer,
+                                                          LatencyRecorder* metrics) {
+  return writer
+      .Post([this, sequence, &observation, metrics]() -> absl::Status {
+        const auto start = std::chrono::steady_clock::now();
+        const absl::Status stored = store_->SaveFrame(id_, sequence, PackObservation(observation));
+        if (metrics != nullptr) {
+          metrics->Record(
+              "frame_write",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+              !stored.ok());
+        }
+        return stored;
+      })
+      .share();
+}
+
+absl::Status ServerSession::FailCommit(StepInFlight& step, const absl::Status& why) {
+  spdlog::error("session {}: step {} not committed: {}", id_, step.sequence,
+                std::string(why.message()));
   const absl::Status back = RollBack();
+  step.rolled_back = true;
   {
     absl::MutexLock lock(&mu_);
     planning_ = false;
@@ -100,29 +138,29 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
         static_cast<double>(result.plan.simulations) / result.plan.elapsed_seconds,
         std::memory_order_relaxed);
   }
+  // What a restore spends again on this step when it re-executes it.
+  const double redo_seconds = step.planning_seconds + st.perception_seconds;
   if (st.intent_stored) {
     // Stored already; the complete row follows the reply, off its path. A search cancelled
     // after its count was committed ran fewer simulations than its record says: the record
     // of what ran replaces it before the reply, so that a restore re-executes this search.
-    step.redo = st.intent_redo;
+    // Otherwise the complete row leaves the stored record as it is (step.redo empty).
     const bool cut_short =
         st.intent_simulations && result.plan.simulations != *st.intent_simulations;
     if (cut_short) {
-      RedoRecord redo;
-      redo.simulations = result.plan.simulations;
-      redo.observation = *st.observation;
-      redo.override_action = st.pending_override;
-      step.redo = EncodeRedo(redo);
+      auto redo = RedoBytes(st, result.plan.simulations, st.pending_override);
+      if (!redo.ok()) return FailCommit(st, redo.status());
+      step.redo = *std::move(redo);
       const absl::Status fixed =
           PostStepWrite(step, false, ctx.log_writer != nullptr ? *ctx.log_writer : *ctx.writer,
                         ctx.metrics)
               .get();
-      if (!fixed.ok()) return FailCommit(st.sequence, fixed);
+      if (!fixed.ok()) return FailCommit(st, fixed);
       spdlog::info("session {}: step {} cut short at {} of {} committed simulations", id_,
                    st.sequence, result.plan.simulations, *st.intent_simulations);
     }
     st.committed = true;
-    redo_log_.Append(st.sequence, step.planning_seconds, ctx.redo_limit_seconds);
+    redo_log_.Append(st.sequence, redo_seconds, ctx.redo_limit_seconds);
     {
       absl::MutexLock lock(&mu_);
       planning_ = false;
@@ -147,15 +185,14 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   row.updated_at = step.completed_at;
   // Deferred snapshot when re-executing the step is exact and cheap enough (file comment).
   const bool deferred = st.may_redo && !result.plan.rollout_cut &&
-                        redo_log_.Seconds() + step.planning_seconds <= ctx.redo_limit_seconds;
+                        redo_log_.Seconds() + redo_seconds <= ctx.redo_limit_seconds;
   const auto snapshot_start = std::chrono::steady_clock::now();
   std::optional<std::string> snapshot;
   if (deferred) {
-    RedoRecord redo;
-    redo.simulations = result.plan.simulations;
-    redo.observation = *st.observation;
-    if (st.applied.overridden) redo.override_action = st.pending_override;
-    step.redo = EncodeRedo(redo);
+    auto redo = RedoBytes(st, result.plan.simulations,
+                          st.applied.overridden ? st.pending_override : v1::Action());
+    if (!redo.ok()) return FailCommit(st, redo.status());
+    step.redo = *std::move(redo);
   } else {
     snapshot = SnapshotBytes(nullptr);
   }
@@ -179,11 +216,11 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
                         std::chrono::duration<double>(store_end - store_start).count(),
                         !stored.ok());
   }
-  if (!stored.ok()) return FailCommit(st.sequence, stored);
+  if (!stored.ok()) return FailCommit(st, stored);
 
   st.committed = true;
   if (deferred) {
-    redo_log_.Append(st.sequence, step.planning_seconds, ctx.redo_limit_seconds);
+    redo_log_.Append(st.sequence, redo_seconds, ctx.redo_limit_seconds);
   } else {
     redo_log_.Clear(ctx.redo_limit_seconds);
   }
@@ -194,16 +231,15 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   return reply;
 }
 
-std::future<absl::Status> ServerSession::PostIntent(std::uint64_t sequence, std::string redo,
-                                                    double queue_seconds, StoreWriter& writer,
-                                                    LatencyRecorder* metrics, CommitLead* lead) {
+std::future<absl::Status> ServerSession::PostIntent(
+    std::uint64_t sequence, std::function<absl::StatusOr<std::string>()> redo, double queue_seconds,
+    StoreWriter& writer, LatencyRecorder* metrics, CommitLead* lead) {
   StoredStep step;
   step.sequence = sequence;
   step.completed_at = UnixNow();
   step.reward = domain_config_.options.model.reward_step;
   step.queue_seconds = queue_seconds;
-  step.redo = std::move(redo);
-  return PostStepWrite(std::move(step), true, writer, metrics, lead);
+  return PostStepWrite(std::move(step), true, writer, metrics, lead, std::move(redo));
 }
 
 void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, LatencyRecorder* metrics) {
@@ -212,55 +248,63 @@ void ServerSession::PostCompletion(StoredStep step, StoreWriter& writer, Latency
   (void)PostStepWrite(std::move(step), false, writer, metrics);
 }
 
-std::future<absl::Status> ServerSession::PostStepWrite(StoredStep step, bool counts_step,
-                                                       StoreWriter& writer,
-                                                       LatencyRecorder* metrics, CommitLead* lead) {
+std::future<absl::Status> ServerSession::PostStepWrite(
+    StoredStep step, bool counts_step, StoreWriter& writer, LatencyRecorder* metrics,
+    CommitLead* lead, std::function<absl::StatusOr<std::string>()> make_redo) {
   {
     absl::MutexLock lock(&mu_);
     ++pending_writes_;
   }
   const auto posted = std::chrono::steady_clock::now();
-  return writer.Post(
-      [this, step = std::move(step), counts_step, metrics, lead, posted]() -> absl::Status {
-        const auto start = std::chrono::steady_clock::now();
-        absl::Status stored;
-        {
-          absl::MutexLock row_lock(&row_write_mu_);
-          StoredSession row;
-          {
-            absl::MutexLock lock(&mu_);
-            row = row_;
-          }
-          if (counts_step) {
-            row.next_sequence = step.sequence + 1;
-            row.next_action_id += 1;
-            row.steps += 1;
-            row.pending_override.clear();
-            row.updated_at = step.completed_at;
-          }
-          stored = store_->CommitStep(row, step, std::nullopt);
-          if (stored.ok() && counts_step) {
-            absl::MutexLock lock(&mu_);
-            row_ = row;
-          }
-        }
-        if (!stored.ok() && !counts_step) {
-          spdlog::warn("session {}: step {} row not completed (a restore completes it): {}", id_,
-                       step.sequence, std::string(stored.message()));
-        }
-        if (metrics != nullptr) {
-          metrics->Record(
-              counts_step ? "redo_intent" : "step_completion",
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-              !stored.ok());
-        }
-        if (lead != nullptr && stored.ok()) {
-          lead->Record(
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - posted).count());
-        }
-        WriteDone();
-        return stored;
-      });
+  return writer.Post([this, step = std::move(step), counts_step, metrics, lead, posted,
+                      make_redo = std::move(make_redo)]() mutable -> absl::Status {
+    const auto start = std::chrono::steady_clock::now();
+    absl::Status stored;
+    if (make_redo) {
+      auto redo = make_redo();
+      if (redo.ok()) {
+        step.redo = *std::move(redo);
+      } else {
+        stored = redo.status();
+      }
+    }
+    if (stored.ok()) {
+      absl::MutexLock row_lock(&row_write_mu_);
+      StoredSession row;
+      {
+        absl::MutexLock lock(&mu_);
+        row = row_;
+      }
+      if (counts_step) {
+        row.next_sequence = step.sequence + 1;
+        row.next_action_id += 1;
+        row.steps += 1;
+        row.pending_override.clear();
+        row.updated_at = step.completed_at;
+      }
+      stored = store_->CommitStep(row, step, std::nullopt);
+      if (stored.ok() && counts_step) {
+        absl::MutexLock lock(&mu_);
+        row_ = row;
+      }
+    }
+    if (!stored.ok() && !counts_step) {
+      spdlog::warn("session {}: step {} row not completed (a restore completes it): {}", id_,
+                   step.sequence, std::string(stored.message()));
+    }
+    if (metrics != nullptr) {
+      metrics->Record(
+          counts_step ? "redo_intent" : "step_completion",
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+          !stored.ok());
+    }
+    if (lead != nullptr && stored.ok()) {
+      lead->Record(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - posted).count());
+    }
+    WriteDone();
+    return stored;
+  });
 }
 
 void ServerSession::WriteDone() {

@@ -55,8 +55,10 @@ struct StoredStep {
   double queue_seconds = 0.0;
   std::string reply;
   // What re-executing the step needs (server/session/redo_record.h); empty when the step was
-  // committed with its snapshot.
+  // committed with its snapshot, or once a snapshot covers it.
   std::string redo;
+  // The step's frame as SaveFrame stored it ("" for none); filled by LoadStepsAfter only.
+  std::string frame;
 };
 
 // A snapshot as stored (see snapshot_codec.h) and the last step it contains.
@@ -72,12 +74,22 @@ class SessionStore {
   // ALREADY_EXISTS when the id is taken.
   virtual absl::Status CreateSession(const StoredSession& session) = 0;
   // In one transaction: the session's row, the step and, when given, the snapshot after it,
-  // which replaces the last. Without a snapshot the step must carry its redo record. When it
-  // returns OK everything given is durable.
+  // which replaces the last. Without a snapshot the step must carry its redo record, or have
+  // been stored with one before: a step with an empty redo record and no snapshot completes
+  // that stored step (action, reply, timings) and keeps its record (INVALID_ARGUMENT when none
+  // is stored). When it returns OK everything given is durable.
   virtual absl::Status CommitStep(const StoredSession& session, const StoredStep& step,
                                   std::optional<std::string_view> snapshot) = 0;
+  // The observation of step `sequence`, stored apart from its redo record and before the step
+  // commits: a sensor frame (megabytes) is written while perception and the search run, and
+  // the record written with the step refers to it. A frame whose step never commits is
+  // replaced by the next frame of that sequence, or dropped with the snapshots below.
+  virtual absl::Status SaveFrame(const std::string& id, std::uint64_t sequence,
+                                 std::string_view frame) = 0;
   // A snapshot taken after step `sequence` (in the background, after that step's commit). It
-  // replaces the stored one only when that one is older; OK either way.
+  // replaces the stored one only when that one is older; OK either way. Snapshots (here and in
+  // CommitStep) drop the redo records and frames of the steps they cover: a restore never
+  // reads them.
   virtual absl::Status SaveSnapshot(const std::string& id, std::uint64_t sequence,
                                     std::string_view snapshot) = 0;
   // The row only (pause, resume, close, override).
@@ -93,7 +105,7 @@ class SessionStore {
   // The last completed step (its reply is what a resent observation gets); nullopt before the
   // first. The whole step log is in the store for people and tools to read (table `steps`).
   virtual absl::StatusOr<std::optional<StoredStep>> LoadLastStep(const std::string& id) = 0;
-  // Drops the snapshot of a closed session (its rows and step log stay).
+  // Drops the snapshot and frames of a closed session (its rows and step log stay).
   virtual absl::Status DropSnapshot(const std::string& id) = 0;
   // Housekeeping that must stay off the path of a step's answer (the SQLite store checkpoints
   // its write-ahead log); called from a background thread after steps.

@@ -43,6 +43,12 @@ CREATE TABLE IF NOT EXISTS snapshots (
   bytes BLOB NOT NULL,
   sequence INTEGER NOT NULL DEFAULT 0
 );
+CREATE TABLE IF NOT EXISTS step_frames (
+  session_id TEXT NOT NULL,
+  sequence INTEGER NOT NULL,
+  frame BLOB NOT NULL,
+  PRIMARY KEY (session_id, sequence)
+);
 )sql";
 
 // A prepared statement that finalizes itself.
@@ -89,6 +95,11 @@ class Statement {
 constexpr const char* kSelectStep =
     "SELECT sequence, completed_at, observation, action, reward, planning_seconds, "
     "queue_seconds, reply, redo FROM steps";
+// The same with each step's frame stored apart (SaveFrame).
+constexpr const char* kSelectStepWithFrame =
+    "SELECT s.sequence, s.completed_at, s.observation, s.action, s.reward, s.planning_seconds, "
+    "s.queue_seconds, s.reply, s.redo, f.frame FROM steps s LEFT JOIN step_frames f ON "
+    "f.session_id = s.session_id AND f.sequence = s.sequence";
 
 // A row of kSelectStep.
 StoredStep ReadStep(const Statement& st) {
@@ -102,6 +113,12 @@ StoredStep ReadStep(const Statement& st) {
   s.queue_seconds = st.Real(6);
   s.reply = st.Text(7);
   s.redo = st.Text(8);
+  return s;
+}
+
+StoredStep ReadStepWithFrame(const Statement& st) {
+  StoredStep s = ReadStep(st);
+  s.frame = st.Text(9);
   return s;
 }
 
@@ -236,6 +253,18 @@ absl::Status SqliteSessionStore::WriteSnapshot(const std::string& id, std::uint6
   st.Bind(2, static_cast<std::int64_t>(sequence));
   st.BindBlob(3, snapshot);
   if (st.Step() != SQLITE_DONE) return st.Error();
+  // The redo records and frames the stored snapshot covers are never read again; a sensor
+  // step's frame is megabytes.
+  for (const char* sql :
+       {"UPDATE steps SET redo = x'' WHERE session_id = ?1 AND length(redo) > 0 AND sequence <= "
+        "(SELECT sequence FROM snapshots WHERE session_id = ?1)",
+        "DELETE FROM step_frames WHERE session_id = ?1 AND sequence <= (SELECT sequence FROM "
+        "snapshots WHERE session_id = ?1)"}) {
+    Statement drop(db_, sql);
+    if (absl::Status e = drop.status(); !e.ok()) return e;
+    drop.Bind(1, id);
+    if (drop.Step() != SQLITE_DONE) return drop.Error();
+  }
   return absl::OkStatus();
 }
 
@@ -289,17 +318,20 @@ absl::Status SqliteSessionStore::UpdateSession(const StoredSession& session) {
 
 absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const StoredStep& step,
                                             std::optional<std::string_view> snapshot) {
-  if (!snapshot && step.redo.empty()) {
-    return absl::InvalidArgumentError("a step committed without a snapshot needs its redo record");
-  }
+  // Without a snapshot or a redo record: the step completes one stored before with its redo
+  // record, which stays.
+  const bool completes = !snapshot && step.redo.empty();
   absl::MutexLock lock(&mu_);
   if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
   auto body = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) -> absl::Status {
     if (absl::Status s = WriteSession(session, false); !s.ok()) return s;
-    Statement st(db_,
-                 "INSERT OR REPLACE INTO steps (session_id, sequence, completed_at, observation, "
-                 "action, reward, planning_seconds, queue_seconds, reply, redo) VALUES "
-                 "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
+    Statement st(db_, completes
+                          ? "UPDATE steps SET completed_at = ?3, observation = ?4, action = ?5, "
+                            "reward = ?6, planning_seconds = ?7, queue_seconds = ?8, reply = ?9 "
+                            "WHERE session_id = ?1 AND sequence = ?2 AND length(redo) > 0"
+                          : "INSERT OR REPLACE INTO steps (session_id, sequence, completed_at, "
+                            "observation, action, reward, planning_seconds, queue_seconds, reply, "
+                            "redo) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
     if (absl::Status e = st.status(); !e.ok()) return e;
     st.Bind(1, session.id);
     st.Bind(2, static_cast<std::int64_t>(step.sequence));
@@ -310,8 +342,12 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
     st.Bind(7, step.planning_seconds);
     st.Bind(8, step.queue_seconds);
     st.BindBlob(9, step.reply);
-    st.BindBlob(10, step.redo);
+    if (!completes) st.BindBlob(10, step.redo);
     if (st.Step() != SQLITE_DONE) return st.Error();
+    if (completes && sqlite3_changes(db_) == 0) {
+      return absl::InvalidArgumentError(
+          "a step committed without a snapshot needs its redo record (none is stored for it)");
+    }
     if (!snapshot) return absl::OkStatus();
     return WriteSnapshot(session.id, step.sequence, *snapshot);
   };
@@ -366,7 +402,15 @@ absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
 absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64_t sequence,
                                               std::string_view snapshot) {
   absl::MutexLock lock(&mu_);
-  return WriteSnapshot(id, sequence, snapshot);
+  if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
+  absl::Status s = WriteSnapshot(id, sequence, snapshot);
+  if (!s.ok()) {
+    (void)Exec("ROLLBACK;");
+    return s;
+  }
+  s = Exec("COMMIT;");
+  if (!s.ok() && sqlite3_get_autocommit(db_) == 0) (void)Exec("ROLLBACK;");
+  return s;
 }
 
 absl::StatusOr<std::optional<StoredSnapshot>> SqliteSessionStore::LoadSnapshot(
@@ -400,24 +444,42 @@ absl::StatusOr<std::optional<StoredStep>> SqliteSessionStore::LoadLastStep(const
 absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadStepsAfter(const std::string& id,
                                                                            std::uint64_t sequence) {
   absl::MutexLock lock(&mu_);
-  Statement st(
-      db_, fmt::format("{} WHERE session_id = ?1 AND sequence > ?2 ORDER BY sequence", kSelectStep)
-               .c_str());
+  Statement st(db_, fmt::format("{} WHERE s.session_id = ?1 AND s.sequence > ?2 ORDER BY "
+                                "s.sequence",
+                                kSelectStepWithFrame)
+                        .c_str());
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, id);
   st.Bind(2, static_cast<std::int64_t>(sequence));
   std::vector<StoredStep> out;
   int rc = 0;
-  while ((rc = st.Step()) == SQLITE_ROW) out.push_back(ReadStep(st));
+  while ((rc = st.Step()) == SQLITE_ROW) out.push_back(ReadStepWithFrame(st));
   if (rc != SQLITE_DONE) return st.Error();
   return out;
 }
 
 absl::Status SqliteSessionStore::DropSnapshot(const std::string& id) {
   absl::MutexLock lock(&mu_);
-  Statement st(db_, "DELETE FROM snapshots WHERE session_id = ?1");
+  for (const char* sql : {"DELETE FROM snapshots WHERE session_id = ?1",
+                          "DELETE FROM step_frames WHERE session_id = ?1"}) {
+    Statement st(db_, sql);
+    if (absl::Status e = st.status(); !e.ok()) return e;
+    st.Bind(1, id);
+    if (st.Step() != SQLITE_DONE) return st.Error();
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SqliteSessionStore::SaveFrame(const std::string& id, std::uint64_t sequence,
+                                           std::string_view frame) {
+  absl::MutexLock lock(&mu_);
+  Statement st(db_,
+               "INSERT OR REPLACE INTO step_frames (session_id, sequence, frame) VALUES (?1, ?2, "
+               "?3)");
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, id);
+  st.Bind(2, static_cast<std::int64_t>(sequence));
+  st.BindBlob(3, frame);
   if (st.Step() != SQLITE_DONE) return st.Error();
   return absl::OkStatus();
 }

@@ -34,6 +34,8 @@ class SqliteSessionStore final : public SessionStore {
   absl::Status CreateSession(const StoredSession& session) override;
   absl::Status CommitStep(const StoredSession& session, const StoredStep& step,
                           std::optional<std::string_view> snapshot) override;
+  absl::Status SaveFrame(const std::string& id, std::uint64_t sequence,
+                         std::string_view frame) override;
   absl::Status SaveSnapshot(const std::string& id, std::uint64_t sequence,
                             std::string_view snapshot) override;
   absl::Status UpdateSession(const StoredSession& session) override;

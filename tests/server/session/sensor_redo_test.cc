@@ -3,6 +3,7 @@
 // store, frames rendered from a suite scene.
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -27,12 +28,13 @@ std::string TempStore(const char* name) {
   return path;
 }
 
-// The belief as two servers holding the same session must report it (the tree's allocated
-// bytes aside).
+// The belief as two copies of one session must report it (the session's id and the tree's
+// allocated bytes aside).
 std::string Comparable(const absl::StatusOr<v1::Belief>& belief) {
   EXPECT_TRUE(belief.ok()) << belief.status();
   if (!belief.ok()) return {};
   v1::Belief b = *belief;
+  b.clear_session_id();
   b.mutable_stats()->clear_tree_bytes();
   return b.SerializeAsString();
 }
@@ -129,13 +131,16 @@ TEST_F(SensorRedoTest, AFrameIsItsStepsRecordAndARestorePerceivesItAgain) {
   ASSERT_TRUE(steps.ok());
   ASSERT_EQ(steps->size(), 3u);
   for (const StoredStep& s : *steps) {
-    auto redo = DecodeRedo(s.redo);
+    // The record is small; the frame was stored apart while the step ran.
+    EXPECT_LT(s.redo.size(), 100u);
+    auto redo = DecodeRedo(s.redo, s.frame);
     ASSERT_TRUE(redo.ok()) << redo.status();
     EXPECT_TRUE(redo->observation.has_sensor_frame());
     EXPECT_GT(redo->perception_seconds, 0.0);
-    EXPECT_LT(s.redo.size(), redo->observation.ByteSizeLong() / 2);
+    EXPECT_LT(s.frame.size(), redo->observation.ByteSizeLong() / 2);
     EXPECT_FALSE(s.action.empty());  // the complete row kept the record
   }
+  EXPECT_EQ(metrics_.Summary("frame_write").count, 3u);
   ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal());
 
   // A checkpoint covers the four steps and drops their frames; snapshot plus one more frame
@@ -146,9 +151,60 @@ TEST_F(SensorRedoTest, AFrameIsItsStepsRecordAndARestorePerceivesItAgain) {
   auto all = store_->LoadStepsAfter(session_->id(), 0);
   ASSERT_TRUE(all.ok());
   ASSERT_EQ(all->size(), 4u);
-  for (const StoredStep& s : *all) EXPECT_TRUE(s.redo.empty()) << s.sequence;
+  for (const StoredStep& s : *all) {
+    EXPECT_TRUE(s.redo.empty()) << s.sequence;
+    EXPECT_TRUE(s.frame.empty()) << s.sequence;
+  }
   StepAndExecute();
   ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal());
+}
+
+// A step that fails after perception changed the pipeline (here: the call's deadline ran out
+// during perception) leaves the session as it was: a twin that never saw the failed call
+// answers the next frame the same way. The failed call's frame is another view (the robot
+// elsewhere), so that what it showed perception would stay in the twin's map and tracks.
+TEST_F(SensorRedoTest, AStepThatFailsAfterPerceptionChangesNothing) {
+  v1::CreateSessionRequest request;
+  *request.mutable_config() = robot_->config();
+  request.mutable_config()->set_planner(v1::PLANNER_KIND_GPOMCP);
+  request.mutable_config()->set_seed(7);
+  auto twin_created = registry_->Create(Principal{}, request);
+  ASSERT_TRUE(twin_created.ok()) << twin_created.status();
+  std::shared_ptr<ServerSession> twin = *twin_created;
+  auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/hidden_1.yaml");
+  ASSERT_TRUE(scene.ok());
+  client::SimulatedRobotOptions elsewhere_options;
+  elsewhere_options.world_seed = 3;
+  elsewhere_options.sensor_frames = true;
+  auto elsewhere = client::SimulatedRobot::Create(*scene, elsewhere_options);
+  ASSERT_TRUE(elsewhere.ok());
+  v1::Action move;
+  move.mutable_move_base()->set_index(2);
+  (*elsewhere)->Execute(move, session_->config().planner_options());
+
+  for (int i = 0; i < 3; ++i) {
+    const v1::Observation& frame = robot_->Observe();
+    if (i == 2) {
+      v1::Observation other = (*elsewhere)->Observe();
+      *other.mutable_robot() = frame.robot();
+      other.mutable_robot()->mutable_base_pose()->CopyFrom(
+          (*elsewhere)->Observe().robot().base_pose());
+      StepContext rushed = Context();
+      rushed.deadline = std::chrono::system_clock::now() + std::chrono::milliseconds(70);
+      auto failed = twin->Step(sequence_, other, budget_, rushed);
+      ASSERT_FALSE(failed.ok());
+      EXPECT_EQ(failed.status().code(), absl::StatusCode::kDeadlineExceeded) << failed.status();
+      EXPECT_EQ(twin->next_sequence(), sequence_);
+    }
+    auto from_twin = twin->Step(sequence_, frame, budget_, Context());
+    ASSERT_TRUE(from_twin.ok()) << from_twin.status();
+    const v1::StepReply original = StepAndExecute();
+    EXPECT_EQ(from_twin->action().SerializeAsString(), original.action().SerializeAsString());
+    EXPECT_EQ(from_twin->stats().tree_nodes(), original.stats().tree_nodes());
+    EXPECT_EQ(Comparable(twin->Belief(false, false)), Comparable(session_->Belief(false, false)));
+  }
+  // The failed call did run perception: 3 steps of each session and the failed one.
+  EXPECT_EQ(metrics_.Summary("perception").count, 7u);
 }
 
 }  // namespace

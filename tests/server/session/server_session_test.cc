@@ -263,6 +263,10 @@ class FaultyStore final : public SessionStore {
     if (redo_only) std::this_thread::sleep_for(intent_delay);
     return inner_->CommitStep(s, step, snapshot);
   }
+  absl::Status SaveFrame(const std::string& id, std::uint64_t sequence,
+                         std::string_view frame) override {
+    return inner_->SaveFrame(id, sequence, frame);
+  }
   absl::Status SaveSnapshot(const std::string& id, std::uint64_t sequence,
                             std::string_view snapshot) override {
     return inner_->SaveSnapshot(id, sequence, snapshot);

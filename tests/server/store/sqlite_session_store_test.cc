@@ -71,7 +71,7 @@ TEST(SqliteSessionStoreTest, StepsWithRedoRecordsKeepTheOlderSnapshotUntilANewer
   step.sequence = 1;
   step.reply = "reply 1";
   ASSERT_TRUE((*store)->CommitStep(row, step, "snapshot 1").ok());
-  // Without a snapshot a step must say how to redo it.
+  // Without a snapshot a step must say how to redo it, or complete one stored with a record.
   step.sequence = 2;
   EXPECT_EQ((*store)->CommitStep(row, step, std::nullopt).code(),
             absl::StatusCode::kInvalidArgument);
@@ -86,12 +86,67 @@ TEST(SqliteSessionStoreTest, StepsWithRedoRecordsKeepTheOlderSnapshotUntilANewer
   ASSERT_EQ(after->size(), 2u);
   EXPECT_EQ((*after)[0].redo, "redo 2");
   EXPECT_EQ((*after)[1].sequence, 3u);
+  // The complete row of step 3 (action, reply) keeps its record.
+  StoredStep complete;
+  complete.sequence = 3;
+  complete.action = "move_head 1";
+  complete.reply = "reply 3";
+  ASSERT_TRUE((*store)->CommitStep(row, complete, std::nullopt).ok());
+  auto last = (*store)->LoadLastStep("s-1");
+  ASSERT_TRUE(last.ok() && last->has_value());
+  EXPECT_EQ((*last)->action, "move_head 1");
+  EXPECT_EQ((*last)->reply, "reply 3");
+  EXPECT_EQ((*last)->redo, "redo 3");
 
   // A background snapshot replaces only an older one.
   ASSERT_TRUE((*store)->SaveSnapshot("s-1", 3, "snapshot 3").ok());
   ASSERT_TRUE((*store)->SaveSnapshot("s-1", 2, "snapshot 2, late").ok());
   EXPECT_EQ((*(*store)->LoadSnapshot("s-1"))->bytes, "snapshot 3");
   EXPECT_TRUE((*store)->LoadStepsAfter("s-1", 3)->empty());
+  // The records the snapshot covers are gone (a sensor step's is its frame); the log stays.
+  auto all = (*store)->LoadStepsAfter("s-1", 0);
+  ASSERT_TRUE(all.ok());
+  ASSERT_EQ(all->size(), 3u);
+  for (const StoredStep& s : *all) EXPECT_TRUE(s.redo.empty()) << s.sequence;
+  EXPECT_EQ((*all)[2].action, "move_head 1");
+  // A completion needs a stored record: none is left for step 3.
+  EXPECT_EQ((*store)->CommitStep(row, complete, std::nullopt).code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(SqliteSessionStoreTest, FramesStoredApartComeWithTheirStepsUntilASnapshotCoversThem) {
+  auto store = SqliteSessionStore::Open(TempStore("store-frames.db"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  StoredSession row;
+  row.id = "s-1";
+  ASSERT_TRUE((*store)->CreateSession(row).ok());
+  StoredStep step;
+  step.redo = "record";
+  for (std::uint64_t seq = 1; seq <= 3; ++seq) {
+    // Written before its step, as a sensor step does; a resent step writes it again.
+    ASSERT_TRUE((*store)->SaveFrame("s-1", seq, "old frame").ok());
+    ASSERT_TRUE((*store)->SaveFrame("s-1", seq, "frame " + std::to_string(seq)).ok());
+    step.sequence = seq;
+    ASSERT_TRUE((*store)->CommitStep(row, step, std::nullopt).ok());
+  }
+  ASSERT_TRUE((*store)->SaveFrame("s-1", 4, "a frame whose step failed").ok());
+  auto steps = (*store)->LoadStepsAfter("s-1", 1);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 2u);
+  EXPECT_EQ((*steps)[0].frame, "frame 2");
+  EXPECT_EQ((*steps)[1].frame, "frame 3");
+  ASSERT_TRUE((*store)->SaveSnapshot("s-1", 2, "snapshot 2").ok());
+  steps = (*store)->LoadStepsAfter("s-1", 0);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 3u);
+  EXPECT_EQ((*steps)[1].frame, "");
+  EXPECT_EQ((*steps)[2].frame, "frame 3");
+  // A closed session's frames go with its snapshot.
+  ASSERT_TRUE((*store)->DropSnapshot("s-1").ok());
+  steps = (*store)->LoadStepsAfter("s-1", 2);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 1u);
+  EXPECT_EQ((*steps)[0].frame, "");
 }
 
 TEST(SqliteSessionStoreTest, AStoreWithoutRedoColumnsIsMigrated) {
