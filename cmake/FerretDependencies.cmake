@@ -34,6 +34,14 @@ ferret_require(CLI11 libcli11-dev CONFIG)
 ferret_require(yaml-cpp libyaml-cpp-dev CONFIG)
 ferret_require(prometheus-cpp prometheus-cpp-dev CONFIG)  # ferretd --metrics-listen
 ferret_require(nlohmann_json nlohmann-json3-dev CONFIG)
+# The PostgreSQL session store (ferretd --store postgresql://...); libpqxx 6.4 ships a .pc only.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PQXX QUIET IMPORTED_TARGET libpqxx libpq)
+if(NOT PQXX_FOUND)
+  message(FATAL_ERROR
+    "ferret: libpqxx not found. Install the Debian package 'libpqxx-dev' "
+    "(or run scripts/install-deps.sh, which installs everything ferret needs).")
+endif()
 ferret_require(OpenCV libopencv-dev COMPONENTS core imgproc imgcodecs features2d calib3d dnn)
 # Only the PCL components perception uses; each pulls fewer headers than the whole of PCL.
 ferret_require(PCL libpcl-dev 1.13 COMPONENTS common kdtree search filters sample_consensus

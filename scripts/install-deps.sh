@@ -18,6 +18,8 @@ packages=(
   # numerics, logging, flags, config, serialisation
   libeigen3-dev libspdlog-dev libfmt-dev libabsl-dev libcli11-dev libyaml-cpp-dev
   nlohmann-json3-dev libsqlite3-dev libzstd-dev libssl-dev
+  # the PostgreSQL session store, and the throw-away server its tests start
+  libpqxx-dev postgresql-15
   # the Prometheus endpoint (ferretd --metrics-listen); promtool checks its output in a test
   prometheus-cpp-dev prometheus
   # perception

@@ -14,6 +14,8 @@ add_library(ferret_service STATIC
   convert/plan_stats_convert.cc
   convert/budget_convert.cc
   store/sqlite_session_store.cc
+  store/postgres_session_store.cc
+  store/open_store.cc
   store/snapshot_codec.cc
   store/store_lock.cc
   metrics/latency_recorder.cc
@@ -50,7 +52,7 @@ target_include_directories(ferret_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_service
   PUBLIC ferret_proto ferret_planner ferret_perception absl::status absl::statusor
          absl::synchronization gRPC::grpc++
-  PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 zstd::libzstd_shared yaml-cpp gRPC::grpc++_reflection
+  PRIVATE fmt::fmt spdlog::spdlog SQLite::SQLite3 PkgConfig::PQXX zstd::libzstd_shared yaml-cpp gRPC::grpc++_reflection
           opencv_core opencv_imgproc opencv_imgcodecs OpenSSL::Crypto
           prometheus-cpp::core prometheus-cpp::pull)
 

@@ -18,6 +18,8 @@
 #include <grpcpp/server_builder.h>
 #include <spdlog/spdlog.h>
 
+#include "server/store/open_store.h"
+
 namespace ferret::server {
 namespace {
 
@@ -60,7 +62,7 @@ Ferretd::~Ferretd() {
 absl::Status Ferretd::Start() {
   if (absl::Status s = options_.Validate(); !s.ok()) return s;
   const auto started = std::chrono::system_clock::now();
-  auto store = SqliteSessionStore::Open(options_.store);
+  auto store = OpenSessionStore(options_.store);
   if (!store.ok()) return store.status();
   store_ = *std::move(store);
   if (absl::Status s = CheckSemanticModel(options_.semantic); !s.ok()) return s;
@@ -162,7 +164,7 @@ absl::Status Ferretd::Start() {
     sources.counters = counters_.get();
     sources.registry = registry_.get();
     sources.pool = pool_.get();
-    sources.store_path = options_.store;
+    sources.store_path = IsPostgresStore(options_.store) ? "" : options_.store;
     sources.version = so.version;
     sources.started = started;
     sources.restore_seconds =

@@ -11,7 +11,7 @@
 #include "server/ferret_service.h"
 #include "server/metrics/metrics_endpoint.h"
 #include "server/server_options.h"
-#include "server/store/sqlite_session_store.h"
+#include "server/store/session_store.h"
 
 namespace ferret::server {
 
@@ -35,7 +35,7 @@ class Ferretd {
 
  private:
   ServerOptions options_;
-  std::unique_ptr<SqliteSessionStore> store_;
+  std::unique_ptr<SessionStore> store_;
   std::unique_ptr<SessionRegistry> registry_;
   std::unique_ptr<PlanningPool> pool_;
   std::unique_ptr<Authenticator> auth_;

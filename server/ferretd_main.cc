@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "server/ferretd.h"
+#include "server/store/open_store.h"
 
 int main(int argc, char** argv) {
   using ferret::server::ServerOptions;
@@ -24,7 +25,9 @@ int main(int argc, char** argv) {
   ServerOptions flags;
   app.add_option("--config", config_file, "YAML config file; flags override it");
   auto* listen = app.add_option("--listen", flags.listen, "HOST:PORT (port 0: any free port)");
-  auto* store = app.add_option("--store", flags.store, "SQLite store file");
+  auto* store =
+      app.add_option("--store", flags.store,
+                     "SQLite store file, or a PostgreSQL URI (postgresql://user@host:port/db)");
   auto* workers = app.add_option("--workers", flags.workers, "planning workers (0: one per core)");
   auto* max_sessions =
       app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
@@ -140,8 +143,8 @@ int main(int argc, char** argv) {
   const std::string host = options.listen.substr(0, options.listen.rfind(':'));
   spdlog::info("ferretd listening on {}:{} ({}; {}), store {}, {} sessions restored", host,
                server.port(), options.tls_cert.empty() ? "plaintext" : "TLS",
-               options.tokens.empty() ? "no auth" : "bearer tokens", options.store,
-               server.restored_sessions());
+               options.tokens.empty() ? "no auth" : "bearer tokens",
+               ferret::server::RedactedStore(options.store), server.restored_sessions());
   if (!options.semantic.model_path.empty()) {
     spdlog::info("semantic detector {} ({} classes) for sessions that name a target class",
                  options.semantic.model_path, options.semantic.class_names.size());

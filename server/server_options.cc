@@ -49,7 +49,7 @@ absl::Status ServerOptions::Validate() const {
           metrics_listen));
     }
   }
-  if (store.empty()) return Bad("store must name a file");
+  if (store.empty()) return Bad("store must name a SQLite file or a postgresql:// URI");
   if (workers < 0 || workers > 1024) {
     return Bad(fmt::format("workers = {}, must be in [0, 1024] (0 = one per core)", workers));
   }

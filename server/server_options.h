@@ -17,7 +17,7 @@ namespace ferret::server {
 
 struct ServerOptions {
   std::string listen = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free one
-  std::string store = "ferret.db";         // SQLite file
+  std::string store = "ferret.db";         // SQLite file, or a postgresql:// URI (open_store.h)
   // Prometheus metrics over HTTP at http://HOST:PORT/metrics (metrics_endpoint.h); empty: off.
   // Beyond loopback as `listen`: only with tokens (scrapes then authenticate as an operator)
   // or allow_insecure_remote.

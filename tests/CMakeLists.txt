@@ -82,6 +82,17 @@ target_compile_definitions(ferretd_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOU
                                                 FERRETD_PATH="$<TARGET_FILE:ferretd>")
 add_dependencies(ferretd_test ferretd)
 
+# The PostgreSQL store against a throw-away server (initdb + pg_ctl into a temporary
+# directory), and a real ferretd on it killed and restarted.
+ferret_add_test(postgres_store_test
+  SOURCES server/store/postgres_session_store_test.cc server/store/temp_postgres.cc
+          server/integration/postgres_ferretd_test.cc server/integration/ferretd_process.cc
+  LIBS ferret_service ferret_bad_input)
+target_include_directories(postgres_store_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(postgres_store_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                       FERRETD_PATH="$<TARGET_FILE:ferretd>")
+add_dependencies(postgres_store_test ferretd)
+
 # ferretd against a misbehaving client: the bad-input matrix, input limits, searches that must
 # stop and restores that must not loop.
 add_library(ferret_bad_input STATIC server/integration/bad_input_matrix.cc

@@ -250,13 +250,15 @@ class Collector final : public prometheus::Collectable {
     }
     out->push_back(std::move(f));
 
-    auto store = Family("ferret_store_size_bytes",
-                        "The session store on disk (SQLite file and its write-ahead log)",
-                        MetricType::Gauge);
-    store.metric.push_back(
-        Value(MetricType::Gauge,
-              static_cast<double>(FileBytes(s_.store_path) + FileBytes(s_.store_path + "-wal"))));
-    out->push_back(std::move(store));
+    if (!s_.store_path.empty()) {
+      auto store = Family("ferret_store_size_bytes",
+                          "The session store on disk (SQLite file and its write-ahead log)",
+                          MetricType::Gauge);
+      store.metric.push_back(
+          Value(MetricType::Gauge,
+                static_cast<double>(FileBytes(s_.store_path) + FileBytes(s_.store_path + "-wal"))));
+      out->push_back(std::move(store));
+    }
     auto restore =
         Family("ferret_restore_seconds",
                "How long the start-up restore of every stored session took", MetricType::Gauge);

@@ -31,7 +31,7 @@ struct MetricsSources {
   const StepCounters* counters = nullptr;
   const SessionRegistry* registry = nullptr;
   const PlanningPool* pool = nullptr;
-  std::string store_path;  // its size with the write-ahead log's
+  std::string store_path;  // SQLite: its size with the write-ahead log's; "": no size gauge
   std::string version;
   std::chrono::system_clock::time_point started;
   double restore_seconds = 0.0;  // the start-up restore of every session

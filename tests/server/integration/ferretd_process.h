@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <grpcpp/channel.h>
@@ -21,6 +22,9 @@ class FerretdProcess {
   // A fresh temporary directory holds the store; `extra` flags are passed on.
   explicit FerretdProcess(std::vector<std::string> extra = {});
   ~FerretdProcess();
+
+  // The store the next Start passes instead of the temporary SQLite file (a PostgreSQL URI).
+  void set_store(std::string store) { store_ = std::move(store); }
 
   // Starts ferretd and waits until it serves (port file written). False on failure; the log
   // says why (see log()).

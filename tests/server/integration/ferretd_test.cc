@@ -35,15 +35,6 @@ namespace os = planner::object_search;
 using client::RemoteEpisode;
 using client::RemoteEpisodeOptions;
 
-// Deterministic episodes: simulations, not seconds, and fixed seeds.
-RemoteEpisodeOptions Deterministic(std::uint64_t seed, std::uint64_t sims = 400) {
-  RemoteEpisodeOptions o;
-  o.budget.set_simulations(sims);
-  o.session_seed = seed;
-  o.world_seed = seed;
-  return o;
-}
-
 // Replaces the observation's data with a well-formed 4x2 sensor frame (camera pose in the base
 // frame, intrinsics of its size) for a test to spoil one part of.
 v1::SensorFrame* SmallFrame(v1::Observation& o) {

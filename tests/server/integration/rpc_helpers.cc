@@ -68,4 +68,12 @@ grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t s
   return stub.Step(&ctx, request, reply);
 }
 
+client::RemoteEpisodeOptions Deterministic(std::uint64_t seed, std::uint64_t sims) {
+  client::RemoteEpisodeOptions o;
+  o.budget.set_simulations(sims);
+  o.session_seed = seed;
+  o.world_seed = seed;
+  return o;
+}
+
 }  // namespace ferret::testing

@@ -8,6 +8,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/sim/remote_episode.h"
 #include "ferret/v1/service.grpc.pb.h"
 #include "sim/scene.h"
 
@@ -31,6 +32,9 @@ v1::Session CreateSession(v1::Ferret::Stub& stub, const sim::Scene& scene, std::
 grpc::Status CreateSpoiled(v1::Ferret::Stub& stub, const sim::Scene& scene,
                            const std::function<void(v1::SessionConfig&)>& spoil,
                            v1::Session* created = nullptr);
+
+// Deterministic episodes: simulations, not seconds, and fixed seeds.
+client::RemoteEpisodeOptions Deterministic(std::uint64_t seed, std::uint64_t sims = 400);
 
 grpc::Status Step(v1::Ferret::Stub& stub, const std::string& id, std::uint64_t sequence,
                   const v1::Observation& observation, v1::StepReply* reply,
