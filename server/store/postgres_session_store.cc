@@ -258,12 +258,12 @@ absl::Status PostgresSessionStore::CommitStep(const StoredSession& session, cons
       const pqxx::result r = w.exec_params(
           "UPDATE steps SET completed_at = $3, observation = $4, action = $5, reward = $6, "
           "planning_seconds = $7, queue_seconds = $8, reply = $9 WHERE session_id = $1 AND "
-          "sequence = $2 AND length(redo) > 0",
+          "sequence = $2",
           session.id, Signed(step.sequence), step.completed_at, step.observation, step.action,
           step.reward, step.planning_seconds, step.queue_seconds, Bytes(step.reply));
       if (r.affected_rows() == 0) {
         return absl::InvalidArgumentError(
-            "a step committed without a snapshot needs its redo record (none is stored for it)");
+            "a step committed without a snapshot needs its redo record (the step is not stored)");
       }
     } else {
       w.exec_params(

@@ -76,8 +76,8 @@ class SessionStore {
   // In one transaction: the session's row, the step and, when given, the snapshot after it,
   // which replaces the last. Without a snapshot the step must carry its redo record, or have
   // been stored with one before: a step with an empty redo record and no snapshot completes
-  // that stored step (action, reply, timings) and keeps its record (INVALID_ARGUMENT when none
-  // is stored). When it returns OK everything given is durable.
+  // that stored step (action, reply, timings) and keeps its record (INVALID_ARGUMENT when the
+  // step is not stored). When it returns OK everything given is durable.
   virtual absl::Status CommitStep(const StoredSession& session, const StoredStep& step,
                                   std::optional<std::string_view> snapshot) = 0;
   // The observation of step `sequence`, stored apart from its redo record and before the step

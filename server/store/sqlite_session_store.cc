@@ -319,7 +319,7 @@ absl::Status SqliteSessionStore::UpdateSession(const StoredSession& session) {
 absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const StoredStep& step,
                                             std::optional<std::string_view> snapshot) {
   // Without a snapshot or a redo record: the step completes one stored before with its redo
-  // record, which stays.
+  // record, which stays (or which a snapshot covering the step dropped meanwhile).
   const bool completes = !snapshot && step.redo.empty();
   absl::MutexLock lock(&mu_);
   if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
@@ -328,7 +328,7 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
     Statement st(db_, completes
                           ? "UPDATE steps SET completed_at = ?3, observation = ?4, action = ?5, "
                             "reward = ?6, planning_seconds = ?7, queue_seconds = ?8, reply = ?9 "
-                            "WHERE session_id = ?1 AND sequence = ?2 AND length(redo) > 0"
+                            "WHERE session_id = ?1 AND sequence = ?2"
                           : "INSERT OR REPLACE INTO steps (session_id, sequence, completed_at, "
                             "observation, action, reward, planning_seconds, queue_seconds, reply, "
                             "redo) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
@@ -346,7 +346,7 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
     if (st.Step() != SQLITE_DONE) return st.Error();
     if (completes && sqlite3_changes(db_) == 0) {
       return absl::InvalidArgumentError(
-          "a step committed without a snapshot needs its redo record (none is stored for it)");
+          "a step committed without a snapshot needs its redo record (the step is not stored)");
     }
     if (!snapshot) return absl::OkStatus();
     return WriteSnapshot(session.id, step.sequence, *snapshot);

@@ -109,7 +109,12 @@ TEST(SqliteSessionStoreTest, StepsWithRedoRecordsKeepTheOlderSnapshotUntilANewer
   ASSERT_EQ(all->size(), 3u);
   for (const StoredStep& s : *all) EXPECT_TRUE(s.redo.empty()) << s.sequence;
   EXPECT_EQ((*all)[2].action, "move_head 1");
-  // A completion needs a stored record: none is left for step 3.
+  // A completion that arrives after a snapshot covered its step still completes it; one of a
+  // step never stored is refused.
+  complete.action = "move_head 2";
+  ASSERT_TRUE((*store)->CommitStep(row, complete, std::nullopt).ok());
+  EXPECT_EQ((*(*store)->LoadLastStep("s-1"))->action, "move_head 2");
+  complete.sequence = 9;
   EXPECT_EQ((*store)->CommitStep(row, complete, std::nullopt).code(),
             absl::StatusCode::kInvalidArgument);
 }
