@@ -18,15 +18,12 @@
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
 #include "sim/scene_yaml.h"
+#include "tests/server/store/temp_store.h"
 
 namespace ferret::server {
 namespace {
 
-std::string TempStore(const char* name) {
-  std::string path = ::testing::TempDir() + "/" + name + "-" + std::to_string(getpid());
-  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
-  return path;
-}
+using testing::TempStore;
 
 // The belief as two copies of one session must report it (the session's id and the tree's
 // allocated bytes aside).

@@ -24,17 +24,14 @@
 #include "server/work/planning_pool.h"
 #include "sim/measurement_world.h"
 #include "sim/scene_yaml.h"
+#include "tests/server/store/temp_store.h"
 
 namespace ferret::server {
 namespace {
 
 namespace os = planner::object_search;
 
-std::string TempStore(const char* name) {
-  std::string path = ::testing::TempDir() + "/" + name + "-" + std::to_string(getpid());
-  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
-  return path;
-}
+using testing::TempStore;
 
 void ExpectSameStep(const v1::StepReply& a, const v1::StepReply& b) {
   EXPECT_EQ(a.action().SerializeAsString(), b.action().SerializeAsString());

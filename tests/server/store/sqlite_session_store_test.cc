@@ -1,4 +1,5 @@
 #include "server/store/sqlite_session_store.h"
+#include "tests/server/store/temp_store.h"
 
 #include <unistd.h>
 
@@ -11,11 +12,7 @@
 namespace ferret::server {
 namespace {
 
-std::string TempStore(const char* name) {
-  std::string path = ::testing::TempDir() + "/" + name + "-" + std::to_string(getpid());
-  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
-  return path;
-}
+using testing::TempStore;
 
 TEST(SqliteSessionStoreTest, CommittedStepsSurviveReopening) {
   const std::string path = TempStore("store-reopen.db");
