@@ -228,6 +228,10 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
     } else {
       measurement = FromProto(record->observation, domain_config_.workspace, any);
     }
+    if (!measurement.ok()) {
+      return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
+                                             std::string(measurement.status().message())));
+    }
     auto result =
         search->Step(*measurement, planner::StopCondition::Simulations(record->simulations));
     if (!result.ok()) {

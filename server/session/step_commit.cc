@@ -78,7 +78,7 @@ std::shared_future<absl::Status> ServerSession::PostFrame(std::uint64_t sequence
   return writer
       .Post([this, sequence, &observation, metrics]() -> absl::Status {
         const auto start = std::chrono::steady_clock::now();
-        const absl::Status stored = store_->SaveFrame(id_, sequence, PackObservation(observation));
+        absl::Status stored = store_->SaveFrame(id_, sequence, PackObservation(observation));
         if (metrics != nullptr) {
           metrics->Record(
               "frame_write",

@@ -241,6 +241,30 @@ TEST_F(DeferredSnapshotTest, ADamagedRedoRecordFailsItsSessionAndTheOthersStillR
   EXPECT_EQ((*again)->Describe().state(), v1::SESSION_STATE_FAILED);
 }
 
+// A record that decodes but holds an observation the session cannot take (here a sensor frame
+// with an empty cloud) fails its session with the reason, as a damaged one does, and never
+// brings the restore down.
+TEST_F(DeferredSnapshotTest, ARedoRecordWithAnObservationTheSessionRefusesFailsItsSession) {
+  ASSERT_NO_FATAL_FAILURE(OpenSession("refused-record.db"));
+  SqliteSessionStore* store = store_.get();
+  StepAndExecute(*session_, NextObservation());
+  auto last = store->LoadLastStep(session_->id());
+  ASSERT_TRUE(last.ok() && last->has_value());
+  StoredStep refused = **last;
+  RedoRecord record;
+  record.simulations = 10;
+  record.observation.mutable_sensor_frame()->mutable_cloud();
+  refused.redo = EncodeRedo(record);
+  auto rows = store->LoadSessions();
+  ASSERT_TRUE(rows.ok() && rows->size() == 1);
+  ASSERT_TRUE(store->CommitStep(rows->front(), refused, std::nullopt).ok());
+  auto restored = ServerSession::Restore(rows->front(), store);
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  const v1::Session described = (*restored)->Describe();
+  EXPECT_EQ(described.state(), v1::SESSION_STATE_FAILED);
+  EXPECT_NE(described.failure().find("step 1"), std::string::npos) << described.failure();
+}
+
 // Forwards to a store, but loses the complete row of steps stored with their redo record
 // first while `lose_completions` is set, as a server stopped right after the reply would, and
 // takes `intent_delay` longer to store a redo record, as a slow disk would.
