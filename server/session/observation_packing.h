@@ -4,8 +4,8 @@
 // word of the point before it (neighbouring points share sign, exponent and high bits), as
 // byte planes (byte 0 of every word, then byte 1, ...) and zstd level 1; a raw image
 // zstd-compressed; a PNG or JPEG as it came. A rendered 640x480 frame (organized XYZ cloud
-// 3.7 MB, BGR8 image 0.9 MB) packs to 1.9-2.0 MB in about 6 ms. A measurement observation is its
-// serialized message.
+// 3.7 MB, BGR8 image 0.9 MB) packs to 1.7-2.1 MB in about 6 ms (suite scenes; a real sensor's
+// noisier depth packs less well). A measurement observation is its serialized message.
 //
 // A step packs its frame beside perception and its search (session_step.cc), so that the reply
 // does not wait for it.

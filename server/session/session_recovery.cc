@@ -208,26 +208,21 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
       return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
                                              std::string(record.status().message())));
     }
-    absl::StatusOr<world::Measurement> measurement = absl::InternalError("not converted");
-    if (record->observation.has_sensor_frame()) {
-      // The frame through perception again, from the state the steps before left.
+    // A sensor frame goes through perception again, from the state the steps before left.
+    const auto convert = [&]() -> absl::StatusOr<world::Measurement> {
+      if (!record->observation.has_sensor_frame()) {
+        return FromProto(record->observation, domain_config_.workspace, any);
+      }
       auto frame = SensorFrameFromProto(record->observation, domain_config_.workspace, any,
                                         any_cloud, any_image);
-      if (!frame.ok()) {
-        measurement = frame.status();
-      } else {
-        auto perceived =
-            PerceiveFrame(**perception, *search, record->removed_object, *std::move(frame), id_);
-        if (perceived.ok()) {
-          measurement = std::move(perceived->measurement);
-          perception_used = true;
-        } else {
-          measurement = perceived.status();
-        }
-      }
-    } else {
-      measurement = FromProto(record->observation, domain_config_.workspace, any);
-    }
+      if (!frame.ok()) return frame.status();
+      auto perceived =
+          PerceiveFrame(**perception, *search, record->removed_object, *std::move(frame), id_);
+      if (!perceived.ok()) return perceived.status();
+      perception_used = true;
+      return std::move(perceived->measurement);
+    };
+    const absl::StatusOr<world::Measurement> measurement = convert();
     if (!measurement.ok()) {
       return absl::DataLossError(fmt::format("session {}: step {}: {}", id_, step.sequence,
                                              std::string(measurement.status().message())));

@@ -1,5 +1,7 @@
 #include "server/store/postgres_session_store.h"
 
+#include <unistd.h>
+
 #include <functional>
 #include <utility>
 
@@ -218,10 +220,25 @@ absl::StatusOr<std::unique_ptr<PostgresSessionStore>> PostgresSessionStore::Open
   try {
     holder = std::make_unique<pqxx::connection>(url);
     pqxx::nontransaction n(*holder);
+    // Named, so that a refused ferretd can say which one holds the store.
+    char host[256] = {};
+    (void)::gethostname(host, sizeof(host) - 1);
+    n.exec_params("SELECT set_config('application_name', $1, false)",
+                  fmt::format("ferretd pid {} on {}", ::getpid(), host));
     if (!n.exec_params1("SELECT pg_try_advisory_lock($1)", kAdvisoryLock)[0].as<bool>()) {
+      const pqxx::result who = n.exec_params(
+          "SELECT a.application_name, COALESCE(host(a.client_addr), 'a local socket') FROM "
+          "pg_locks l JOIN pg_stat_activity a ON a.pid = l.pid WHERE l.locktype = 'advisory' AND "
+          "l.granted AND l.objsubid = 1 AND ((l.classid::bigint << 32) | l.objid::bigint) = $1",
+          kAdvisoryLock);
+      const std::string holder_name =
+          who.empty() ? std::string("a process that just released it")
+                      : fmt::format("{}, connected from {}", who[0][0].as<std::string>(),
+                                    who[0][1].as<std::string>());
       return absl::FailedPreconditionError(fmt::format(
-          "store '{}' is in use by another ferretd (it holds the store's advisory lock)",
-          holder->dbname()));
+          "store '{}' is in use by another ferretd ({}); stop that one, or give this one "
+          "another database",
+          holder->dbname(), holder_name));
     }
     n.exec(kSchema);
   } catch (const std::exception& e) {

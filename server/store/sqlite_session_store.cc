@@ -322,7 +322,6 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
   // record, which stays (or which a snapshot covering the step dropped meanwhile).
   const bool completes = !snapshot && step.redo.empty();
   absl::MutexLock lock(&mu_);
-  if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
   auto body = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) -> absl::Status {
     if (absl::Status s = WriteSession(session, false); !s.ok()) return s;
     Statement st(db_, completes
@@ -351,6 +350,14 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
     if (!snapshot) return absl::OkStatus();
     return WriteSnapshot(session.id, step.sequence, *snapshot);
   };
+  absl::Status s = InTransaction(body);
+  // Maintain() checkpoints the WAL; this is the bound when nobody calls it.
+  MaybeCheckpointWal(16 * kWalPages);
+  return s;
+}
+
+absl::Status SqliteSessionStore::InTransaction(const std::function<absl::Status()>& body) {
+  if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
   absl::Status s = body();
   if (!s.ok()) {
     (void)Exec("ROLLBACK;");
@@ -359,11 +366,9 @@ absl::Status SqliteSessionStore::CommitStep(const StoredSession& session, const 
   s = Exec("COMMIT;");
   if (!s.ok() && sqlite3_get_autocommit(db_) == 0) {
     // A COMMIT that fails (SQLITE_BUSY, an I/O error) may leave the transaction open, and
-    // every later BEGIN would fail with it: the step is not stored, and nothing else is.
+    // every later BEGIN would fail with it: nothing of `body` is stored, and nothing else is.
     (void)Exec("ROLLBACK;");
   }
-  // Maintain() checkpoints the WAL; this is the bound when nobody calls it.
-  MaybeCheckpointWal(16 * kWalPages);
   return s;
 }
 
@@ -402,15 +407,8 @@ absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
 absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64_t sequence,
                                               std::string_view snapshot) {
   absl::MutexLock lock(&mu_);
-  if (absl::Status s = Exec("BEGIN IMMEDIATE;"); !s.ok()) return s;
-  absl::Status s = WriteSnapshot(id, sequence, snapshot);
-  if (!s.ok()) {
-    (void)Exec("ROLLBACK;");
-    return s;
-  }
-  s = Exec("COMMIT;");
-  if (!s.ok() && sqlite3_get_autocommit(db_) == 0) (void)Exec("ROLLBACK;");
-  return s;
+  return InTransaction(
+      [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return WriteSnapshot(id, sequence, snapshot); });
 }
 
 absl::StatusOr<std::optional<StoredSnapshot>> SqliteSessionStore::LoadSnapshot(
@@ -460,14 +458,16 @@ absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadStepsAfter(const
 
 absl::Status SqliteSessionStore::DropSnapshot(const std::string& id) {
   absl::MutexLock lock(&mu_);
-  for (const char* sql : {"DELETE FROM snapshots WHERE session_id = ?1",
-                          "DELETE FROM step_frames WHERE session_id = ?1"}) {
-    Statement st(db_, sql);
-    if (absl::Status e = st.status(); !e.ok()) return e;
-    st.Bind(1, id);
-    if (st.Step() != SQLITE_DONE) return st.Error();
-  }
-  return absl::OkStatus();
+  return InTransaction([&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    for (const char* sql : {"DELETE FROM snapshots WHERE session_id = ?1",
+                            "DELETE FROM step_frames WHERE session_id = ?1"}) {
+      Statement st(db_, sql);
+      if (absl::Status e = st.status(); !e.ok()) return e;
+      st.Bind(1, id);
+      if (st.Step() != SQLITE_DONE) return st.Error();
+    }
+    return absl::OkStatus();
+  });
 }
 
 absl::Status SqliteSessionStore::SaveFrame(const std::string& id, std::uint64_t sequence,

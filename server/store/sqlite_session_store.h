@@ -8,6 +8,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -51,6 +52,10 @@ class SqliteSessionStore final : public SessionStore {
  private:
   SqliteSessionStore(StoreLock lock, sqlite3* db) : lock_(std::move(lock)), db_(db) {}
   absl::Status Exec(const char* sql) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // `body` in one IMMEDIATE transaction: committed when it returns OK, rolled back otherwise
+  // (and when the COMMIT fails).
+  absl::Status InTransaction(const std::function<absl::Status()>& body)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status WriteSession(const StoredSession& s, bool insert) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status WriteSnapshot(const std::string& id, std::uint64_t sequence,
                              std::string_view snapshot) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);

@@ -1,10 +1,7 @@
 // Sensor steps committed with redo records: the frame the robot sent is the record, a restore
 // runs it through perception again, and a snapshot drops the frames it covers. A real SQLite
 // store, frames rendered from a suite scene.
-#include <unistd.h>
-
 #include <chrono>
-#include <filesystem>
 #include <memory>
 #include <string>
 

@@ -3,11 +3,8 @@
 // a suite scene.
 #include "server/session/server_session.h"
 
-#include <unistd.h>
-
 #include <atomic>
 #include <chrono>
-#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>

@@ -2,6 +2,8 @@
 // as the SQLite store's tests check it, one holder at a time, and a server that goes away.
 #include "server/store/postgres_session_store.h"
 
+#include <unistd.h>
+
 #include <string>
 
 #include <gtest/gtest.h>
@@ -112,8 +114,11 @@ TEST_F(PostgresSessionStoreTest, SessionsStepsSnapshotsAndFramesRoundTrip) {
 TEST_F(PostgresSessionStoreTest, AStoreHeldByAnotherFerretdIsRefusedUntilItCloses) {
   auto second = PostgresSessionStore::Open(pg_->url());
   EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition) << second.status();
-  EXPECT_NE(std::string(second.status().message()).find("in use by another ferretd"),
-            std::string::npos);
+  // It names the holder (this process), so that its operator knows which one to stop.
+  EXPECT_NE(std::string(second.status().message())
+                .find("in use by another ferretd (ferretd pid " + std::to_string(::getpid())),
+            std::string::npos)
+      << second.status();
   store_.reset();
   auto third = PostgresSessionStore::Open(pg_->url());
   EXPECT_TRUE(third.ok()) << third.status();

@@ -3,8 +3,6 @@
 
 #include <unistd.h>
 
-#include <filesystem>
-
 #include <sqlite3.h>
 
 #include <gtest/gtest.h>

@@ -43,10 +43,8 @@ int FreePort() {
 
 absl::StatusOr<std::unique_ptr<TempPostgres>> TempPostgres::Start() {
   std::unique_ptr<TempPostgres> pg(new TempPostgres);
-  for (const char* bin : {"/usr/lib/postgresql/15/bin"}) {
-    if (std::filesystem::exists(std::string(bin) + "/initdb")) pg->bin_ = bin;
-  }
-  if (pg->bin_.empty()) {
+  pg->bin_ = "/usr/lib/postgresql/15/bin";
+  if (!std::filesystem::exists(pg->bin_ + "/initdb")) {
     return absl::FailedPreconditionError(
         "PostgreSQL 15 is not installed (/usr/lib/postgresql/15/bin/initdb): install the Debian "
         "package postgresql-15 (scripts/install-deps.sh does)");
