@@ -59,3 +59,4 @@ target_link_libraries(ferret-bench
 
 # The Python client (client/python): its generated stubs and its tests.
 add_subdirectory(python)
+add_subdirectory(ros)

@@ -69,4 +69,8 @@ void Authorize(const ConnectionOptions& options, grpc::ClientContext* context) {
   if (!options.token.empty()) context->AddMetadata("authorization", "Bearer " + options.token);
 }
 
+absl::Status FromGrpc(const grpc::Status& s) {
+  return {static_cast<absl::StatusCode>(s.error_code()), s.error_message()};
+}
+
 }  // namespace ferret::client

@@ -31,6 +31,9 @@ struct ConnectionOptions {
 // permitted ping rate). INVALID_ARGUMENT when a TLS file cannot be read.
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const ConnectionOptions& options);
 
+// The same code and message as an absl::Status (gRPC's codes are absl's).
+absl::Status FromGrpc(const grpc::Status& status);
+
 // Adds the bearer token (when set) to a call.
 void Authorize(const ConnectionOptions& options, grpc::ClientContext* context);
 

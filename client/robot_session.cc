@@ -8,14 +8,6 @@
 #include <fmt/format.h>
 
 namespace ferret::client {
-namespace {
-
-absl::Status FromGrpc(const grpc::Status& s) {
-  return {static_cast<absl::StatusCode>(s.error_code()), s.error_message()};
-}
-
-}  // namespace
-
 // Cancels a step's stream when no answer came in time: one thread for the session's life,
 // armed for each exchange (a thread per step cost a spawn and a join on every round trip).
 class StepWatchdog {

@@ -52,6 +52,21 @@ ferret::v1::PointCloud PackXyzOrganized(std::span<const Eigen::Vector3f> points,
   return Pack(points, {}, width, height);
 }
 
+ferret::v1::PointCloud PackXyzFloats(std::span<const float> xyz, std::uint32_t width,
+                                     std::uint32_t height) {
+  ferret::v1::PointCloud cloud;
+  const std::size_t points = xyz.size() / 3;
+  if (xyz.size() % 3 != 0 || (width == 0) != (height == 0) ||
+      (width != 0 && static_cast<std::size_t>(width) * height != points)) {
+    return cloud;
+  }
+  cloud.set_encoding(ferret::v1::PointCloud::ENCODING_XYZ_F32);
+  cloud.set_width(width);
+  cloud.set_height(height);
+  cloud.mutable_data()->assign(reinterpret_cast<const char*>(xyz.data()), xyz.size_bytes());
+  return cloud;
+}
+
 ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
                                   std::span<const std::uint32_t> rgb, std::uint32_t width,
                                   std::uint32_t height) {

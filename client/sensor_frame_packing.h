@@ -22,6 +22,12 @@ ferret::v1::PointCloud PackXyz(std::span<const Eigen::Vector3f> points);
 ferret::v1::PointCloud PackXyzOrganized(std::span<const Eigen::Vector3f> points,
                                         std::uint32_t width, std::uint32_t height);
 
+// Points as a flat buffer of x, y, z floats (a PointCloud2's or a depth image's unpacked
+// points): organized when width * height == xyz.size() / 3, unorganized when both are 0.
+// Returns an empty cloud when xyz.size() is not a multiple of 3 or the sizes disagree.
+ferret::v1::PointCloud PackXyzFloats(std::span<const float> xyz, std::uint32_t width,
+                                     std::uint32_t height);
+
 // Points with colours (0x00RRGGBB per point); sizes must match, else an empty cloud.
 ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
                                   std::span<const std::uint32_t> rgb, std::uint32_t width = 0,

@@ -134,6 +134,22 @@ ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc client/convert/scene_convert_test.cc
   LIBS ferret_client)
 
+# The middleware-neutral half of the ROS bridge (client/ros/core), with or without ROS.
+ferret_add_test(ros_core_test
+  SOURCES client/ros/capture_convert_test.cc
+  LIBS ferret_ros_core)
+target_compile_definitions(ros_core_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+if(TARGET ferret_ros_adapter)
+  # The ROS 1 adapter's conversions (C++17 like the adapter), without a master.
+  add_executable(ros_adapter_test client/ros/ros_convert_test.cc)
+  set_target_properties(ros_adapter_test PROPERTIES CXX_STANDARD 17)
+  target_compile_options(ros_adapter_test PRIVATE ${FERRET_WARNING_FLAGS})
+  target_include_directories(ros_adapter_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(ros_adapter_test PRIVATE ferret_ros_adapter GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(ros_adapter_test DISCOVERY_TIMEOUT 60)
+endif()
+
 ferret_add_test(sim_test
   SOURCES sim/scene_renderer_test.cc sim/scene_yaml_test.cc sim/measurement_world_test.cc
   LIBS ferret_sim)

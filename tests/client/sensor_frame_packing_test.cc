@@ -58,6 +58,19 @@ TEST(SensorFramePackingTest, OrganizedShapeIsKeptAndMismatchRefused) {
   EXPECT_EQ(bad.encoding(), ferret::v1::PointCloud::ENCODING_UNSPECIFIED);
 }
 
+TEST(SensorFramePackingTest, FlatFloatsPackAsTheSamePointsDo) {
+  const auto pts = Points(12);
+  std::vector<float> flat;
+  for (const auto& p : pts) flat.insert(flat.end(), {p.x(), p.y(), p.z()});
+  EXPECT_EQ(PackXyzFloats(flat, 4, 3).SerializeAsString(),
+            PackXyzOrganized(pts, 4, 3).SerializeAsString());
+  EXPECT_EQ(PackXyzFloats(flat, 0, 0).SerializeAsString(), PackXyz(pts).SerializeAsString());
+  EXPECT_TRUE(PackXyzFloats(flat, 5, 3).data().empty());  // 15 cells, 12 points
+  EXPECT_TRUE(PackXyzFloats(flat, 4, 0).data().empty());  // half a shape
+  flat.pop_back();
+  EXPECT_TRUE(PackXyzFloats(flat, 0, 0).data().empty());  // not whole points
+}
+
 TEST(SensorFramePackingTest, ColourCountMismatchIsRefused) {
   const std::vector<std::uint32_t> rgb(3, 0u);
   EXPECT_TRUE(PackXyzRgb(Points(4), rgb).data().empty());
