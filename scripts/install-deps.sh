@@ -24,6 +24,16 @@ packages=(
   prometheus-cpp-dev prometheus
   # perception
   libpcl-dev libopencv-dev
+  # the ROS 1 bridge (client/ros): roscpp, actionlib, tf2, message_filters, cv_bridge, the
+  # message definitions gencpp reads, rosbag (writing bags needs the ROS 2 class_loader,
+  # rcpputils, rcutils and ament_index headers that Debian's rosbag_storage includes), and
+  # the master and player its test starts
+  ros-core libroscpp-dev libactionlib-dev libtf2-ros-dev libmessage-filters-dev
+  libcv-bridge-dev libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev
+  libactionlib-msgs-dev libvisualization-msgs-dev libtf2-msgs-dev librosbag-dev
+  librosbag-storage-dev libclass-loader-dev librcpputils-dev librcutils-dev
+  libament-index-cpp-dev python3-genmsg python3-gencpp ros-std-msgs ros-geometry-msgs
+  ros-sensor-msgs ros-actionlib-msgs python3-rosbag
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # ferret-bench plots

@@ -148,6 +148,17 @@ if(TARGET ferret_ros_adapter)
   target_include_directories(ros_adapter_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(ros_adapter_test PRIVATE ferret_ros_adapter GTest::gtest GTest::gtest_main)
   gtest_discover_tests(ros_adapter_test DISCOVERY_TIMEOUT 60)
+
+  # The bridge end to end: a ROS master, ferretd, the simulated robot node, the bridge and
+  # the goal sender as processes, and a recorded bag played back.
+  ferret_add_test(ros_bridge_test
+    SOURCES client/ros/ros_bridge_test.cc server/integration/ferretd_process.cc
+    LIBS ferret_bad_input)
+  target_include_directories(ros_bridge_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(ros_bridge_test PRIVATE
+    FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FERRETD_PATH="$<TARGET_FILE:ferretd>"
+    FERRET_ROS_BIN="$<TARGET_FILE_DIR:ferret_ros_bridge>")
+  add_dependencies(ros_bridge_test ferretd ferret_ros_bridge ferret_sim_robot ferret_find_object)
 endif()
 
 ferret_add_test(sim_test

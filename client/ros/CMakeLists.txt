@@ -127,3 +127,17 @@ target_link_libraries(ferret_sim_robot PRIVATE ferret_ros_adapter $<LINK_ONLY:fe
 add_executable(ferret_find_object adapter/ferret_find_object_main.cc)
 ferret_ros_target(ferret_find_object)
 target_link_libraries(ferret_find_object PRIVATE ferret_ros_adapter)
+
+# The ROS package roslaunch and rosrun find (README "ROS"): package.xml, launch/ and links to
+# the nodes in build/<preset>/client/ros/package/ferret_ros.
+set(_package ${CMAKE_CURRENT_BINARY_DIR}/package/ferret_ros)
+file(MAKE_DIRECTORY ${_package}/launch)
+configure_file(package.xml ${_package}/package.xml COPYONLY)
+foreach(_launch bridge.launch sim_demo.launch)
+  configure_file(launch/${_launch} ${_package}/launch/${_launch} COPYONLY)
+endforeach()
+foreach(_node ferret_ros_bridge ferret_sim_robot ferret_find_object)
+  add_custom_command(TARGET ${_node} POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:${_node}> ${_package}/${_node}
+    VERBATIM)
+endforeach()

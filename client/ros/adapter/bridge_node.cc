@@ -38,7 +38,7 @@ ExecutionOutcome FromDone(std::uint8_t outcome) {
 
 }  // namespace
 
-BridgeNode::BridgeNode(ros::NodeHandle nh, const BridgeNodeOptions& options,
+BridgeNode::BridgeNode(const ros::NodeHandle& nh, const BridgeNodeOptions& options,
                        std::unique_ptr<SearchBridge> bridge)
     : nh_(nh),
       options_(options),

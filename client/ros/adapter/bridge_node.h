@@ -56,7 +56,7 @@ struct BridgeNodeOptions {
 
 class BridgeNode {
  public:
-  BridgeNode(ros::NodeHandle nh, const BridgeNodeOptions& options,
+  BridgeNode(const ros::NodeHandle& nh, const BridgeNodeOptions& options,
              std::unique_ptr<SearchBridge> bridge);
   ~BridgeNode();
 

@@ -3,8 +3,8 @@
 //
 //   ferret_find_object [--class NAME] [--timeout S] [--json] TARGET_IMAGE...
 //
-// Feedback lines go to stderr as the search runs; the result goes to stdout, as one JSON
-// object with --json: {"status": "found", "message", "session_id", "steps", "object_id",
+// "goal active" and a line per step go to stderr as the search runs; the result goes to stdout, as
+// one JSON object with --json: {"status": "found", "message", "session_id", "steps", "object_id",
 // "probability", "actions": [each planned action's name], and per step "step_seconds",
 // "server_seconds", "latency_seconds", "bridge_seconds" (the feedback's)}. Exits 0 when the target
 // was declared, 1 when the search stopped without, 2 on failure or timeout. Standard ROS remapping
@@ -112,16 +112,19 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "ferret_find_object: no find_object server within %.0f s\n", timeout);
     return 2;
   }
-  client.sendGoal(goal, {}, {}, [&](const ferret_msgs::FindObjectFeedbackConstPtr& f) {
-    std::lock_guard<std::mutex> lock(mu);
-    step_seconds.push_back(f->step_seconds);
-    server_seconds.push_back(f->server_seconds);
-    latency_seconds.push_back(f->latency_seconds);
-    bridge_seconds.push_back(f->bridge_seconds);
-    std::fprintf(stderr, "step %u: %s  P=%.3f (object %llu, %u known)  %.3f s\n", f->step,
-                 f->action.c_str(), f->best_target_probability,
-                 static_cast<unsigned long long>(f->best_object_id), f->objects, f->step_seconds);
-  });
+  client.sendGoal(
+      goal, {}, [] { std::fprintf(stderr, "ferret_find_object: goal active\n"); },
+      [&](const ferret_msgs::FindObjectFeedbackConstPtr& f) {
+        std::lock_guard<std::mutex> lock(mu);
+        step_seconds.push_back(f->step_seconds);
+        server_seconds.push_back(f->server_seconds);
+        latency_seconds.push_back(f->latency_seconds);
+        bridge_seconds.push_back(f->bridge_seconds);
+        std::fprintf(stderr, "step %u: %s  P=%.3f (object %llu, %u known)  %.3f s\n", f->step,
+                     f->action.c_str(), f->best_target_probability,
+                     static_cast<unsigned long long>(f->best_object_id), f->objects,
+                     f->step_seconds);
+      });
   if (!client.waitForResult(ros::Duration(timeout))) {
     client.cancelGoal();
     std::fprintf(stderr, "ferret_find_object: no result within %.0f s\n", timeout);

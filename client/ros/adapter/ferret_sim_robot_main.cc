@@ -43,7 +43,7 @@ std::string JsonString(const std::string& s) {
 
 class SimRobotNode {
  public:
-  SimRobotNode(ros::NodeHandle nh, ros::NodeHandle p, std::unique_ptr<SimExecutive> exec)
+  SimRobotNode(ros::NodeHandle nh, const ros::NodeHandle& p, std::unique_ptr<SimExecutive> exec)
       : exec_(std::move(exec)) {
     p.param<std::string>("map_frame", map_frame_, "map");
     p.param<std::string>("base_frame", base_frame_, "base_link");

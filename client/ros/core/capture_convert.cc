@@ -254,7 +254,8 @@ BeliefView ToBeliefView(const v1::Belief& belief, const world::Workspace& w,
     if (p.size() != cells) return;
     for (std::size_t i = 0; i < cells; ++i) {
       if (!(p[i] >= min_probability) || p[i] <= 0) continue;
-      const double r = static_cast<double>(i / g.cols()), c = static_cast<double>(i % g.cols());
+      const std::size_t row = i / g.cols();  // whole rows: integer division on purpose
+      const double r = static_cast<double>(row), c = static_cast<double>(i - row * g.cols());
       v.guess.push_back({g.origin().x() + (c + 0.5) * g.resolution(),
                          g.origin().y() + (r + 0.5) * g.resolution(), z, p[i]});
     }

@@ -143,8 +143,8 @@ TEST(DepthPointsTest, PixelsBackProjectThroughTheIntrinsicsAndHolesStayHoles) {
   EXPECT_FLOAT_EQ(xyz[2], 2.0f);
   EXPECT_TRUE(std::isnan(xyz[3 * 1 + 2]));  // zero depth
   EXPECT_FLOAT_EQ(xyz[3 * 2 + 0], (2 - 1.0f) * 1.0f / 100);
-  EXPECT_TRUE(std::isnan(xyz[3 * 3]));  // NaN depth
-  EXPECT_TRUE(std::isnan(xyz[3 * 4]));  // negative depth
+  EXPECT_TRUE(std::isnan(xyz[9]));   // NaN depth (pixel 3)
+  EXPECT_TRUE(std::isnan(xyz[12]));  // negative depth (pixel 4)
   EXPECT_FLOAT_EQ(xyz[3 * 5 + 1], (1 - 0.5f) * 4.0f / 200);
   EXPECT_TRUE(PointsFromDepth({1.0f, 2.0f}, k).empty());  // wrong size
   EXPECT_TRUE(PointsFromDepth(depth, {3, 2, 0, 200, 1, 0.5}).empty());
