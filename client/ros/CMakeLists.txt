@@ -141,3 +141,8 @@ foreach(_node ferret_ros_bridge ferret_sim_robot ferret_find_object)
     COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:${_node}> ${_package}/${_node}
     VERBATIM)
 endforeach()
+
+# The README's example executive, built so that it keeps compiling.
+add_executable(ferret_ros_executive_example examples/executive_example.cc)
+ferret_ros_target(ferret_ros_executive_example)
+target_link_libraries(ferret_ros_executive_example PRIVATE ferret_ros_adapter)

@@ -126,9 +126,13 @@ int main(int argc, char** argv) {
                      f->step_seconds);
       });
   if (!client.waitForResult(ros::Duration(timeout))) {
+    // Cancelled: the bridge closes the session and answers "preempted" (printed below).
+    std::fprintf(stderr, "ferret_find_object: no result within %g s: cancelling\n", timeout);
     client.cancelGoal();
-    std::fprintf(stderr, "ferret_find_object: no result within %.0f s\n", timeout);
-    return 2;
+    if (!client.waitForResult(ros::Duration(10))) {
+      std::fprintf(stderr, "ferret_find_object: the bridge did not answer the cancel\n");
+      return 2;
+    }
   }
   const ferret_msgs::FindObjectResultConstPtr r = client.getResult();
   ros::Duration(0.2).sleep();  // the last planned action may still be in flight

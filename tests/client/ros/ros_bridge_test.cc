@@ -176,8 +176,9 @@ class RosBridgeTest : public ::testing::Test {
   }
 
   // ferret_find_object with the target images in `images`; its JSON result.
-  nlohmann::json FindObject(const std::string& images, const std::string& out, int* code) {
-    std::vector<std::string> a = {Node("ferret_find_object"), "--json", "--timeout", "120"};
+  nlohmann::json FindObject(const std::string& images, const std::string& out, int* code,
+                            const std::string& timeout = "120") {
+    std::vector<std::string> a = {Node("ferret_find_object"), "--json", "--timeout", timeout};
     for (const auto& e : fs::directory_iterator(images)) a.push_back(e.path().string());
     Child client({"sh", "-c", ShellJoin(a) + " > " + out + ".json 2> " + out + ".log"}, *env_,
                  out + ".sh.log");
@@ -291,6 +292,30 @@ TEST_F(RosBridgeTest, AMissingTransformAbortsTheGoalNamingIt) {
     EXPECT_EQ(r["status"], "failed");
     EXPECT_NE(r["message"].get<std::string>().find("map"), std::string::npos) << r.dump();
     EXPECT_EQ(r["steps"], 0);
+  }
+}
+
+// A goal with no robot publishing: cancelled by the sender, the bridge closes its session and
+// answers "preempted", and serves the next goal.
+TEST_F(RosBridgeTest, ACancelledGoalIsPreemptedAndItsSessionClosed) {
+  const std::string run = *dir_ + "/cancel";
+  fs::create_directories(run + "/images");
+  Child bridge(BridgeArgs("hidden_1"), *env_, run + "/bridge.log");
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    int code = -1;
+    const nlohmann::json r =
+        FindObject(run + "/images", run + "/client" + std::to_string(attempt), &code, "3");
+    EXPECT_EQ(code, 2);
+    ASSERT_TRUE(r.is_object()) << ReadAll(run + "/client" + std::to_string(attempt) + ".log")
+                               << ReadAll(run + "/bridge.log");
+    EXPECT_EQ(r["status"], "preempted");
+    auto stub = server_.Stub();
+    grpc::ClientContext context;
+    v1::GetSessionRequest request;
+    request.set_session_id(r["session_id"].get<std::string>());
+    v1::Session session;
+    ASSERT_TRUE(stub->GetSession(&context, request, &session).ok());
+    EXPECT_EQ(session.state(), v1::SESSION_STATE_CLOSED);
   }
 }
 
