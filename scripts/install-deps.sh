@@ -32,8 +32,11 @@ packages=(
   libcv-bridge-dev libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev
   libactionlib-msgs-dev libvisualization-msgs-dev libtf2-msgs-dev librosbag-dev
   librosbag-storage-dev libclass-loader-dev librcpputils-dev librcutils-dev
-  libament-index-cpp-dev python3-genmsg python3-gencpp ros-std-msgs ros-geometry-msgs
-  ros-sensor-msgs ros-actionlib-msgs python3-rosbag
+  libament-index-cpp-dev python3-genmsg python3-gencpp python3-genpy ros-std-msgs
+  ros-geometry-msgs ros-sensor-msgs ros-actionlib-msgs python3-rosbag
+  # ... and for executives and goal senders in Python (rospy, actionlib, the messages)
+  python3-rospy python3-actionlib python3-actionlib-msgs python3-std-msgs python3-geometry-msgs
+  python3-sensor-msgs
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # ferret-bench plots

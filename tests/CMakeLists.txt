@@ -157,7 +157,8 @@ if(TARGET ferret_ros_adapter)
   target_include_directories(ros_bridge_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(ros_bridge_test PRIVATE
     FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}" FERRETD_PATH="$<TARGET_FILE:ferretd>"
-    FERRET_ROS_BIN="$<TARGET_FILE_DIR:ferret_ros_bridge>")
+    FERRET_ROS_BIN="$<TARGET_FILE_DIR:ferret_ros_bridge>"
+    FERRET_ROS_PYTHONPATH="${CMAKE_BINARY_DIR}/client/ros/python")
   add_dependencies(ros_bridge_test ferretd ferret_ros_bridge ferret_sim_robot ferret_find_object)
 endif()
 

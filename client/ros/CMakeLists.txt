@@ -34,6 +34,7 @@ find_path(FERRET_ROS_AMENT_INDEX_INCLUDE ament_index_cpp/get_package_prefix.hpp
 find_program(FERRET_ROS_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
 set(FERRET_GENCPP /usr/lib/gencpp/gen_cpp.py)
 set(FERRET_GENACTION /usr/lib/actionlib_msgs/genaction.py)
+set(FERRET_GENPY /usr/lib/genpy/genmsg_py.py)
 set(_ros_missing "")
 if(NOT FERRET_ROS_FOUND)
   list(APPEND _ros_missing "roscpp/actionlib/tf2_ros/message_filters/cv_bridge (pkg-config)")
@@ -45,7 +46,7 @@ foreach(_v FERRET_ROSBAG_STORAGE FERRET_ROS_CLASS_LOADER FERRET_ROS_PLUGINLIB_IN
     list(APPEND _ros_missing ${_v})
   endif()
 endforeach()
-foreach(_f ${FERRET_GENCPP} ${FERRET_GENACTION} /usr/share/std_msgs/msg/Header.msg
+foreach(_f ${FERRET_GENCPP} ${FERRET_GENACTION} ${FERRET_GENPY} /usr/share/std_msgs/msg/Header.msg
            /usr/share/sensor_msgs/msg/CompressedImage.msg)
   if(NOT EXISTS ${_f})
     list(APPEND _ros_missing ${_f})
@@ -59,7 +60,7 @@ endif()
 message(STATUS "ferret: building the ROS 1 bridge (client/ros)")
 
 # ferret_msgs: PlannedAction, ActionDone, ObjectBox and the FindObject action, generated with
-# genaction and gencpp as catkin would, into the build tree.
+# genaction, gencpp and genpy as catkin would, into the build tree.
 set(_gen ${CMAKE_CURRENT_BINARY_DIR}/ferret_msgs)
 set(_action_msgs Action ActionGoal ActionResult ActionFeedback Goal Result Feedback)
 set(_action_outputs "")
@@ -91,7 +92,25 @@ foreach(_msg ${_msg_files})
     COMMENT "gencpp ${_name}.msg" VERBATIM)
   list(APPEND _headers ${_header})
 endforeach()
-add_custom_target(ferret_msgs_generate DEPENDS ${_headers})
+# The same messages for Python (genpy), importable with PYTHONPATH=build/<preset>/client/ros/python.
+set(_py ${CMAKE_CURRENT_BINARY_DIR}/python/ferret_msgs)
+set(_py_modules "")
+foreach(_msg ${_msg_files})
+  get_filename_component(_name ${_msg} NAME_WE)
+  add_custom_command(
+    OUTPUT ${_py}/msg/_${_name}.py
+    COMMAND ${FERRET_ROS_PYTHON} ${FERRET_GENPY} ${_msg} -p ferret_msgs -o ${_py}/msg ${_search}
+    DEPENDS ${_msg_files}
+    COMMENT "genpy ${_name}.msg" VERBATIM)
+  list(APPEND _py_modules ${_py}/msg/_${_name}.py)
+endforeach()
+add_custom_command(
+  OUTPUT ${_py}/msg/__init__.py ${_py}/__init__.py
+  COMMAND ${FERRET_ROS_PYTHON} ${FERRET_GENPY} --initpy -p ferret_msgs -o ${_py}/msg
+  COMMAND ${CMAKE_COMMAND} -E touch ${_py}/__init__.py
+  DEPENDS ${_py_modules}
+  COMMENT "genpy ferret_msgs/__init__.py" VERBATIM)
+add_custom_target(ferret_msgs_generate ALL DEPENDS ${_headers} ${_py}/msg/__init__.py)
 add_library(ferret_msgs INTERFACE)
 add_dependencies(ferret_msgs ferret_msgs_generate)
 target_include_directories(ferret_msgs SYSTEM INTERFACE ${_gen}/include)

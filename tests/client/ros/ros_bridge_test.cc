@@ -319,5 +319,50 @@ TEST_F(RosBridgeTest, ACancelledGoalIsPreemptedAndItsSessionClosed) {
   }
 }
 
+// Python robots: the example goal sender (actionlib in Python) finds the target through the
+// bridge, and the example executive reports an action it is given, both on the generated
+// Python messages.
+TEST_F(RosBridgeTest, PythonSendsTheGoalAndExecutesTheActions) {
+  const client::RemoteEpisodeResult direct = Direct("table_4");
+  const std::string run = *dir_ + "/python";
+  fs::create_directories(run + "/images");
+  std::vector<std::string> env = *env_;
+  env.push_back(std::string("PYTHONPATH=") + FERRET_ROS_PYTHONPATH);
+  const std::string examples = std::string(FERRET_SOURCE_DIR) + "/client/ros/examples/";
+  {
+    Child robot({Node("ferret_sim_robot"), "_scene:=" + Scene("table_4"),
+                 "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images"},
+                *env_, run + "/robot.log");
+    Child bridge(BridgeArgs("table_4"), *env_, run + "/bridge.log");
+    for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    std::string images;
+    for (const auto& e : fs::directory_iterator(run + "/images")) images += e.path().string() + " ";
+    Child sender({"sh", "-c",
+                  "/usr/bin/python3 " + examples + "find_object_example.py " + images + " > " +
+                      run + "/sender.json 2> " + run + "/sender.log"},
+                 env, run + "/sender.sh.log");
+    EXPECT_EQ(sender.Wait(120), 0) << ReadAll(run + "/sender.log") << ReadAll(run + "/bridge.log");
+  }
+  const nlohmann::json found = ReadJson(run + "/sender.json");
+  ASSERT_TRUE(found.is_object()) << ReadAll(run + "/sender.log");
+  EXPECT_EQ(found["status"], "found");
+  EXPECT_EQ(found["steps"], direct.steps);
+
+  Child executive({"/usr/bin/python3", examples + "executive_example.py"}, env,
+                  run + "/executive.log");
+  Child echo({"rostopic", "echo", "-n", "1", "/action_done"}, env, run + "/echo.log");
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // both subscribed
+  Child publish({"rostopic", "pub", "-1", "/planned_action", "ferret_msgs/PlannedAction",
+                 "{action_id: 5, kind: 1, name: 'move_base front'}"},
+                env, run + "/publish.log");
+  EXPECT_EQ(echo.Wait(30), 0) << ReadAll(run + "/echo.log") << ReadAll(run + "/executive.log")
+                              << ReadAll(run + "/publish.log");
+  const std::string report = ReadAll(run + "/echo.log");
+  EXPECT_NE(report.find("action_id: 5"), std::string::npos) << report;
+  EXPECT_NE(report.find("outcome: 1"), std::string::npos) << report;  // SUCCEEDED
+}
+
 }  // namespace
 }  // namespace ferret::testing
