@@ -292,6 +292,7 @@ void BridgeNode::Execute(const ferret_msgs::FindObjectGoalConstPtr& goal) {
   // One capture for the whole search: its buffers keep their capacity from frame to frame
   // (fresh 4 MB buffers cost ~10 ms of page faults per frame).
   SensorCapture capture;
+  int failures = 0;  // unusable frames in a row
   while (true) {
     Frame frame;
     std::string why;
@@ -299,8 +300,19 @@ void BridgeNode::Execute(const ferret_msgs::FindObjectGoalConstPtr& goal) {
       Finish(why == "preempted" ? Result::PREEMPTED : Result::FAILED, why, nullptr);
       return;
     }
+    // A frame that cannot be used (conversion, tf, or refused by ferretd: nothing changed
+    // there) is skipped for the next one, up to ~max_frame_failures in a row.
+    const auto skip = [&](const std::string& why_skipped) {
+      if (++failures >= options_.max_frame_failures) {
+        Finish(Result::FAILED, why_skipped, nullptr);
+        return false;
+      }
+      ROS_WARN("ferret: frame at %.3f skipped (%d of %d in a row): %s", frame.stamp.toSec(),
+               failures, options_.max_frame_failures, why_skipped.c_str());
+      return true;
+    };
     if (std::string error = Capture(frame, &capture); !error.empty()) {
-      Finish(Result::FAILED, error, nullptr);
+      if (skip(error)) continue;
       return;
     }
     capture.last_action_id = last_action_id;
@@ -308,10 +320,15 @@ void BridgeNode::Execute(const ferret_msgs::FindObjectGoalConstPtr& goal) {
     const ros::WallTime sent = ros::WallTime::now();
     absl::StatusOr<PlannedStep> step = bridge_->Step(capture);
     const ros::WallTime answered = ros::WallTime::now();
+    if (absl::IsInvalidArgument(step.status())) {
+      if (skip("ferretd refused the frame: " + std::string(step.status().message()))) continue;
+      return;
+    }
     if (!step.ok()) {
       Finish(Result::FAILED, "Step: " + std::string(step.status().message()), nullptr);
       return;
     }
+    failures = 0;
     action_pub_.publish(ToMessage(*step, options_.map_frame, ros::Time::now()));
     const ros::WallTime published = ros::WallTime::now();
 

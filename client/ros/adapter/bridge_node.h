@@ -8,8 +8,10 @@
 // One goal at a time. For each step the node takes the first frame stamped at or after the
 // last ActionDone (the first frame after the goal was accepted, for the first step), looks up
 // the camera in the base frame and the base in the map frame in tf at that frame's stamp,
-// steps ferretd, publishes the action and waits for its ActionDone. A failed step, a missing
-// transform or an executive that does not answer aborts the goal with the reason.
+// steps ferretd, publishes the action and waits for its ActionDone. A frame that cannot be used
+// (no transform at its stamp, a malformed cloud, a frame ferretd refuses) is skipped for the
+// next; ~max_frame_failures of them in a row, a step that fails otherwise (ferretd unreachable
+// after the reconnects) or an executive that does not answer abort the goal with the reason.
 #pragma once
 
 #include <condition_variable>
@@ -51,6 +53,9 @@ struct BridgeNodeOptions {
   double frame_timeout_seconds = 30;
   double action_timeout_seconds = 300;  // waiting for the executive's ActionDone
   double tf_timeout_seconds = 1;
+  // Frames in a row that cannot be used (a conversion or tf error, or refused by ferretd as
+  // INVALID_ARGUMENT) before the goal is aborted with the last reason; each is logged.
+  int max_frame_failures = 3;
   double marker_min_probability = 1e-3;  // guess cells drawn at or above this P(target)
 };
 

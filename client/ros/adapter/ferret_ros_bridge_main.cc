@@ -57,6 +57,7 @@ BridgeNodeOptions ReadNodeOptions(const ros::NodeHandle& p) {
   p.param("frame_timeout_seconds", o.frame_timeout_seconds, o.frame_timeout_seconds);
   p.param("action_timeout_seconds", o.action_timeout_seconds, o.action_timeout_seconds);
   p.param("tf_timeout_seconds", o.tf_timeout_seconds, o.tf_timeout_seconds);
+  p.param("max_frame_failures", o.max_frame_failures, o.max_frame_failures);
   p.param("marker_min_probability", o.marker_min_probability, o.marker_min_probability);
   return o;
 }
@@ -69,10 +70,12 @@ int main(int argc, char** argv) {
   ros::NodeHandle p("~");
   const SearchBridgeOptions bridge_options = ReadBridgeOptions(p);
   const BridgeNodeOptions node_options = ReadNodeOptions(p);
-  if (node_options.frame_buffer < 1 || !(node_options.sync_slop_seconds >= 0) ||
-      !(node_options.frame_timeout_seconds > 0) || !(node_options.action_timeout_seconds > 0) ||
-      !(node_options.tf_timeout_seconds >= 0)) {
-    ROS_FATAL("ferret_ros_bridge: ~frame_buffer must be >= 1, the timeouts > 0, the slop >= 0");
+  if (node_options.frame_buffer < 1 || node_options.max_frame_failures < 1 ||
+      !(node_options.sync_slop_seconds >= 0) || !(node_options.frame_timeout_seconds > 0) ||
+      !(node_options.action_timeout_seconds > 0) || !(node_options.tf_timeout_seconds >= 0)) {
+    ROS_FATAL(
+        "ferret_ros_bridge: ~frame_buffer and ~max_frame_failures must be >= 1, the "
+        "timeouts > 0, the slop >= 0");
     return 2;
   }
   auto bridge = SearchBridge::Create(bridge_options);

@@ -121,6 +121,15 @@ nlohmann::json ReadJson(const std::string& path) {
 
 std::string Node(const char* name) { return std::string(FERRET_ROS_BIN) + "/" + name; }
 
+// A node's command line under a name of its own: private parameters stay on the master after
+// a node exits, and the next node of the same name would read them (ROS 1 does that).
+std::vector<std::string> Named(std::vector<std::string> args) {
+  static int count = 0;
+  args.push_back("__name:=" + fs::path(args[0]).filename().string() + "_" +
+                 std::to_string(++count));
+  return args;
+}
+
 class RosBridgeTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -172,7 +181,7 @@ class RosBridgeTest : public ::testing::Test {
         Node("ferret_ros_bridge"), "_server:=" + server_.address(), "_scene:=" + Scene(scene),
         "_budget_simulations:=" + std::to_string(kSimulations), "_seed:=" + std::to_string(kSeed)};
     a.insert(a.end(), extra.begin(), extra.end());
-    return a;
+    return Named(a);
   }
 
   // ferret_find_object with the target images in `images`; its JSON result.
@@ -212,10 +221,11 @@ TEST_F(RosBridgeTest, ASearchThroughRosTakesTheDirectClientsActionsAndItsBagRepl
   fs::create_directories(run + "/images");
   nlohmann::json found;
   {
-    Child robot({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"),
-                 "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images",
-                 "_outcome_file:=" + run + "/outcome.json", "_bag:=" + run + "/episode.bag"},
-                *env_, run + "/robot.log");
+    Child robot(
+        Named({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"),
+               "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images",
+               "_outcome_file:=" + run + "/outcome.json", "_bag:=" + run + "/episode.bag"}),
+        *env_, run + "/robot.log");
     Child bridge(BridgeArgs("hidden_1"), *env_, run + "/bridge.log");
     for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -271,13 +281,13 @@ TEST_F(RosBridgeTest, ASearchThroughRosTakesTheDirectClientsActionsAndItsBagRepl
   EXPECT_EQ(replayed["actions"].get<std::vector<std::string>>(), direct.actions);
 }
 
-// A robot whose tf has no map frame: the goal is aborted with the reason, the session closed,
-// and the node serves the next goal.
+// A robot whose tf has no map frame: each frame is skipped, the third in a row aborts the goal
+// with the reason, the session is closed, and the node serves the next goal.
 TEST_F(RosBridgeTest, AMissingTransformAbortsTheGoalNamingIt) {
   const std::string run = *dir_ + "/no_map";
   fs::create_directories(run + "/images");
-  Child robot({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"), "_map_frame:=odom",
-               "_target_images_dir:=" + run + "/images"},
+  Child robot(Named({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"), "_map_frame:=odom",
+                     "_target_images_dir:=" + run + "/images"}),
               *env_, run + "/robot.log");
   Child bridge(BridgeArgs("hidden_1", {"_tf_timeout_seconds:=0.5"}), *env_, run + "/bridge.log");
   for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
@@ -293,6 +303,9 @@ TEST_F(RosBridgeTest, AMissingTransformAbortsTheGoalNamingIt) {
     EXPECT_NE(r["message"].get<std::string>().find("map"), std::string::npos) << r.dump();
     EXPECT_EQ(r["steps"], 0);
   }
+  // Each goal skipped two frames before it gave up on the third.
+  const std::string log = ReadAll(run + "/bridge.log");
+  EXPECT_NE(log.find("skipped (2 of 3 in a row)"), std::string::npos) << log;
 }
 
 // A goal with no robot publishing: cancelled by the sender, the bridge closes its session and
@@ -330,9 +343,10 @@ TEST_F(RosBridgeTest, PythonSendsTheGoalAndExecutesTheActions) {
   env.push_back(std::string("PYTHONPATH=") + FERRET_ROS_PYTHONPATH);
   const std::string examples = std::string(FERRET_SOURCE_DIR) + "/client/ros/examples/";
   {
-    Child robot({Node("ferret_sim_robot"), "_scene:=" + Scene("table_4"),
-                 "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images"},
-                *env_, run + "/robot.log");
+    Child robot(
+        Named({Node("ferret_sim_robot"), "_scene:=" + Scene("table_4"),
+               "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images"}),
+        *env_, run + "/robot.log");
     Child bridge(BridgeArgs("table_4"), *env_, run + "/bridge.log");
     for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
