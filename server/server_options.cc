@@ -73,6 +73,10 @@ absl::Status ServerOptions::Validate() const {
   if (limits.max_history_bytes < (std::uint64_t{1} << 20)) {
     return Bad(fmt::format("max_history_bytes = {}, must be >= 1 MiB", limits.max_history_bytes));
   }
+  if (limits.restore_threads < 0 || limits.restore_threads > 256) {
+    return Bad(fmt::format("restore_threads = {}, must be in [0, 256] (0: one per core)",
+                           limits.restore_threads));
+  }
   if (!(limits.restore_limit_seconds >= 0.0) || !std::isfinite(limits.restore_limit_seconds)) {
     return Bad(fmt::format("restore_limit_seconds = {}, must be finite and >= 0 (0: no limit)",
                            limits.restore_limit_seconds));
@@ -220,6 +224,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.limits.max_history_bytes = v.as<std::uint64_t>();
       else if (key == "restore_limit_seconds")
         o.limits.restore_limit_seconds = v.as<double>();
+      else if (key == "restore_threads")
+        o.limits.restore_threads = v.as<int>();
       else if (key == "evict_closed_after_seconds")
         o.limits.evict_closed_after_seconds = v.as<double>();
       else if (key == "max_message_bytes")

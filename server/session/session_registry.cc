@@ -1,8 +1,10 @@
 #include "server/session/session_registry.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <random>
+#include <thread>
 
 #include <fmt/format.h>
 #include <google/protobuf/util/message_differencer.h>
@@ -35,17 +37,36 @@ SessionRegistry::SessionRegistry(SessionStore* store, RegistryLimits limits,
 absl::StatusOr<int> SessionRegistry::RestoreAll() {
   auto rows = store_->LoadSessions();
   if (!rows.ok()) return rows.status();
+  // Sessions are independent: restored side by side (re-executing a sensor session's frames
+  // is perception and search, a core's work each), then registered in the store's order.
+  std::vector<std::string> ids;
+  for (const StoredSession& row : *rows) ids.push_back(row.id);
+  std::vector<absl::StatusOr<std::unique_ptr<ServerSession>>> restored(rows->size());
+  std::atomic<std::size_t> next{0};
+  const auto work = [&] {
+    for (std::size_t i = next++; i < rows->size(); i = next++) {
+      restored[i] = ServerSession::Restore(std::move((*rows)[i]), store_, perception_,
+                                           limits_.restore_limit_seconds);
+    }
+  };
+  const int cores = limits_.restore_threads > 0
+                        ? limits_.restore_threads
+                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> helpers;
+  for (int t = 1; t < std::min<int>(cores, static_cast<int>(rows->size())); ++t) {
+    helpers.emplace_back(work);
+  }
+  work();
+  for (std::thread& t : helpers) t.join();
   int n = 0;
-  for (StoredSession& row : *rows) {
-    const std::string id = row.id;
-    auto session =
-        ServerSession::Restore(std::move(row), store_, perception_, limits_.restore_limit_seconds);
-    if (!session.ok()) {
+  for (std::size_t i = 0; i < restored.size(); ++i) {
+    if (!restored[i].ok()) {
       // One damaged session must not keep the others from serving; it stays in the store.
-      spdlog::error("session {} not restored: {}", id, std::string(session.status().message()));
+      spdlog::error("session {} not restored: {}", ids[i],
+                    std::string(restored[i].status().message()));
       continue;
     }
-    std::shared_ptr<ServerSession> s = *std::move(session);
+    std::shared_ptr<ServerSession> s = *std::move(restored[i]);
     absl::MutexLock lock(&mu_);
     if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
     by_id_[s->id()] = s;

@@ -35,6 +35,8 @@ struct RegistryLimits {
   // Seconds a restart may spend re-executing one session's steps; a session that needs more
   // is failed (ServerSession::Restore) rather than delaying every other one.
   double restore_limit_seconds = 60.0;
+  // Sessions restored at once at start (RestoreAll); 0: one per core.
+  int restore_threads = 0;
   // What CreateSession and Step accept (input_limits.h).
   InputLimits input;
   // A closed session stays in memory (GetSession, ListSessions with include_closed) this long
@@ -48,7 +50,8 @@ class SessionRegistry {
   SessionRegistry(SessionStore* store, RegistryLimits limits, PerceptionSetup perception = {});
 
   // Reads every session back (open ones with their last snapshot; one that cannot be restored
-  // comes back failed, ServerSession::Restore). Returns how many.
+  // comes back failed, ServerSession::Restore), several at once (RegistryLimits::
+  // restore_threads), registered in the store's order. Returns how many.
   absl::StatusOr<int> RestoreAll();
 
   // INVALID_ARGUMENT for a bad config or request id, RESOURCE_EXHAUSTED naming the limit,

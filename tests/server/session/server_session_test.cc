@@ -177,6 +177,30 @@ TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExact
   ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal(store, *session));
 }
 
+// A restart restores its sessions side by side (RegistryLimits::restore_threads) and registers
+// them in the order they were created, each where it stood.
+TEST_F(DeferredSnapshotTest, SessionsRestoredSideBySideComeBackInTheirOrder) {
+  ASSERT_NO_FATAL_FAILURE(OpenSession("side-by-side.db"));
+  std::vector<std::string> ids = {session_->id()};
+  for (int i = 0; i < 4; ++i) ids.push_back(NewSession(*registry_)->id());
+  StepAndExecute(*session_, NextObservation());
+  StepAndExecute(*session_, NextObservation());
+  RegistryLimits limits;
+  limits.restore_threads = 3;
+  SessionRegistry restarted(store_.get(), limits);
+  ASSERT_EQ(*restarted.RestoreAll(), 5);
+  std::vector<std::string> order;
+  for (const auto& s : restarted.All()) order.push_back(s->id());
+  EXPECT_EQ(order, ids);
+  EXPECT_EQ((*restarted.Find(Principal{}, ids[0]))->next_sequence(), 3u);
+  EXPECT_EQ((*restarted.Find(Principal{}, ids[4]))->next_sequence(), 1u);
+  const v1::Observation next = NextObservation();
+  auto from_restored =
+      (*restarted.Find(Principal{}, ids[0]))->Step(sequence_, next, budget_, Context());
+  ASSERT_TRUE(from_restored.ok()) << from_restored.status();
+  ExpectSameStep(StepAndExecute(*session_, next), *from_restored);
+}
+
 TEST_F(DeferredSnapshotTest, WithoutARedoLimitEveryStepIsSnapshottedBeforeItsReply) {
   redo_limit_seconds_ = 0.0;
   ASSERT_NO_FATAL_FAILURE(OpenSession("every-step.db"));
