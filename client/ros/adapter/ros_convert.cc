@@ -31,6 +31,25 @@ float ReadFloat(const std::uint8_t* p, bool big_endian) {
   return v;
 }
 
+// cv_bridge reads an image's rows wherever its header says they are: check that they are there.
+std::string CheckImageBytes(const sensor_msgs::Image& m, const char* what) {
+  std::uint64_t pixel_bytes = 0;
+  try {
+    pixel_bytes =
+        static_cast<std::uint64_t>(sensor_msgs::image_encodings::numChannels(m.encoding)) *
+        static_cast<std::uint64_t>(sensor_msgs::image_encodings::bitDepth(m.encoding)) / 8;
+  } catch (const std::runtime_error&) {
+    return std::string(what) + ": unknown encoding '" + m.encoding + "'";
+  }
+  if (m.step < std::uint64_t{m.width} * pixel_bytes ||
+      std::uint64_t{m.step} * m.height > m.data.size()) {
+    return std::string(what) + ": " + std::to_string(m.data.size()) + " bytes for " +
+           std::to_string(m.height) + " rows of step " + std::to_string(m.step) + " (" +
+           std::to_string(m.width) + " pixels of " + std::to_string(pixel_bytes) + " bytes)";
+  }
+  return "";
+}
+
 }  // namespace
 
 std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capture) {
@@ -39,9 +58,17 @@ std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capt
     if (field == nullptr || field->datatype != sensor_msgs::PointField::FLOAT32) {
       return "the cloud has no FLOAT32 x, y and z fields";
     }
-    if (field->offset + 4u > cloud.point_step) return "a field lies outside point_step";
+    if (std::uint64_t{field->offset} + 4 > cloud.point_step) {
+      return "a field lies outside point_step";
+    }
   }
   const std::size_t w = cloud.width, h = cloud.height;
+  // Bounded first, so that the size arithmetic below cannot overflow (and a bogus header
+  // cannot make the node allocate without bound).
+  if (w * h > kMaxCloudPoints) {
+    return "the cloud has " + std::to_string(w * h) + " points, more than " +
+           std::to_string(kMaxCloudPoints);
+  }
   if (w != 0 && h != 0 &&
       (cloud.row_step < w * cloud.point_step ||
        cloud.data.size() < (h - 1) * std::size_t{cloud.row_step} + w * cloud.point_step)) {
@@ -72,6 +99,7 @@ std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera
            std::to_string(depth.height) + ", its CameraInfo " + std::to_string(camera.width) + "x" +
            std::to_string(camera.height);
   }
+  if (std::string error = CheckImageBytes(depth, "depth image"); !error.empty()) return error;
   cv_bridge::CvImageConstPtr image;
   try {
     image = cv_bridge::toCvShare(depth, nullptr);
@@ -103,6 +131,7 @@ std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera
 }
 
 std::string ReadColour(const sensor_msgs::Image& image, SensorCapture* capture) {
+  if (std::string error = CheckImageBytes(image, "colour image"); !error.empty()) return error;
   cv_bridge::CvImagePtr bgr;
   try {
     bgr = cv_bridge::toCvCopy(image, sensor_msgs::image_encodings::BGR8);

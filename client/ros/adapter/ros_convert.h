@@ -5,6 +5,7 @@
 // node handle: testable without a master. Errors come back as a message ("" when fine).
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include <ferret_msgs/ObjectBox.h>
@@ -20,14 +21,18 @@
 
 namespace ferret::client::ros_bridge {
 
+// The most points a cloud may have (a 4K depth camera's 8.3 million fit).
+inline constexpr std::size_t kMaxCloudPoints = std::size_t{1} << 24;
+
 // The cloud's x, y, z (FLOAT32 fields, any point layout, either byte order) into
 // capture->xyz; organized (capture->width, height) when the cloud's height is above 1.
-// Non-finite points stay NaN. An error for a cloud without float x, y, z fields or with fewer
-// bytes than its shape says.
+// Non-finite points stay NaN. An error for a cloud without float x, y, z fields, with more
+// than kMaxCloudPoints points, or with fewer bytes than its shape says.
 std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capture);
 
 // A depth image (16UC1 millimetres or 32FC1 metres, as depth drivers publish) as organized
-// points through `camera` (its intrinsics; its size must be the image's).
+// points through `camera` (its intrinsics; its size must be the image's). Images here and in
+// ReadColour must hold the bytes their header says (an error otherwise, nothing read).
 std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera,
                       SensorCapture* capture);
 

@@ -98,6 +98,17 @@ TEST(RosConvertTest, ACloudWithoutFloatXyzOrWithTooFewBytesIsRefused) {
   sensor_msgs::PointCloud2 no_z = m;
   no_z.fields.pop_back();
   EXPECT_NE(ReadCloud(no_z, &read), "");
+  // A header whose sizes overflow the arithmetic, over a few bytes of data: refused, nothing
+  // allocated for it.
+  sensor_msgs::PointCloud2 huge = m;
+  huge.width = 0xFFFFFFFFu;
+  huge.height = 0xFFFFFFFFu;
+  huge.row_step = 0xFFFFFFFFu;
+  huge.point_step = 0xFFFFFFFFu;
+  EXPECT_NE(ReadCloud(huge, &read).find("more than"), std::string::npos);
+  sensor_msgs::PointCloud2 far_field = m;
+  far_field.fields[0].offset = 0xFFFFFFFEu;  // offset + 4 wraps in 32 bits
+  EXPECT_NE(ReadCloud(far_field, &read).find("point_step"), std::string::npos);
 }
 
 TEST(RosConvertTest, DepthInMillimetresOrMetresBecomesTheSamePoints) {
@@ -129,6 +140,13 @@ TEST(RosConvertTest, DepthInMillimetresOrMetresBecomesTheSamePoints) {
   sensor_msgs::Image colour = mm;
   colour.encoding = sensor_msgs::image_encodings::RGB8;
   EXPECT_NE(ReadDepth(colour, k, &c), "");
+  // Fewer bytes than step x height, or a step shorter than a row: refused before any read.
+  sensor_msgs::Image short_data = mm;
+  short_data.data.resize(5);
+  EXPECT_NE(ReadDepth(short_data, k, &c).find("bytes"), std::string::npos);
+  sensor_msgs::Image short_step = mm;
+  short_step.step = 2;
+  EXPECT_NE(ReadDepth(short_step, k, &c).find("bytes"), std::string::npos);
 }
 
 TEST(RosConvertTest, AnRgbImageArrivesAsBgr) {
@@ -144,6 +162,9 @@ TEST(RosConvertTest, AnRgbImageArrivesAsBgr) {
   sensor_msgs::Image bad = rgb;
   bad.encoding = "no_such_encoding";
   EXPECT_NE(ReadColour(bad, &c), "");
+  sensor_msgs::Image truncated = rgb;
+  truncated.height = 1000;  // 1000 rows claimed, one sent
+  EXPECT_NE(ReadColour(truncated, &c).find("bytes"), std::string::npos);
 }
 
 TEST(RosConvertTest, CameraInfoJointsAndTransformsReadBack) {
