@@ -16,6 +16,17 @@ foreach(target IN LISTS FERRET_FUZZ_TARGETS)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
 endforeach()
 
+# The ROS bridge's message conversions (C++17 like the adapter), when ROS is built.
+if(TARGET ferret_ros_adapter)
+  add_executable(ros_message_fuzz ros_message_fuzz.cc)
+  set_target_properties(ros_message_fuzz PROPERTIES CXX_STANDARD 17)
+  target_compile_options(ros_message_fuzz PRIVATE ${FERRET_WARNING_FLAGS})
+  target_include_directories(ros_message_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(ros_message_fuzz PRIVATE ferret_ros_adapter)
+  target_link_options(ros_message_fuzz PRIVATE -fsanitize=fuzzer)
+  list(APPEND FERRET_FUZZ_TARGETS ros_message_fuzz)
+endif()
+
 add_executable(ferret-fuzz-seeds make_seeds.cc)
 ferret_target_defaults(ferret-fuzz-seeds)
 target_compile_definitions(ferret-fuzz-seeds PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -5,24 +5,27 @@
 # timeout is written to build/fuzz/findings/<target>/ and makes the script fail.
 #   scripts/fuzz.sh [SECONDS] [TARGET ...]     targets: session_config_fuzz observation_fuzz
 #                                              sensor_frame_fuzz scene_yaml_fuzz snapshot_fuzz
+#                                              ros_message_fuzz (built when ROS is)
 # A finding replays with build/fuzz/fuzz/<target> <file>; each one becomes a regression test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 shift || true
 targets=("$@")
-if [ ${#targets[@]} -eq 0 ]; then
-  targets=(session_config_fuzz observation_fuzz sensor_frame_fuzz scene_yaml_fuzz snapshot_fuzz)
-fi
 cmake --preset fuzz > /dev/null
 cmake --build --preset fuzz --target ferret_fuzz
+if [ ${#targets[@]} -eq 0 ]; then
+  targets=(session_config_fuzz observation_fuzz sensor_frame_fuzz scene_yaml_fuzz snapshot_fuzz)
+  # The ROS bridge's conversions, when ROS is installed (client/ros).
+  [ -x build/fuzz/fuzz/ros_message_fuzz ] && targets+=(ros_message_fuzz)
+fi
 out=build/fuzz
 rm -rf "$out/seeds"
 "$out/fuzz/ferret-fuzz-seeds" "$out/seeds"
 
 run_one() {
   local target=$1 seconds=$2 out=$3
-  mkdir -p "$out/corpus/$target" "$out/findings/$target"
+  mkdir -p "$out/corpus/$target" "$out/findings/$target" "$out/seeds/$target"
   local log="$out/findings/$target.log"
   # -timeout: one input running 30 s is a stall; -rss_limit_mb: one input costing 4 GiB is a
   # finding (the server's limits must keep every request far below it).

@@ -16,5 +16,5 @@ scripts/check-thread-safety.sh build/release
 ctest --preset release -j "$(nproc)"
 fuzz_seconds=${FERRET_FUZZ_SECONDS:-60}
 # All five at once: each still runs its 60 s, and CI waits one minute instead of three.
-if [ "$fuzz_seconds" -gt 0 ]; then FERRET_FUZZ_JOBS=${FERRET_FUZZ_JOBS:-5} scripts/fuzz.sh "$fuzz_seconds"; fi
+if [ "$fuzz_seconds" -gt 0 ]; then FERRET_FUZZ_JOBS=${FERRET_FUZZ_JOBS:-6} scripts/fuzz.sh "$fuzz_seconds"; fi
 echo "test.sh: finished in $((SECONDS - start)) s"

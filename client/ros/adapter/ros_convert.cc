@@ -41,6 +41,10 @@ std::string CheckImageBytes(const sensor_msgs::Image& m, const char* what) {
   } catch (const std::runtime_error&) {
     return std::string(what) + ": unknown encoding '" + m.encoding + "'";
   }
+  if (std::uint64_t{m.width} * m.height > kMaxImagePixels) {
+    return std::string(what) + ": " + std::to_string(m.width) + "x" + std::to_string(m.height) +
+           " pixels, more than " + std::to_string(kMaxImagePixels);
+  }
   if (m.step < std::uint64_t{m.width} * pixel_bytes ||
       std::uint64_t{m.step} * m.height > m.data.size()) {
     return std::string(what) + ": " + std::to_string(m.data.size()) + " bytes for " +
@@ -69,9 +73,13 @@ std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capt
     return "the cloud has " + std::to_string(w * h) + " points, more than " +
            std::to_string(kMaxCloudPoints);
   }
-  if (w != 0 && h != 0 &&
-      (cloud.row_step < w * cloud.point_step ||
-       cloud.data.size() < (h - 1) * std::size_t{cloud.row_step} + w * cloud.point_step)) {
+  if (w == 0 || h == 0) {  // no points: ferretd refuses the empty cloud with its reason
+    capture->xyz.clear();
+    capture->width = capture->height = 0;
+    return "";
+  }
+  if (cloud.row_step < w * cloud.point_step ||
+      cloud.data.size() < (h - 1) * std::size_t{cloud.row_step} + w * cloud.point_step) {
     return "the cloud's data is shorter than width, height and its steps say";
   }
   capture->xyz.assign(w * h * 3, std::numeric_limits<float>::quiet_NaN());
@@ -99,11 +107,12 @@ std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera
            std::to_string(depth.height) + ", its CameraInfo " + std::to_string(camera.width) + "x" +
            std::to_string(camera.height);
   }
+  if (depth.width == 0 || depth.height == 0) return "the depth image is empty";
   if (std::string error = CheckImageBytes(depth, "depth image"); !error.empty()) return error;
   cv_bridge::CvImageConstPtr image;
   try {
     image = cv_bridge::toCvShare(depth, nullptr);
-  } catch (const cv_bridge::Exception& e) {
+  } catch (const std::exception& e) {  // cv_bridge's own, or OpenCV's (a step it cannot use)
     return std::string("depth image: ") + e.what();
   }
   std::vector<float> metres(std::size_t{depth.width} * depth.height);
@@ -131,11 +140,15 @@ std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera
 }
 
 std::string ReadColour(const sensor_msgs::Image& image, SensorCapture* capture) {
+  if (image.width == 0 || image.height == 0) {  // no pixels: ferretd refuses it with its reason
+    capture->bgr.clear();
+    return "";
+  }
   if (std::string error = CheckImageBytes(image, "colour image"); !error.empty()) return error;
   cv_bridge::CvImagePtr bgr;
   try {
     bgr = cv_bridge::toCvCopy(image, sensor_msgs::image_encodings::BGR8);
-  } catch (const cv_bridge::Exception& e) {
+  } catch (const std::exception& e) {  // cv_bridge's own, or OpenCV's (a step it cannot use)
     return std::string("colour image: ") + e.what();
   }
   const cv::Mat& m = bgr->image;

@@ -21,8 +21,9 @@
 
 namespace ferret::client::ros_bridge {
 
-// The most points a cloud may have (a 4K depth camera's 8.3 million fit).
+// The most points a cloud and pixels an image may have (a 4K camera's 8.3 million fit).
 inline constexpr std::size_t kMaxCloudPoints = std::size_t{1} << 24;
+inline constexpr std::size_t kMaxImagePixels = std::size_t{1} << 24;
 
 // The cloud's x, y, z (FLOAT32 fields, any point layout, either byte order) into
 // capture->xyz; organized (capture->width, height) when the cloud's height is above 1.

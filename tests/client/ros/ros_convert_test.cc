@@ -106,6 +106,12 @@ TEST(RosConvertTest, ACloudWithoutFloatXyzOrWithTooFewBytesIsRefused) {
   huge.row_step = 0xFFFFFFFFu;
   huge.point_step = 0xFFFFFFFFu;
   EXPECT_NE(ReadCloud(huge, &read).find("more than"), std::string::npos);
+  sensor_msgs::PointCloud2 no_columns = m;  // rows of nothing: an empty cloud, no reads
+  no_columns.width = 0;
+  no_columns.row_step = 1u << 30;
+  no_columns.data.clear();
+  ASSERT_EQ(ReadCloud(no_columns, &read), "");
+  EXPECT_TRUE(read.xyz.empty());
   sensor_msgs::PointCloud2 far_field = m;
   far_field.fields[0].offset = 0xFFFFFFFEu;  // offset + 4 wraps in 32 bits
   EXPECT_NE(ReadCloud(far_field, &read).find("point_step"), std::string::npos);
@@ -144,6 +150,10 @@ TEST(RosConvertTest, DepthInMillimetresOrMetresBecomesTheSamePoints) {
   sensor_msgs::Image short_data = mm;
   short_data.data.resize(5);
   EXPECT_NE(ReadDepth(short_data, k, &c).find("bytes"), std::string::npos);
+  sensor_msgs::Image no_columns = mm;
+  no_columns.width = 0;
+  EXPECT_NE(ReadDepth(no_columns, CameraModel{0, 2, 100, 100, 0, 0}, &c).find("empty"),
+            std::string::npos);
   sensor_msgs::Image short_step = mm;
   short_step.step = 2;
   EXPECT_NE(ReadDepth(short_step, k, &c).find("bytes"), std::string::npos);
@@ -162,6 +172,24 @@ TEST(RosConvertTest, AnRgbImageArrivesAsBgr) {
   sensor_msgs::Image bad = rgb;
   bad.encoding = "no_such_encoding";
   EXPECT_NE(ReadColour(bad, &c), "");
+  // No pixels: an empty image (ferretd says what it thinks of it), nothing read or allocated.
+  sensor_msgs::Image tall_and_empty = rgb;
+  tall_and_empty.width = 0;
+  tall_and_empty.height = 0x7FFFFFFFu;
+  tall_and_empty.step = 0;
+  ASSERT_EQ(ReadColour(tall_and_empty, &c), "");
+  EXPECT_TRUE(c.bgr.empty());
+  sensor_msgs::Image huge = rgb;
+  huge.width = huge.height = 1u << 16;
+  EXPECT_NE(ReadColour(huge, &c).find("more than"), std::string::npos);
+  // A 16-bit image whose step is not a whole number of pixels: OpenCV's own exception, caught.
+  sensor_msgs::Image odd_step;
+  odd_step.width = 1;
+  odd_step.height = 1;
+  odd_step.encoding = sensor_msgs::image_encodings::MONO16;
+  odd_step.step = 3;
+  odd_step.data.assign(3, 0);
+  EXPECT_NE(ReadColour(odd_step, &c), "");
   sensor_msgs::Image truncated = rgb;
   truncated.height = 1000;  // 1000 rows claimed, one sent
   EXPECT_NE(ReadColour(truncated, &c).find("bytes"), std::string::npos);
