@@ -23,8 +23,8 @@ std::string Name(FuzzedDataProvider& in) {
 }
 
 std::string Encoding(FuzzedDataProvider& in) {
-  static const char* kEncodings[] = {"16UC1", "32FC1", "rgb8", "bgr8", "mono8", "bgra8",
-                                     "mono16", "8UC3", "64FC1", "bayer_rggb8"};
+  static const char* kEncodings[] = {"16UC1", "32FC1",  "rgb8", "bgr8",  "mono8",
+                                     "bgra8", "mono16", "8UC3", "64FC1", "bayer_rggb8"};
   return in.ConsumeBool() ? in.PickValueInArray(kEncodings) : in.ConsumeRandomLengthString(12);
 }
 
