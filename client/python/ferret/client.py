@@ -35,7 +35,11 @@ class Client:
     def __init__(self, address, token=None, tls_ca=None, timeout=30.0):
         options = [("grpc.max_receive_message_length", 64 << 20),
                    ("grpc.max_send_message_length", 64 << 20),
-                   ("grpc.keepalive_time_ms", 30000)]
+                   ("grpc.keepalive_time_ms", 30000),
+                   # gRPC's reconnect backoff grows to 120 s; capped so that the channel is
+                   # back within 2 s of a restarted server (as the C++ client's)
+                   ("grpc.initial_reconnect_backoff_ms", 250),
+                   ("grpc.max_reconnect_backoff_ms", 2000)]
         if tls_ca is not None:
             with open(tls_ca, "rb") as f:
                 credentials = grpc.ssl_channel_credentials(root_certificates=f.read())
@@ -182,10 +186,10 @@ class _Stream:
 class RobotSession:
     """The robot's side of one session (see the module comment). `step_timeout`: seconds a
     step may take before it is cancelled and resent on a new stream (default: the budget's
-    seconds plus 30); `max_reconnects` per step; `backoff`: the first wait, doubled per
-    attempt up to 5 s."""
+    seconds plus 30); `max_reconnects` per step (16: ~56 s of waiting in all, enough to ride
+    out a server restart); `backoff`: the first wait, doubled per attempt up to 5 s."""
 
-    def __init__(self, client, session_id, step_timeout=0.0, max_reconnects=8, backoff=0.1):
+    def __init__(self, client, session_id, step_timeout=0.0, max_reconnects=16, backoff=0.1):
         self.client = client
         self.id = session_id
         self.step_timeout = step_timeout

@@ -38,7 +38,7 @@ struct SearchBridgeOptions {
   std::uint64_t seed = 0;                // the session's; 0: the server draws one
   std::map<std::string, std::string> labels;
   double step_timeout_seconds = 0;  // 0: the budget plus 30 s
-  int max_reconnects = 8;
+  int max_reconnects = 16;          // per step (RobotSessionOptions)
 
   // INVALID_ARGUMENT naming the option: no server or scene, an unknown planner, a negative
   // budget or timeout.
