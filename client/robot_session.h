@@ -37,7 +37,7 @@ struct RobotSessionOptions {
   double step_timeout_seconds = 0.0;
   // Per Step. With the backoff below, 16 attempts wait ~56 s in all: a step rides out a server
   // restart that long (16 sensor sessions at 1 s budgets take ~18 s to restore on 2 cores,
-  // and used 8 attempts).
+  // and their robots used 8-9 attempts).
   int max_reconnects = 16;
   double reconnect_backoff = 0.1;  // seconds, doubled per attempt, at most 5 s
 };
