@@ -93,7 +93,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       for (int i = 0; i < n; ++i) joints.name.push_back(Name(in));
       const int p = in.ConsumeIntegralInRange<int>(0, 4);
       for (int i = 0; i < p; ++i) joints.position.push_back(in.ConsumeFloatingPoint<double>());
-      (void)rb::ReadJoints(joints, "x", "y", "z", &capture);
+      rb::Joints read;
+      (void)rb::ReadJoints(joints, "x", "y", "z", &read);
       break;
     }
     default: {

@@ -127,11 +127,12 @@ function(ferret_ros_target target)
   target_include_directories(${target} SYSTEM PRIVATE ${FERRET_ROS_INCLUDE_DIRS})
 endfunction()
 
-add_library(ferret_ros_adapter STATIC adapter/ros_convert.cc adapter/belief_markers.cc)
+add_library(ferret_ros_adapter STATIC adapter/ros_convert.cc adapter/belief_markers.cc
+                                      adapter/bridge_node.cc)
 ferret_ros_target(ferret_ros_adapter)
 target_link_libraries(ferret_ros_adapter PUBLIC ferret_msgs PkgConfig::FERRET_ROS $<LINK_ONLY:ferret_ros_core>)
 
-add_executable(ferret_ros_bridge adapter/bridge_node.cc adapter/ferret_ros_bridge_main.cc)
+add_executable(ferret_ros_bridge adapter/ferret_ros_bridge_main.cc)
 ferret_ros_target(ferret_ros_bridge)
 target_link_libraries(ferret_ros_bridge PRIVATE ferret_ros_adapter $<LINK_ONLY:ferret_ros_core>)
 

@@ -38,6 +38,24 @@ ExecutionOutcome FromDone(std::uint8_t outcome) {
 
 }  // namespace
 
+absl::Status BridgeNodeOptions::Validate() const {
+  auto bad = [](const std::string& name, double value, const char* rule) {
+    return absl::InvalidArgumentError("~" + name + " = " + std::to_string(value) + ": " + rule);
+  };
+  if (frame_buffer < 1) return bad("frame_buffer", frame_buffer, "must be >= 1");
+  if (max_frame_failures < 1) return bad("max_frame_failures", max_frame_failures, "must be >= 1");
+  if (!(sync_slop_seconds >= 0)) return bad("sync_slop_seconds", sync_slop_seconds, "must be >= 0");
+  if (!(frame_timeout_seconds > 0)) {
+    return bad("frame_timeout_seconds", frame_timeout_seconds, "must be > 0");
+  }
+  if (!(action_timeout_seconds > 0)) {
+    return bad("action_timeout_seconds", action_timeout_seconds, "must be > 0");
+  }
+  if (!(tf_timeout_seconds >= 0))
+    return bad("tf_timeout_seconds", tf_timeout_seconds, "must be >= 0");
+  return absl::OkStatus();
+}
+
 BridgeNode::BridgeNode(const ros::NodeHandle& nh, const BridgeNodeOptions& options,
                        std::unique_ptr<SearchBridge> bridge)
     : nh_(nh),
@@ -133,14 +151,11 @@ void BridgeNode::OnDone(const ferret_msgs::ActionDoneConstPtr& done) {
 
 void BridgeNode::OnJoints(const sensor_msgs::JointStateConstPtr& joints) {
   std::lock_guard<std::mutex> lock(mu_);
-  SensorCapture c;
-  c.head_pan = joints_.head_pan;
-  c.head_tilt = joints_.head_tilt;
-  c.lift_height = joints_.lift_height;
+  // Only a message with every configured joint (drivers often publish arms and heads apart).
+  Joints read = joints_;
   if (ReadJoints(*joints, options_.head_pan_joint, options_.head_tilt_joint, options_.lift_joint,
-                 &c)) {
-    joints_ = {c.head_pan, c.head_tilt, c.lift_height};
-    joints_seen_ = true;
+                 &read)) {
+    joints_ = read;
   }
 }
 

@@ -57,6 +57,10 @@ struct BridgeNodeOptions {
   // INVALID_ARGUMENT) before the goal is aborted with the last reason; each is logged.
   int max_frame_failures = 3;
   double marker_min_probability = 1e-3;  // guess cells drawn at or above this P(target)
+
+  // INVALID_ARGUMENT naming the parameter: frame_buffer or max_frame_failures below 1, a
+  // timeout not above 0 (tf's may be 0), a negative slop.
+  absl::Status Validate() const;
 };
 
 class BridgeNode {
@@ -109,7 +113,6 @@ class BridgeNode {
   std::deque<Frame> frames_;
   std::deque<ferret_msgs::ActionDone> dones_;
   Joints joints_;
-  bool joints_seen_ = false;
 
   actionlib::SimpleActionServer<ferret_msgs::FindObjectAction> server_;
 };

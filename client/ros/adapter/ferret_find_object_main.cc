@@ -20,30 +20,9 @@
 #include <ferret_msgs/PlannedAction.h>
 #include <ros/ros.h>
 
+#include <nlohmann/json.hpp>
+
 namespace {
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
-}
-
-std::string JsonNumbers(const std::vector<double>& v) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%s%.6f", i ? ", " : "", v[i]);
-    out += buf;
-  }
-  return out + "]";
-}
 
 const char* StatusName(std::uint8_t s) {
   switch (s) {
@@ -135,23 +114,28 @@ int main(int argc, char** argv) {
     }
   }
   const ferret_msgs::FindObjectResultConstPtr r = client.getResult();
-  ros::Duration(0.2).sleep();  // the last planned action may still be in flight
+  // The planned actions come on a topic of their own: wait (briefly) until each step's is in.
+  for (int i = 0; i < 100; ++i) {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (actions.size() >= r->steps) break;
+    }
+    ros::Duration(0.01).sleep();
+  }
   std::lock_guard<std::mutex> lock(mu);
   if (json) {
-    std::printf(
-        "{\"status\": %s, \"message\": %s, \"session_id\": %s, \"steps\": %u, "
-        "\"object_id\": %llu, \"probability\": %.6f, \"actions\": [",
-        JsonString(StatusName(r->status)).c_str(), JsonString(r->message).c_str(),
-        JsonString(r->session_id).c_str(), r->steps, static_cast<unsigned long long>(r->object_id),
-        r->probability);
-    for (std::size_t i = 0; i < actions.size(); ++i) {
-      std::printf("%s%s", i ? ", " : "", JsonString(actions[i]).c_str());
-    }
-    std::printf(
-        "], \"step_seconds\": %s, \"server_seconds\": %s, \"latency_seconds\": %s, "
-        "\"bridge_seconds\": %s}\n",
-        JsonNumbers(step_seconds).c_str(), JsonNumbers(server_seconds).c_str(),
-        JsonNumbers(latency_seconds).c_str(), JsonNumbers(bridge_seconds).c_str());
+    const nlohmann::json out = {{"status", StatusName(r->status)},
+                                {"message", r->message},
+                                {"session_id", r->session_id},
+                                {"steps", r->steps},
+                                {"object_id", r->object_id},
+                                {"probability", r->probability},
+                                {"actions", actions},
+                                {"step_seconds", step_seconds},
+                                {"server_seconds", server_seconds},
+                                {"latency_seconds", latency_seconds},
+                                {"bridge_seconds", bridge_seconds}};
+    std::printf("%s\n", out.dump().c_str());
   } else {
     std::printf("%s after %u steps: %s\n", StatusName(r->status), r->steps, r->message.c_str());
   }

@@ -70,12 +70,14 @@ int main(int argc, char** argv) {
   ros::NodeHandle p("~");
   const SearchBridgeOptions bridge_options = ReadBridgeOptions(p);
   const BridgeNodeOptions node_options = ReadNodeOptions(p);
-  if (node_options.frame_buffer < 1 || node_options.max_frame_failures < 1 ||
-      !(node_options.sync_slop_seconds >= 0) || !(node_options.frame_timeout_seconds > 0) ||
-      !(node_options.action_timeout_seconds > 0) || !(node_options.tf_timeout_seconds >= 0)) {
+  if (bridge_options.scene_file.empty()) {
     ROS_FATAL(
-        "ferret_ros_bridge: ~frame_buffer and ~max_frame_failures must be >= 1, the "
-        "timeouts > 0, the slop >= 0");
+        "ferret_ros_bridge: ~scene is required: the scene YAML whose workspace, robot and "
+        "target size the session takes (scenes/ has examples)");
+    return 2;
+  }
+  if (absl::Status s = node_options.Validate(); !s.ok()) {
+    ROS_FATAL("ferret_ros_bridge: %s", std::string(s.message()).c_str());
     return 2;
   }
   auto bridge = SearchBridge::Create(bridge_options);

@@ -25,21 +25,14 @@
 #include <rosbag/bag.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <nlohmann/json.hpp>
+
 #include "client/ros/adapter/ros_convert.h"
 #include "client/ros/core/sim_executive.h"
 
 namespace {
 
 using namespace ferret::client::ros_bridge;
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
 
 class SimRobotNode {
  public:
@@ -128,14 +121,11 @@ class SimRobotNode {
     ended_ = true;
     ROS_INFO("ferret_sim_robot: %s after %d steps", exec_->outcome().c_str(), exec_->steps());
     if (!outcome_file_.empty()) {
-      std::ofstream out(outcome_file_);
-      out << "{\"scene\": " << JsonString(exec_->scene_name())
-          << ", \"outcome\": " << JsonString(exec_->outcome()) << ", \"steps\": " << exec_->steps()
-          << ", \"actions\": [";
-      for (std::size_t i = 0; i < exec_->actions().size(); ++i) {
-        out << (i ? ", " : "") << JsonString(exec_->actions()[i]);
-      }
-      out << "]}\n";
+      const nlohmann::json outcome = {{"scene", exec_->scene_name()},
+                                      {"outcome", exec_->outcome()},
+                                      {"steps", exec_->steps()},
+                                      {"actions", exec_->actions()}};
+      std::ofstream(outcome_file_) << outcome.dump() << "\n";
     }
     if (bag_) bag_->close();
     bag_.reset();

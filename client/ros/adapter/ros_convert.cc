@@ -165,8 +165,7 @@ CameraModel ReadCameraInfo(const sensor_msgs::CameraInfo& info) {
 }
 
 bool ReadJoints(const sensor_msgs::JointState& state, const std::string& head_pan_joint,
-                const std::string& head_tilt_joint, const std::string& lift_joint,
-                SensorCapture* capture) {
+                const std::string& head_tilt_joint, const std::string& lift_joint, Joints* joints) {
   bool all = true;
   auto read = [&](const std::string& name, double* out) {
     if (name.empty()) return;
@@ -178,9 +177,9 @@ bool ReadJoints(const sensor_msgs::JointState& state, const std::string& head_pa
     }
     all = false;
   };
-  read(head_pan_joint, &capture->head_pan);
-  read(head_tilt_joint, &capture->head_tilt);
-  read(lift_joint, &capture->lift_height);
+  read(head_pan_joint, &joints->head_pan);
+  read(head_tilt_joint, &joints->head_tilt);
+  read(lift_joint, &joints->lift_height);
   return all;
 }
 

@@ -44,11 +44,10 @@ std::string ReadColour(const sensor_msgs::Image& image, SensorCapture* capture);
 // The intrinsics of K (fx, fy, cx, cy) and the image size.
 CameraModel ReadCameraInfo(const sensor_msgs::CameraInfo& info);
 
-// The named joints' positions into head_pan, head_tilt, lift_height; a name that is "" or not
-// in the message leaves its value as it was. True when every non-empty name was found.
+// The named joints' positions into *joints; a name that is "" or not in the message leaves
+// its value as it was. True when every non-empty name was found.
 bool ReadJoints(const sensor_msgs::JointState& state, const std::string& head_pan_joint,
-                const std::string& head_tilt_joint, const std::string& lift_joint,
-                SensorCapture* capture);
+                const std::string& head_tilt_joint, const std::string& lift_joint, Joints* joints);
 
 Pose3 ToPose3(const geometry_msgs::Transform& transform);
 // The planar pose of a transform: x, y and the yaw of its rotation.

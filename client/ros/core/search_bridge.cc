@@ -41,7 +41,6 @@ struct SearchBridge::Impl {
   std::unique_ptr<v1::Ferret::Stub> stub;
   std::unique_ptr<RobotSession> session;
   std::uint32_t steps = 0;
-  std::vector<std::pair<std::string, Pose2>> base_poses;
 };
 
 absl::StatusOr<std::unique_ptr<SearchBridge>> SearchBridge::Create(
@@ -60,9 +59,6 @@ absl::StatusOr<std::unique_ptr<SearchBridge>> SearchBridge::Create(
   }
   impl->base_config.set_seed(options.seed);
   for (const auto& [k, v] : options.labels) (*impl->base_config.mutable_labels())[k] = v;
-  for (const world::BasePose& b : impl->scene.workspace.base_poses) {
-    impl->base_poses.push_back({b.name, {b.x, b.y, b.yaw}});
-  }
   impl->connection.server = options.server;
   impl->connection.token = options.token;
   impl->connection.tls_ca = options.tls_ca;
@@ -133,9 +129,6 @@ std::string SearchBridge::session_id() const {
   return impl_->session ? impl_->session->id() : std::string();
 }
 std::uint32_t SearchBridge::steps() const { return impl_->steps; }
-const std::vector<std::pair<std::string, Pose2>>& SearchBridge::base_poses() const {
-  return impl_->base_poses;
-}
 Joints SearchBridge::initial_joints() const {
   const world::Workspace& w = impl_->scene.workspace;
   const auto& head = w.head_presets[static_cast<std::size_t>(w.initial.head)];

@@ -68,7 +68,6 @@ class SearchBridge {
 
   std::string session_id() const;  // "" before Start and after Close
   std::uint32_t steps() const;     // steps of the current search
-  const std::vector<std::pair<std::string, Pose2>>& base_poses() const;
   // The head and lift of the workspace's initial configuration (for a robot that reports no
   // joint states: the bridge then reports what it last commanded, starting here).
   Joints initial_joints() const;

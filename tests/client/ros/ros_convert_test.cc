@@ -9,6 +9,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include "client/ros/adapter/belief_markers.h"
+#include "client/ros/adapter/bridge_node.h"
 
 namespace ferret::client::ros_bridge {
 namespace {
@@ -206,12 +207,12 @@ TEST(RosConvertTest, CameraInfoJointsAndTransformsReadBack) {
   joints.head_pan = 0.25;
   joints.head_tilt = 0.5;
   joints.lift_height = 0.3;
-  SensorCapture read;
+  Joints read;
   EXPECT_TRUE(ReadJoints(ToJointStateMessage(joints, "pan", "tilt", "lift", ros::Time(5)), "pan",
                          "tilt", "lift", &read));
   EXPECT_EQ(read.head_tilt, 0.5);
   EXPECT_EQ(read.lift_height, 0.3);
-  SensorCapture partial;
+  Joints partial;
   partial.lift_height = 9;
   EXPECT_FALSE(ReadJoints(ToJointStateMessage(joints, "pan", "tilt", "other", ros::Time(5)), "pan",
                           "tilt", "lift", &partial));
@@ -283,6 +284,22 @@ TEST(BeliefMarkersTest, ObjectsGuessAndPosesAreDrawnAfterClearingTheLastOnes) {
   EXPECT_EQ(declared, 1);
   EXPECT_EQ(guess_points, 2);
   EXPECT_EQ(arrows, 1);
+}
+
+TEST(BridgeNodeOptionsTest, AParameterOutOfRangeIsNamed) {
+  EXPECT_TRUE(BridgeNodeOptions().Validate().ok());
+  BridgeNodeOptions o;
+  o.frame_buffer = 0;
+  EXPECT_NE(o.Validate().message().find("~frame_buffer"), std::string::npos);
+  o = {};
+  o.action_timeout_seconds = 0;
+  EXPECT_NE(o.Validate().message().find("~action_timeout_seconds"), std::string::npos);
+  o = {};
+  o.sync_slop_seconds = NAN;
+  EXPECT_NE(o.Validate().message().find("~sync_slop_seconds"), std::string::npos);
+  o = {};
+  o.tf_timeout_seconds = 0;  // no waiting for tf is allowed
+  EXPECT_TRUE(o.Validate().ok());
 }
 
 }  // namespace
