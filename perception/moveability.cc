@@ -29,6 +29,10 @@ absl::Status MoveabilityOptions::Validate() const {
         fmt::format("MoveabilityOptions: samples = {} and representatives = {} must be >= 1",
                     samples, representatives));
   }
+  if (!(width_error >= 0.0 && width_error < 1.0)) {
+    return absl::InvalidArgumentError(
+        fmt::format("MoveabilityOptions: width_error = {} m, must be in [0, 1)", width_error));
+  }
   return absl::OkStatus();
 }
 
@@ -42,6 +46,7 @@ MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points
   const Eigen::Vector3d h = box.extents / 2.0;
   world::Rng rng(options.seed);
   std::vector<cv::Point3f> centres;
+  std::vector<double> weights;  // per candidate: how sure the grasp fits across the box
   for (int s = 0; s < options.samples; ++s) {
     const Eigen::Vector3d& p = points[rng.UniformInt(static_cast<std::uint32_t>(points.size()))];
     const Eigen::Vector3d local = box.ToBox(p);
@@ -57,13 +62,19 @@ MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points
     }
     // A top point is grasped from above, closing along the narrower horizontal axis.
     const int closing = axis == 2 ? (box.extents.x() <= box.extents.y() ? 0 : 1) : axis;
-    if (box.extents[closing] > opening) continue;
+    const double width = box.extents[closing];
+    double weight = 1.0;
+    if (width > opening) {
+      if (!(width < opening + options.width_error)) continue;
+      weight = (opening + options.width_error - width) / options.width_error;
+    }
     Eigen::Vector3d c = local;
     c[closing] = 0.0;  // midway between the two contacts
     if (axis == 2) c.z() = h.z() - std::min(0.03, h.z());
     const Eigen::Vector3d g = box.ToMap(c);
     centres.emplace_back(static_cast<float>(g.x()), static_cast<float>(g.y()),
                          static_cast<float>(g.z()));
+    weights.push_back(weight);
   }
   result.candidates = static_cast<int>(centres.size());
   if (centres.empty()) return result;
@@ -96,11 +107,13 @@ MoveabilityResult EstimateMoveability(const std::vector<Eigen::Vector3d>& points
     }
     if (reachable[static_cast<std::size_t>(i)]) ++result.reachable_representatives;
   }
-  int good = 0;
+  double good = 0.0;
   for (int r = 0; r < labels.rows; ++r) {
-    if (reachable[static_cast<std::size_t>(labels.at<int>(r, 0))]) ++good;
+    if (reachable[static_cast<std::size_t>(labels.at<int>(r, 0))]) {
+      good += weights[static_cast<std::size_t>(r)];
+    }
   }
-  result.r_move = static_cast<double>(good) / static_cast<double>(labels.rows);
+  result.r_move = good / static_cast<double>(labels.rows);
   return result;
 }
 

@@ -6,8 +6,14 @@
 // narrower horizontal axis), and the candidate is antipodal when the opposite face is within the
 // gripper's opening. The candidates' centres are reduced by k-means to k representative grasps;
 // r_move is the share of candidates whose representative is reachable from a base pose the
-// robot has visited, under the reach model below. An object wider than the gripper on every
-// axis has no grasp and gets 0.
+// robot has visited, under the reach model below.
+//
+// The box is fitted to fused points, which the registration's residual and the voxels widen
+// (in ferret-sim's shelf_3 an 8 cm box is fitted 9.3-9.5 cm wide, a 9 cm jar 9.7 cm): a
+// candidate across a box wider than the opening by less than `width_error` counts with a weight
+// falling linearly from 1 to 0 over that margin, so that a graspable object measured a little
+// too wide keeps a chance (failed removals lower it, ModelOptions::failed_removal_discount)
+// instead of never being tried. An object wider than that on every axis gets 0.
 //
 // Reach model: the shoulder sits at `shoulder_in_base` (x forward, z up; raised by the lift
 // level) and reaches every point within `arm_reach` of it. For a pick the robot may drive up
@@ -42,13 +48,14 @@ struct MoveabilityOptions {
   int samples = 120;
   int representatives = 5;  // k of k-means
   std::uint64_t seed = 7;
+  double width_error = 0.02;  // metres a fitted box may be wider than its object (>= 0)
 
   absl::Status Validate() const;
 };
 
 struct MoveabilityResult {
   double r_move = 0.0;
-  int candidates = 0;  // antipodal grasp candidates
+  int candidates = 0;  // antipodal grasp candidates (any weight above 0)
   int reachable_representatives = 0;
 };
 

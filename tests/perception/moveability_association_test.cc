@@ -44,6 +44,36 @@ TEST(MoveabilityTest, GraspableReachableObjectsScoreAndOthersDoNot) {
   EXPECT_EQ(EstimateMoveability(FacePoints(can), can, {}, lifts, reach, {}).r_move, 0.0);
 }
 
+TEST(MoveabilityTest, ABoxFittedALittleWiderThanTheGripperKeepsAChance) {
+  // Fetch's opening leaves 9 cm for a grasp. A flour box 8 cm deep, fitted 9.4 cm deep from
+  // fused views, is still worth trying, less so the wider it looks; 11 cm and more is not.
+  const ReachModel reach = ReachModel::For(world::FetchLike());
+  const std::vector<double> lifts = {0.0, 0.3};
+  const std::vector<Pose2D> front = {{0.0, 0.0, 0.0}};
+  const auto r_move = [&](double depth, const MoveabilityOptions& options) {
+    const world::Box box{Eigen::Vector3d(0.9, 0.0, 0.8), 0.0, Eigen::Vector3d(depth, 0.22, 0.26)};
+    return EstimateMoveability(FacePoints(box), box, front, lifts, reach, options).r_move;
+  };
+  const double exact = r_move(0.08, {});
+  const double slightly = r_move(0.094, {});
+  const double more = r_move(0.104, {});
+  EXPECT_GT(exact, 0.9);
+  EXPECT_GT(slightly, 0.6);
+  EXPECT_LT(slightly, exact);
+  EXPECT_GT(more, 0.0);
+  EXPECT_LT(more, slightly);
+  EXPECT_EQ(r_move(0.111, {}), 0.0);
+  // Without the margin, a box a millimetre too wide is never tried.
+  MoveabilityOptions strict;
+  strict.width_error = 0.0;
+  EXPECT_GT(r_move(0.08, strict), 0.9);
+  EXPECT_EQ(r_move(0.094, strict), 0.0);
+
+  MoveabilityOptions bad;
+  bad.width_error = -0.01;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 TEST(AssociationTest, KeepsIdsWhileBoxesGrowAndStartsNewOnesForNewObjects) {
   Tracker tracker(0.05);
   world::Box a{Eigen::Vector3d(1.0, 0.0, 0.8), 0.0, Eigen::Vector3d(0.02, 0.2, 0.3)};
