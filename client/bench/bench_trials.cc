@@ -102,8 +102,10 @@ int RunTrials(const BenchRun& run, const std::vector<Job>& todo, int concurrency
         r["step_seconds_total"] = x.step_seconds_total;
         r["fresh_simulations"] = x.fresh_simulations;
         r["replayed_histories"] = x.replayed_histories;
+        r["actions"] = x.actions;
         grpc::ClientContext ctx;
         Authorize(c, &ctx);
+        RouteTo(x.session_id, &ctx);
         v1::CloseSessionRequest close;
         close.set_session_id(x.session_id);
         v1::Session closed;
