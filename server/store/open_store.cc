@@ -21,9 +21,10 @@ std::string RedactedStore(const std::string& store) {
   return store.substr(0, colon + 1) + "***" + store.substr(at);
 }
 
-absl::StatusOr<std::unique_ptr<SessionStore>> OpenSessionStore(const std::string& store) {
+absl::StatusOr<std::unique_ptr<SessionStore>> OpenSessionStore(const std::string& store,
+                                                               const PostgresReplica& replica) {
   if (IsPostgresStore(store)) {
-    auto pg = PostgresSessionStore::Open(store);
+    auto pg = PostgresSessionStore::Open(store, 4, replica);
     if (!pg.ok()) return pg.status();
     return std::unique_ptr<SessionStore>(*std::move(pg));
   }

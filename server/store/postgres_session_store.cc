@@ -2,14 +2,21 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <functional>
+#include <map>
+#include <optional>
+#include <set>
+#include <thread>
 #include <utility>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <pqxx/pqxx>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
 
 namespace ferret::server {
 namespace {
@@ -59,6 +66,18 @@ CREATE TABLE IF NOT EXISTS step_frames (
   PRIMARY KEY (session_id, sequence)
 );
 )sql";
+
+// Replicas (postgres_session_store.h): who holds each session, at which epoch, until when
+// (database time, Unix seconds). Added to a store created before replicas existed.
+constexpr const char* kReplicaColumns = R"sql(
+ALTER TABLE sessions ADD COLUMN IF NOT EXISTS holder TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN IF NOT EXISTS epoch BIGINT NOT NULL DEFAULT 0;
+ALTER TABLE sessions ADD COLUMN IF NOT EXISTS lease_until DOUBLE PRECISION NOT NULL DEFAULT 0;
+)sql";
+// Held by the transaction that creates the schema, so that replicas starting together do not
+// race on CREATE TABLE.
+constexpr std::int64_t kSchemaLock = 0x6665727265747363;  // "ferretsc"
+constexpr const char* kNow = "extract(epoch from clock_timestamp())";
 
 constexpr const char* kSessionColumns =
     "id, owner, request_id, config, seed, state, outcome, created_at, updated_at, "
@@ -158,7 +177,7 @@ class PostgresSessionStore::Pool {
   // Inside a writing transaction: the backend holding the store's lock is still there, so no
   // other ferretd can have taken the store (a server restart ends it, and the store is
   // refused from then on).
-  void Fence(pqxx::work& w) const {
+  void FenceStore(pqxx::transaction_base& w) const {
     if (w.exec_params("SELECT 1 FROM pg_locks WHERE locktype = 'advisory' AND granted AND pid = $1",
                       holder_pid_)
             .empty()) {
@@ -210,58 +229,351 @@ class PostgresSessionStore::Pool {
   std::vector<std::unique_ptr<pqxx::connection>> free_ ABSL_GUARDED_BY(mu_);
 };
 
+// The sessions this replica holds, at their epochs, and the thread that renews the leases of
+// those used (looked up or written) within a lease: a session whose robot is routed to another
+// replica (the proxy's hash moved) is no longer renewed here, so that replica takes it over
+// once the lease ends. Holding survives an expired lease: the session is this replica's until
+// another takes it (its writes check the epoch, not the lease).
+class PostgresSessionStore::Leases {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  Leases(double lease_seconds, std::function<void()> renew)
+      : lease_(absl::Seconds(lease_seconds)),
+        renew_(std::move(renew)),
+        thread_([this] { Run(); }) {}
+  ~Leases() {
+    {
+      absl::MutexLock lock(&mu_);
+      stop_ = true;
+    }
+    thread_.join();
+  }
+  Leases(const Leases&) = delete;
+  Leases& operator=(const Leases&) = delete;
+
+  void Hold(const std::string& id, std::int64_t epoch) {
+    absl::MutexLock lock(&mu_);
+    held_[id] = {epoch, Clock::now()};
+  }
+  // The epoch `id` is held at (and the session counts as used now).
+  std::optional<std::int64_t> Use(const std::string& id) {
+    absl::MutexLock lock(&mu_);
+    auto it = held_.find(id);
+    if (it == held_.end()) return std::nullopt;
+    it->second.used = Clock::now();
+    return it->second.epoch;
+  }
+  // Forgets `id` when it is still held at `epoch` (a newer take-over by this replica stays).
+  void Drop(const std::string& id, std::optional<std::int64_t> epoch = std::nullopt) {
+    absl::MutexLock lock(&mu_);
+    auto it = held_.find(id);
+    if (it != held_.end() && (!epoch || it->second.epoch == *epoch)) held_.erase(it);
+  }
+  // Every held session with its epoch; `in_use`: those used within a lease.
+  std::map<std::string, std::int64_t> Held(std::vector<std::string>* in_use) const {
+    absl::MutexLock lock(&mu_);
+    const Clock::time_point since = Clock::now() - absl::ToChronoNanoseconds(lease_);
+    std::map<std::string, std::int64_t> out;
+    for (const auto& [id, h] : held_) {
+      out.emplace(id, h.epoch);
+      if (h.used >= since) in_use->push_back(id);
+    }
+    return out;
+  }
+
+ private:
+  struct Entry {
+    std::int64_t epoch = 0;
+    Clock::time_point used;
+  };
+
+  void Run() {
+    for (;;) {
+      {
+        absl::MutexLock lock(&mu_);
+        mu_.AwaitWithTimeout(absl::Condition(&stop_), lease_ / 3);
+        if (stop_) return;
+      }
+      renew_();
+    }
+  }
+
+  const absl::Duration lease_;
+  const std::function<void()> renew_;
+  mutable absl::Mutex mu_;
+  std::map<std::string, Entry> held_ ABSL_GUARDED_BY(mu_);
+  bool stop_ ABSL_GUARDED_BY(mu_) = false;
+  std::thread thread_;  // last: starts once the rest is built
+};
+
+absl::Status PostgresReplica::Validate() const {
+  if (id.size() > 128) return absl::InvalidArgumentError("replica id is longer than 128 bytes");
+  if (!(lease_seconds > 0.0 && lease_seconds <= 3600.0)) {
+    return absl::InvalidArgumentError(
+        fmt::format("lease_seconds = {}, must be in (0, 3600]", lease_seconds));
+  }
+  return absl::OkStatus();
+}
+
+std::int64_t PostgresSessionStore::ReplicaLockKey(const std::string& id) {
+  // FNV-1a, 64 bits, over a prefix and the id.
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const char c : "ferret replica " + id) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ULL;
+  }
+  return static_cast<std::int64_t>(h);
+}
+
 absl::StatusOr<std::unique_ptr<PostgresSessionStore>> PostgresSessionStore::Open(
-    const std::string& url, int connections) {
+    const std::string& url, int connections, PostgresReplica replica) {
   if (connections < 1) {
     return absl::InvalidArgumentError(
         fmt::format("a PostgreSQL store needs at least one connection, not {}", connections));
   }
+  if (absl::Status s = replica.Validate(); !s.ok()) return s;
+  const bool shared = !replica.id.empty();
+  const std::int64_t key = shared ? ReplicaLockKey(replica.id) : kAdvisoryLock;
   std::unique_ptr<pqxx::connection> holder;
   try {
     holder = std::make_unique<pqxx::connection>(url);
-    pqxx::nontransaction n(*holder);
-    // Named, so that a refused ferretd can say which one holds the store.
-    char host[256] = {};
-    (void)::gethostname(host, sizeof(host) - 1);
-    n.exec_params("SELECT set_config('application_name', $1, false)",
-                  fmt::format("ferretd pid {} on {}", ::getpid(), host));
-    if (!n.exec_params1("SELECT pg_try_advisory_lock($1)", kAdvisoryLock)[0].as<bool>()) {
-      const pqxx::result who = n.exec_params(
-          "SELECT a.application_name, COALESCE(host(a.client_addr), 'a local socket') FROM "
-          "pg_locks l JOIN pg_stat_activity a ON a.pid = l.pid WHERE l.locktype = 'advisory' AND "
-          "l.granted AND l.objsubid = 1 AND ((l.classid::bigint << 32) | l.objid::bigint) = $1",
-          kAdvisoryLock);
-      const std::string holder_name =
-          who.empty() ? std::string("a process that just released it")
-                      : fmt::format("{}, connected from {}", who[0][0].as<std::string>(),
-                                    who[0][1].as<std::string>());
-      return absl::FailedPreconditionError(fmt::format(
-          "store '{}' is in use by another ferretd ({}); stop that one, or give this one "
-          "another database",
-          holder->dbname(), holder_name));
+    {
+      pqxx::nontransaction n(*holder);
+      // Named, so that a refused ferretd can say which one holds the store.
+      char host[256] = {};
+      (void)::gethostname(host, sizeof(host) - 1);
+      n.exec_params(
+          "SELECT set_config('application_name', $1, false)",
+          shared ? fmt::format("ferretd replica {} (pid {} on {})", replica.id, ::getpid(), host)
+                 : fmt::format("ferretd pid {} on {}", ::getpid(), host));
+      if (!n.exec_params1("SELECT pg_try_advisory_lock($1)", key)[0].as<bool>()) {
+        const pqxx::result who = n.exec_params(
+            "SELECT a.application_name, COALESCE(host(a.client_addr), 'a local socket') FROM "
+            "pg_locks l JOIN pg_stat_activity a ON a.pid = l.pid WHERE l.locktype = 'advisory' AND "
+            "l.granted AND l.objsubid = 1 AND ((l.classid::bigint << 32) | l.objid::bigint) = $1",
+            key);
+        const std::string holder_name =
+            who.empty() ? std::string("a process that just released it")
+                        : fmt::format("{}, connected from {}", who[0][0].as<std::string>(),
+                                      who[0][1].as<std::string>());
+        if (shared) {
+          return absl::FailedPreconditionError(fmt::format(
+              "replica id '{}' of store '{}' is in use by another ferretd ({}); give each "
+              "replica its own id",
+              replica.id, holder->dbname(), holder_name));
+        }
+        return absl::FailedPreconditionError(fmt::format(
+            "store '{}' is in use by another ferretd ({}); stop that one, or give this one "
+            "another database, or run them as replicas (--replica-id)",
+            holder->dbname(), holder_name));
+      }
     }
-    n.exec(kSchema);
+    {
+      pqxx::work schema(*holder);
+      schema.exec_params("SELECT pg_advisory_xact_lock($1)", kSchemaLock);
+      schema.exec(kSchema);
+      schema.exec(kReplicaColumns);
+      schema.commit();
+    }
+    if (!shared) {
+      // A replica may hold sessions of this store: one ferretd alone must not write beside it.
+      pqxx::read_transaction t(*holder);
+      const pqxx::result r = t.exec(fmt::format(
+          "SELECT holder, lease_until - {} FROM sessions WHERE holder <> '' ORDER BY 2 DESC "
+          "LIMIT 1",
+          kNow));
+      if (!r.empty() && r[0][1].as<double>() > 0.0) {
+        return absl::FailedPreconditionError(fmt::format(
+            "store '{}' is shared by replicas (replica '{}' holds a session for {:.1f} s more); "
+            "run this ferretd as a replica too (--replica-id)",
+            holder->dbname(), r[0][0].as<std::string>(), r[0][1].as<double>()));
+      }
+    }
   } catch (const std::exception& e) {
     return absl::UnavailableError(fmt::format("cannot open store: {}", e.what()));
   }
-  return std::unique_ptr<PostgresSessionStore>(
-      new PostgresSessionStore(std::make_unique<Pool>(url, std::move(holder), connections)));
+  return std::unique_ptr<PostgresSessionStore>(new PostgresSessionStore(
+      std::make_unique<Pool>(url, std::move(holder), connections), std::move(replica)));
 }
 
-PostgresSessionStore::PostgresSessionStore(std::unique_ptr<Pool> pool) : pool_(std::move(pool)) {}
+PostgresSessionStore::PostgresSessionStore(std::unique_ptr<Pool> pool, PostgresReplica replica)
+    : replica_(std::move(replica)), pool_(std::move(pool)) {
+  if (shared()) {
+    leases_ = std::make_unique<Leases>(replica_.lease_seconds, [this] { Renew(); });
+  }
+}
 PostgresSessionStore::~PostgresSessionStore() = default;
 
+void PostgresSessionStore::Fence(pqxx::transaction_base& w, const std::string& id) {
+  if (!shared()) {
+    pool_->FenceStore(w);
+    return;
+  }
+  const std::optional<std::int64_t> mine = leases_->Use(id);
+  const pqxx::result r =
+      w.exec_params("SELECT holder, epoch FROM sessions WHERE id = $1 FOR UPDATE", id);
+  if (mine && !r.empty() && r[0][0].as<std::string>() == replica_.id &&
+      r[0][1].as<std::int64_t>() == *mine) {
+    return;
+  }
+  if (mine) leases_->Drop(id, mine);
+  const std::string now_held =
+      r.empty() || r[0][0].as<std::string>().empty()
+          ? std::string()
+          : fmt::format(" (replica '{}' holds it at epoch {})", r[0][0].as<std::string>(),
+                        r[0][1].as<std::int64_t>());
+  throw std::runtime_error(fmt::format(
+      "session {} is no longer held by replica '{}'{}: nothing was written; resend, the "
+      "replica that holds it answers",
+      id, replica_.id, now_held));
+}
+
 absl::Status PostgresSessionStore::CreateSession(const StoredSession& session) {
-  return pool_->Run([&](pqxx::connection& c) {
+  absl::Status status = pool_->Run([&](pqxx::connection& c) {
     pqxx::work w(c);
-    pool_->Fence(w);
+    if (!shared()) pool_->FenceStore(w);
     if (!w.exec_params("SELECT 1 FROM sessions WHERE id = $1", session.id).empty()) {
       return absl::AlreadyExistsError(fmt::format("session {} exists", session.id));
     }
     WriteSession(w, session, true);
+    if (shared()) {
+      w.exec_params(fmt::format("UPDATE sessions SET holder = $2, epoch = 1, lease_until = {} + "
+                                "$3 WHERE id = $1",
+                                kNow),
+                    session.id, replica_.id, replica_.lease_seconds);
+    }
     w.commit();
     return absl::OkStatus();
   });
+  if (status.ok() && shared()) leases_->Hold(session.id, 1);
+  return status;
+}
+
+absl::StatusOr<StoredSession> PostgresSessionStore::Acquire(const std::string& id) {
+  if (!shared()) return SessionStore::Acquire(id);
+  StoredSession row;
+  std::int64_t epoch = 0;
+  absl::Status status = pool_->Run([&](pqxx::connection& c) {
+    pqxx::work w(c);
+    const pqxx::result r = w.exec_params(
+        fmt::format("SELECT holder, lease_until - {} FROM sessions WHERE id = $1 FOR UPDATE", kNow),
+        id);
+    if (r.empty()) return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+    const std::string holder = r[0][0].as<std::string>();
+    const double lease_left = r[0][1].as<double>();
+    if (!holder.empty() && holder != replica_.id && lease_left > 0.0) {
+      // The holder's lock lives as long as its process's connection (looked at, not taken: a
+      // restarting holder must find it free).
+      const bool gone =
+          w.exec_params(
+               "SELECT 1 FROM pg_locks WHERE locktype = 'advisory' AND granted AND objsubid = 1 "
+               "AND ((classid::bigint << 32) | objid::bigint) = $1",
+               ReplicaLockKey(holder))
+              .empty();
+      if (!gone) {
+        return absl::UnavailableError(
+            fmt::format("session {} is held by replica '{}' (its lease runs {:.1f} s more); "
+                        "resend: it is taken over when that replica is gone or its lease ends",
+                        id, holder, lease_left));
+      }
+    }
+    epoch = w.exec_params1(fmt::format("UPDATE sessions SET holder = $2, epoch = epoch + 1, "
+                                       "lease_until = {} + $3 WHERE id = $1 RETURNING epoch",
+                                       kNow),
+                           id, replica_.id, replica_.lease_seconds)[0]
+                .as<std::int64_t>();
+    row = ReadSession(
+        w.exec_params1(fmt::format("SELECT {} FROM sessions WHERE id = $1", kSessionColumns), id));
+    w.commit();
+    if (!holder.empty() && holder != replica_.id) {
+      spdlog::info("session {} taken over from replica '{}' ({}), epoch {}", id, holder,
+                   lease_left > 0.0 ? "gone" : "lease ended", epoch);
+    }
+    return absl::OkStatus();
+  });
+  if (!status.ok()) return status;
+  leases_->Hold(id, epoch);
+  return row;
+}
+
+bool PostgresSessionStore::Holds(const std::string& id) const {
+  return !shared() || leases_->Use(id).has_value();
+}
+
+void PostgresSessionStore::Release(const std::string& id) {
+  if (!shared()) return;
+  const std::optional<std::int64_t> mine = leases_->Use(id);
+  if (!mine) return;
+  leases_->Drop(id, mine);
+  const absl::Status s = pool_->Run([&](pqxx::connection& c) {
+    pqxx::work w(c);
+    w.exec_params(
+        "UPDATE sessions SET holder = '', lease_until = 0 WHERE id = $1 AND holder = $2 AND "
+        "epoch = $3",
+        id, replica_.id, *mine);
+    w.commit();
+    return absl::OkStatus();
+  });
+  // Not released: it is free anyway once its lease ends.
+  if (!s.ok()) spdlog::warn("session {} not released: {}", id, std::string(s.message()));
+}
+
+namespace {
+
+// A text[] literal of `ids`, each quoted.
+std::string TextArray(const std::vector<std::string>& ids) {
+  std::string out = "{";
+  for (const std::string& id : ids) {
+    if (out.size() > 1) out += ',';
+    out += '"';
+    for (const char ch : id) {
+      if (ch == '"' || ch == '\\') out += '\\';
+      out += ch;
+    }
+    out += '"';
+  }
+  return out + "}";
+}
+
+}  // namespace
+
+void PostgresSessionStore::Renew() {
+  std::vector<std::string> in_use;
+  const std::map<std::string, std::int64_t> held = leases_->Held(&in_use);
+  if (held.empty()) return;
+  std::vector<std::string> all;
+  all.reserve(held.size());
+  for (const auto& [id, epoch] : held) all.push_back(id);
+  std::set<std::pair<std::string, std::int64_t>> ours;
+  const absl::Status s = pool_->Run([&](pqxx::connection& c) {
+    pqxx::work w(c);
+    if (!in_use.empty()) {
+      w.exec_params(fmt::format("UPDATE sessions SET lease_until = {} + $3 WHERE holder = $1 AND "
+                                "id = ANY($2::text[])",
+                                kNow),
+                    replica_.id, TextArray(in_use), replica_.lease_seconds);
+    }
+    // Every held one, renewed or not, so that a session taken over is known here soon (a
+    // paused replica that resumes learns it within a third of a lease).
+    const pqxx::result r =
+        w.exec_params("SELECT id, epoch FROM sessions WHERE holder = $1 AND id = ANY($2::text[])",
+                      replica_.id, TextArray(all));
+    w.commit();
+    for (const pqxx::row& row : r)
+      ours.emplace(row[0].as<std::string>(), row[1].as<std::int64_t>());
+    return absl::OkStatus();
+  });
+  if (!s.ok()) {
+    // The fence keeps the sessions safe meanwhile; the next renewal tries again.
+    spdlog::warn("leases not renewed: {}", std::string(s.message()));
+    return;
+  }
+  for (const auto& [id, epoch] : held) {
+    if (ours.count({id, epoch}) > 0) continue;
+    leases_->Drop(id, epoch);
+    spdlog::warn("session {} was taken over by another replica: this one serves it no more", id);
+  }
 }
 
 absl::Status PostgresSessionStore::CommitStep(const StoredSession& session, const StoredStep& step,
@@ -269,7 +581,7 @@ absl::Status PostgresSessionStore::CommitStep(const StoredSession& session, cons
   const bool completes = !snapshot && step.redo.empty();
   return pool_->Run([&](pqxx::connection& c) {
     pqxx::work w(c);
-    pool_->Fence(w);
+    Fence(w, session.id);
     WriteSession(w, session, false);
     if (completes) {
       const pqxx::result r = w.exec_params(
@@ -304,7 +616,7 @@ absl::Status PostgresSessionStore::SaveFrame(const std::string& id, std::uint64_
                                              std::string_view frame) {
   return pool_->Run([&](pqxx::connection& c) {
     pqxx::work w(c);
-    pool_->Fence(w);
+    Fence(w, id);
     w.exec_params(
         "INSERT INTO step_frames (session_id, sequence, frame) VALUES ($1, $2, $3) ON CONFLICT "
         "(session_id, sequence) DO UPDATE SET frame = excluded.frame",
@@ -318,7 +630,7 @@ absl::Status PostgresSessionStore::SaveSnapshot(const std::string& id, std::uint
                                                 std::string_view snapshot) {
   return pool_->Run([&](pqxx::connection& c) {
     pqxx::work w(c);
-    pool_->Fence(w);
+    Fence(w, id);
     WriteSnapshot(w, id, sequence, snapshot);
     w.commit();
     return absl::OkStatus();
@@ -328,7 +640,7 @@ absl::Status PostgresSessionStore::SaveSnapshot(const std::string& id, std::uint
 absl::Status PostgresSessionStore::UpdateSession(const StoredSession& session) {
   return pool_->Run([&](pqxx::connection& c) {
     pqxx::work w(c);
-    pool_->Fence(w);
+    Fence(w, session.id);
     WriteSession(w, session, false);
     w.commit();
     return absl::OkStatus();
@@ -405,7 +717,7 @@ absl::StatusOr<std::optional<StoredStep>> PostgresSessionStore::LoadLastStep(
 absl::Status PostgresSessionStore::DropSnapshot(const std::string& id) {
   return pool_->Run([&](pqxx::connection& c) {
     pqxx::work w(c);
-    pool_->Fence(w);
+    Fence(w, id);
     w.exec_params("DELETE FROM snapshots WHERE session_id = $1", id);
     w.exec_params("DELETE FROM step_frames WHERE session_id = $1", id);
     w.commit();

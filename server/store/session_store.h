@@ -110,6 +110,32 @@ class SessionStore {
   // Housekeeping that must stay off the path of a step's answer (the SQLite store checkpoints
   // its write-ahead log); called from a background thread after steps.
   virtual void Maintain() {}
+
+  // Shared stores: several ferretd replicas on one store, each session held by one of them
+  // (a lease renewed while it serves, and an epoch that every write of the session is checked
+  // against, so that a replica that lost the session can never commit for it again). The
+  // embedded store is not shared: its one ferretd holds every session.
+  virtual bool shared() const { return false; }
+  // Takes session `id` over for this replica: when no replica holds it, its lease has run
+  // out, or its holder is gone, the epoch goes up and the row to restore from is returned.
+  // NOT_FOUND for no such session; UNAVAILABLE naming the holder while another live replica's
+  // lease runs (the caller retries, or its client resends).
+  virtual absl::StatusOr<StoredSession> Acquire(const std::string& id) {
+    return absl::UnimplementedError(fmt_unshared(id));
+  }
+  // Whether this replica still holds `id` (true for every session of a store that is not
+  // shared). False once another replica took it over.
+  virtual bool Holds(const std::string& id) const {
+    (void)id;
+    return true;
+  }
+  // Gives `id` up: any replica may take it over at once.
+  virtual void Release(const std::string& id) { (void)id; }
+
+ private:
+  static std::string fmt_unshared(const std::string& id) {
+    return "session " + id + ": this store is not shared between replicas";
+  }
 };
 
 }  // namespace ferret::server

@@ -1,5 +1,6 @@
 // The PostgreSQL store against a throw-away server (temp_postgres.h): the SessionStore contract
-// as the SQLite store's tests check it, one holder at a time, and a server that goes away.
+// as the SQLite store's tests check it, one holder at a time, a server that goes away, and
+// replicas sharing it.
 #include "server/store/postgres_session_store.h"
 
 #include <unistd.h>
@@ -146,6 +147,120 @@ TEST_F(PostgresSessionStoreTest, ALostServerIsUnavailableAndTheStoreOpensAgainAf
   ASSERT_TRUE(rows.ok());
   ASSERT_EQ(rows->size(), 1u);
   EXPECT_TRUE((*reopened)->LoadStepsAfter("s-1", 0)->empty());
+}
+
+// Replicas on one store (no single holder): each session held by one of them, taken over
+// only when its holder is gone or its lease ran out, and a holder that lost it never writes.
+class PostgresReplicaTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto pg = testing::TempPostgres::Start();
+    ASSERT_TRUE(pg.ok()) << pg.status();
+    pg_ = *std::move(pg);
+  }
+  std::unique_ptr<PostgresSessionStore> Replica(const std::string& id, double lease) {
+    auto store = PostgresSessionStore::Open(pg_->url(), 2, {id, lease});
+    EXPECT_TRUE(store.ok()) << store.status();
+    return store.ok() ? *std::move(store) : nullptr;
+  }
+  static StoredStep Step(std::uint64_t sequence) {
+    StoredStep step;
+    step.sequence = sequence;
+    step.action = "move_base " + std::to_string(sequence);
+    step.redo = "redo " + std::to_string(sequence);
+    return step;
+  }
+
+  std::unique_ptr<testing::TempPostgres> pg_;
+};
+
+TEST_F(PostgresReplicaTest, ASessionIsTakenOverOnlyWhenItsHolderIsGone) {
+  auto a = Replica("a", 1.0);
+  auto b = Replica("b", 1.0);
+  ASSERT_TRUE(a && b);
+  EXPECT_TRUE(a->shared());
+  StoredSession row;
+  row.id = "s-1";
+  row.owner = "robot-7";
+  ASSERT_TRUE(a->CreateSession(row).ok());
+  EXPECT_TRUE(a->Holds("s-1"));
+  EXPECT_FALSE(b->Holds("s-1"));
+  EXPECT_EQ(b->Acquire("s-2").status().code(), absl::StatusCode::kNotFound);
+  // In use on a for three leases: renewed, never free for b.
+  for (int i = 0; i < 30; ++i) {
+    ASSERT_TRUE(a->Holds("s-1"));
+    usleep(100'000);
+  }
+  auto refused = b->Acquire("s-1");
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kUnavailable) << refused.status();
+  EXPECT_NE(std::string(refused.status().message()).find("held by replica 'a'"), std::string::npos)
+      << refused.status();
+  ASSERT_TRUE(a->CommitStep(row, Step(1), std::nullopt).ok());
+
+  // a's process ends (its connections close): b takes the session at once, lease or not.
+  a.reset();
+  auto taken = b->Acquire("s-1");
+  ASSERT_TRUE(taken.ok()) << taken.status();
+  EXPECT_EQ(taken->owner, "robot-7");
+  EXPECT_TRUE(b->Holds("s-1"));
+  ASSERT_TRUE(b->CommitStep(row, Step(2), std::nullopt).ok());
+  EXPECT_EQ(b->LoadStepsAfter("s-1", 0)->size(), 2u);
+
+  // Released, it goes to the next replica that asks, at once.
+  b->Release("s-1");
+  EXPECT_FALSE(b->Holds("s-1"));
+  auto c = Replica("c", 1.0);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->Acquire("s-1").ok());
+}
+
+// The paused owner of the issue: alive (its lock held) but silent past its lease. Another
+// replica takes the session over, and the old holder's next write is refused and changes
+// nothing.
+TEST_F(PostgresReplicaTest, AHolderThatLostItsSessionCanNeverCommitAgain) {
+  auto a = Replica("a", 0.5);
+  auto b = Replica("b", 0.5);
+  ASSERT_TRUE(a && b);
+  StoredSession row;
+  row.id = "s-1";
+  ASSERT_TRUE(a->CreateSession(row).ok());
+  ASSERT_TRUE(a->CommitStep(row, Step(1), std::nullopt).ok());
+  usleep(1'200'000);  // a does not touch the session: its lease runs out
+  auto taken = b->Acquire("s-1");
+  ASSERT_TRUE(taken.ok()) << taken.status();
+  StoredStep late = Step(2);
+  late.action = "from the paused replica";
+  const absl::Status refused = a->CommitStep(row, late, std::nullopt);
+  EXPECT_EQ(refused.code(), absl::StatusCode::kUnavailable) << refused;
+  EXPECT_NE(std::string(refused.message()).find("no longer held by replica 'a'"), std::string::npos)
+      << refused;
+  EXPECT_FALSE(a->Holds("s-1"));
+  EXPECT_EQ(a->SaveSnapshot("s-1", 1, "snapshot").code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(a->UpdateSession(row).code(), absl::StatusCode::kUnavailable);
+  auto steps = b->LoadStepsAfter("s-1", 0);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 1u);
+  ASSERT_TRUE(b->CommitStep(row, Step(2), std::nullopt).ok());
+  EXPECT_EQ(b->LoadLastStep("s-1").value()->action, "move_base 2");
+  EXPECT_FALSE(b->LoadSnapshot("s-1")->has_value());
+}
+
+TEST_F(PostgresReplicaTest, ReplicaIdsAreUniqueAndALoneFerretdStaysOffAStoreReplicasHold) {
+  auto a = Replica("a", 5.0);
+  ASSERT_TRUE(a);
+  auto twin = PostgresSessionStore::Open(pg_->url(), 1, {"a", 5.0});
+  EXPECT_EQ(twin.status().code(), absl::StatusCode::kFailedPrecondition) << twin.status();
+  EXPECT_NE(std::string(twin.status().message()).find("replica id 'a'"), std::string::npos)
+      << twin.status();
+  StoredSession row;
+  row.id = "s-1";
+  ASSERT_TRUE(a->CreateSession(row).ok());
+  auto alone = PostgresSessionStore::Open(pg_->url());
+  EXPECT_EQ(alone.status().code(), absl::StatusCode::kFailedPrecondition) << alone.status();
+  EXPECT_NE(std::string(alone.status().message()).find("shared by replicas"), std::string::npos)
+      << alone.status();
+  EXPECT_EQ(PostgresSessionStore::Open(pg_->url(), 1, {"b", 0.0}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(OpenStoreTest, AURIsPasswordIsNotShownAndPathsStaySQLite) {
