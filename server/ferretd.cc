@@ -62,7 +62,7 @@ Ferretd::~Ferretd() {
 absl::Status Ferretd::Start() {
   if (absl::Status s = options_.Validate(); !s.ok()) return s;
   const auto started = std::chrono::system_clock::now();
-  auto store = OpenSessionStore(options_.store);
+  auto store = OpenSessionStore(options_.store, {options_.replica_id, options_.lease_seconds});
   if (!store.ok()) return store.status();
   store_ = *std::move(store);
   if (absl::Status s = CheckSemanticModel(options_.semantic); !s.ok()) return s;

@@ -28,6 +28,11 @@ int main(int argc, char** argv) {
   auto* store =
       app.add_option("--store", flags.store,
                      "SQLite store file, or a PostgreSQL URI (postgresql://user@host:port/db)");
+  auto* replica = app.add_option("--replica-id", flags.replica_id,
+                                 "run as one of several replicas sharing a PostgreSQL store "
+                                 "(an id unique among them)");
+  auto* lease = app.add_option("--lease-seconds", flags.lease_seconds,
+                               "replicas: how long a paused replica keeps its sessions");
   auto* workers = app.add_option("--workers", flags.workers, "planning workers (0: one per core)");
   auto* max_sessions =
       app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
@@ -86,6 +91,8 @@ int main(int argc, char** argv) {
   }
   if (*listen) options.listen = flags.listen;
   if (*store) options.store = flags.store;
+  if (*replica) options.replica_id = flags.replica_id;
+  if (*lease) options.lease_seconds = flags.lease_seconds;
   if (*metrics_listen) options.metrics_listen = flags.metrics_listen;
   if (*workers) options.workers = flags.workers;
   if (*max_sessions) options.limits.max_sessions = flags.limits.max_sessions;

@@ -7,6 +7,8 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "server/store/open_store.h"
+
 namespace ferret::server {
 namespace {
 
@@ -50,6 +52,21 @@ absl::Status ServerOptions::Validate() const {
     }
   }
   if (store.empty()) return Bad("store must name a SQLite file or a postgresql:// URI");
+  if (!replica_id.empty() && !IsPostgresStore(store)) {
+    return Bad(
+        fmt::format("replica_id = '{}' needs a shared store (a postgresql:// URI), not "
+                    "the SQLite file '{}'",
+                    replica_id, store));
+  }
+  if (replica_id.size() > 128 ||
+      replica_id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                   "0123456789._-") != std::string::npos) {
+    return Bad(
+        fmt::format("replica_id = '{}': at most 128 of [A-Za-z0-9._-]", replica_id.substr(0, 140)));
+  }
+  if (!(lease_seconds > 0.0 && lease_seconds <= 3600.0)) {
+    return Bad(fmt::format("lease_seconds = {}, must be in (0, 3600]", lease_seconds));
+  }
   if (workers < 0 || workers > 1024) {
     return Bad(fmt::format("workers = {}, must be in [0, 1024] (0 = one per core)", workers));
   }
@@ -204,6 +221,10 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.listen = v.as<std::string>();
       else if (key == "store")
         o.store = v.as<std::string>();
+      else if (key == "replica_id")
+        o.replica_id = v.as<std::string>();
+      else if (key == "lease_seconds")
+        o.lease_seconds = v.as<double>();
       else if (key == "workers")
         o.workers = v.as<int>();
       else if (key == "max_queued_steps")

@@ -18,6 +18,11 @@ namespace ferret::server {
 struct ServerOptions {
   std::string listen = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free one
   std::string store = "ferret.db";         // SQLite file, or a postgresql:// URI (open_store.h)
+  // Replicas sharing a PostgreSQL store (postgres_session_store.h): this ferretd's id, unique
+  // among them ("": the only ferretd of its store), and how long a session stays held by a
+  // replica that stopped renewing its lease (paused, cut off; a killed one's go at once).
+  std::string replica_id;
+  double lease_seconds = 5.0;
   // Prometheus metrics over HTTP at http://HOST:PORT/metrics (metrics_endpoint.h); empty: off.
   // Beyond loopback as `listen`: only with tokens (scrapes then authenticate as an operator)
   // or allow_insecure_remote.

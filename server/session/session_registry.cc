@@ -35,6 +35,8 @@ SessionRegistry::SessionRegistry(SessionStore* store, RegistryLimits limits,
     : store_(store), limits_(limits), perception_(std::move(perception)) {}
 
 absl::StatusOr<int> SessionRegistry::RestoreAll() {
+  // Replicas take their sessions over one by one, when calls for them arrive (Find).
+  if (store_->shared()) return 0;
   auto rows = store_->LoadSessions();
   if (!rows.ok()) return rows.status();
   // Sessions are independent: restored side by side (re-executing a sensor session's frames
@@ -66,11 +68,8 @@ absl::StatusOr<int> SessionRegistry::RestoreAll() {
                     std::string(restored[i].status().message()));
       continue;
     }
-    std::shared_ptr<ServerSession> s = *std::move(restored[i]);
     absl::MutexLock lock(&mu_);
-    if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
-    by_id_[s->id()] = s;
-    in_order_.push_back(std::move(s));
+    RegisterLocked(*std::move(restored[i]));
     ++n;
   }
   absl::MutexLock lock(&mu_);
@@ -117,34 +116,34 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
   std::string config_bytes;
   completed.SerializeToString(&config_bytes);
 
-  absl::MutexLock lock(&mu_);
-  if (!request.request_id().empty()) {
-    auto it = by_request_.find({who.name, request.request_id()});
-    if (it != by_request_.end() && by_id_.count(it->second) == 0) {
-      return absl::FailedPreconditionError(
-          fmt::format("request_id '{}' created session {}, closed since and evicted from memory "
-                      "(its step log is in the store)",
-                      request.request_id(), it->second));
-    }
-    if (it != by_request_.end()) {
-      std::shared_ptr<ServerSession> existing = by_id_.at(it->second);
-      v1::SessionConfig a = existing->config(), b = completed;
-      a.clear_seed();
-      b.clear_seed();
-      if (given.seed() != 0 && given.seed() != existing->Describe().seed()) {
-        return absl::AlreadyExistsError(
-            fmt::format("request_id '{}' created session {} with another seed",
-                        request.request_id(), existing->id()));
+  std::string away;  // shared store: the request's session, created before, not held here
+  {
+    absl::MutexLock lock(&mu_);
+    if (!request.request_id().empty()) {
+      auto it = by_request_.find({who.name, request.request_id()});
+      if (it != by_request_.end()) {
+        auto live = by_id_.find(it->second);
+        if (live != by_id_.end()) return SameRequest(live->second, request, completed);
+        if (!store_->shared()) {
+          return absl::FailedPreconditionError(fmt::format(
+              "request_id '{}' created session {}, closed since and evicted from memory (its "
+              "step log is in the store)",
+              request.request_id(), it->second));
+        }
+        away = it->second;
       }
-      // Compared as messages: the serialized order of a map (labels) varies between equal ones.
-      if (!google::protobuf::util::MessageDifferencer::Equals(a, b)) {
-        return absl::AlreadyExistsError(
-            fmt::format("request_id '{}' created session {} with another config",
-                        request.request_id(), existing->id()));
-      }
-      return existing;
     }
+    if (away.empty()) return CreateLocked(who, request, given, std::move(config_bytes));
   }
+  // Released at its creation, or taken over since: from the store, as any call would.
+  auto existing = Find(who, away);
+  if (!existing.ok()) return existing.status();
+  return SameRequest(*std::move(existing), request, completed);
+}
+
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::CreateLocked(
+    const Principal& who, const v1::CreateSessionRequest& request, const v1::SessionConfig& given,
+    std::string config_bytes) {
   EvictClosedLocked();
   int open = 0;
   for (const auto& s : in_order_) open += s->closed() ? 0 : 1;
@@ -166,27 +165,108 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
   auto session = ServerSession::Create(std::move(row), store_, perception_);
   if (!session.ok()) return session.status();
   std::shared_ptr<ServerSession> s = *std::move(session);
-  if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
-  by_id_[s->id()] = s;
-  in_order_.push_back(s);
+  if (store_->shared()) {
+    // The replica the session's id routes to takes it over at its first call (cheap: nothing
+    // to re-execute yet).
+    if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
+    store_->Release(s->id());
+    return s;
+  }
+  RegisterLocked(s);
   return s;
 }
 
-absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Principal& who,
-                                                                     const std::string& id) const {
-  absl::ReaderMutexLock lock(&mu_);
-  auto it = by_id_.find(id);
-  if (it == by_id_.end()) {
-    if (evicted_.count(id) > 0) {
-      return absl::NotFoundError(fmt::format(
-          "session '{}' was closed more than {} s ago and is no longer in memory (its step log "
-          "is in the store)",
-          id, limits_.evict_closed_after_seconds));
-    }
-    return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::SameRequest(
+    std::shared_ptr<ServerSession> existing, const v1::CreateSessionRequest& request,
+    const v1::SessionConfig& completed) {
+  const v1::SessionConfig& given = request.config();
+  v1::SessionConfig a = existing->config(), b = completed;
+  a.clear_seed();
+  b.clear_seed();
+  if (given.seed() != 0 && given.seed() != existing->Describe().seed()) {
+    return absl::AlreadyExistsError(
+        fmt::format("request_id '{}' created session {} with another seed", request.request_id(),
+                    existing->id()));
   }
-  if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) return s;
-  return it->second;
+  // Compared as messages: the serialized order of a map (labels) varies between equal ones.
+  if (!google::protobuf::util::MessageDifferencer::Equals(a, b)) {
+    return absl::AlreadyExistsError(
+        fmt::format("request_id '{}' created session {} with another config", request.request_id(),
+                    existing->id()));
+  }
+  return existing;
+}
+
+void SessionRegistry::RegisterLocked(std::shared_ptr<ServerSession> s) {
+  if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
+  by_id_[s->id()] = s;
+  in_order_.push_back(std::move(s));
+}
+
+void SessionRegistry::ForgetLocked(const std::string& id) {
+  if (by_id_.erase(id) == 0) return;
+  in_order_.erase(std::remove_if(in_order_.begin(), in_order_.end(),
+                                 [&](const auto& s) { return s->id() == id; }),
+                  in_order_.end());
+}
+
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Principal& who,
+                                                                     const std::string& id) {
+  {
+    absl::ReaderMutexLock lock(&mu_);
+    auto it = by_id_.find(id);
+    if (it != by_id_.end() && store_->Holds(id)) {
+      if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) {
+        return s;
+      }
+      return it->second;
+    }
+    if (!store_->shared()) {
+      if (evicted_.count(id) > 0) {
+        return absl::NotFoundError(fmt::format(
+            "session '{}' was closed more than {} s ago and is no longer in memory (its step "
+            "log is in the store)",
+            id, limits_.evict_closed_after_seconds));
+      }
+      return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+    }
+  }
+  return TakeOver(who, id);
+}
+
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::TakeOver(const Principal& who,
+                                                                         const std::string& id) {
+  if (id.size() > 128) return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+  absl::MutexLock one(&takeover_mu_);
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = by_id_.find(id);
+    if (it != by_id_.end() && store_->Holds(id)) {  // taken over by a call before this one
+      if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) {
+        return s;
+      }
+      return it->second;
+    }
+    // Another replica took it since: this copy is stale (calls holding it fail their writes).
+    ForgetLocked(id);
+  }
+  auto row = store_->Acquire(id);
+  if (!row.ok()) return row.status();
+  if (absl::Status s = Authenticator::CheckAccess(who, row->owner); !s.ok()) {
+    store_->Release(id);
+    return s;
+  }
+  auto restored =
+      ServerSession::Restore(*std::move(row), store_, perception_, limits_.restore_limit_seconds);
+  if (!restored.ok()) {
+    store_->Release(id);
+    return absl::UnavailableError(fmt::format("session {} could not be taken over: {}", id,
+                                              std::string(restored.status().message())));
+  }
+  std::shared_ptr<ServerSession> s = *std::move(restored);
+  absl::MutexLock lock(&mu_);
+  RegisterLocked(s);
+  return s;
 }
 
 void SessionRegistry::EvictClosedLocked() {

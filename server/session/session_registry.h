@@ -2,6 +2,12 @@
 // and admission limits), lookup with access checks, listing with paging, and restoring all
 // sessions from the store at start-up.
 //
+// On a shared store (replicas, session_store.h) the registry holds only the sessions this
+// replica serves: nothing is restored at start; a lookup of a session not held here takes it
+// over from the store (SessionStore::Acquire, then ServerSession::Restore, one at a time) and
+// drops a copy whose session another replica took; a new session is written and released at
+// once, so that the replica its id routes to (x-ferret-session) takes it at its first call.
+//
 // Thread-safety: all methods may be called concurrently; sessions are shared with the RPCs
 // using them (a closed session stays valid for a call that still holds it).
 #pragma once
@@ -58,9 +64,9 @@ class SessionRegistry {
   // ALREADY_EXISTS for a reused request id with another config.
   absl::StatusOr<std::shared_ptr<ServerSession>> Create(const Principal& who,
                                                         const v1::CreateSessionRequest& request);
-  // NOT_FOUND, or PERMISSION_DENIED when `who` may not touch it.
-  absl::StatusOr<std::shared_ptr<ServerSession>> Find(const Principal& who,
-                                                      const std::string& id) const;
+  // NOT_FOUND, or PERMISSION_DENIED when `who` may not touch it; on a shared store also
+  // UNAVAILABLE while another replica holds it, or when its restore failed.
+  absl::StatusOr<std::shared_ptr<ServerSession>> Find(const Principal& who, const std::string& id);
   // The sessions `who` may see, oldest first, one page: page_size of them, fewer when they
   // would pass 4 MiB (at least one).
   absl::StatusOr<v1::ListSessionsResponse> List(const Principal& who,
@@ -74,11 +80,26 @@ class SessionRegistry {
   // Drops the sessions closed more than evict_closed_after_seconds ago (checked at Create
   // and after a restore).
   void EvictClosedLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Shared store: `id` from the store, restored and registered (Find).
+  absl::StatusOr<std::shared_ptr<ServerSession>> TakeOver(const Principal& who,
+                                                          const std::string& id)
+      ABSL_LOCKS_EXCLUDED(mu_, takeover_mu_);
+  // Create's admission and the new session (`config_bytes`: the completed config).
+  absl::StatusOr<std::shared_ptr<ServerSession>> CreateLocked(
+      const Principal& who, const v1::CreateSessionRequest& request, const v1::SessionConfig& given,
+      std::string config_bytes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void RegisterLocked(std::shared_ptr<ServerSession> s) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void ForgetLocked(const std::string& id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // A CreateSession repeated with `existing`'s request id: the same session, or why not.
+  static absl::StatusOr<std::shared_ptr<ServerSession>> SameRequest(
+      std::shared_ptr<ServerSession> existing, const v1::CreateSessionRequest& request,
+      const v1::SessionConfig& completed);
 
   SessionStore* const store_;
   const RegistryLimits limits_;
   const PerceptionSetup perception_;
-  mutable absl::Mutex mu_;  // readers share it
+  absl::Mutex takeover_mu_ ABSL_ACQUIRED_BEFORE(mu_);  // one take-over at a time
+  mutable absl::Mutex mu_;                             // readers share it
   std::map<std::string, std::shared_ptr<ServerSession>> by_id_ ABSL_GUARDED_BY(mu_);
   std::vector<std::shared_ptr<ServerSession>> in_order_ ABSL_GUARDED_BY(mu_);  // creation order
   // (owner, request id) -> session id
