@@ -73,6 +73,10 @@ void Authorize(const ConnectionOptions& options, grpc::ClientContext* context) {
   if (!options.token.empty()) context->AddMetadata("authorization", "Bearer " + options.token);
 }
 
+void RouteTo(const std::string& key, grpc::ClientContext* context) {
+  if (!key.empty()) context->AddMetadata(kSessionHeader, key);
+}
+
 absl::Status FromGrpc(const grpc::Status& s) {
   return {static_cast<absl::StatusCode>(s.error_code()), s.error_message()};
 }

@@ -37,4 +37,10 @@ absl::Status FromGrpc(const grpc::Status& status);
 // Adds the bearer token (when set) to a call.
 void Authorize(const ConnectionOptions& options, grpc::ClientContext* context);
 
+// The metadata header a proxy in front of ferretd replicas routes by (docker/haproxy.cfg:
+// consistent hashing on it): a session's calls carry its id, a CreateSession its request id.
+inline constexpr const char* kSessionHeader = "x-ferret-session";
+// Adds kSessionHeader with `key` to a call (nothing for an empty key).
+void RouteTo(const std::string& key, grpc::ClientContext* context);
+
 }  // namespace ferret::client

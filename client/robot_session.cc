@@ -74,6 +74,18 @@ class StepWatchdog {
   std::thread thread_;  // last: starts once the rest is initialised
 };
 
+// How a stream that ended before its answer reads: a status the server gave (NOT_FOUND, ...),
+// or UNAVAILABLE for a break, after which the step is resent. A proxy between robot and server
+// (replicas, docker/haproxy.cfg) that cuts a stream ends it without a status ("No status
+// received": UNKNOWN) or with an HTTP/2 reset (INTERNAL): breaks too.
+absl::Status StreamEnded(const grpc::Status& s, const char* closed) {
+  if (s.ok()) return absl::UnavailableError(closed);
+  if (s.error_code() == grpc::StatusCode::UNKNOWN || s.error_code() == grpc::StatusCode::INTERNAL) {
+    return absl::UnavailableError(fmt::format("the stream broke ({})", s.error_message()));
+  }
+  return FromGrpc(s);
+}
+
 absl::Status FromStepError(const v1::StepError& error) {
   std::string message = error.message();
   if (error.expected_sequence() != 0) {
@@ -87,6 +99,7 @@ absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Create(
     const RobotSessionOptions& options, const std::string& request_id) {
   grpc::ClientContext context;
   Authorize(options.connection, &context);
+  RouteTo(request_id, &context);
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
   v1::CreateSessionRequest request;
   *request.mutable_config() = config;
@@ -128,6 +141,7 @@ absl::Status RobotSession::Open() {
   Drop();
   context_ = std::make_unique<grpc::ClientContext>();
   Authorize(options_.connection, context_.get());
+  RouteTo(id_, context_.get());
   stream_ = stub_->Connect(context_.get());
   v1::RobotMessage attach;
   attach.mutable_attach()->set_session_id(id_);
@@ -136,8 +150,7 @@ absl::Status RobotSession::Open() {
     grpc::Status s = stream_->Finish();
     stream_.reset();
     context_.reset();
-    if (s.ok()) return absl::UnavailableError("the server closed the stream on attach");
-    return FromGrpc(s);
+    return StreamEnded(s, "the server closed the stream on attach");
   }
   if (!reply.has_attached()) return absl::InternalError("the server did not confirm the attach");
   session_ = reply.attached().session();
@@ -164,8 +177,7 @@ absl::StatusOr<v1::StepReply> RobotSession::Exchange(const v1::RobotMessage& mes
   if (timed_out) {
     return absl::UnavailableError(fmt::format("no answer within {:.1f} s", timeout));
   }
-  if (s.ok()) return absl::UnavailableError("the server closed the stream");
-  return FromGrpc(s);
+  return StreamEnded(s, "the server closed the stream");
 }
 
 absl::StatusOr<v1::StepReply> RobotSession::Step(const v1::Observation& observation,

@@ -144,6 +144,7 @@ int main(int argc, char** argv) {
         }
         grpc::ClientContext ctx;
         ferret::client::Authorize(connection, &ctx);
+        ferret::client::RouteTo((*e)->result().session_id, &ctx);
         ferret::v1::CloseSessionRequest close;
         close.set_session_id((*e)->result().session_id);
         ferret::v1::Session closed;

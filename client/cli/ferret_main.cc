@@ -84,8 +84,11 @@ struct Context {
   std::shared_ptr<grpc::Channel> channel;
   std::unique_ptr<v1::Ferret::Stub> stub;
 
-  void Prepare(grpc::ClientContext* ctx, bool deadline = true) const {
+  // `session`: the id the call is about (the replicas' proxy routes by it).
+  void Prepare(grpc::ClientContext* ctx, bool deadline = true,
+               const std::string& session = "") const {
     client::Authorize(connection, ctx);
+    client::RouteTo(session, ctx);
     if (deadline) {
       ctx->set_deadline(std::chrono::system_clock::now() +
                         std::chrono::milliseconds(static_cast<int>(timeout * 1000)));
@@ -123,7 +126,7 @@ int Sessions(Context& c, const std::string& output, bool all) {
 
 int Show(Context& c, const std::string& id, const std::string& output) {
   grpc::ClientContext ctx;
-  c.Prepare(&ctx);
+  c.Prepare(&ctx, true, id);
   v1::GetSessionRequest request;
   request.set_session_id(id);
   v1::Session s;
@@ -137,7 +140,7 @@ int Show(Context& c, const std::string& id, const std::string& output) {
 
 int Watch(Context& c, const std::string& id) {
   grpc::ClientContext ctx;
-  c.Prepare(&ctx, false);
+  c.Prepare(&ctx, false, id);
   v1::WatchSessionRequest request;
   request.set_session_id(id);
   auto reader = c.stub->WatchSession(&ctx, request);
@@ -160,7 +163,7 @@ int Watch(Context& c, const std::string& id) {
       // first screen and after each step, kept when the session has closed (its belief is gone).
       if (stepped || e.kind() == v1::SessionEvent::KIND_SNAPSHOT) {
         grpc::ClientContext belief_ctx;
-        c.Prepare(&belief_ctx);
+        c.Prepare(&belief_ctx, true, id);
         v1::GetBeliefRequest get;
         get.set_session_id(id);
         v1::Belief belief;
@@ -189,7 +192,7 @@ int Watch(Context& c, const std::string& id) {
 
 int Belief(Context& c, const std::string& id, const std::string& png, int width) {
   grpc::ClientContext ctx;
-  c.Prepare(&ctx);
+  c.Prepare(&ctx, true, id);
   v1::GetBeliefRequest request;
   request.set_session_id(id);
   request.set_include_png(!png.empty());
@@ -211,7 +214,7 @@ int Belief(Context& c, const std::string& id, const std::string& png, int width)
   }
   // The map needs the workspace and the last action: the session's.
   grpc::ClientContext session_ctx;
-  c.Prepare(&session_ctx);
+  c.Prepare(&session_ctx, true, id);
   v1::GetSessionRequest get;
   get.set_session_id(id);
   v1::Session session;
@@ -231,7 +234,7 @@ int Belief(Context& c, const std::string& id, const std::string& png, int width)
 template <typename Request, typename Method>
 int Control(Context& c, const std::string& id, Method method, const char* verb) {
   grpc::ClientContext ctx;
-  c.Prepare(&ctx);
+  c.Prepare(&ctx, true, id);
   Request request;
   request.set_session_id(id);
   v1::Session s;
@@ -264,7 +267,7 @@ int Override(Context& c, const std::string& id, const std::string& kind, std::ui
     return 2;
   }
   grpc::ClientContext ctx;
-  c.Prepare(&ctx);
+  c.Prepare(&ctx, true, id);
   v1::Session s;
   if (grpc::Status st = c.stub->OverrideNextAction(&ctx, request, &s); !st.ok()) {
     return Report(st, c.connection.server);

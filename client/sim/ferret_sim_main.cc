@@ -198,6 +198,7 @@ int main(int argc, char** argv) {
       // The belief after this step: every object's P(target) (no picture, no log-odds).
       grpc::ClientContext ctx;
       ferret::client::Authorize(connection, &ctx);
+      ferret::client::RouteTo(e.result().session_id, &ctx);
       ferret::v1::GetBeliefRequest request;
       request.set_session_id(e.result().session_id);
       ferret::v1::Belief belief;
@@ -236,6 +237,7 @@ int main(int argc, char** argv) {
   if (!png_file.empty() && !r.session_id.empty()) {
     grpc::ClientContext ctx;
     ferret::client::Authorize(connection, &ctx);
+    ferret::client::RouteTo(r.session_id, &ctx);
     ferret::v1::GetBeliefRequest request;
     request.set_session_id(r.session_id);
     request.set_include_png(true);
@@ -269,6 +271,7 @@ int main(int argc, char** argv) {
   if (!keep_open) {
     grpc::ClientContext ctx;
     ferret::client::Authorize(connection, &ctx);
+    ferret::client::RouteTo(r.session_id, &ctx);
     ferret::v1::CloseSessionRequest request;
     request.set_session_id(r.session_id);
     ferret::v1::Session closed;

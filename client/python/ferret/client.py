@@ -24,8 +24,22 @@ from ferret import errors
 from ferret._proto import action_pb2, service_pb2, service_pb2_grpc, session_pb2
 
 _CLOSE = object()
-# What a stream break looks like: the server or network went away, or our own timeout fired.
+# The metadata header a proxy in front of ferretd replicas routes by (docker/haproxy.cfg).
+SESSION_HEADER = "x-ferret-session"
+# What a stream break looks like: the server or network went away, or our own timeout fired;
+# a proxy in front of replicas that cuts a stream ends it without a status (UNKNOWN) or with
+# an HTTP/2 reset (INTERNAL).
 _TRANSPORT = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED)
+_STREAM_BREAKS = (grpc.StatusCode.UNKNOWN, grpc.StatusCode.INTERNAL)
+
+
+def _stream_error(e):
+    """The FerretError of a Connect stream that ended before its answer: a break (resent) for
+    the codes a cut leaves, else what the server said."""
+    if e.code() in _STREAM_BREAKS:
+        return errors.Unavailable(grpc.StatusCode.UNAVAILABLE,
+                                  f"the stream broke ({e.details()})")
+    return _from_rpc_error(e)
 
 
 class Client:
@@ -59,10 +73,15 @@ class Client:
     def __exit__(self, *exc):
         self.close()
 
-    def call(self, method, request, timeout=None):
-        """Calls unary RPC `method` ("GetSession", ...); a FerretError on failure."""
+    def call(self, method, request, timeout=None, route=None):
+        """Calls unary RPC `method` ("GetSession", ...); a FerretError on failure. `route`:
+        the session id (or a CreateSession's request id) a proxy in front of replicas routes
+        by; by default the request's session_id, when it has one."""
+        if route is None:
+            route = getattr(request, "session_id", "")
+        metadata = self.metadata + (((SESSION_HEADER, route),) if route else ())
         try:
-            return getattr(self.stub, method)(request, metadata=self.metadata,
+            return getattr(self.stub, method)(request, metadata=metadata,
                                               timeout=timeout or self.timeout)
         except grpc.RpcError as e:
             raise _from_rpc_error(e) from None
@@ -72,7 +91,8 @@ class Client:
         """Creates a session from a SessionConfig and attaches a RobotSession to it;
         `request_id` makes a retry return the same session."""
         created = self.call("CreateSession",
-                            session_pb2.CreateSessionRequest(config=config, request_id=request_id))
+                            session_pb2.CreateSessionRequest(config=config, request_id=request_id),
+                            route=request_id)
         return RobotSession(self, created.id, **session_options)
 
     def attach(self, session_id, **session_options):
@@ -151,10 +171,10 @@ def _budget_seconds(budget):
 class _Stream:
     """One Connect stream: messages go in through a queue, answers come back in order."""
 
-    def __init__(self, client):
+    def __init__(self, client, session_id):
         self._requests = queue.Queue()
         self._call = client.stub.Connect(iter(self._requests.get, _CLOSE),
-                                         metadata=client.metadata)
+                                         metadata=client.metadata + ((SESSION_HEADER, session_id),))
         self.timed_out = False
 
     def exchange(self, message, timeout):
@@ -203,13 +223,13 @@ class RobotSession:
 
     def _open(self):
         self._drop()
-        stream = _Stream(self.client)
+        stream = _Stream(self.client, self.id)
         try:
             reply = stream.exchange(service_pb2.RobotMessage(
                 attach=service_pb2.Attach(session_id=self.id)), self.client.timeout)
         except grpc.RpcError as e:
             stream.close()
-            raise _from_rpc_error(e) from None
+            raise _stream_error(e) from None
         except errors.FerretError:
             stream.close()
             raise
@@ -248,7 +268,7 @@ class RobotSession:
             if timed_out:
                 raise errors.Unavailable(grpc.StatusCode.UNAVAILABLE,
                                          f"no answer within {timeout:.1f} s") from None
-            raise _from_rpc_error(e) from None
+            raise _stream_error(e) from None
         except errors.FerretError:
             self._drop()
             raise

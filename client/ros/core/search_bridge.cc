@@ -104,6 +104,7 @@ absl::StatusOr<BeliefView> SearchBridge::Belief(double min_probability) {
   if (!impl_->session) return absl::FailedPreconditionError("no search started");
   grpc::ClientContext context;
   Authorize(impl_->connection, &context);
+  RouteTo(impl_->session->id(), &context);
   v1::GetBeliefRequest request;
   request.set_session_id(impl_->session->id());
   v1::Belief belief;
@@ -119,6 +120,7 @@ absl::Status SearchBridge::Close() {
   impl_->session.reset();
   grpc::ClientContext context;
   Authorize(impl_->connection, &context);
+  RouteTo(id, &context);
   v1::CloseSessionRequest request;
   request.set_session_id(id);
   v1::Session closed;
