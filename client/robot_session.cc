@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include <fmt/format.h>
@@ -94,28 +96,69 @@ absl::Status FromStepError(const v1::StepError& error) {
   return {static_cast<absl::StatusCode>(error.code()), message};
 }
 
+namespace {
+
+bool IsBreak(const absl::Status& s) {
+  return s.code() == absl::StatusCode::kUnavailable || s.code() == absl::StatusCode::kCancelled;
+}
+
+// `call` until it succeeds or fails with other than a break, `options.max_reconnects` retries
+// at most, with the steps' backoff.
+absl::Status WithRetries(const RobotSessionOptions& options,
+                         const std::function<absl::Status()>& call, int* retries) {
+  double backoff = options.reconnect_backoff;
+  for (int attempt = 0;; ++attempt) {
+    absl::Status s = call();
+    if (!IsBreak(s) || attempt >= options.max_reconnects) return s;
+    ++*retries;
+    std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
+    backoff = std::min(backoff * 2.0, 5.0);
+  }
+}
+
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Create(
     v1::Ferret::StubInterface* stub, const v1::SessionConfig& config,
     const RobotSessionOptions& options, const std::string& request_id) {
-  grpc::ClientContext context;
-  Authorize(options.connection, &context);
-  RouteTo(request_id, &context);
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
   v1::CreateSessionRequest request;
   *request.mutable_config() = config;
-  request.set_request_id(request_id);
-  v1::Session created;
-  if (grpc::Status s = stub->CreateSession(&context, request, &created); !s.ok()) {
-    return FromGrpc(s);
+  // Without a request id of the caller's, one of ours: the create is then safe to resend after
+  // a break (a server that created the session answers the resend with it), and a proxy in
+  // front of replicas spreads creates by it.
+  if (request_id.empty()) {
+    static thread_local std::random_device device;
+    request.set_request_id(fmt::format("robot-{:08x}{:08x}{:08x}", device(), device(), device()));
+  } else {
+    request.set_request_id(request_id);
   }
-  return Attach(stub, created.id(), options);
+  v1::Session created;
+  int retries = 0;
+  const absl::Status made = WithRetries(
+      options,
+      [&] {
+        grpc::ClientContext context;
+        Authorize(options.connection, &context);
+        RouteTo(request.request_id(), &context);
+        context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+        return FromGrpc(stub->CreateSession(&context, request, &created));
+      },
+      &retries);
+  if (!made.ok()) return made;
+  auto s = Attach(stub, created.id(), options);
+  if (s.ok()) (*s)->reconnects_ += retries;
+  return s;
 }
 
 absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Attach(
     v1::Ferret::StubInterface* stub, const std::string& session_id,
     const RobotSessionOptions& options) {
   std::unique_ptr<RobotSession> s(new RobotSession(stub, session_id, options));
-  if (absl::Status st = s->Open(); !st.ok()) return st;
+  if (absl::Status st = WithRetries(
+          options, [&] { return s->Open(); }, &s->reconnects_);
+      !st.ok()) {
+    return st;
+  }
   s->next_sequence_ = s->session_.next_sequence();
   return s;
 }
@@ -194,10 +237,7 @@ absl::StatusOr<v1::StepReply> RobotSession::Step(const v1::Observation& observat
   double backoff = options_.reconnect_backoff;
   for (int attempt = 0;; ++attempt) {
     absl::StatusOr<v1::StepReply> reply = Exchange(message, timeout);
-    const bool transport =
-        !reply.ok() && (reply.status().code() == absl::StatusCode::kUnavailable ||
-                        reply.status().code() == absl::StatusCode::kCancelled);
-    if (!transport || attempt >= options_.max_reconnects) {
+    if (reply.ok() || !IsBreak(reply.status()) || attempt >= options_.max_reconnects) {
       if (reply.ok()) next_sequence_ = reply->sequence() + 1;
       return reply;
     }

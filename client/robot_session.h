@@ -44,7 +44,9 @@ struct RobotSessionOptions {
 
 class RobotSession {
  public:
-  // Creates the session (CreateSession with `request_id` for an idempotent retry) and attaches.
+  // Creates the session and attaches, both resent after breaks (UNAVAILABLE) like a step. The
+  // create carries `request_id`, or a random one when it is empty, so that a resend returns the
+  // session a lost answer had created.
   static absl::StatusOr<std::unique_ptr<RobotSession>> Create(
       v1::Ferret::StubInterface* stub, const v1::SessionConfig& config,
       const RobotSessionOptions& options = {}, const std::string& request_id = "");

@@ -13,9 +13,11 @@ answers a resend from its stored reply, so a step is never taken twice. One step
 per session (not thread-safe); a Client may be shared by threads.
 """
 
+import itertools
 import queue
 import threading
 import time
+import uuid
 
 import grpc
 import numpy as np
@@ -88,11 +90,21 @@ class Client:
 
     # --- sessions ---
     def create_session(self, config, request_id="", **session_options):
-        """Creates a session from a SessionConfig and attaches a RobotSession to it;
-        `request_id` makes a retry return the same session."""
-        created = self.call("CreateSession",
-                            session_pb2.CreateSessionRequest(config=config, request_id=request_id),
-                            route=request_id)
+        """Creates a session from a SessionConfig and attaches a RobotSession to it, resending
+        the create after a break (UNAVAILABLE) as a step would. `request_id` makes a retry
+        return the same session; without one a random one is sent, for the resends."""
+        request_id = request_id or "robot-" + uuid.uuid4().hex[:24]
+        request = session_pb2.CreateSessionRequest(config=config, request_id=request_id)
+        backoff = session_options.get("backoff", 0.1)
+        for attempt in itertools.count():
+            try:
+                created = self.call("CreateSession", request, route=request_id)
+                break
+            except errors.FerretError as e:
+                if e.code not in _TRANSPORT or attempt >= session_options.get("max_reconnects", 16):
+                    raise
+                time.sleep(backoff)
+                backoff = min(backoff * 2.0, 5.0)
         return RobotSession(self, created.id, **session_options)
 
     def attach(self, session_id, **session_options):
