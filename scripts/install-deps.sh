@@ -20,6 +20,8 @@ packages=(
   nlohmann-json3-dev libsqlite3-dev libzstd-dev libssl-dev
   # the PostgreSQL session store, and the throw-away server its tests start
   libpqxx-dev postgresql-15
+  # the proxy in front of ferretd replicas (docker/haproxy.cfg) and its failover test
+  haproxy
   # the Prometheus endpoint (ferretd --metrics-listen); promtool checks its output in a test
   prometheus-cpp-dev prometheus
   # perception

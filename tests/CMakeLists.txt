@@ -84,14 +84,18 @@ add_dependencies(ferretd_test ferretd)
 
 # The PostgreSQL store against a throw-away server (initdb + pg_ctl into a temporary
 # directory), and a real ferretd on it killed and restarted.
+# Replicas on it: leases, take-overs and fencing, and three ferretd behind the shipped HAProxy
+# config with ferret-bench through it while one replica is killed and another paused.
 ferret_add_test(postgres_store_test
   SOURCES server/store/postgres_session_store_test.cc server/store/temp_postgres.cc
-          server/integration/postgres_ferretd_test.cc server/integration/ferretd_process.cc
-  LIBS ferret_service ferret_bad_input)
+          server/integration/postgres_ferretd_test.cc server/integration/replica_failover_test.cc
+          server/integration/ferretd_process.cc
+  LIBS ferret_service ferret_bad_input ferret_client nlohmann_json::nlohmann_json)
 target_include_directories(postgres_store_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(postgres_store_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                                       FERRETD_PATH="$<TARGET_FILE:ferretd>")
-add_dependencies(postgres_store_test ferretd)
+                                                       FERRETD_PATH="$<TARGET_FILE:ferretd>"
+                                                       FERRET_BENCH_PATH="$<TARGET_FILE:ferret-bench>")
+add_dependencies(postgres_store_test ferretd ferret-bench)
 
 # ferretd against a misbehaving client: the bad-input matrix, input limits, searches that must
 # stop and restores that must not loop.
@@ -129,6 +133,19 @@ target_compile_definitions(ferret_cli_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_
                                                    FERRET_BUILD_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(ferret_cli_test ferretd ferret ferret-bench ferret-sim ferret-loadbench
                  ferret-wrap-pcd)
+
+# docker/k8s's manifests through kubectl's client-side dry run (no cluster: a fake discovery
+# server). kubectl is not a build dependency (Debian 12's kubernetes-client conflicts with
+# other kubectl packages), so the test exists only where one is installed.
+find_program(KUBECTL kubectl)
+if(KUBECTL)
+  add_test(NAME k8s_manifests_dry_run
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/deploy/k8s_dry_run.sh ${KUBECTL}
+                   ${PROJECT_SOURCE_DIR})
+else()
+  message(STATUS "kubectl not found: docker/k8s's dry-run test (k8s_manifests_dry_run) is not "
+                 "built; install kubectl (e.g. Debian's kubernetes-client) to run it")
+endif()
 
 ferret_add_test(client_test
   SOURCES client/sensor_frame_packing_test.cc client/convert/scene_convert_test.cc

@@ -199,5 +199,72 @@ TEST_F(DockerFilesTest, FerretdStartsWithTheImagesArgumentsAndTheComposeRobotsRu
   EXPECT_GE(queried, 10);
 }
 
+// docker/compose-replicas.yaml: what can be checked without an engine. Each replica runs the
+// image with the shared store and an id of its own, ferretd accepts those flags (it refuses a
+// replica id without a PostgreSQL store, so the check reaches the store), the proxy is given
+// every replica's address and the shipped config, which HAProxy accepts with that environment,
+// and the robots talk to the proxy. (The replicas' failover itself is postgres_store_test's.)
+TEST_F(DockerFilesTest, TheReplicasComposeFileWiresThreeReplicasBehindTheProxy) {
+  const std::string dir = std::string(FERRET_SOURCE_DIR) + "/docker/";
+  const YAML::Node compose = YAML::LoadFile(dir + "compose-replicas.yaml");
+  ASSERT_TRUE(compose["services"]["postgres"]);
+  ASSERT_TRUE(compose["services"]["proxy"]);
+  std::set<std::string> ids;
+  std::set<std::string> addresses;
+  for (const auto& service : compose["services"]) {
+    const std::string name = service.first.as<std::string>();
+    if (name.rfind("ferretd-", 0) != 0) continue;
+    const auto args = service.second["command"].as<std::vector<std::string>>();
+    std::map<std::string, std::string> flags;
+    for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+      if (args[i].rfind("--", 0) == 0) flags[args[i]] = args[i + 1];
+    }
+    EXPECT_EQ(flags["--replica-id"], name);
+    ids.insert(flags["--replica-id"]);
+    EXPECT_EQ(flags["--store"].rfind("postgresql://", 0), 0u) << name;
+    EXPECT_NE(flags["--store"].find("@postgres:5432/"), std::string::npos) << name;
+    addresses.insert(name + flags["--listen"].substr(flags["--listen"].rfind(':')));
+    // The shared part comes by a YAML merge key (<<: *ferretd), which yaml-cpp keeps as a key.
+    const YAML::Node image =
+        service.second["image"] ? service.second["image"] : service.second["<<"]["image"];
+    ASSERT_TRUE(image) << name;
+    EXPECT_EQ(image.as<std::string>(), "ferret:latest") << name;
+  }
+  EXPECT_EQ(ids.size(), 3u);
+  // The replica flags as this build's ferretd reads them: refused with a SQLite store (so the
+  // flags parsed), the message naming the rule.
+  std::string out;
+  const int code = FerretdProcess::RunToExit(
+      {"--listen", "127.0.0.1:0", "--store", ::testing::TempDir() + "/replica.db", "--replica-id",
+       "ferretd-1", "--lease-seconds", "5"},
+      &out);
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find("needs a shared store"), std::string::npos) << out;
+
+  const YAML::Node proxy = compose["services"]["proxy"];
+  std::set<std::string> routed;
+  std::string env = "FERRET_PROXY_LISTEN=127.0.0.1:1";
+  for (const auto& kv : proxy["environment"]) {
+    const std::string key = kv.first.as<std::string>();
+    if (key.rfind("FERRET_REPLICA_", 0) == 0) {
+      routed.insert(kv.second.as<std::string>());
+      env += " " + key + "=127.0.0.1:" + std::to_string(1 + static_cast<int>(routed.size()));
+    }
+  }
+  EXPECT_EQ(routed, addresses);
+  EXPECT_EQ(proxy["volumes"][0].as<std::string>(), "./haproxy.cfg:/etc/haproxy/haproxy.cfg:ro");
+  int check = -1;
+  out = Capture(env + " haproxy -c -f " + dir + "haproxy.cfg", &check);
+  EXPECT_EQ(check, 0) << out;
+  int robots = 0;
+  for (const auto& service : compose["services"]) {
+    if (!service.second["entrypoint"]) continue;
+    ++robots;
+    const auto args = service.second["command"].as<std::vector<std::string>>();
+    EXPECT_EQ(args.at(1), "proxy:50051") << service.first.as<std::string>();
+  }
+  EXPECT_GE(robots, 1);
+}
+
 }  // namespace
 }  // namespace ferret::testing
