@@ -214,7 +214,7 @@ TEST_F(PostgresReplicaTest, ASessionIsTakenOverOnlyWhenItsHolderIsGone) {
   EXPECT_TRUE(c->Acquire("s-1").ok());
 }
 
-// The paused owner of the issue: alive (its lock held) but silent past its lease. Another
+// A paused holder: alive (its lock held) but silent past its lease. Another
 // replica takes the session over, and the old holder's next write is refused and changes
 // nothing.
 TEST_F(PostgresReplicaTest, AHolderThatLostItsSessionCanNeverCommitAgain) {
