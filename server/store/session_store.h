@@ -121,7 +121,8 @@ class SessionStore {
   // NOT_FOUND for no such session; UNAVAILABLE naming the holder while another live replica's
   // lease runs (the caller retries, or its client resends).
   virtual absl::StatusOr<StoredSession> Acquire(const std::string& id) {
-    return absl::UnimplementedError(fmt_unshared(id));
+    return absl::UnimplementedError("session " + id +
+                                    ": this store is not shared between replicas");
   }
   // Whether this replica still holds `id` (true for every session of a store that is not
   // shared). False once another replica took it over.
@@ -131,11 +132,6 @@ class SessionStore {
   }
   // Gives `id` up: any replica may take it over at once.
   virtual void Release(const std::string& id) { (void)id; }
-
- private:
-  static std::string fmt_unshared(const std::string& id) {
-    return "session " + id + ": this store is not shared between replicas";
-  }
 };
 
 }  // namespace ferret::server
