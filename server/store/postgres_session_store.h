@@ -39,6 +39,7 @@
 #include <string_view>
 #include <vector>
 
+#include "server/store/held_sessions.h"
 #include "server/store/session_store.h"
 
 namespace pqxx {
@@ -94,18 +95,17 @@ class PostgresSessionStore final : public SessionStore {
 
  private:
   class Pool;
-  class Leases;
   PostgresSessionStore(std::unique_ptr<Pool> pool, PostgresReplica replica);
 
   // Inside a writing transaction of session `id`: the global lock is still ours, or (replicas)
   // the row is locked and still ours at our epoch; throws otherwise (the call is UNAVAILABLE).
   void Fence(pqxx::transaction_base& w, const std::string& id);
-  // Renews the leases held (Leases' thread).
+  // Renews the leases held (HeldSessions' thread).
   void Renew();
 
   const PostgresReplica replica_;
-  std::unique_ptr<Pool> pool_;      // with the connection that holds kAdvisoryLock or ours
-  std::unique_ptr<Leases> leases_;  // replicas only: the held sessions and their renewal
+  std::unique_ptr<Pool> pool_;            // with the connection that holds kAdvisoryLock or ours
+  std::unique_ptr<HeldSessions> leases_;  // replicas only: the held sessions and their renewal
 };
 
 }  // namespace ferret::server

@@ -23,7 +23,8 @@ std::string ReadFile(const std::string& path) {
   return s.str();
 }
 
-// A port nobody listens on now (the kernel's choice for port 0).
+}  // namespace
+
 int FreePort() {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
@@ -38,8 +39,6 @@ int FreePort() {
   ::close(fd);
   return port;
 }
-
-}  // namespace
 
 absl::StatusOr<std::unique_ptr<TempPostgres>> TempPostgres::Start() {
   std::unique_ptr<TempPostgres> pg(new TempPostgres);

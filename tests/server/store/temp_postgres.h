@@ -12,6 +12,9 @@
 
 namespace ferret::testing {
 
+// A loopback port nobody listens on now (the kernel's choice for port 0).
+int FreePort();
+
 class TempPostgres {
  public:
   // The reason, with initdb's or the server's log, when the binaries are missing (Debian
