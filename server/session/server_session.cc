@@ -226,7 +226,7 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
                                              ? v1::SESSION_OUTCOME_UNSPECIFIED
                                              : v1::SESSION_OUTCOME_CLOSED;
       if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
-      belief_.Clear();
+      v1::Belief().Swap(&belief_);  // frees its memory (Clear keeps it for reuse)
       // A closed session stays listed until evicted (evict_closed_after_seconds) but keeps
       // only its last events, enough for a watcher still reading them.
       events_.KeepLast(kEventsKeptWhenClosed);
