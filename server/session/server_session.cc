@@ -131,7 +131,11 @@ v1::SessionEvent ServerSession::SnapshotEvent() const {
   v1::SessionEvent e;
   e.set_kind(v1::SessionEvent::KIND_SNAPSHOT);
   *e.mutable_session() = DescribeLocked();
-  if (last_reply_) *e.mutable_step() = *last_reply_;
+  if (last_reply_) {
+    *e.mutable_step() = *last_reply_;
+  } else if (!closed_reply_.empty()) {
+    e.mutable_step()->ParseFromString(closed_reply_);
+  }
   double best = 0.0;
   for (const auto& o : belief_.objects()) best = std::max(best, o.target_probability());
   e.set_best_target_probability(best);
@@ -226,9 +230,13 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
                                              ? v1::SESSION_OUTCOME_UNSPECIFIED
                                              : v1::SESSION_OUTCOME_CLOSED;
       if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
-      v1::Belief().Swap(&belief_);  // frees its memory (Clear keeps it for reuse)
       // A closed session stays listed until evicted (evict_closed_after_seconds) but keeps
-      // only its last events, enough for a watcher still reading them.
+      // only what describes it. Clear() would keep a message's memory for reuse: swapped out.
+      v1::Belief().Swap(&belief_);
+      if (last_reply_) {
+        last_reply_->SerializeToString(&closed_reply_);
+        last_reply_.reset();
+      }
       events_.KeepLast(kEventsKeptWhenClosed);
     }
     domain_.reset();

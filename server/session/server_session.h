@@ -101,8 +101,12 @@ struct StepContext {
 
 class ServerSession final : public Checkpointable {
  public:
-  // Events a closed session keeps for its watchers (EventFeed keeps kMaxEvents while open).
-  static constexpr std::size_t kEventsKeptWhenClosed = 8;
+  // Events a closed session keeps for its watchers (EventFeed keeps kMaxEvents while open):
+  // the last one, its close, which ends a watch still reading; a watch that comes later starts
+  // from SnapshotEvent. What a closed session keeps stays where it was allocated, among the
+  // freed trees of every other session, and keeps their pages resident (few bytes, many
+  // pages: a message is many small allocations).
+  static constexpr std::size_t kEventsKeptWhenClosed = 1;
   // A new session from its row (config completed and serialized, seed drawn). The row is
   // written to the store. INVALID_ARGUMENT for a config the domain or perception refuses (a
   // target class the semantic model does not have).
@@ -396,6 +400,9 @@ class ServerSession final : public Checkpointable {
   StoredSession row_ ABSL_GUARDED_BY(mu_);
   bool planning_ ABSL_GUARDED_BY(mu_) = false;
   std::optional<v1::StepReply> last_reply_ ABSL_GUARDED_BY(mu_);
+  // A closed session's last reply, serialized at the close (one allocation, not a message's
+  // many); last_reply_ is then empty.
+  std::string closed_reply_ ABSL_GUARDED_BY(mu_);
   v1::Action last_action_ ABSL_GUARDED_BY(mu_);
   v1::Belief belief_ ABSL_GUARDED_BY(mu_);
   EventFeed events_;

@@ -589,6 +589,27 @@ TEST_F(FerretdTest, OperatorPausesOverridesAndWatches) {
   ASSERT_TRUE(stats.rpc().contains("step_overhead"));
   EXPECT_GE(stats.rpc().at("step_overhead").count(), 1u);
   EXPECT_GT(stats.resident_bytes(), 0u);
+
+  // Closed, the session keeps only what describes it: a watch that comes now gets one snapshot
+  // with its last step (kept serialized) and ends; its belief is gone.
+  grpc::ClientContext cctx;
+  v1::CloseSessionRequest close;
+  close.set_session_id(s.id());
+  ASSERT_TRUE(stub->CloseSession(&cctx, close, &out).ok());
+  grpc::ClientContext late_ctx;
+  late_ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  auto late = stub->WatchSession(&late_ctx, watch);
+  std::vector<v1::SessionEvent> after_close;
+  for (v1::SessionEvent e; late->Read(&e);) after_close.push_back(e);
+  EXPECT_TRUE(late->Finish().ok());
+  ASSERT_EQ(after_close.size(), 1u);
+  EXPECT_EQ(after_close[0].kind(), v1::SessionEvent::KIND_SNAPSHOT);
+  EXPECT_EQ(after_close[0].session().state(), v1::SESSION_STATE_CLOSED);
+  EXPECT_EQ(after_close[0].step().sequence(), 1u);
+  EXPECT_TRUE(after_close[0].step().action().overridden());
+  grpc::ClientContext gone_ctx;
+  EXPECT_EQ(stub->GetBelief(&gone_ctx, belief_request, &belief).error_code(),
+            grpc::FAILED_PRECONDITION);
 }
 
 TEST_F(FerretdTest, ListsPageByPageAndCloses) {
