@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
+#include "planner/internal/page_allocator.h"
 
 namespace ferret::planner {
 
@@ -67,10 +68,14 @@ class ObservationTable {
   }
 
  private:
-  absl::flat_hash_map<Observation, ObservationId> ids_;
-  std::vector<Observation> values_;
-  std::vector<Observation> spare_;      // Renumber's, kept to reuse its memory
-  std::vector<ObservationId> new_ids_;  // Renumber's old id -> new id
+  // Mapped apart from malloc's heaps once large (page_allocator.h).
+  absl::flat_hash_map<Observation, ObservationId, absl::Hash<Observation>,
+                      std::equal_to<Observation>,
+                      internal::PageAllocator<std::pair<const Observation, ObservationId>>>
+      ids_;
+  internal::PageVector<Observation> values_;
+  internal::PageVector<Observation> spare_;      // Renumber's, kept to reuse its memory
+  internal::PageVector<ObservationId> new_ids_;  // Renumber's old id -> new id
 };
 
 }  // namespace ferret::planner

@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "planner/internal/particle_slots.h"
 #include "planner/internal/thread_team.h"
 #include "planner/model.h"
 #include "planner/observation_table.h"
@@ -115,11 +116,11 @@ class Pomcp {
   // the states after the first step as particles. The histories become the threads' recorded
   // trajectories (when recording), and `belief` the root belief. Needs the model's ReplayStep
   // to rebuild states along the way. Precondition: replays.size() == threads, belief not empty.
-  RebuildStats Rebuild(std::vector<State> belief,
+  RebuildStats Rebuild(const std::vector<State>& belief,
                        const std::vector<std::vector<Replay>>& replays) requires HasReplayStep<M> {
     const auto start = std::chrono::steady_clock::now();
     RebuildStats rs;
-    belief_ = std::move(belief);
+    belief_.assign(belief.begin(), belief.end());
     inherited_visits_ = 0;
     for (std::size_t t = 0; t < workers_.size(); ++t) {
       Worker& w = workers_[t];
@@ -147,12 +148,12 @@ class Pomcp {
   int threads() const { return static_cast<int>(workers_.size()); }
 
   // Replaces the belief and clears the trees. Precondition: particles is not empty.
-  void Reset(std::vector<State> particles) {
-    belief_ = std::move(particles);
+  void Reset(const std::vector<State>& particles) {
+    belief_.assign(particles.begin(), particles.end());
     for (Worker& w : workers_) ClearWorker(w);
   }
 
-  const std::vector<State>& belief() const { return belief_; }
+  const internal::PageVector<State>& belief() const { return belief_; }
   const PomcpOptions& options() const { return options_; }
   double exploration() const { return exploration_; }
   // Per-thread internals, for tests and statistics.
@@ -262,7 +263,10 @@ class Pomcp {
     const auto target = static_cast<std::size_t>(options_.particles);
 
     // 1. Particles stored at the matching child of every thread's root.
-    std::vector<State> next;
+    // Filled in the previous belief's spare buffer: a fresh one would be mapped and faulted in
+    // at every update.
+    internal::PageVector<State> next = std::move(spare_belief_);
+    next.clear();
     const std::vector<NodeId> matching = MatchingChildren(action, observation);
     for (std::size_t i = 0; i < workers_.size(); ++i) {
       Worker& w = workers_[i];
@@ -270,7 +274,7 @@ class Pomcp {
       if (c == kNoNode) continue;
       const std::int32_t slot = w.tree.v(c).particle_slot;
       if (slot < 0) continue;
-      for (const State& s : w.particle_slots[static_cast<std::size_t>(slot)]) next.push_back(s);
+      w.particle_slots.ForEach(slot, [&next](const State& s) { next.push_back(s); });
     }
     if (next.size() > target) {
       // Keep a uniform random subset.
@@ -316,6 +320,7 @@ class Pomcp {
     }
 
     if (next.empty()) {
+      spare_belief_ = std::move(next);
       return absl::FailedPreconditionError(
           "belief depleted: no particle is consistent with the observation after action " +
           std::to_string(action));
@@ -323,6 +328,7 @@ class Pomcp {
 
     AdvanceTrees(action, observation, matching);
     us.inherited_visits = inherited_visits_;
+    spare_belief_ = std::move(belief_);
     belief_ = std::move(next);
     us.particles = static_cast<int>(belief_.size());
     return absl::OkStatus();
@@ -337,7 +343,9 @@ class Pomcp {
   }
 
   // Replaces the root belief, keeping the trees. Precondition: particles is not empty.
-  void SetBelief(std::vector<State> particles) { belief_ = std::move(particles); }
+  void SetBelief(const std::vector<State>& particles) {
+    belief_.assign(particles.begin(), particles.end());
+  }
 
  private:
   // Rollout steps between two checks of MustAbandon (one clock read each).
@@ -393,7 +401,7 @@ class Pomcp {
   struct alignas(128) Worker {
     SearchTree tree;
     ObservationTable<Observation> observations;
-    std::vector<std::vector<State>> particle_slots;
+    internal::ParticleSlots<State> particle_slots;
     Trajectories trajectories;
     Rng rng;
     std::uint64_t simulations = 0;
@@ -629,14 +637,10 @@ class Pomcp {
   void StoreParticle(Worker& w, NodeId c, const State& s) {
     std::int32_t slot = w.tree.v(c).particle_slot;
     if (slot < 0) {
-      slot = static_cast<std::int32_t>(w.particle_slots.size());
-      w.particle_slots.emplace_back();
+      slot = w.particle_slots.NewSlot();
       w.tree.v(c).particle_slot = slot;
     }
-    auto& particles = w.particle_slots[static_cast<std::size_t>(slot)];
-    if (particles.size() < static_cast<std::size_t>(options_.max_particles_per_node)) {
-      particles.push_back(s);
-    }
+    w.particle_slots.Add(slot, s, static_cast<std::size_t>(options_.max_particles_per_node));
   }
 
   // Adds one thread's (visits, value) of `action` to the merged list: visits add up, values
@@ -760,7 +764,10 @@ class Pomcp {
   double exploration_ = 1.0;
   double gamma_ = 0.95;
   double belief_weight_ = 0.0;
-  std::vector<State> belief_;
+  // The root particles; mapped apart from malloc's heaps once large (page_allocator.h), and
+  // assigned in place from one step to the next.
+  internal::PageVector<State> belief_;
+  internal::PageVector<State> spare_belief_;  // Update's buffer for the next belief
   std::vector<Worker> workers_;
   std::unique_ptr<internal::ThreadTeam> team_;  // the helpers of a search with threads > 1
   std::uint64_t inherited_visits_ = 0;

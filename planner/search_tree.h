@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
+#include "planner/internal/page_allocator.h"
 #include "planner/model.h"
 #include "planner/observation_table.h"
 
@@ -95,11 +96,17 @@ class SearchTree {
     return (static_cast<std::uint64_t>(q) << 32) | obs;
   }
 
-  std::vector<VNode> vnodes_;
-  std::vector<QNode> qnodes_;
-  absl::flat_hash_map<std::uint64_t, NodeId> edges_;  // for actions past kScanLimit children
+  // Mapped apart from malloc's heaps once large (page_allocator.h), so that a freed tree goes
+  // back to the system.
+  internal::PageVector<VNode> vnodes_;
+  internal::PageVector<QNode> qnodes_;
+  // for actions past kScanLimit children
+  absl::flat_hash_map<std::uint64_t, NodeId, absl::Hash<std::uint64_t>,
+                      std::equal_to<std::uint64_t>,
+                      internal::PageAllocator<std::pair<const std::uint64_t, NodeId>>>
+      edges_;
   // Reroot's old id -> new id maps, kept to reuse their memory.
-  std::vector<std::uint32_t> new_v_, new_q_, new_obs_;
+  internal::PageVector<std::uint32_t> new_v_, new_q_, new_obs_;
   NodeId root_ = kNoNode;
   std::size_t node_budget_;
   bool budget_reached_ = false;

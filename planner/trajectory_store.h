@@ -19,10 +19,11 @@
 #include <cstring>
 #include <functional>
 #include <string_view>
-#include <unordered_map>
 #include <vector>
 
+#include "absl/container/flat_hash_map.h"
 #include "planner/internal/chunked_vector.h"
+#include "planner/internal/page_allocator.h"
 #include "planner/model.h"
 
 namespace ferret::planner {
@@ -103,9 +104,12 @@ class TrajectoryStore {
     // Without recorded states the kept trajectories start from the advanced states, a new
     // (small) set: per old start state, its index there (kUnset: not advanced yet, kDropped:
     // advance refused it).
-    std::vector<std::size_t> advanced(record_states_ ? 0 : states_.size(), kUnset);
-    internal::ChunkedVector<State> starts;
-    std::unordered_multimap<std::size_t, std::size_t> starts_index;
+    internal::PageVector<std::size_t> advanced(record_states_ ? 0 : states_.size(), kUnset);
+    // The advanced states go to the buffers the previous call left (their chunks reused).
+    internal::ChunkedVector<State> starts = std::move(spare_states_);
+    starts.truncate(0);
+    StateIndex starts_index = std::move(spare_index_);
+    starts_index.reset();
     std::size_t out_trajectory = 0, out_step = 0, out_state = 0;
     for (std::size_t k = 0; k < trajectories_.size(); ++k) {
       const Trajectory t = trajectories_[k];
@@ -140,20 +144,24 @@ class TrajectoryStore {
     if (record_states_) {
       states_.truncate(out_state);
     } else {
-      states_ = std::move(starts);
-      state_index_ = std::move(starts_index);
+      std::swap(states_, starts);
+      std::swap(state_index_, starts_index);
+      spare_states_ = std::move(starts);
+      spare_index_ = std::move(starts_index);
     }
     hints_.clear();
     budget_reached_ = false;
     open_ = false;
   }
 
+  // Drops every trajectory, keeping the memory for the ones recorded next (the store's
+  // destruction returns it).
   void Clear() {
     hints_.clear();
-    trajectories_.clear();
-    steps_.clear();
-    states_.clear();
-    state_index_.clear();
+    trajectories_.truncate(0);
+    steps_.truncate(0);
+    states_.truncate(0);
+    state_index_.reset();
     budget_reached_ = false;
     open_ = false;
   }
@@ -210,27 +218,49 @@ class TrajectoryStore {
   // The index of a stored state with the same bytes, else a new one. States are trivially
   // copyable; equal bytes mean equal states (unequal padding only costs a duplicate).
   std::size_t InternState(const State& s) { return InternInto(states_, state_index_, s); }
-  static std::size_t InternInto(internal::ChunkedVector<State>& states,
-                                std::unordered_multimap<std::size_t, std::size_t>& index,
+  // Byte hash -> the stored states with it, without an allocation per entry: the newest state
+  // of each hash in a flat map, older ones chained through `previous` (one entry per state of
+  // the array it indexes, in its order: every state of that array is added through InternInto).
+  struct StateIndex {
+    static constexpr std::size_t kNone = ~std::size_t{0};
+    absl::flat_hash_map<std::size_t, std::size_t, absl::Hash<std::size_t>,
+                        std::equal_to<std::size_t>,
+                        internal::PageAllocator<std::pair<const std::size_t, std::size_t>>>
+        newest;
+    internal::ChunkedVector<std::size_t> previous;
+    std::size_t size() const { return previous.size(); }
+    // Empties it, keeping the chunks.
+    void reset() {
+      newest.clear();
+      previous.truncate(0);
+    }
+  };
+  static std::size_t InternInto(internal::ChunkedVector<State>& states, StateIndex& index,
                                 const State& s) {
     const std::string_view bytes(reinterpret_cast<const char*>(&s), sizeof(State));
     const std::size_t h = std::hash<std::string_view>{}(bytes);
-    auto [first, last] = index.equal_range(h);
-    for (auto it = first; it != last; ++it) {
+    const auto it = index.newest.find(h);
+    const std::size_t newest = it == index.newest.end() ? StateIndex::kNone : it->second;
+    for (std::size_t i = newest; i != StateIndex::kNone; i = index.previous[i]) {
       // Equal bytes imply equal states; states equal by value but not by bytes (0.0 and -0.0)
       // only cost a duplicate copy.
       // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison)
-      if (std::memcmp(&states[it->second], &s, sizeof(State)) == 0) return it->second;
+      if (std::memcmp(&states[i], &s, sizeof(State)) == 0) return i;
     }
     states.push_back(s);
-    index.emplace(h, states.size() - 1);
-    return states.size() - 1;
+    const std::size_t id = states.size() - 1;
+    index.previous.push_back(newest);
+    index.newest.insert_or_assign(h, id);
+    return id;
   }
 
   internal::ChunkedVector<Trajectory> trajectories_;
   internal::ChunkedVector<Step> steps_;
   internal::ChunkedVector<State> states_;
-  std::unordered_multimap<std::size_t, std::size_t> state_index_;  // byte hash -> states_ index
+  StateIndex state_index_;  // byte hash -> states_ index, without recorded states
+  // KeepMatching's buffers for the next start states, kept for their memory.
+  internal::ChunkedVector<State> spare_states_;
+  StateIndex spare_index_;
   std::vector<std::size_t> hints_;  // Begin(start, hint): hint -> states_ index, or kNoHint
   std::size_t budget_bytes_ = std::size_t{256} << 20;
   bool record_states_ = false;

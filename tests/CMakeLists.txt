@@ -33,6 +33,7 @@ ferret_add_test(planner_test
     planner/action_list_test.cc
     planner/search_tree_test.cc
     planner/chunked_vector_test.cc
+    planner/page_memory_test.cc
     planner/thread_team_test.cc
     planner/trajectory_store_test.cc
     planner/pomcp_test.cc

@@ -18,6 +18,8 @@
 #include <utility>
 #include <vector>
 
+#include "planner/internal/page_allocator.h"
+
 namespace ferret::planner::internal {
 
 template <typename T>
@@ -62,7 +64,7 @@ class ChunkedVector {
 
   T& push_back(const T& value) {
     if ((size_ >> kChunkShift) == chunks_.size()) {
-      chunks_.push_back(std::allocator<T>().allocate(kChunkSize));
+      chunks_.push_back(PageAllocator<T>().allocate(kChunkSize));
     }
     T* slot = &(*this)[size_];
     ++size_;
@@ -90,7 +92,7 @@ class ChunkedVector {
 
  private:
   void Release() {
-    for (T* chunk : chunks_) std::allocator<T>().deallocate(chunk, kChunkSize);
+    for (T* chunk : chunks_) PageAllocator<T>().deallocate(chunk, kChunkSize);
   }
 
   std::vector<T*> chunks_;
