@@ -74,6 +74,29 @@ std::map<std::string, nlohmann::json> Trials(const std::string& jsonl) {
   return out;
 }
 
+// Sessions replica `r` serves now (its own ListSessions, not through the proxy); 0 when it
+// does not answer within a second (paused, killed).
+int ServedSessions(const FerretdProcess& r) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(1));
+  v1::ListSessionsResponse out;
+  if (!r.Stub()->ListSessions(&ctx, v1::ListSessionsRequest(), &out).ok()) return 0;
+  return out.sessions_size();
+}
+
+// Of the replicas not in `skip`, one that serves a session now, waiting up to 10 s for one;
+// -1 when none does.
+int ReplicaServingASession(const std::vector<std::unique_ptr<FerretdProcess>>& replicas, int skip) {
+  const auto until = Clock::now() + std::chrono::seconds(10);
+  while (Clock::now() < until) {
+    for (int i = 0; i < static_cast<int>(replicas.size()); ++i) {
+      if (i != skip && ServedSessions(*replicas[static_cast<std::size_t>(i)]) > 0) return i;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return -1;
+}
+
 // Steps of 200,000 simulations take ~0.3 s of a core, so that the kill and the pause land
 // while episodes run (eight of them, four at once).
 std::vector<std::string> BenchArgs(const std::string& server, const std::string& results) {
@@ -143,9 +166,15 @@ TEST(ReplicaFailoverTest, TrialsThroughTheProxyOutliveAKilledAndAPausedReplica) 
   const pid_t bench =
       Spawn(BenchArgs(through, dir + "/replicas.jsonl"), {}, dir + "/bench-replicas.log");
   std::this_thread::sleep_for(std::chrono::seconds(3));
-  replicas[0]->Kill();
+  // A session's id decides its replica, so which replicas serve the four running episodes is
+  // chance: the failures go to replicas that serve one.
+  const int killed = ReplicaServingASession(replicas, -1);
+  ASSERT_GE(killed, 0) << "no replica serves a session 3 s into the run";
+  replicas[static_cast<std::size_t>(killed)]->Kill();
   std::this_thread::sleep_for(std::chrono::seconds(2));
-  const pid_t paused = replicas[1]->pid();
+  const int stopped = ReplicaServingASession(replicas, killed);
+  ASSERT_GE(stopped, 0) << "no live replica serves a session after the kill";
+  const pid_t paused = replicas[static_cast<std::size_t>(stopped)]->pid();
   ASSERT_EQ(kill(paused, SIGSTOP), 0);
   std::this_thread::sleep_for(std::chrono::seconds(6));  // three leases
   ASSERT_EQ(kill(paused, SIGCONT), 0);
@@ -179,9 +208,13 @@ TEST(ReplicaFailoverTest, TrialsThroughTheProxyOutliveAKilledAndAPausedReplica) 
   // step logs above).
   std::string logs;
   for (const auto& r : replicas) logs += r->log();
-  EXPECT_NE(logs.find("taken over from replica 'r1'"), std::string::npos) << logs;
-  EXPECT_NE(logs.find("taken over from replica 'r2' (lease ended)"), std::string::npos) << logs;
-  EXPECT_EQ(logs.find("taken over from replica 'r2' (gone)"), std::string::npos) << logs;
+  const std::string killed_id = fmt::format("'r{}'", killed + 1);
+  const std::string paused_id = fmt::format("'r{}'", stopped + 1);
+  EXPECT_NE(logs.find("taken over from replica " + killed_id), std::string::npos) << logs;
+  EXPECT_NE(logs.find("taken over from replica " + paused_id + " (lease ended)"), std::string::npos)
+      << logs;
+  EXPECT_EQ(logs.find("taken over from replica " + paused_id + " (gone)"), std::string::npos)
+      << logs;
 }
 
 }  // namespace
