@@ -60,7 +60,11 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
     }
     absl::MutexLock lock(&session->mu_);
     session->last_action_ = reply.action();
-    session->last_reply_ = std::move(reply);
+    if (row.state == v1::SESSION_STATE_CLOSED) {
+      session->closed_reply_ = (*last)->reply;  // kept as Close keeps it: serialized
+    } else {
+      session->last_reply_ = std::move(reply);
+    }
   }
   if (row.state == v1::SESSION_STATE_CLOSED) return session;
   // The attempt is recorded before it: a crash while re-executing must not repeat at every
