@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
-#include "planner/internal/page_allocator.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner {
 
@@ -71,11 +71,11 @@ class ObservationTable {
   // Mapped apart from malloc's heaps once large (page_allocator.h).
   absl::flat_hash_map<Observation, ObservationId, absl::Hash<Observation>,
                       std::equal_to<Observation>,
-                      internal::PageAllocator<std::pair<const Observation, ObservationId>>>
+                      world::PageAllocator<std::pair<const Observation, ObservationId>>>
       ids_;
-  internal::PageVector<Observation> values_;
-  internal::PageVector<Observation> spare_;      // Renumber's, kept to reuse its memory
-  internal::PageVector<ObservationId> new_ids_;  // Renumber's old id -> new id
+  world::PageVector<Observation> values_;
+  world::PageVector<Observation> spare_;      // Renumber's, kept to reuse its memory
+  world::PageVector<ObservationId> new_ids_;  // Renumber's old id -> new id
 };
 
 }  // namespace ferret::planner

@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <limits>
 #include <memory>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -116,7 +117,7 @@ class Pomcp {
   // the states after the first step as particles. The histories become the threads' recorded
   // trajectories (when recording), and `belief` the root belief. Needs the model's ReplayStep
   // to rebuild states along the way. Precondition: replays.size() == threads, belief not empty.
-  RebuildStats Rebuild(const std::vector<State>& belief,
+  RebuildStats Rebuild(std::span<const State> belief,
                        const std::vector<std::vector<Replay>>& replays) requires HasReplayStep<M> {
     const auto start = std::chrono::steady_clock::now();
     RebuildStats rs;
@@ -148,12 +149,12 @@ class Pomcp {
   int threads() const { return static_cast<int>(workers_.size()); }
 
   // Replaces the belief and clears the trees. Precondition: particles is not empty.
-  void Reset(const std::vector<State>& particles) {
+  void Reset(std::span<const State> particles) {
     belief_.assign(particles.begin(), particles.end());
     for (Worker& w : workers_) ClearWorker(w);
   }
 
-  const internal::PageVector<State>& belief() const { return belief_; }
+  const world::PageVector<State>& belief() const { return belief_; }
   const PomcpOptions& options() const { return options_; }
   double exploration() const { return exploration_; }
   // Per-thread internals, for tests and statistics.
@@ -265,7 +266,7 @@ class Pomcp {
     // 1. Particles stored at the matching child of every thread's root.
     // Filled in the previous belief's spare buffer: a fresh one would be mapped and faulted in
     // at every update.
-    internal::PageVector<State> next = std::move(spare_belief_);
+    world::PageVector<State> next = std::move(spare_belief_);
     next.clear();
     const std::vector<NodeId> matching = MatchingChildren(action, observation);
     for (std::size_t i = 0; i < workers_.size(); ++i) {
@@ -343,7 +344,7 @@ class Pomcp {
   }
 
   // Replaces the root belief, keeping the trees. Precondition: particles is not empty.
-  void SetBelief(const std::vector<State>& particles) {
+  void SetBelief(std::span<const State> particles) {
     belief_.assign(particles.begin(), particles.end());
   }
 
@@ -766,8 +767,8 @@ class Pomcp {
   double belief_weight_ = 0.0;
   // The root particles; mapped apart from malloc's heaps once large (page_allocator.h), and
   // assigned in place from one step to the next.
-  internal::PageVector<State> belief_;
-  internal::PageVector<State> spare_belief_;  // Update's buffer for the next belief
+  world::PageVector<State> belief_;
+  world::PageVector<State> spare_belief_;  // Update's buffer for the next belief
   std::vector<Worker> workers_;
   std::unique_ptr<internal::ThreadTeam> team_;  // the helpers of a search with threads > 1
   std::uint64_t inherited_visits_ = 0;

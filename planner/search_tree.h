@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
-#include "planner/internal/page_allocator.h"
 #include "planner/model.h"
 #include "planner/observation_table.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner {
 
@@ -98,15 +98,15 @@ class SearchTree {
 
   // Mapped apart from malloc's heaps once large (page_allocator.h), so that a freed tree goes
   // back to the system.
-  internal::PageVector<VNode> vnodes_;
-  internal::PageVector<QNode> qnodes_;
+  world::PageVector<VNode> vnodes_;
+  world::PageVector<QNode> qnodes_;
   // for actions past kScanLimit children
   absl::flat_hash_map<std::uint64_t, NodeId, absl::Hash<std::uint64_t>,
                       std::equal_to<std::uint64_t>,
-                      internal::PageAllocator<std::pair<const std::uint64_t, NodeId>>>
+                      world::PageAllocator<std::pair<const std::uint64_t, NodeId>>>
       edges_;
   // Reroot's old id -> new id maps, kept to reuse their memory.
-  internal::PageVector<std::uint32_t> new_v_, new_q_, new_obs_;
+  world::PageVector<std::uint32_t> new_v_, new_q_, new_obs_;
   NodeId root_ = kNoNode;
   std::size_t node_budget_;
   bool budget_reached_ = false;

@@ -23,8 +23,8 @@
 
 #include "absl/container/flat_hash_map.h"
 #include "planner/internal/chunked_vector.h"
-#include "planner/internal/page_allocator.h"
 #include "planner/model.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner {
 
@@ -104,7 +104,7 @@ class TrajectoryStore {
     // Without recorded states the kept trajectories start from the advanced states, a new
     // (small) set: per old start state, its index there (kUnset: not advanced yet, kDropped:
     // advance refused it).
-    internal::PageVector<std::size_t> advanced(record_states_ ? 0 : states_.size(), kUnset);
+    world::PageVector<std::size_t> advanced(record_states_ ? 0 : states_.size(), kUnset);
     // The advanced states go to the buffers the previous call left (their chunks reused).
     internal::ChunkedVector<State> starts = std::move(spare_states_);
     starts.truncate(0);
@@ -225,7 +225,7 @@ class TrajectoryStore {
     static constexpr std::size_t kNone = ~std::size_t{0};
     absl::flat_hash_map<std::size_t, std::size_t, absl::Hash<std::size_t>,
                         std::equal_to<std::size_t>,
-                        internal::PageAllocator<std::pair<const std::size_t, std::size_t>>>
+                        world::PageAllocator<std::pair<const std::size_t, std::size_t>>>
         newest;
     internal::ChunkedVector<std::size_t> previous;
     std::size_t size() const { return previous.size(); }

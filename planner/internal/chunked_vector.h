@@ -18,7 +18,7 @@
 #include <utility>
 #include <vector>
 
-#include "planner/internal/page_allocator.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner::internal {
 
@@ -64,7 +64,7 @@ class ChunkedVector {
 
   T& push_back(const T& value) {
     if ((size_ >> kChunkShift) == chunks_.size()) {
-      chunks_.push_back(PageAllocator<T>().allocate(kChunkSize));
+      chunks_.push_back(world::PageAllocator<T>().allocate(kChunkSize));
     }
     T* slot = &(*this)[size_];
     ++size_;
@@ -92,7 +92,7 @@ class ChunkedVector {
 
  private:
   void Release() {
-    for (T* chunk : chunks_) PageAllocator<T>().deallocate(chunk, kChunkSize);
+    for (T* chunk : chunks_) world::PageAllocator<T>().deallocate(chunk, kChunkSize);
   }
 
   std::vector<T*> chunks_;

@@ -12,7 +12,7 @@
 #include <cstdint>
 
 #include "planner/internal/chunked_vector.h"
-#include "planner/internal/page_allocator.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner::internal {
 
@@ -73,7 +73,7 @@ class ParticleSlots {
   };
 
   ChunkedVector<Entry> entries_;
-  PageVector<Slot> slots_;
+  world::PageVector<Slot> slots_;
 };
 
 }  // namespace ferret::planner::internal

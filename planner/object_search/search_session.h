@@ -67,6 +67,7 @@
 #include "planner/object_search/planner_variant.h"
 #include "planner/object_search/world_types.h"
 #include "planner/pomcp.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner::object_search {
 
@@ -259,7 +260,8 @@ class SearchSession {
   // The model in use and, while growing, the previous one (the planner points at one of them).
   std::unique_ptr<ObjectSearchModel> model_;
   std::unique_ptr<Planner> planner_;
-  std::vector<SearchState> particles_;
+  // The root belief drawn at a growth step (kept apart from malloc's heaps: it is large).
+  world::PageVector<SearchState> particles_;
   SearchState knowledge_;  // what every particle shares: configuration, removals, log-odds
   Configuration config_;
   Action last_action_ = kNoAction;

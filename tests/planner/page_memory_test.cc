@@ -8,8 +8,8 @@
 #include <memory>
 #include <vector>
 
-#include "planner/internal/page_allocator.h"
 #include "planner/internal/particle_slots.h"
+#include "world/page_allocator.h"
 
 namespace ferret::planner::internal {
 namespace {
@@ -37,7 +37,7 @@ TEST(PageAllocatorTest, LargeBlocksGoBackToTheSystemWhenFreed) {
   std::vector<std::unique_ptr<char[]>> live;
   const std::uint64_t before = ResidentBytes();
   {
-    std::vector<PageVector<char>> blocks;
+    std::vector<world::PageVector<char>> blocks;
     for (int i = 0; i < kBlocks; ++i) {
       blocks.emplace_back(kBlock, 1);  // touched, so resident
       live.push_back(std::make_unique<char[]>(48));

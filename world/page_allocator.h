@@ -1,14 +1,17 @@
-// PageAllocator<T>: a std allocator for the planner's bulk storage (tree nodes, hash tables,
-// chunks of recorded histories). A block of at least kMinMappedBytes is mapped from the
-// system on its own (mmap) and unmapped when freed; smaller ones come from operator new.
+// PageAllocator<T>: a std allocator for bulk storage (the planner's tree nodes, hash tables
+// and chunks of recorded histories, the server's snapshot bytes). A block of at least
+// kMinMappedBytes is mapped from the system on its own (mmap) and unmapped when freed;
+// smaller ones come from operator new.
 //
 // Why: a search's memory is large and short-lived, the server's other allocations small and
 // long-lived. In malloc's heaps the two interleave, and once a session's trees are freed the
 // few small allocations left among them keep whole regions resident (measured in ferretd: 64
 // sessions closed, 10 MB in use, 30 MB more RSS than at start). Mapped blocks go back to the
 // system when freed, whatever else is alive, and sizing them so is local to these containers
-// (no process-wide malloc option: the dynamic mmap threshold of glibc would otherwise move up
-// to 32 MB and serve these blocks from the heaps again).
+// (no process-wide malloc option). Large blocks freed through malloc do harm beyond their
+// own: glibc then raises its mmap threshold (up to 32 MB, serving such blocks from the heaps
+// again) and its trim threshold to twice that, and the free tops of its thread heaps, which
+// malloc_trim does not touch, stay resident up to that size.
 //
 // Thread-safety: stateless; allocations from any thread.
 #pragma once
@@ -17,9 +20,10 @@
 
 #include <cstddef>
 #include <new>
+#include <string>
 #include <vector>
 
-namespace ferret::planner::internal {
+namespace ferret::world {
 
 inline constexpr std::size_t kMinMappedBytes = std::size_t{64} << 10;
 
@@ -61,8 +65,9 @@ struct PageAllocator {
   }
 };
 
-// std::vector with that allocator.
+// std::vector and std::string with that allocator.
 template <typename T>
 using PageVector = std::vector<T, PageAllocator<T>>;
+using PageString = std::basic_string<char, std::char_traits<char>, PageAllocator<char>>;
 
-}  // namespace ferret::planner::internal
+}  // namespace ferret::world
