@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <string_view>
 
 #include "client/convert/scene_convert.h"
 #include "fuzz/fuzz_session.h"
@@ -25,7 +26,7 @@ using namespace ferret;
 
 namespace {
 
-void Write(const fs::path& dir, const std::string& name, const std::string& bytes) {
+void Write(const fs::path& dir, const std::string& name, std::string_view bytes) {
   fs::create_directories(dir);
   std::ofstream(dir / name, std::ios::binary) << bytes;
 }

@@ -23,7 +23,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (input.substr(0, 4) == std::string_view("FZ1\0", 4)) {
     auto decompressed = ferret::server::DecompressSnapshot(input);
     if (!decompressed.ok()) return 0;
-    bytes = *std::move(decompressed);
+    bytes.assign(decompressed->begin(), decompressed->end());
   }
   std::string perception_state;
   std::string_view session_bytes;

@@ -17,10 +17,12 @@ class ByteWriter {
  public:
   // Collects everything in memory (Take() returns it).
   ByteWriter() = default;
-  // Hands the bytes to `sink` in pieces instead (about 1 MiB, large arrays as they are), so
-  // that a large snapshot can be compressed as it is written without a copy of it in memory.
-  // Flush() hands over the rest.
-  explicit ByteWriter(std::function<void(std::string_view)> sink) : sink_(std::move(sink)) {}
+  // Hands the bytes to `sink` in pieces instead (about kChunk, large arrays and byte strings
+  // as they are), so that a large snapshot can be compressed as it is written without a copy
+  // of it in memory. Flush() hands over the rest.
+  explicit ByteWriter(std::function<void(std::string_view)> sink) : sink_(std::move(sink)) {
+    out_.reserve(kChunk + kSlack);
+  }
 
   template <typename T>
   void Put(const T& v) {
@@ -50,7 +52,13 @@ class ByteWriter {
   }
   void PutBytes(std::string_view bytes) {
     Put<std::uint64_t>(bytes.size());
+    if (sink_ && bytes.size() >= kChunk) {
+      Flush();
+      sink_(bytes);
+      return;
+    }
     out_.append(bytes.data(), bytes.size());
+    if (sink_ && out_.size() >= kChunk) Flush();
   }
   // Room for `bytes` more, so that a large snapshot is written without regrowing (no-op with
   // a sink).
@@ -60,7 +68,11 @@ class ByteWriter {
   std::string Take() { return std::move(out_); }
 
  private:
-  static constexpr std::size_t kChunk = std::size_t{1} << 20;
+  // With a sink the buffer is reserved once and stays below glibc's smallest mmap threshold
+  // (128 KiB): a buffer above it is mapped, and freeing it raises malloc's thresholds for the
+  // whole process (then the free tops of its heaps are no longer given back).
+  static constexpr std::size_t kChunk = std::size_t{64} << 10;
+  static constexpr std::size_t kSlack = std::size_t{4} << 10;  // a Put past kChunk
   std::function<void(std::string_view)> sink_;
   std::string out_;
 };

@@ -16,8 +16,9 @@ namespace ferret::server {
 
 namespace os = planner::object_search;
 
-ServerSession::ServerSession(StoredSession row, v1::SessionConfig config, DomainConfig domain,
-                             SessionStore* store, PerceptionSetup setup)
+ServerSession::ServerSession(StoredSession row, std::shared_ptr<const v1::SessionConfig> config,
+                             std::unique_ptr<const DomainConfig> domain, SessionStore* store,
+                             PerceptionSetup setup)
     : id_(row.id),
       owner_(row.owner),
       request_id_(row.request_id),
@@ -41,8 +42,9 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Create(StoredSessi
   auto perception = MakePerception(config, *domain, setup);
   if (!perception.ok()) return perception.status();
   if (absl::Status s = store->CreateSession(row); !s.ok()) return s;
-  std::unique_ptr<ServerSession> session(
-      new ServerSession(std::move(row), std::move(config), *std::move(domain), store, setup));
+  std::unique_ptr<ServerSession> session(new ServerSession(
+      std::move(row), std::make_shared<const v1::SessionConfig>(std::move(config)),
+      std::make_unique<const DomainConfig>(*std::move(domain)), store, setup));
   absl::MutexLock domain_lock(&session->domain_mu_);
   session->domain_ = *std::move(search);
   session->perception_ = *std::move(perception);
@@ -67,7 +69,11 @@ void ServerSession::RefreshBeliefLocked() {
 v1::Session ServerSession::DescribeLocked() const {
   v1::Session s;
   s.set_id(id_);
-  *s.mutable_config() = config_;
+  if (config_) {
+    *s.mutable_config() = *config_;
+  } else {
+    s.mutable_config()->ParseFromString(row_.config);
+  }
   s.set_state(planning_ ? v1::SESSION_STATE_PLANNING : static_cast<v1::SessionState>(row_.state));
   s.set_outcome(static_cast<v1::SessionOutcome>(row_.outcome));
   s.set_seed(row_.seed);
@@ -80,6 +86,14 @@ v1::Session ServerSession::DescribeLocked() const {
   if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) *s.mutable_last_action() = last_action_;
   s.set_failure(row_.failure);
   return s;
+}
+
+v1::SessionConfig ServerSession::config() const {
+  absl::MutexLock lock(&mu_);
+  if (config_) return *config_;
+  v1::SessionConfig c;
+  c.ParseFromString(row_.config);
+  return c;
 }
 
 v1::Session ServerSession::Describe() const {
@@ -152,18 +166,20 @@ absl::StatusOr<v1::Belief> ServerSession::Belief(bool include_png, bool include_
                                                  int png_scale) const {
   v1::Belief b;
   v1::Action last_action;
+  std::shared_ptr<const v1::SessionConfig> config;  // Close may drop the session's own
   {
     absl::MutexLock lock(&mu_);
-    if (belief_.grid().rows() == 0) {
+    if (belief_.grid().rows() == 0 || !config_) {
       return absl::FailedPreconditionError(
           fmt::format("session {} is closed; its belief is gone (the step log is kept)", id_));
     }
     b = belief_;
     last_action = last_action_;
+    config = config_;
   }
   if (include_png) {
     // Drawn with the levels' log-odds (they mark the cells without a surface).
-    auto png = RenderBeliefPicture(b, config_.workspace(), last_action, png_scale);
+    auto png = RenderBeliefPicture(b, config->workspace(), last_action, png_scale);
     if (!png.ok()) return png.status();
     b.mutable_grid()->set_png(*std::move(png));
   }
@@ -238,6 +254,8 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
         last_reply_.reset();
       }
       events_.KeepLast(kEventsKeptWhenClosed);
+      config_.reset();  // row_.config has it
+      domain_config_.reset();
     }
     domain_.reset();
     perception_.reset();  // a sensor session's fused map and tracks: most of its memory

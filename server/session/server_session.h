@@ -132,7 +132,8 @@ class ServerSession final : public Checkpointable {
   const std::string& owner() const { return owner_; }
   const std::string& request_id() const { return request_id_; }
   double created_at() const { return created_at_; }
-  const v1::SessionConfig& config() const { return config_; }
+  // The completed config (parsed again from the row once the session is closed).
+  v1::SessionConfig config() const ABSL_LOCKS_EXCLUDED(mu_);
 
   v1::Session Describe() const ABSL_LOCKS_EXCLUDED(mu_);
   // Describe().state() without copying the rest.
@@ -187,12 +188,14 @@ class ServerSession final : public Checkpointable {
       ABSL_LOCKS_EXCLUDED(step_mu_, domain_mu_);
 
  private:
-  ServerSession(StoredSession row, v1::SessionConfig config, DomainConfig domain,
-                SessionStore* store, PerceptionSetup setup);
+  // `config` and `domain` null: a session that is not stepped (closed or failed).
+  ServerSession(StoredSession row, std::shared_ptr<const v1::SessionConfig> config,
+                std::unique_ptr<const DomainConfig> domain, SessionStore* store,
+                PerceptionSetup setup);
 
   // A session that could not be restored (Restore): `why` logged and stored in its row.
-  static std::unique_ptr<ServerSession> Failed(StoredSession row, v1::SessionConfig config,
-                                               SessionStore* store, const PerceptionSetup& setup,
+  static std::unique_ptr<ServerSession> Failed(StoredSession row, SessionStore* store,
+                                               const PerceptionSetup& setup,
                                                const std::string& why);
 
   // --- life cycle (server_session.cc) ---
@@ -353,20 +356,25 @@ class ServerSession final : public Checkpointable {
       ABSL_LOCKS_EXCLUDED(row_write_mu_, mu_);
   // The stored form of the perception state and the domain session. With `yield`, stops early
   // (returns nullopt) as soon as yield() is true.
-  std::optional<std::string> SnapshotBytes(const std::function<bool()>& yield) const
+  std::optional<world::PageString> SnapshotBytes(const std::function<bool()>& yield) const
       ABSL_SHARED_LOCKS_REQUIRED(domain_mu_);
   // Checkpoint's part under domain_mu_: the snapshot's bytes and the step they follow
   // (`sequence`), nullopt when none is due, ABORTED while a step is being committed or arrives.
-  absl::StatusOr<std::optional<std::string>> CheckpointBytesLocked(bool may_yield,
-                                                                   std::uint64_t* sequence)
+  absl::StatusOr<std::optional<world::PageString>> CheckpointBytesLocked(bool may_yield,
+                                                                         std::uint64_t* sequence)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
 
   const std::string id_;
   const std::string owner_;
   const std::string request_id_;
   const double created_at_;
-  const v1::SessionConfig config_;
-  const DomainConfig domain_config_;
+  // The config as a message and converted, for steps, restores and the belief picture. A
+  // closed session drops both (Close: it keeps only what describes it, and row_.config holds
+  // the config's bytes); a failed or restored closed session never has domain_config_. Reset
+  // holding step_mu_, domain_mu_ and mu_; read holding one of them (steps, which only reach
+  // them after EndedLocked, hold step_mu_).
+  std::shared_ptr<const v1::SessionConfig> config_;
+  std::unique_ptr<const DomainConfig> domain_config_;
   SessionStore* const store_;
   const PerceptionSetup perception_setup_;
 

@@ -24,16 +24,16 @@ namespace os = planner::object_search;
 absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
     StoredSession row, SessionStore* store, const PerceptionSetup& setup,
     double restore_limit_seconds) {
-  v1::SessionConfig config;
-  DomainConfig domain;
+  auto config = std::make_shared<v1::SessionConfig>();
+  std::unique_ptr<const DomainConfig> domain;
   std::string failure = row.failure;
-  if (!config.ParseFromString(row.config)) {
+  if (!config->ParseFromString(row.config)) {
     if (failure.empty()) failure = "its stored config does not parse";
-  } else if (failure.empty()) {
+  } else if (failure.empty() && row.state != v1::SESSION_STATE_CLOSED) {
     // The limits of the time it was created: only what the planner's types impose applies.
-    auto converted = FromProto(config, InputLimits::Restored());
+    auto converted = FromProto(*config, InputLimits::Restored());
     if (converted.ok()) {
-      domain = *std::move(converted);
+      domain = std::make_unique<const DomainConfig>(*std::move(converted));
     } else {
       failure = fmt::format("its config: {}", std::string(converted.status().message()));
     }
@@ -43,11 +43,14 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
         "the server stopped while restoring it before (re-executing its steps crashed or was "
         "killed); it is not tried again";
   }
-  if (!failure.empty()) return Failed(std::move(row), std::move(config), store, setup, failure);
+  if (!failure.empty()) return Failed(std::move(row), store, setup, failure);
   if (row.state == v1::SESSION_STATE_PLANNING || row.state == v1::SESSION_STATE_RESTORING) {
     row.state = v1::SESSION_STATE_WAITING;
   }
-  std::unique_ptr<ServerSession> session(new ServerSession(row, config, domain, store, setup));
+  // A closed session keeps only what describes it, as Close leaves it.
+  const bool closed = row.state == v1::SESSION_STATE_CLOSED;
+  std::unique_ptr<ServerSession> session(new ServerSession(
+      row, closed ? nullptr : std::move(config), std::move(domain), store, setup));
   auto last = store->LoadLastStep(row.id);
   if (!last.ok()) return last.status();
   // A last step without its reply was stored with its redo record only (the commitment).
@@ -55,18 +58,17 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
   if (last->has_value() && !incomplete) {
     v1::StepReply reply;
     if (!reply.ParseFromString((*last)->reply)) {
-      return Failed(std::move(row), std::move(config), store, setup,
-                    "its last stored reply does not parse");
+      return Failed(std::move(row), store, setup, "its last stored reply does not parse");
     }
     absl::MutexLock lock(&session->mu_);
     session->last_action_ = reply.action();
-    if (row.state == v1::SESSION_STATE_CLOSED) {
+    if (closed) {
       session->closed_reply_ = (*last)->reply;  // kept as Close keeps it: serialized
     } else {
       session->last_reply_ = std::move(reply);
     }
   }
-  if (row.state == v1::SESSION_STATE_CLOSED) return session;
+  if (closed) return session;
   // The attempt is recorded before it: a crash while re-executing must not repeat at every
   // start (the next start finds the mark and fails the session instead).
   StoredSession marked = row;
@@ -84,7 +86,7 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
   }
   if (!loaded.ok()) {
     session.reset();
-    return Failed(std::move(row), std::move(config), store, setup, std::string(loaded.message()));
+    return Failed(std::move(row), store, setup, std::string(loaded.message()));
   }
   if (absl::Status s = store->UpdateSession(row); !s.ok()) return s;  // the mark cleared
   if (incomplete && (rebuilt.empty() || rebuilt.back().row.sequence != (*last)->sequence)) {
@@ -101,8 +103,7 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
   return session;
 }
 
-std::unique_ptr<ServerSession> ServerSession::Failed(StoredSession row, v1::SessionConfig config,
-                                                     SessionStore* store,
+std::unique_ptr<ServerSession> ServerSession::Failed(StoredSession row, SessionStore* store,
                                                      const PerceptionSetup& setup,
                                                      const std::string& why) {
   spdlog::error(
@@ -116,7 +117,7 @@ std::unique_ptr<ServerSession> ServerSession::Failed(StoredSession row, v1::Sess
     spdlog::warn("session {}: failure not stored: {}", row.id, std::string(s.message()));
   }
   return std::unique_ptr<ServerSession>(
-      new ServerSession(std::move(row), std::move(config), DomainConfig{}, store, setup));
+      new ServerSession(std::move(row), nullptr, nullptr, store, setup));
 }
 
 void ServerSession::CompleteRebuiltSteps(const std::vector<RebuiltStep>& rebuilt) {
@@ -147,6 +148,9 @@ absl::Status ServerSession::RollBack() { return LoadFromStore(); }
 
 absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
                                           double limit_seconds) {
+  if (!domain_config_) {
+    return absl::FailedPreconditionError(fmt::format("session {} is not stepped any more", id_));
+  }
   const auto start = std::chrono::steady_clock::now();
   auto stored = store_->LoadSnapshot(id_);
   if (!stored.ok()) return stored.status();
@@ -168,17 +172,17 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
     if (absl::Status s = SplitSessionSnapshot(id_, *bytes, &perception_state, &domain); !s.ok()) {
       return s;
     }
-    auto restored =
-        os::SearchSession::Restore(domain_config_.workspace, domain_config_.options, seed, domain);
+    auto restored = os::SearchSession::Restore(domain_config_->workspace, domain_config_->options,
+                                               seed, domain);
     if (!restored.ok()) return restored.status();
     search = *std::move(restored);
   } else {
     auto created =
-        os::SearchSession::Create(domain_config_.workspace, domain_config_.options, seed);
+        os::SearchSession::Create(domain_config_->workspace, domain_config_->options, seed);
     if (!created.ok()) return created.status();
     search = *std::move(created);
   }
-  auto perception = MakePerception(config_, domain_config_, perception_setup_);
+  auto perception = MakePerception(*config_, *domain_config_, perception_setup_);
   if (!perception.ok()) return perception.status();
   if (!perception_state.empty()) {
     if (absl::Status s = (*perception)->RestoreState(perception_state); !s.ok()) {
@@ -215,9 +219,9 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
     // A sensor frame goes through perception again, from the state the steps before left.
     const auto convert = [&]() -> absl::StatusOr<world::Measurement> {
       if (!record->observation.has_sensor_frame()) {
-        return FromProto(record->observation, domain_config_.workspace, any);
+        return FromProto(record->observation, domain_config_->workspace, any);
       }
-      auto frame = SensorFrameFromProto(record->observation, domain_config_.workspace, any,
+      auto frame = SensorFrameFromProto(record->observation, domain_config_->workspace, any,
                                         any_cloud, any_image);
       if (!frame.ok()) return frame.status();
       auto perceived =
@@ -246,7 +250,7 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
       RebuiltStep r;
       r.row = step;
       r.row.redo.clear();  // the stored record stays (SessionStore::CommitStep)
-      r.row.observation = ObservationSummary(*measurement, *result, domain_config_.workspace);
+      r.row.observation = ObservationSummary(*measurement, *result, domain_config_->workspace);
       r.row.action = search->ActionName(choice);
       r.row.planning_seconds = result->plan.elapsed_seconds;
       r.reply =
@@ -286,7 +290,8 @@ absl::Status ServerSession::LoadFromStore(std::vector<RebuiltStep>* incomplete,
   return absl::OkStatus();
 }
 
-std::optional<std::string> ServerSession::SnapshotBytes(const std::function<bool()>& yield) const {
+std::optional<world::PageString> ServerSession::SnapshotBytes(
+    const std::function<bool()>& yield) const {
   return EncodeSessionSnapshot(perception_used_ ? perception_.get() : nullptr, *domain_, yield);
 }
 
@@ -322,7 +327,8 @@ absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield) {
     if (!domain_mu_.TryLock()) return absl::AbortedError("a step is planning or being committed");
   }
   std::uint64_t sequence = 0;
-  absl::StatusOr<std::optional<std::string>> bytes = CheckpointBytesLocked(may_yield, &sequence);
+  absl::StatusOr<std::optional<world::PageString>> bytes =
+      CheckpointBytesLocked(may_yield, &sequence);
   domain_mu_.Unlock();
   if (!bytes.ok()) return bytes.status();
   if (!bytes->has_value()) return false;
@@ -339,18 +345,18 @@ absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield) {
   return true;
 }
 
-absl::StatusOr<std::optional<std::string>> ServerSession::CheckpointBytesLocked(
+absl::StatusOr<std::optional<world::PageString>> ServerSession::CheckpointBytesLocked(
     bool may_yield, std::uint64_t* sequence) {
   // Between a step's planning and its commit the session is ahead of the store.
   if (uncommitted_) return absl::AbortedError("a step is being committed");
-  if (redo_log_.empty() || !domain_) return std::optional<std::string>();
+  if (redo_log_.empty() || !domain_) return std::optional<world::PageString>();
   {
     absl::MutexLock lock(&mu_);
     *sequence = row_.next_sequence - 1;
   }
   std::function<bool()> yield;
   if (may_yield) yield = [this] { return domain_waiters_.load() > 0; };
-  std::optional<std::string> bytes = SnapshotBytes(yield);
+  std::optional<world::PageString> bytes = SnapshotBytes(yield);
   if (!bytes) return absl::AbortedError("a step arrived");
   return bytes;
 }

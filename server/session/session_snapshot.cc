@@ -12,7 +12,7 @@ namespace {
 constexpr std::string_view kPerceptionTag = "FPS1";
 }  // namespace
 
-std::optional<std::string> EncodeSessionSnapshot(
+std::optional<world::PageString> EncodeSessionSnapshot(
     const perception::Pipeline* perception, const planner::object_search::SearchSession& domain,
     const std::function<bool()>& yield) {
   SnapshotCompressor compressor;

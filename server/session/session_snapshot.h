@@ -11,13 +11,14 @@
 #include "absl/status/status.h"
 #include "perception/pipeline.h"
 #include "planner/object_search/search_session.h"
+#include "world/page_allocator.h"
 
 namespace ferret::server {
 
 // The compressed snapshot of `domain` with `perception`'s state first (null: none). With
 // `yield`, stops early and returns nullopt as soon as yield() is true (it is asked before each
 // 256 KiB piece, under a millisecond of compression apart).
-std::optional<std::string> EncodeSessionSnapshot(
+std::optional<world::PageString> EncodeSessionSnapshot(
     const perception::Pipeline* perception, const planner::object_search::SearchSession& domain,
     const std::function<bool()>& yield);
 

@@ -103,7 +103,7 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
                                      StepInFlight& step) ABSL_NO_THREAD_SAFETY_ANALYSIS {
   // Validate and convert before touching anything. A sensor frame then goes through
   // perception, whose changes are taken back unless the step is committed (~StepInFlight).
-  auto converted = FromProto(budget, domain_config_, ctx.input_limits);
+  auto converted = FromProto(budget, *domain_config_, ctx.input_limits);
   if (!converted.ok()) return converted.status();
   step.budget = *converted;
   step.sensor = observation.has_sensor_frame();
@@ -118,8 +118,8 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
         "planning budget plus a margin");
   };
   if (step.sensor) {
-    auto frame = SensorFrameFromProto(observation, domain_config_.workspace, ctx.observation_limits,
-                                      ctx.cloud_limits, ctx.image_limits);
+    auto frame = SensorFrameFromProto(observation, domain_config_->workspace,
+                                      ctx.observation_limits, ctx.cloud_limits, ctx.image_limits);
     if (!frame.ok()) return frame.status();
     if (absl::Status s = time_left(); !s.ok()) return s;
     // Stored while perception and the search run; the redo record refers to it. Not for a
@@ -139,14 +139,14 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     if (ctx.metrics) ctx.metrics->Record("perception", step.perception_seconds);
     step.measurement = std::move(perceived->measurement);
   } else {
-    step.measurement = FromProto(observation, domain_config_.workspace, ctx.observation_limits);
+    step.measurement = FromProto(observation, domain_config_->workspace, ctx.observation_limits);
   }
   if (!step.measurement.ok()) return step.measurement.status();
   return time_left();
 }
 
 bool ServerSession::MayRedo(const StepContext& ctx) const {
-  return ctx.redo_limit_seconds > 0.0 && domain_config_.options.pomcp.threads == 1;
+  return ctx.redo_limit_seconds > 0.0 && domain_config_->options.pomcp.threads == 1;
 }
 
 // Returns with domain_mu_ held in every case (see Perceive for why the analysis is off).

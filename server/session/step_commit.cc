@@ -125,9 +125,9 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   StoredStep step;
   step.sequence = st.sequence;
   step.completed_at = UnixNow();
-  step.observation = ObservationSummary(*st.measurement, result, domain_config_.workspace);
+  step.observation = ObservationSummary(*st.measurement, result, domain_config_->workspace);
   step.action = domain_->ActionName(choice);
-  step.reward = domain_config_.options.model.reward_step;
+  step.reward = domain_config_->options.model.reward_step;
   step.planning_seconds = result.plan.elapsed_seconds;
   step.queue_seconds = st.queue_seconds;
   step.reply = reply.SerializeAsString();
@@ -187,7 +187,7 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   const bool deferred = st.may_redo && !result.plan.rollout_cut &&
                         redo_log_.Seconds() + redo_seconds <= ctx.redo_limit_seconds;
   const auto snapshot_start = std::chrono::steady_clock::now();
-  std::optional<std::string> snapshot;
+  std::optional<world::PageString> snapshot;
   if (deferred) {
     auto redo = RedoBytes(st, result.plan.simulations,
                           st.applied.overridden ? st.pending_override : v1::Action());
@@ -237,7 +237,7 @@ std::future<absl::Status> ServerSession::PostIntent(
   StoredStep step;
   step.sequence = sequence;
   step.completed_at = UnixNow();
-  step.reward = domain_config_.options.model.reward_step;
+  step.reward = domain_config_->options.model.reward_step;
   step.queue_seconds = queue_seconds;
   return PostStepWrite(std::move(step), true, writer, metrics, lead, std::move(redo));
 }

@@ -1,6 +1,10 @@
 #include "server/store/snapshot_codec.h"
 
+#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_customMem
 #include <zstd.h>
+
+#include <cstddef>
+#include <new>
 
 #include <fmt/format.h>
 
@@ -10,9 +14,27 @@ constexpr std::string_view kTag("FZ1\0", 4);
 constexpr std::size_t kMaxSnapshot = std::size_t{16} << 30;  // refuse absurd outputs
 }  // namespace
 
+// zstd's buffers from world::AllocateBlock, each behind a header that holds its size.
+constexpr std::size_t kHeader = 16;
+void* ZstdAllocate(void* /*opaque*/, std::size_t size) {
+  try {
+    auto* block = static_cast<std::size_t*>(world::AllocateBlock(size + kHeader));
+    block[0] = size + kHeader;
+    return reinterpret_cast<char*>(block) + kHeader;
+  } catch (const std::bad_alloc&) {
+    return nullptr;  // zstd reports it
+  }
+}
+void ZstdFree(void* /*opaque*/, void* address) {
+  if (address == nullptr) return;
+  auto* block = reinterpret_cast<std::size_t*>(static_cast<char*>(address) - kHeader);
+  world::FreeBlock(block, block[0]);
+}
+constexpr ZSTD_customMem kZstdMemory{ZstdAllocate, ZstdFree, nullptr};
+
 struct SnapshotCompressor::Impl {
-  ZSTD_CCtx* ctx = ZSTD_createCCtx();
-  std::string out{kTag};
+  ZSTD_CCtx* ctx = ZSTD_createCCtx_advanced(kZstdMemory);
+  world::PageString out{kTag};
   ~Impl() { ZSTD_freeCCtx(ctx); }
 
   void Run(std::string_view in, ZSTD_EndDirective mode) {
@@ -41,24 +63,25 @@ SnapshotCompressor::~SnapshotCompressor() = default;
 
 void SnapshotCompressor::Add(std::string_view piece) { impl_->Run(piece, ZSTD_e_continue); }
 
-std::string SnapshotCompressor::Finish() {
+world::PageString SnapshotCompressor::Finish() {
   impl_->Run({}, ZSTD_e_end);
   return std::move(impl_->out);
 }
 
-std::string CompressSnapshot(std::string_view snapshot) {
+world::PageString CompressSnapshot(std::string_view snapshot) {
   SnapshotCompressor c;
   c.Add(snapshot);
   return c.Finish();
 }
 
-absl::StatusOr<std::string> DecompressSnapshot(std::string_view stored) {
+absl::StatusOr<world::PageString> DecompressSnapshot(std::string_view stored) {
   if (stored.substr(0, kTag.size()) != kTag) {
     return absl::DataLossError("stored snapshot has an unknown encoding");
   }
   stored.remove_prefix(kTag.size());
-  std::unique_ptr<ZSTD_DCtx, decltype(&ZSTD_freeDCtx)> ctx(ZSTD_createDCtx(), ZSTD_freeDCtx);
-  std::string out;
+  std::unique_ptr<ZSTD_DCtx, decltype(&ZSTD_freeDCtx)> ctx(ZSTD_createDCtx_advanced(kZstdMemory),
+                                                           ZSTD_freeDCtx);
+  world::PageString out;
   ZSTD_inBuffer input{stored.data(), stored.size(), 0};
   std::size_t left = 1;
   while (input.pos < input.size || left != 0) {

@@ -3,7 +3,9 @@
 // states after a 1 s step, so the store keeps them zstd-compressed (about 30x smaller).
 // SnapshotCompressor compresses while the snapshot is written, so that the raw snapshot never
 // sits in memory as one block (allocating and first touching that block cost more than the
-// compression).
+// compression). Its output and zstd's own buffers are mapped pages (world/page_allocator.h),
+// not malloc's: a checkpoint's megabytes would otherwise raise malloc's thresholds for the
+// whole server.
 #pragma once
 
 #include <memory>
@@ -11,6 +13,7 @@
 #include <string_view>
 
 #include "absl/status/statusor.h"
+#include "world/page_allocator.h"
 
 namespace ferret::server {
 
@@ -25,15 +28,15 @@ class SnapshotCompressor {
 
   void Add(std::string_view piece);
   // The stored form of everything added. The compressor is spent afterwards.
-  std::string Finish();
+  world::PageString Finish();
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
-std::string CompressSnapshot(std::string_view snapshot);
+world::PageString CompressSnapshot(std::string_view snapshot);
 // DATA_LOSS for bytes that are not a compressed snapshot or are damaged.
-absl::StatusOr<std::string> DecompressSnapshot(std::string_view stored);
+absl::StatusOr<world::PageString> DecompressSnapshot(std::string_view stored);
 
 }  // namespace ferret::server

@@ -179,6 +179,36 @@ TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExact
 
 // A restart restores its sessions side by side (RegistryLimits::restore_threads) and registers
 // them in the order they were created, each where it stood.
+// A closed session keeps only what describes it (its definition dropped, the config read back
+// from its row): it still describes itself with its config, before and after a restart, and
+// refuses steps.
+TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) {
+  OpenSession("closed_describes.db");
+  StepAndExecute(*session_, NextObservation());
+  const std::string config = session_->Describe().config().SerializeAsString();
+  ASSERT_TRUE(session_->Close().ok());
+  const v1::Session closed = session_->Describe();
+  EXPECT_EQ(closed.state(), v1::SESSION_STATE_CLOSED);
+  EXPECT_EQ(closed.steps(), 1u);
+  EXPECT_EQ(closed.config().SerializeAsString(), config);
+  EXPECT_EQ(session_->config().SerializeAsString(), config);
+  EXPECT_EQ(session_->Step(sequence_, NextObservation(), budget_, Context()).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(session_->Belief(true, false, 1).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(session_->SnapshotEvent().step().action().SerializeAsString(),
+            closed.last_action().SerializeAsString());
+
+  SessionRegistry restarted(store_.get(), {});
+  ASSERT_EQ(*restarted.RestoreAll(), 1);
+  auto restored = restarted.Find(Principal{}, session_->id());
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ((*restored)->Describe().config().SerializeAsString(), config);
+  EXPECT_EQ((*restored)->Describe().state(), v1::SESSION_STATE_CLOSED);
+  EXPECT_EQ((*restored)->Step(sequence_, NextObservation(), budget_, Context()).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
 TEST_F(DeferredSnapshotTest, SessionsRestoredSideBySideComeBackInTheirOrder) {
   ASSERT_NO_FATAL_FAILURE(OpenSession("side-by-side.db"));
   std::vector<std::string> ids = {session_->id()};
