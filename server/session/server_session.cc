@@ -79,7 +79,9 @@ v1::Session ServerSession::DescribeLocked() const {
   s.set_seed(row_.seed);
   s.set_next_sequence(row_.next_sequence);
   s.set_steps(row_.steps);
-  s.set_objects(static_cast<std::uint32_t>(belief_.objects_size()));
+  s.set_objects(row_.state == v1::SESSION_STATE_CLOSED
+                    ? closed_belief_.objects()
+                    : static_cast<std::uint32_t>(belief_.objects_size()));
   s.set_created_at(row_.created_at);
   s.set_updated_at(row_.updated_at);
   s.set_owner(owner_);
@@ -150,7 +152,7 @@ v1::SessionEvent ServerSession::SnapshotEvent() const {
   } else if (!closed_reply_.empty()) {
     e.mutable_step()->ParseFromString(closed_reply_);
   }
-  double best = 0.0;
+  double best = closed_belief_.best_target_probability();
   for (const auto& o : belief_.objects()) best = std::max(best, o.target_probability());
   e.set_best_target_probability(best);
   return e;
@@ -248,6 +250,13 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
       if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
       // A closed session stays listed until evicted (evict_closed_after_seconds) but keeps
       // only what describes it. Clear() would keep a message's memory for reuse: swapped out.
+      closed_belief_.set_objects(static_cast<std::uint32_t>(belief_.objects_size()));
+      for (const auto& o : belief_.objects()) {
+        if (o.target_probability() > closed_belief_.best_target_probability()) {
+          closed_belief_.set_best_object_id(o.object_id());
+          closed_belief_.set_best_target_probability(o.target_probability());
+        }
+      }
       v1::Belief().Swap(&belief_);
       if (last_reply_) {
         last_reply_->SerializeToString(&closed_reply_);

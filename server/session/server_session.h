@@ -411,6 +411,9 @@ class ServerSession final : public Checkpointable {
   // A closed session's last reply, serialized at the close (one allocation, not a message's
   // many); last_reply_ is then empty.
   std::string closed_reply_ ABSL_GUARDED_BY(mu_);
+  // A closed session's belief in brief (its objects, the best P(target)), kept for Describe
+  // and the watch's snapshot when the belief is gone.
+  v1::BeliefSummary closed_belief_ ABSL_GUARDED_BY(mu_);
   v1::Action last_action_ ABSL_GUARDED_BY(mu_);
   v1::Belief belief_ ABSL_GUARDED_BY(mu_);
   EventFeed events_;

@@ -64,6 +64,7 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
     session->last_action_ = reply.action();
     if (closed) {
       session->closed_reply_ = (*last)->reply;  // kept as Close keeps it: serialized
+      session->closed_belief_ = reply.belief();
     } else {
       session->last_reply_ = std::move(reply);
     }

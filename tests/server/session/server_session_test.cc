@@ -185,11 +185,14 @@ TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExact
 TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) {
   OpenSession("closed_describes.db");
   StepAndExecute(*session_, NextObservation());
-  const std::string config = session_->Describe().config().SerializeAsString();
+  const v1::Session open = session_->Describe();
+  const std::string config = open.config().SerializeAsString();
+  ASSERT_GT(open.objects(), 0u);
   ASSERT_TRUE(session_->Close().ok());
   const v1::Session closed = session_->Describe();
   EXPECT_EQ(closed.state(), v1::SESSION_STATE_CLOSED);
   EXPECT_EQ(closed.steps(), 1u);
+  EXPECT_EQ(closed.objects(), open.objects());
   EXPECT_EQ(closed.config().SerializeAsString(), config);
   EXPECT_EQ(session_->config().SerializeAsString(), config);
   EXPECT_EQ(session_->Step(sequence_, NextObservation(), budget_, Context()).status().code(),
@@ -205,6 +208,7 @@ TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) 
   ASSERT_TRUE(restored.ok()) << restored.status();
   EXPECT_EQ((*restored)->Describe().config().SerializeAsString(), config);
   EXPECT_EQ((*restored)->Describe().state(), v1::SESSION_STATE_CLOSED);
+  EXPECT_EQ((*restored)->Describe().objects(), open.objects());
   EXPECT_EQ((*restored)->Step(sequence_, NextObservation(), budget_, Context()).status().code(),
             absl::StatusCode::kFailedPrecondition);
 }
