@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   CLI::App app{"ferret-loadbench: concurrent simulated robots against one ferretd"};
   std::string scene_file = std::string(FERRET_SOURCE_DIR) + "/scenes/table_4.yaml";
   int sessions = 64;
-  double budget_seconds = 0.05, duration = 30.0;
+  double budget_seconds = 0.05, duration = 30.0, settle_seconds = 5.0;
   bool json = false, quick = false;
   std::string mode = "measurement";
   app.add_option("--server", connection.server, "ferretd HOST:PORT (env FERRET_SERVER)");
@@ -61,6 +61,10 @@ int main(int argc, char** argv) {
   app.add_option("--sessions", sessions, "concurrent sessions")->check(CLI::Range(1, 4096));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step");
   app.add_option("--duration", duration, "seconds to run");
+  app.add_option("--settle-seconds", settle_seconds,
+                 "seconds to wait after the last session closed before reading the server's "
+                 "RSS again (it gives free memory back a second after the last close)")
+      ->check(CLI::Range(0.0, 600.0));
   app.add_option("--mode", mode,
                  "measurement | sensor (rendered 640x480 frames; perception in the server, "
                  "reported apart from the overhead)")
@@ -71,6 +75,7 @@ int main(int argc, char** argv) {
   if (quick) {
     sessions = std::min(sessions, 4);
     duration = 3.0;
+    settle_seconds = std::min(settle_seconds, 1.5);
   }
   auto scene = sim::LoadSceneFile(scene_file);
   if (!scene.ok()) {
@@ -159,6 +164,11 @@ int main(int argc, char** argv) {
   }
   for (auto& t : robots) t.join();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  // Every session is closed now (each robot closes its last one before it ends).
+  std::this_thread::sleep_for(std::chrono::duration<double>(settle_seconds));
+  const std::uint64_t rss_after = server_rss();
+  const double after_ratio =
+      static_cast<double>(rss_after) / static_cast<double>(std::max<std::uint64_t>(rss_before, 1));
 
   std::vector<double> latency, overhead, update, with_update, queue, perception;
   for (const Sample& s : samples) {
@@ -193,7 +203,10 @@ int main(int argc, char** argv) {
                       {"perception_p99_ms", 1e3 * Quantile(perception, 0.99)},
                       {"server_rss_before_mb", static_cast<double>(rss_before) / 1048576.0},
                       {"server_rss_peak_mb", static_cast<double>(rss_peak) / 1048576.0},
-                      {"rss_per_session_mb", per_session_mb}};
+                      {"rss_per_session_mb", per_session_mb},
+                      {"server_rss_after_mb", static_cast<double>(rss_after) / 1048576.0},
+                      {"server_rss_after_ratio", after_ratio},
+                      {"settle_seconds", settle_seconds}};
   if (!first_error.empty()) j["first_error"] = first_error;
   if (json) {
     std::printf("%s\n", j.dump().c_str());
@@ -206,7 +219,8 @@ int main(int argc, char** argv) {
         "belief update + replay before the search (inside the budget): p50 %.2f ms  p99 %.2f ms; "
         "overhead with it: p50 %.2f ms  p99 %.2f ms\n"
         "perception p50 %.1f ms  p99 %.1f ms\n"
-        "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session\n",
+        "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session; %.0f MB (%.3f of the start) "
+        "%.1f s after the last close\n",
         sessions, budget_seconds, elapsed, samples.size(),
         static_cast<double>(samples.size()) / elapsed, episodes.load(), errors.load(),
         1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5),
@@ -214,7 +228,8 @@ int main(int argc, char** argv) {
         1e3 * Quantile(update, 0.5), 1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
         1e3 * Quantile(with_update, 0.99), 1e3 * Quantile(perception, 0.5),
         1e3 * Quantile(perception, 0.99), static_cast<double>(rss_before) / 1048576.0,
-        static_cast<double>(rss_peak) / 1048576.0, per_session_mb);
+        static_cast<double>(rss_peak) / 1048576.0, per_session_mb,
+        static_cast<double>(rss_after) / 1048576.0, after_ratio, settle_seconds);
     if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
   }
   return errors.load() == 0 ? 0 : 1;
