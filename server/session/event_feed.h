@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <string>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
@@ -26,7 +27,9 @@ class EventFeed {
   std::uint64_t Wait(std::uint64_t after, std::chrono::milliseconds timeout,
                      std::vector<v1::SessionEvent>* out) const ABSL_LOCKS_EXCLUDED(mu_);
   // Drops all but the last `n` events (a closed session's feed: a watcher that comes later
-  // starts from a snapshot of the session anyway). Numbering goes on.
+  // starts from a snapshot of the session anyway) and holds those serialized (one allocation
+  // each, not a message's many: a closed session stays in memory for a while). Numbering goes
+  // on.
   void KeepLast(std::size_t n) ABSL_LOCKS_EXCLUDED(mu_);
   // Signals every waiter; each goes on waiting until an event or its timeout.
   void Wake() const;
@@ -34,6 +37,8 @@ class EventFeed {
  private:
   mutable absl::Mutex mu_;
   mutable absl::CondVar cv_;
+  // The events kept, oldest first: those KeepLast left (serialized), then those published since.
+  std::vector<std::string> kept_ ABSL_GUARDED_BY(mu_);
   std::deque<v1::SessionEvent> events_ ABSL_GUARDED_BY(mu_);
   std::uint64_t last_event_ ABSL_GUARDED_BY(mu_) = 0;
 };

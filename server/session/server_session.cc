@@ -85,7 +85,11 @@ v1::Session ServerSession::DescribeLocked() const {
   s.set_created_at(row_.created_at);
   s.set_updated_at(row_.updated_at);
   s.set_owner(owner_);
-  if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) *s.mutable_last_action() = last_action_;
+  if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) {
+    *s.mutable_last_action() = last_action_;
+  } else if (!closed_action_.empty()) {
+    s.mutable_last_action()->ParseFromString(closed_action_);
+  }
   s.set_failure(row_.failure);
   return s;
 }
@@ -258,6 +262,10 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
         }
       }
       v1::Belief().Swap(&belief_);
+      if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) {
+        last_action_.SerializeToString(&closed_action_);
+        v1::Action().Swap(&last_action_);
+      }
       if (last_reply_) {
         last_reply_->SerializeToString(&closed_reply_);
         last_reply_.reset();

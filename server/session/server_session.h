@@ -414,6 +414,8 @@ class ServerSession final : public Checkpointable {
   // A closed session's belief in brief (its objects, the best P(target)), kept for Describe
   // and the watch's snapshot when the belief is gone.
   v1::BeliefSummary closed_belief_ ABSL_GUARDED_BY(mu_);
+  // A closed session's last action, serialized (last_action_ is then empty).
+  std::string closed_action_ ABSL_GUARDED_BY(mu_);
   v1::Action last_action_ ABSL_GUARDED_BY(mu_);
   v1::Belief belief_ ABSL_GUARDED_BY(mu_);
   EventFeed events_;

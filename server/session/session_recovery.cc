@@ -61,11 +61,12 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
       return Failed(std::move(row), store, setup, "its last stored reply does not parse");
     }
     absl::MutexLock lock(&session->mu_);
-    session->last_action_ = reply.action();
-    if (closed) {
-      session->closed_reply_ = (*last)->reply;  // kept as Close keeps it: serialized
+    if (closed) {  // kept as Close keeps them: serialized
+      session->closed_reply_ = (*last)->reply;
+      reply.action().SerializeToString(&session->closed_action_);
       session->closed_belief_ = reply.belief();
     } else {
+      session->last_action_ = reply.action();
       session->last_reply_ = std::move(reply);
     }
   }

@@ -193,6 +193,8 @@ TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) 
   EXPECT_EQ(closed.state(), v1::SESSION_STATE_CLOSED);
   EXPECT_EQ(closed.steps(), 1u);
   EXPECT_EQ(closed.objects(), open.objects());
+  ASSERT_TRUE(open.has_last_action());
+  EXPECT_EQ(closed.last_action().SerializeAsString(), open.last_action().SerializeAsString());
   EXPECT_EQ(closed.config().SerializeAsString(), config);
   EXPECT_EQ(session_->config().SerializeAsString(), config);
   EXPECT_EQ(session_->Step(sequence_, NextObservation(), budget_, Context()).status().code(),
@@ -209,6 +211,8 @@ TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) 
   EXPECT_EQ((*restored)->Describe().config().SerializeAsString(), config);
   EXPECT_EQ((*restored)->Describe().state(), v1::SESSION_STATE_CLOSED);
   EXPECT_EQ((*restored)->Describe().objects(), open.objects());
+  EXPECT_EQ((*restored)->Describe().last_action().SerializeAsString(),
+            open.last_action().SerializeAsString());
   EXPECT_EQ((*restored)->Step(sequence_, NextObservation(), budget_, Context()).status().code(),
             absl::StatusCode::kFailedPrecondition);
 }
