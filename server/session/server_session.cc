@@ -251,16 +251,19 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
       const v1::SessionOutcome outcome = row_.state == v1::SESSION_STATE_DONE
                                              ? v1::SESSION_OUTCOME_UNSPECIFIED
                                              : v1::SESSION_OUTCOME_CLOSED;
+      // Before the close event, which describes the session with it.
+      v1::BeliefSummary summary;
+      summary.set_objects(static_cast<std::uint32_t>(belief_.objects_size()));
+      for (const auto& o : belief_.objects()) {
+        if (o.target_probability() > summary.best_target_probability()) {
+          summary.set_best_object_id(o.object_id());
+          summary.set_best_target_probability(o.target_probability());
+        }
+      }
+      closed_belief_ = summary;
       if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
       // A closed session stays listed until evicted (evict_closed_after_seconds) but keeps
       // only what describes it. Clear() would keep a message's memory for reuse: swapped out.
-      closed_belief_.set_objects(static_cast<std::uint32_t>(belief_.objects_size()));
-      for (const auto& o : belief_.objects()) {
-        if (o.target_probability() > closed_belief_.best_target_probability()) {
-          closed_belief_.set_best_object_id(o.object_id());
-          closed_belief_.set_best_target_probability(o.target_probability());
-        }
-      }
       v1::Belief().Swap(&belief_);
       if (last_action_.kind_case() != v1::Action::KIND_NOT_SET) {
         last_action_.SerializeToString(&closed_action_);

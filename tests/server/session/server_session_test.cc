@@ -203,6 +203,11 @@ TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) 
             absl::StatusCode::kFailedPrecondition);
   EXPECT_EQ(session_->SnapshotEvent().step().action().SerializeAsString(),
             closed.last_action().SerializeAsString());
+  std::vector<v1::SessionEvent> events;  // the close event, kept for a watch still reading
+  session_->WaitEvents(0, std::chrono::milliseconds(0), &events);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].session().state(), v1::SESSION_STATE_CLOSED);
+  EXPECT_EQ(events[0].session().objects(), open.objects());
 
   SessionRegistry restarted(store_.get(), {});
   ASSERT_EQ(*restarted.RestoreAll(), 1);
