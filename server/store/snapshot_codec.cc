@@ -12,7 +12,6 @@ namespace ferret::server {
 namespace {
 constexpr std::string_view kTag("FZ1\0", 4);
 constexpr std::size_t kMaxSnapshot = std::size_t{16} << 30;  // refuse absurd outputs
-}  // namespace
 
 // zstd's buffers from world::AllocateBlock, each behind a header that holds its size.
 constexpr std::size_t kHeader = 16;
@@ -31,6 +30,7 @@ void ZstdFree(void* /*opaque*/, void* address) {
   world::FreeBlock(block, block[0]);
 }
 constexpr ZSTD_customMem kZstdMemory{ZstdAllocate, ZstdFree, nullptr};
+}  // namespace
 
 struct SnapshotCompressor::Impl {
   ZSTD_CCtx* ctx = ZSTD_createCCtx_advanced(kZstdMemory);
