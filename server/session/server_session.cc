@@ -69,11 +69,7 @@ void ServerSession::RefreshBeliefLocked() {
 v1::Session ServerSession::DescribeLocked() const {
   v1::Session s;
   s.set_id(id_);
-  if (config_) {
-    *s.mutable_config() = *config_;
-  } else {
-    s.mutable_config()->ParseFromString(row_.config);
-  }
+  *s.mutable_config() = ConfigLocked();
   s.set_state(planning_ ? v1::SESSION_STATE_PLANNING : static_cast<v1::SessionState>(row_.state));
   s.set_outcome(static_cast<v1::SessionOutcome>(row_.outcome));
   s.set_seed(row_.seed);
@@ -94,12 +90,16 @@ v1::Session ServerSession::DescribeLocked() const {
   return s;
 }
 
-v1::SessionConfig ServerSession::config() const {
-  absl::MutexLock lock(&mu_);
+v1::SessionConfig ServerSession::ConfigLocked() const {
   if (config_) return *config_;
   v1::SessionConfig c;
   c.ParseFromString(row_.config);
   return c;
+}
+
+v1::SessionConfig ServerSession::config() const {
+  absl::MutexLock lock(&mu_);
+  return ConfigLocked();
 }
 
 v1::Session ServerSession::Describe() const {
@@ -251,16 +251,9 @@ absl::StatusOr<v1::Session> ServerSession::Close() {
       const v1::SessionOutcome outcome = row_.state == v1::SESSION_STATE_DONE
                                              ? v1::SESSION_OUTCOME_UNSPECIFIED
                                              : v1::SESSION_OUTCOME_CLOSED;
-      // Before the close event, which describes the session with it.
-      v1::BeliefSummary summary;
-      summary.set_objects(static_cast<std::uint32_t>(belief_.objects_size()));
-      for (const auto& o : belief_.objects()) {
-        if (o.target_probability() > summary.best_target_probability()) {
-          summary.set_best_object_id(o.object_id());
-          summary.set_best_target_probability(o.target_probability());
-        }
-      }
-      closed_belief_ = summary;
+      // The last reply's, as a restore takes it; before the close event, which describes the
+      // session with it.
+      if (last_reply_) closed_belief_ = last_reply_->belief();
       if (absl::Status s = SetState(v1::SESSION_STATE_CLOSED, outcome); !s.ok()) return s;
       // A closed session stays listed until evicted (evict_closed_after_seconds) but keeps
       // only what describes it. Clear() would keep a message's memory for reuse: swapped out.

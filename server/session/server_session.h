@@ -200,6 +200,8 @@ class ServerSession final : public Checkpointable {
 
   // --- life cycle (server_session.cc) ---
   v1::Session DescribeLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // config_, or the row's config parsed once the session dropped it.
+  v1::SessionConfig ConfigLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // FAILED_PRECONDITION when the session is done, closed or failed.
   absl::Status EndedLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status SetState(v1::SessionState state, v1::SessionOutcome outcome)
