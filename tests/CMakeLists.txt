@@ -91,7 +91,7 @@ ferret_add_test(postgres_store_test
   SOURCES server/store/postgres_session_store_test.cc server/store/temp_postgres.cc
           server/integration/postgres_ferretd_test.cc server/integration/replica_failover_test.cc
           server/integration/ferretd_process.cc
-  LIBS ferret_service ferret_bad_input ferret_client nlohmann_json::nlohmann_json)
+  LIBS ferret_service ferret_bad_input ferret_client nlohmann_json::nlohmann_json PkgConfig::PQXX)
 target_include_directories(postgres_store_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(postgres_store_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                        FERRETD_PATH="$<TARGET_FILE:ferretd>"

@@ -116,10 +116,11 @@ class ServerSession final : public Checkpointable {
   // A session read back from the store: its last snapshot and the steps after it, and its
   // last reply. A closed session comes back without its domain (it can be described, not
   // stepped). One that cannot be restored (its config or records refused, re-executing its
-  // steps failed or took longer than `restore_limit_seconds` (0: no limit), or a previous
-  // start stopped while restoring it: the attempt is marked in the store before it) comes
-  // back SESSION_STATE_FAILED, without its domain, with the reason stored; an error only when
-  // the store cannot be read or written.
+  // steps failed or took longer than `restore_limit_seconds` (0: no limit), or
+  // kRestoreAttempts restores of it before stopped unfinished: each attempt is counted in the
+  // store before it) comes back SESSION_STATE_FAILED, without its domain, with the reason
+  // stored; an error only when the store cannot be read or written.
+  static constexpr std::uint32_t kRestoreAttempts = 3;
   static absl::StatusOr<std::unique_ptr<ServerSession>> Restore(StoredSession row,
                                                                 SessionStore* store,
                                                                 const PerceptionSetup& setup = {},

@@ -38,12 +38,15 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
       failure = fmt::format("its config: {}", std::string(converted.status().message()));
     }
   }
-  if (failure.empty() && row.restoring) {
-    failure =
-        "the server stopped while restoring it before (re-executing its steps crashed or was "
-        "killed); it is not tried again";
+  if (failure.empty() && row.restore_attempts >= kRestoreAttempts) {
+    failure = fmt::format(
+        "servers stopped while restoring it {} times (re-executing its steps crashed, or the "
+        "replicas taking it over were killed); it is not tried again",
+        row.restore_attempts);
   }
   if (!failure.empty()) return Failed(std::move(row), store, setup, failure);
+  const std::uint32_t attempts = row.restore_attempts;
+  row.restore_attempts = 0;  // as a finished restore leaves it
   if (row.state == v1::SESSION_STATE_PLANNING || row.state == v1::SESSION_STATE_RESTORING) {
     row.state = v1::SESSION_STATE_WAITING;
   }
@@ -71,10 +74,15 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
     }
   }
   if (closed) return session;
-  // The attempt is recorded before it: a crash while re-executing must not repeat at every
-  // start (the next start finds the mark and fails the session instead).
+  // The attempt is counted before it: a crash while re-executing must not repeat at every
+  // start. A replica killed or paused while taking the session over counts as one too, so a
+  // few are allowed before the session is failed.
+  if (attempts > 0) {
+    spdlog::warn("session {}: restore attempt {} of {} (the last one stopped unfinished)", row.id,
+                 attempts + 1, kRestoreAttempts);
+  }
   StoredSession marked = row;
-  marked.restoring = true;
+  marked.restore_attempts = attempts + 1;
   if (absl::Status s = store->UpdateSession(marked); !s.ok()) return s;
   std::vector<RebuiltStep> rebuilt;
   absl::Status loaded;
@@ -113,7 +121,7 @@ std::unique_ptr<ServerSession> ServerSession::Failed(StoredSession row, SessionS
       "it, its step log is kept)",
       row.id, why);
   row.state = v1::SESSION_STATE_FAILED;
-  row.restoring = false;
+  row.restore_attempts = 0;
   row.failure = why;
   if (absl::Status s = store->UpdateSession(row); !s.ok()) {
     spdlog::warn("session {}: failure not stored: {}", row.id, std::string(s.message()));

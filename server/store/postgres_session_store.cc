@@ -35,7 +35,7 @@ CREATE TABLE IF NOT EXISTS sessions (
   steps BIGINT NOT NULL,
   next_action_id BIGINT NOT NULL,
   pending_override BYTEA NOT NULL,
-  restoring BOOLEAN NOT NULL DEFAULT FALSE,
+  restoring INTEGER NOT NULL DEFAULT 0,
   failure TEXT NOT NULL DEFAULT ''
 );
 CREATE TABLE IF NOT EXISTS steps (
@@ -70,6 +70,19 @@ constexpr const char* kReplicaColumns = R"sql(
 ALTER TABLE sessions ADD COLUMN IF NOT EXISTS holder TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN IF NOT EXISTS epoch BIGINT NOT NULL DEFAULT 0;
 ALTER TABLE sessions ADD COLUMN IF NOT EXISTS lease_until DOUBLE PRECISION NOT NULL DEFAULT 0;
+)sql";
+// `restoring` counts interrupted restores; a store created when it was a flag holds BOOLEAN.
+constexpr const char* kRestoringCount = R"sql(
+DO $$
+BEGIN
+  IF (SELECT data_type FROM information_schema.columns WHERE table_schema = current_schema()
+      AND table_name = 'sessions' AND column_name = 'restoring') = 'boolean' THEN
+    ALTER TABLE sessions ALTER COLUMN restoring DROP DEFAULT;
+    ALTER TABLE sessions ALTER COLUMN restoring TYPE INTEGER
+      USING (CASE WHEN restoring THEN 1 ELSE 0 END);
+    ALTER TABLE sessions ALTER COLUMN restoring SET DEFAULT 0;
+  END IF;
+END $$;
 )sql";
 // Held by the transaction that creates the schema, so that replicas starting together do not
 // race on CREATE TABLE.
@@ -106,7 +119,7 @@ StoredSession ReadSession(const pqxx::row& r) {
   s.steps = static_cast<std::uint32_t>(r[10].as<std::int64_t>());
   s.next_action_id = Unsigned(r[11]);
   s.pending_override = Bytes(r[12]);
-  s.restoring = r[13].as<bool>();
+  s.restore_attempts = static_cast<std::uint32_t>(r[13].as<std::int64_t>());
   s.failure = r[14].as<std::string>();
   return s;
 }
@@ -138,7 +151,8 @@ void WriteSession(pqxx::work& w, const StoredSession& s, bool insert) {
   w.exec_params(sql, s.id, s.owner, s.request_id, Bytes(s.config), Signed(s.seed), s.state,
                 s.outcome, s.created_at, s.updated_at, Signed(s.next_sequence),
                 static_cast<std::int64_t>(s.steps), Signed(s.next_action_id),
-                Bytes(s.pending_override), s.restoring, s.failure);
+                Bytes(s.pending_override), static_cast<std::int64_t>(s.restore_attempts),
+                s.failure);
 }
 
 // The snapshot, and the redo records and frames it covers dropped (sqlite_session_store.cc).
@@ -293,6 +307,7 @@ absl::StatusOr<std::unique_ptr<PostgresSessionStore>> PostgresSessionStore::Open
       schema.exec_params("SELECT pg_advisory_xact_lock($1)", kSchemaLock);
       schema.exec(kSchema);
       schema.exec(kReplicaColumns);
+      schema.exec(kRestoringCount);
       schema.commit();
     }
     if (!shared) {

@@ -37,9 +37,11 @@ struct StoredSession {
   std::uint32_t steps = 0;
   std::uint64_t next_action_id = 1;
   std::string pending_override;  // serialized ferret.v1.Action, "" when none
-  // Set while a restore re-executes the session's steps: a server that finds it set at start
-  // stopped during that restore, and does not try again (the session is failed).
-  bool restoring = false;
+  // Restores begun and not finished: a restore counts itself before it re-executes the
+  // session's steps and clears the count once done. A count left means servers stopped inside
+  // a restore (a crash in re-executing, or a replica killed or paused while taking it over);
+  // after ServerSession::kRestoreAttempts of them the session is failed instead of tried again.
+  std::uint32_t restore_attempts = 0;
   // Why the session could not be restored ("" when it was): it is SESSION_STATE_FAILED.
   std::string failure;
 };

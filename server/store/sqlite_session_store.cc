@@ -299,7 +299,7 @@ absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool inser
   st.Bind(11, static_cast<std::int64_t>(s.next_action_id));
   st.BindBlob(12, s.pending_override);
   st.Bind(13, s.id);
-  st.Bind(14, static_cast<std::int64_t>(s.restoring ? 1 : 0));
+  st.Bind(14, static_cast<std::int64_t>(s.restore_attempts));
   st.Bind(15, s.failure);
   const int rc = st.Step();
   if (rc == SQLITE_CONSTRAINT) {
@@ -402,7 +402,7 @@ absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
     s.steps = static_cast<std::uint32_t>(st.Int(10));
     s.next_action_id = static_cast<std::uint64_t>(st.Int(11));
     s.pending_override = st.Text(12);
-    s.restoring = st.Int(13) != 0;
+    s.restore_attempts = static_cast<std::uint32_t>(st.Int(13));
     s.failure = st.Text(14);
     out.push_back(std::move(s));
   }

@@ -401,8 +401,10 @@ void Sql(const std::string& store, const std::string& sql) {
   sqlite3_close(db);
 }
 
-// A server that stopped while restoring a session (a crash in re-executing its steps) does not
-// try again at the next start: that session is failed, visible as such, and the others serve.
+// Servers that stopped while restoring a session three times (a crash in re-executing its
+// steps) do not try again at the next start: that session is failed, visible as such, and the
+// others serve. One restore left unfinished (a replica killed while taking the session over)
+// is tried again.
 TEST(HardeningRestoreTest, ASessionWhoseRestoreCrashedIsFailedAndTheOthersServe) {
   FerretdProcess server;
   ASSERT_TRUE(server.Start()) << server.log();
@@ -411,17 +413,24 @@ TEST(HardeningRestoreTest, ASessionWhoseRestoreCrashedIsFailedAndTheOthersServe)
   const v1::Session crashed = CreateSession(*stub, scene, 1);
   const v1::Session damaged = CreateSession(*stub, scene, 2);
   const v1::Session healthy = CreateSession(*stub, scene, 3);
+  const v1::Session interrupted = CreateSession(*stub, scene, 4);
   v1::StepReply reply;
-  for (const v1::Session* s : {&crashed, &damaged, &healthy}) {
+  for (const v1::Session* s : {&crashed, &damaged, &healthy, &interrupted}) {
     ASSERT_TRUE(Step(*stub, s->id(), 1, FirstObservation(scene), &reply).ok());
   }
   server.Kill();
-  // One as a start that died inside its restore leaves it; one whose redo record is garbage
-  // and whose snapshot is gone.
-  Sql(server.store(), fmt::format("UPDATE sessions SET restoring = 1 WHERE id = '{}';"
+  // One as three starts that died inside its restore leave it; one whose redo record is
+  // garbage and whose snapshot is gone; one as a single unfinished restore leaves it.
+  Sql(server.store(), fmt::format("UPDATE sessions SET restoring = 3 WHERE id = '{}';"
                                   "UPDATE steps SET redo = x'deadbeef' WHERE session_id = '{}';"
-                                  "DELETE FROM snapshots WHERE session_id = '{}';",
-                                  crashed.id(), damaged.id(), damaged.id()));
+                                  "DELETE FROM snapshots WHERE session_id = '{}';"
+                                  "UPDATE sessions SET restoring = 1 WHERE id = '{}';",
+                                  crashed.id(), damaged.id(), damaged.id(), interrupted.id()));
+  ASSERT_TRUE(server.Start()) << server.log();
+  stub = server.Stub();
+  EXPECT_EQ(GetSession(*stub, interrupted.id()).state(), v1::SESSION_STATE_WAITING);
+  EXPECT_TRUE(Step(*stub, interrupted.id(), 2, FirstObservation(scene), &reply).ok());
+  server.Kill();
   for (int start = 0; start < 2; ++start) {
     ASSERT_TRUE(server.Start()) << server.log();
     stub = server.Stub();
@@ -436,6 +445,7 @@ TEST(HardeningRestoreTest, ASessionWhoseRestoreCrashedIsFailedAndTheOthersServe)
     EXPECT_NE(GetSession(*stub, crashed.id()).failure().find("stopped while restoring"),
               std::string::npos);
     EXPECT_EQ(GetSession(*stub, healthy.id()).state(), v1::SESSION_STATE_WAITING);
+    EXPECT_EQ(GetSession(*stub, interrupted.id()).state(), v1::SESSION_STATE_WAITING);
     server.Kill();  // the second start finds them failed already
   }
   ASSERT_TRUE(server.Start()) << server.log();

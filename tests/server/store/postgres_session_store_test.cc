@@ -8,6 +8,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <pqxx/pqxx>
 
 #include "server/store/open_store.h"
 #include "tests/server/store/temp_postgres.h"
@@ -109,6 +110,36 @@ TEST_F(PostgresSessionStoreTest, SessionsStepsSnapshotsAndFramesRoundTrip) {
   EXPECT_EQ((*store_->LoadSessions())[0].state, 5);
   ASSERT_TRUE(store_->DropSnapshot("s-1").ok());
   EXPECT_FALSE(store_->LoadSnapshot("s-1")->has_value());
+}
+
+// A store written when `restoring` was a flag (BOOLEAN) opens with it as a count of unfinished
+// restores: a set flag is one.
+TEST_F(PostgresSessionStoreTest, AStoreWithTheOldRestoringFlagOpensWithItAsACount) {
+  StoredSession row;
+  row.id = "s-old";
+  row.config = "config";
+  ASSERT_TRUE(store_->CreateSession(row).ok());
+  store_.reset();
+  {
+    pqxx::connection c(pg_->url());
+    pqxx::work w(c);
+    w.exec(
+        "ALTER TABLE sessions ALTER COLUMN restoring DROP DEFAULT;"
+        "ALTER TABLE sessions ALTER COLUMN restoring TYPE BOOLEAN USING (restoring <> 0);"
+        "ALTER TABLE sessions ALTER COLUMN restoring SET DEFAULT FALSE;"
+        "UPDATE sessions SET restoring = TRUE;");
+    w.commit();
+  }
+  auto store = PostgresSessionStore::Open(pg_->url());
+  ASSERT_TRUE(store.ok()) << store.status();
+  store_ = *std::move(store);
+  auto rows = store_->LoadSessions();
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  ASSERT_EQ(rows->size(), 1u);
+  EXPECT_EQ(rows->front().restore_attempts, 1u);
+  row.restore_attempts = 2;
+  ASSERT_TRUE(store_->UpdateSession(row).ok());
+  EXPECT_EQ((*store_->LoadSessions())[0].restore_attempts, 2u);
 }
 
 // Two servers on one store would both answer the same sequence numbers.
