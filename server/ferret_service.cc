@@ -247,6 +247,16 @@ grpc::Status FerretService::Step(grpc::ServerContext* ctx, const v1::StepRequest
   return status;
 }
 
+grpc::Status FerretService::MovedAway(const ServerSession& session,
+                                      std::chrono::steady_clock::time_point start) {
+  const absl::Status moved = absl::UnavailableError(fmt::format(
+      "session {} is served by another replica now; reconnect and resend", session.id()));
+  metrics_->RecordCall(
+      "Connect", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+      moved.code());
+  return ToGrpcStatus(moved);
+}
+
 grpc::Status FerretService::Connect(
     grpc::ServerContext* ctx,
     grpc::ServerReaderWriter<v1::ServerMessage, v1::RobotMessage>* stream) {
@@ -277,9 +287,15 @@ grpc::Status FerretService::Connect(
     } else if (in.has_observation()) {
       const auto step_start = std::chrono::steady_clock::now();
       v1::StepReply* reply = out.mutable_step();
+      // A session another replica took over is served there: this stream ends, so that the
+      // robot reconnects (through the proxy, to where its calls go now) and resends.
+      if (session && !registry_->Serves(session->id())) return MovedAway(*session, start);
       absl::StatusOr<v1::StepReply> r =
           session ? RunStep(ctx, session, in.observation())
                   : absl::FailedPreconditionError("attach to a session before observing");
+      if (!r.ok() && session && !registry_->Serves(session->id())) {
+        return MovedAway(*session, start);  // lost while stepping: nothing was stored
+      }
       if (draining_.load() && !r.ok()) {
         r = absl::UnavailableError("the server is shutting down; reconnect and resend");
       }

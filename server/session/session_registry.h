@@ -67,6 +67,9 @@ class SessionRegistry {
   // NOT_FOUND, or PERMISSION_DENIED when `who` may not touch it; on a shared store also
   // UNAVAILABLE while another replica holds it, or when its restore failed.
   absl::StatusOr<std::shared_ptr<ServerSession>> Find(const Principal& who, const std::string& id);
+  // Whether this server still serves session `id` found before: always on a store of its own;
+  // on a shared one until another replica took it over (a copy found before is stale then).
+  bool Serves(const std::string& id) const { return store_->Holds(id); }
   // The sessions `who` may see, oldest first, one page: page_size of them, fewer when they
   // would pass 4 MiB (at least one).
   absl::StatusOr<v1::ListSessionsResponse> List(const Principal& who,
