@@ -1,5 +1,8 @@
 #include "server/ferret_service.h"
 
+#include <atomic>
+#include <memory>
+
 #include "absl/cleanup/cleanup.h"
 
 #include <fmt/format.h>
@@ -21,6 +24,21 @@ std::optional<std::chrono::system_clock::time_point> Deadline(const grpc::Server
   // gRPC reports "no deadline" as a time point centuries away.
   if (d > std::chrono::system_clock::now() + std::chrono::hours(24 * 365)) return std::nullopt;
   return d;
+}
+
+// True once the client of `ctx` has been gone for `grace` seconds (ServerOptions::
+// gone_client_grace_seconds); may be polled from several threads.
+std::function<bool()> GoneForGrace(grpc::ServerContext* ctx, double grace) {
+  auto gone_at = std::make_shared<std::atomic<std::int64_t>>(0);  // steady ns; 0: not seen
+  return [ctx, grace, gone_at] {
+    if (!ctx->IsCancelled()) return false;
+    const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                 std::chrono::steady_clock::now().time_since_epoch())
+                                 .count();
+    std::int64_t first = 0;
+    if (gone_at->compare_exchange_strong(first, now)) first = now;
+    return static_cast<double>(now - first) * 1e-9 >= grace;
+  };
 }
 
 void SetLatency(const LatencySummary& s, v1::LatencyStats* out) {
@@ -171,7 +189,7 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.metrics = metrics_;
   step.deadline = Deadline(ctx);
   step.deadline_margin = options_.deadline_margin;
-  step.cancelled = [ctx] { return ctx->IsCancelled(); };
+  step.cancelled = GoneForGrace(ctx, options_.gone_client_grace_seconds);
   step.observation_limits = options_.observation_limits;
   step.input_limits = options_.input_limits;
   step.observation_limits.max_objects = options_.input_limits.max_observation_objects;

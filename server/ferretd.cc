@@ -96,6 +96,7 @@ absl::Status Ferretd::Start() {
   so.writer = writer_.get();
   so.log_writer = log_writer_.get();
   so.commit_lead_seconds = options_.commit_lead_seconds;
+  so.gone_client_grace_seconds = options_.gone_client_grace_seconds;
   so.max_watches_per_principal = options_.max_watches_per_principal;
   so.commit_lead = commit_lead_.get();
   trimmer_ = std::make_unique<MemoryTrimmer>();

@@ -124,6 +124,10 @@ absl::Status ServerOptions::Validate() const {
   if (!(commit_lead_seconds >= 0.0 && commit_lead_seconds <= 1.0)) {
     return Bad(fmt::format("commit_lead_seconds = {}, must be in [0, 1]", commit_lead_seconds));
   }
+  if (!(gone_client_grace_seconds >= 0.0 && gone_client_grace_seconds <= 60.0)) {
+    return Bad(fmt::format("gone_client_grace_seconds = {}, must be in [0, 60]",
+                           gone_client_grace_seconds));
+  }
   if (!(drain_seconds >= 0.0 && drain_seconds <= 600.0)) {
     return Bad(fmt::format("drain_seconds = {}, must be in [0, 600]", drain_seconds));
   }
@@ -259,6 +263,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.redo_limit_seconds = v.as<double>();
       else if (key == "commit_lead_seconds")
         o.commit_lead_seconds = v.as<double>();
+      else if (key == "gone_client_grace_seconds")
+        o.gone_client_grace_seconds = v.as<double>();
       else if (key == "tls_cert")
         o.tls_cert = v.as<std::string>();
       else if (key == "tls_key")

@@ -401,6 +401,9 @@ class ServerSession final : public Checkpointable {
   std::atomic<double> last_plan_rate_{0.0};
   // Close is waiting for the step in flight: its search is cancelled (Plan).
   std::atomic<bool> closing_{false};
+  // A resend of the step in flight with another budget came (its robot gave up on that
+  // search and wants an answer now): its search is cancelled (Plan), grace or not.
+  std::atomic<bool> superseded_{false};
 
   // Serialises the writes of the session row, so that each writes row_ as it is then: taken
   // before mu_, held while the store writes (mu_ is not: readers and steps go on).
@@ -410,6 +413,13 @@ class ServerSession final : public Checkpointable {
   int pending_writes_ ABSL_GUARDED_BY(mu_) = 0;  // posted to a StoreWriter, not yet run
   StoredSession row_ ABSL_GUARDED_BY(mu_);
   bool planning_ ABSL_GUARDED_BY(mu_) = false;
+  // The step admitted and not yet ended: its sequence and budget (a resend compares them).
+  struct InFlight {
+    std::uint64_t sequence = 0;
+    double seconds = 0.0;
+    std::uint64_t simulations = 0;
+  };
+  std::optional<InFlight> in_flight_ ABSL_GUARDED_BY(mu_);
   std::optional<v1::StepReply> last_reply_ ABSL_GUARDED_BY(mu_);
   // A closed session's last reply, serialized at the close (one allocation, not a message's
   // many); last_reply_ is then empty.

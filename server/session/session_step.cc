@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "absl/cleanup/cleanup.h"
 #include "server/convert/sensor_frame_convert.h"
 #include "server/session/server_session.h"
 
@@ -20,11 +21,31 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
                                                   const v1::Observation& observation,
                                                   const v1::PlanningBudget& budget,
                                                   const StepContext& ctx) {
+  {
+    // A resend that changes the budget of the step in flight ends its search (waiting for a
+    // search whose client is gone, ServerOptions::gone_client_grace_seconds, is for resends
+    // that want the same one).
+    absl::MutexLock lock(&mu_);
+    if (in_flight_ && in_flight_->sequence == sequence &&
+        (in_flight_->seconds != budget.seconds() ||
+         in_flight_->simulations != budget.simulations())) {
+      superseded_.store(true);
+    }
+  }
   absl::MutexLock step_lock(&step_mu_);
   StepInFlight step(*this);
   auto admitted = Admit(sequence, observation, step);
   if (!admitted.ok()) return admitted.status();
   if (admitted->has_value()) return **admitted;  // the last reply again
+  {
+    absl::MutexLock lock(&mu_);
+    in_flight_ = InFlight{sequence, budget.seconds(), budget.simulations()};
+    superseded_.store(false);
+  }
+  const absl::Cleanup ended = [this] {
+    absl::MutexLock lock(&mu_);
+    in_flight_.reset();
+  };
   if (absl::Status s = Perceive(observation, budget, ctx, step); !s.ok()) return s;
   if (absl::Status s = Plan(ctx, step); !s.ok()) return s;
   domain_mu_.AssertHeld();  // Plan returns holding it; ~StepInFlight releases it
@@ -163,7 +184,7 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
   // The client went away, or the session is being closed.
   const std::function<bool()> cancelled = [&] {
-    return closing_.load() || (ctx.cancelled && ctx.cancelled());
+    return closing_.load() || superseded_.load() || (ctx.cancelled && ctx.cancelled());
   };
   const absl::Status ran = ctx.pool->Run(
       [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS {

@@ -339,9 +339,9 @@ TEST(HardeningDrainTest, SigtermEndsALongSearchWithinTheDrain) {
   EXPECT_EQ(GetSession(*stub, s.id()).state(), v1::SESSION_STATE_WAITING);
 }
 
-// A client that gives up on a search whose count was committed ends it; the redo record then
-// says what ran, so that a restart rebuilds the same session and the resent step gets the
-// answer the search gave.
+// A client that gives up on a search whose count was committed ends it (once
+// gone_client_grace_seconds, 2 s, have passed); the redo record then says what ran, so that a
+// restart rebuilds the same session and the resent step gets the answer the search gave.
 TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
   FerretdProcess server({"--redo-limit-seconds", "300"});
   ASSERT_TRUE(server.Start()) << server.log();
@@ -368,7 +368,7 @@ TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
     ctx.TryCancel();
     EXPECT_EQ(call.get(), grpc::CANCELLED);
   }
-  // The search ended soon after (it would have run for minutes): the session takes steps.
+  // The search ended after the grace (it would have run for minutes): the session takes steps.
   for (int i = 0; i < 100 && GetSession(*stub, s.id()).next_sequence() != 3; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
@@ -388,6 +388,44 @@ TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
   EXPECT_EQ(after.action().SerializeAsString(), answered.action().SerializeAsString());
   EXPECT_EQ(after.stats().simulations_fresh(), answered.stats().simulations_fresh());
   EXPECT_EQ(server.log().find("re-executed to"), std::string::npos) << server.log();
+}
+
+// A robot whose connection broke mid-step reconnects and resends: the search ran on meanwhile
+// (gone_client_grace_seconds), so the resend is answered with the search of the whole budget,
+// as a twin session that was never cut off answers.
+TEST(HardeningRestoreTest, AStepWhoseClientWentAwayIsAnsweredWithItsWholeBudget) {
+  FerretdProcess server;
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_4");
+  const v1::Observation first = FirstObservation(scene);
+  v1::PlanningBudget budget;
+  budget.set_simulations(300'000);  // ~0.5 s of a core
+  v1::StepReply twin_reply, cut_reply;
+  const v1::Session twin = CreateSession(*stub, scene, 12);
+  const v1::Session cut = CreateSession(*stub, scene, 12);
+  ASSERT_TRUE(Step(*stub, twin.id(), 1, first, &twin_reply, budget).ok());
+  ASSERT_TRUE(Step(*stub, twin.id(), 2, first, &twin_reply, budget).ok());
+  ASSERT_TRUE(Step(*stub, cut.id(), 1, first, &cut_reply, budget).ok());
+  {
+    grpc::ClientContext ctx;
+    v1::StepRequest request;
+    request.set_session_id(cut.id());
+    request.set_sequence(2);
+    *request.mutable_observation() = first;
+    *request.mutable_budget() = budget;
+    v1::StepReply reply;
+    auto call = std::async(std::launch::async,
+                           [&] { return stub->Step(&ctx, request, &reply).error_code(); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ctx.TryCancel();
+    EXPECT_EQ(call.get(), grpc::CANCELLED);
+  }
+  ASSERT_TRUE(Step(*stub, cut.id(), 2, first, &cut_reply, budget).ok());
+  EXPECT_TRUE(cut_reply.replayed());
+  EXPECT_EQ(cut_reply.stats().simulations_fresh(), twin_reply.stats().simulations_fresh());
+  EXPECT_EQ(cut_reply.action().SerializeAsString(), twin_reply.action().SerializeAsString());
+  EXPECT_EQ(server.log().find("cut short at"), std::string::npos) << server.log();
 }
 
 // Runs `sql` on the store of a stopped server.
