@@ -189,7 +189,9 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.metrics = metrics_;
   step.deadline = Deadline(ctx);
   step.deadline_margin = options_.deadline_margin;
-  step.cancelled = GoneForGrace(ctx, options_.gone_client_grace_seconds);
+  // Also once another replica took the session over: this copy's answer can never be stored.
+  step.cancelled = [gone = GoneForGrace(ctx, options_.gone_client_grace_seconds), session,
+                    registry = registry_] { return gone() || !registry->Serves(session->id()); };
   step.observation_limits = options_.observation_limits;
   step.input_limits = options_.input_limits;
   step.observation_limits.max_objects = options_.input_limits.max_observation_objects;

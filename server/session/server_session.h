@@ -79,7 +79,7 @@ struct StepContext {
   // seconds before it.
   std::optional<std::chrono::system_clock::time_point> deadline;
   double deadline_margin = 0.05;
-  std::function<bool()> cancelled;  // the client went away
+  std::function<bool()> cancelled;  // the client went away, or the session is no longer ours
   ObservationLimits observation_limits;
   perception::CloudLimits cloud_limits;
   perception::ImageLimits image_limits;

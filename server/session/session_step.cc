@@ -254,6 +254,14 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   if (step.intent_stored && !step.intent_stored->ok()) {
     return FailCommit(step, *step.intent_stored);
   }
+  if (step.result->plan.termination == planner::Termination::kCancelled) {
+    // Its answer is what a resend gets: worth a line when a search ends early.
+    spdlog::info("session {}: step {} search cancelled after {} simulations ({})", id_,
+                 step.sequence, step.result->plan.simulations,
+                 closing_.load()      ? "the session is closing"
+                 : superseded_.load() ? "a resend changed its budget"
+                                      : "its client is gone, or another replica took it over");
+  }
   if (ctx.metrics) {
     ctx.metrics->Record("planning", step.result->plan.elapsed_seconds);
     ctx.metrics->Record("queue_wait", step.queue_seconds);

@@ -93,7 +93,9 @@ std::shared_future<absl::Status> ServerSession::PostFrame(std::uint64_t sequence
 absl::Status ServerSession::FailCommit(StepInFlight& step, const absl::Status& why) {
   spdlog::error("session {}: step {} not committed: {}", id_, step.sequence,
                 std::string(why.message()));
-  const absl::Status back = RollBack();
+  // A copy another replica took over is stale: nothing of it is put back (the store is that
+  // replica's now), and the registry drops it at its next lookup.
+  const absl::Status back = store_->Holds(id_) ? RollBack() : absl::OkStatus();
   step.rolled_back = true;
   {
     absl::MutexLock lock(&mu_);
