@@ -404,6 +404,10 @@ class ServerSession final : public Checkpointable {
   // A resend of the step in flight with another budget came (its robot gave up on that
   // search and wants an answer now): its search is cancelled (Plan), grace or not.
   std::atomic<bool> superseded_{false};
+  // A resend of the step in flight with the same budget waits for it: its client's going away
+  // no longer ends the search (Plan), however long the grace (a replica resumed from a pause
+  // may need longer than that to finish it).
+  std::atomic<bool> awaited_{false};
 
   // Serialises the writes of the session row, so that each writes row_ as it is then: taken
   // before mu_, held while the store writes (mu_ is not: readers and steps go on).

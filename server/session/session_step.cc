@@ -22,14 +22,14 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
                                                   const v1::PlanningBudget& budget,
                                                   const StepContext& ctx) {
   {
-    // A resend that changes the budget of the step in flight ends its search (waiting for a
-    // search whose client is gone, ServerOptions::gone_client_grace_seconds, is for resends
-    // that want the same one).
+    // A resend of the step in flight: with the same budget it wants that search's answer, which
+    // then runs to its end even though its client is gone (ServerOptions::
+    // gone_client_grace_seconds); with another budget it ends that search at once.
     absl::MutexLock lock(&mu_);
-    if (in_flight_ && in_flight_->sequence == sequence &&
-        (in_flight_->seconds != budget.seconds() ||
-         in_flight_->simulations != budget.simulations())) {
-      superseded_.store(true);
+    if (in_flight_ && in_flight_->sequence == sequence) {
+      const bool same = in_flight_->seconds == budget.seconds() &&
+                        in_flight_->simulations == budget.simulations();
+      (same ? awaited_ : superseded_).store(true);
     }
   }
   absl::MutexLock step_lock(&step_mu_);
@@ -41,6 +41,7 @@ absl::StatusOr<v1::StepReply> ServerSession::Step(std::uint64_t sequence,
     absl::MutexLock lock(&mu_);
     in_flight_ = InFlight{sequence, budget.seconds(), budget.simulations()};
     superseded_.store(false);
+    awaited_.store(false);
   }
   const absl::Cleanup ended = [this] {
     absl::MutexLock lock(&mu_);
@@ -184,7 +185,8 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
   // The client went away, or the session is being closed.
   const std::function<bool()> cancelled = [&] {
-    return closing_.load() || superseded_.load() || (ctx.cancelled && ctx.cancelled());
+    return closing_.load() || superseded_.load() ||
+           (!awaited_.load() && ctx.cancelled && ctx.cancelled());
   };
   const absl::Status ran = ctx.pool->Run(
       [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS {

@@ -428,6 +428,42 @@ TEST(HardeningRestoreTest, AStepWhoseClientWentAwayIsAnsweredWithItsWholeBudget)
   EXPECT_EQ(server.log().find("cut short at"), std::string::npos) << server.log();
 }
 
+// The resend came while the search still ran, and the search outlasts the grace (a replica
+// resumed from a pause is slow to finish it): the resend waits for it and gets its whole
+// budget, where a search nobody resent would have been cut at the grace.
+TEST(HardeningRestoreTest, AResentStepWaitsForItsSearchBeyondTheGrace) {
+  FerretdProcess probe;
+  const std::string config = probe.dir() + "/grace.yaml";
+  std::ofstream(config) << "gone_client_grace_seconds: 0.2\n";
+  FerretdProcess server({"--config", config});
+  ASSERT_TRUE(server.Start()) << server.log();
+  auto stub = server.Stub();
+  const sim::Scene scene = LoadScene("table_4");
+  const v1::Observation first = FirstObservation(scene);
+  v1::PlanningBudget budget;
+  budget.set_simulations(1'000'000);  // ~1.5 s of a core: well past the grace
+  v1::StepReply reply;
+  const v1::Session s = CreateSession(*stub, scene, 13);
+  ASSERT_TRUE(Step(*stub, s.id(), 1, first, &reply, budget).ok());
+  grpc::ClientContext ctx;
+  v1::StepRequest request;
+  request.set_session_id(s.id());
+  request.set_sequence(2);
+  *request.mutable_observation() = first;
+  *request.mutable_budget() = budget;
+  v1::StepReply lost;
+  auto call =
+      std::async(std::launch::async, [&] { return stub->Step(&ctx, request, &lost).error_code(); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ctx.TryCancel();
+  EXPECT_EQ(call.get(), grpc::CANCELLED);
+  v1::StepReply resent;
+  ASSERT_TRUE(Step(*stub, s.id(), 2, first, &resent, budget).ok());
+  EXPECT_TRUE(resent.replayed());
+  EXPECT_EQ(resent.stats().simulations_fresh(), 1'000'000u);
+  EXPECT_EQ(server.log().find("search cancelled"), std::string::npos) << server.log();
+}
+
 // Runs `sql` on the store of a stopped server.
 void Sql(const std::string& store, const std::string& sql) {
   sqlite3* db = nullptr;
