@@ -339,6 +339,26 @@ TEST(HardeningDrainTest, SigtermEndsALongSearchWithinTheDrain) {
   EXPECT_EQ(GetSession(*stub, s.id()).state(), v1::SESSION_STATE_WAITING);
 }
 
+// Sends step `sequence` of session `id` and cancels the call after `after`, as a robot that
+// gives up, or whose connection breaks, leaves a step in flight; the call's status code.
+grpc::StatusCode StepCancelledAfter(v1::Ferret::Stub& stub, const std::string& id,
+                                    std::uint64_t sequence, const v1::Observation& observation,
+                                    const v1::PlanningBudget& budget,
+                                    std::chrono::milliseconds after) {
+  grpc::ClientContext ctx;
+  v1::StepRequest request;
+  request.set_session_id(id);
+  request.set_sequence(sequence);
+  *request.mutable_observation() = observation;
+  *request.mutable_budget() = budget;
+  v1::StepReply reply;
+  auto call =
+      std::async(std::launch::async, [&] { return stub.Step(&ctx, request, &reply).error_code(); });
+  std::this_thread::sleep_for(after);
+  ctx.TryCancel();
+  return call.get();
+}
+
 // A client that gives up on a search whose count was committed ends it (once
 // gone_client_grace_seconds, 2 s, have passed); the redo record then says what ran, so that a
 // restart rebuilds the same session and the resent step gets the answer the search gave.
@@ -353,21 +373,12 @@ TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
   // The session's rate is known now: a count without a deadline is committed at once. (The
   // robot stayed where it was: the same view again.)
   const v1::Observation second = FirstObservation(scene);
-  {
-    // No deadline: the client cancels instead, as one that gives up does.
-    grpc::ClientContext ctx;
-    v1::StepRequest request;
-    request.set_session_id(s.id());
-    request.set_sequence(2);
-    *request.mutable_observation() = second;
-    request.mutable_budget()->set_simulations(1'000'000);
-    v1::StepReply reply;
-    auto call = std::async(std::launch::async,
-                           [&] { return stub->Step(&ctx, request, &reply).error_code(); });
-    std::this_thread::sleep_for(std::chrono::milliseconds(800));
-    ctx.TryCancel();
-    EXPECT_EQ(call.get(), grpc::CANCELLED);
-  }
+  // No deadline: the client cancels instead, as one that gives up does.
+  v1::PlanningBudget long_search;
+  long_search.set_simulations(1'000'000);
+  EXPECT_EQ(
+      StepCancelledAfter(*stub, s.id(), 2, second, long_search, std::chrono::milliseconds(800)),
+      grpc::CANCELLED);
   // The search ended after the grace (it would have run for minutes): the session takes steps.
   for (int i = 0; i < 100 && GetSession(*stub, s.id()).next_sequence() != 3; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -407,20 +418,8 @@ TEST(HardeningRestoreTest, AStepWhoseClientWentAwayIsAnsweredWithItsWholeBudget)
   ASSERT_TRUE(Step(*stub, twin.id(), 1, first, &twin_reply, budget).ok());
   ASSERT_TRUE(Step(*stub, twin.id(), 2, first, &twin_reply, budget).ok());
   ASSERT_TRUE(Step(*stub, cut.id(), 1, first, &cut_reply, budget).ok());
-  {
-    grpc::ClientContext ctx;
-    v1::StepRequest request;
-    request.set_session_id(cut.id());
-    request.set_sequence(2);
-    *request.mutable_observation() = first;
-    *request.mutable_budget() = budget;
-    v1::StepReply reply;
-    auto call = std::async(std::launch::async,
-                           [&] { return stub->Step(&ctx, request, &reply).error_code(); });
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    ctx.TryCancel();
-    EXPECT_EQ(call.get(), grpc::CANCELLED);
-  }
+  EXPECT_EQ(StepCancelledAfter(*stub, cut.id(), 2, first, budget, std::chrono::milliseconds(100)),
+            grpc::CANCELLED);
   ASSERT_TRUE(Step(*stub, cut.id(), 2, first, &cut_reply, budget).ok());
   EXPECT_TRUE(cut_reply.replayed());
   EXPECT_EQ(cut_reply.stats().simulations_fresh(), twin_reply.stats().simulations_fresh());
@@ -445,18 +444,8 @@ TEST(HardeningRestoreTest, AResentStepWaitsForItsSearchBeyondTheGrace) {
   v1::StepReply reply;
   const v1::Session s = CreateSession(*stub, scene, 13);
   ASSERT_TRUE(Step(*stub, s.id(), 1, first, &reply, budget).ok());
-  grpc::ClientContext ctx;
-  v1::StepRequest request;
-  request.set_session_id(s.id());
-  request.set_sequence(2);
-  *request.mutable_observation() = first;
-  *request.mutable_budget() = budget;
-  v1::StepReply lost;
-  auto call =
-      std::async(std::launch::async, [&] { return stub->Step(&ctx, request, &lost).error_code(); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  ctx.TryCancel();
-  EXPECT_EQ(call.get(), grpc::CANCELLED);
+  EXPECT_EQ(StepCancelledAfter(*stub, s.id(), 2, first, budget, std::chrono::milliseconds(100)),
+            grpc::CANCELLED);
   v1::StepReply resent;
   ASSERT_TRUE(Step(*stub, s.id(), 2, first, &resent, budget).ok());
   EXPECT_TRUE(resent.replayed());
