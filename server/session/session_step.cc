@@ -183,7 +183,9 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   // that record while its search finishes.
   step.may_redo = MayRedo(ctx);
   const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
-  // The client went away, or the session is being closed.
+  // The session is being closed, a resend with another budget came, or the client went away
+  // (ctx.cancelled: past the grace, or the session is another replica's) and nobody resent
+  // the step.
   const std::function<bool()> cancelled = [&] {
     return closing_.load() || superseded_.load() ||
            (!awaited_.load() && ctx.cancelled && ctx.cancelled());
