@@ -189,9 +189,12 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.metrics = metrics_;
   step.deadline = Deadline(ctx);
   step.deadline_margin = options_.deadline_margin;
-  // Also once another replica took the session over: this copy's answer can never be stored.
-  step.cancelled = [gone = GoneForGrace(ctx, options_.gone_client_grace_seconds), session,
-                    registry = registry_] { return gone() || !registry->Serves(session->id()); };
+  // At once when the drain's end cut the call (no resend can come); also once another replica
+  // took the session over: this copy's answer can never be stored.
+  step.cancelled = [gone = GoneForGrace(ctx, options_.gone_client_grace_seconds), ctx, session,
+                    registry = registry_, draining = &draining_] {
+    return (draining->load() && ctx->IsCancelled()) || gone() || !registry->Serves(session->id());
+  };
   step.observation_limits = options_.observation_limits;
   step.input_limits = options_.input_limits;
   step.observation_limits.max_objects = options_.input_limits.max_observation_objects;
