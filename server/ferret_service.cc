@@ -270,14 +270,12 @@ grpc::Status FerretService::Step(grpc::ServerContext* ctx, const v1::StepRequest
   return status;
 }
 
-grpc::Status FerretService::MovedAway(const ServerSession& session,
-                                      std::chrono::steady_clock::time_point start) {
-  const absl::Status moved = absl::UnavailableError(fmt::format(
-      "session {} is served by another replica now; reconnect and resend", session.id()));
+grpc::Status FerretService::EndConnect(std::chrono::steady_clock::time_point start,
+                                       const absl::Status& ended) {
   metrics_->RecordCall(
       "Connect", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-      moved.code());
-  return ToGrpcStatus(moved);
+      ended.code());
+  return ToGrpcStatus(ended);
 }
 
 grpc::Status FerretService::Connect(
@@ -312,12 +310,18 @@ grpc::Status FerretService::Connect(
       v1::StepReply* reply = out.mutable_step();
       // A session another replica took over is served there: this stream ends, so that the
       // robot reconnects (through the proxy, to where its calls go now) and resends.
-      if (session && !registry_->Serves(session->id())) return MovedAway(*session, start);
+      const auto moved = [&] {
+        return EndConnect(start, absl::UnavailableError(fmt::format(
+                                     "session {} is served by another replica now; reconnect "
+                                     "and resend",
+                                     session->id())));
+      };
+      if (session && !registry_->Serves(session->id())) return moved();
       absl::StatusOr<v1::StepReply> r =
           session ? RunStep(ctx, session, in.observation())
                   : absl::FailedPreconditionError("attach to a session before observing");
       if (!r.ok() && session && !registry_->Serves(session->id())) {
-        return MovedAway(*session, start);  // lost while stepping: nothing was stored
+        return moved();  // lost while stepping: nothing was stored
       }
       if (draining_.load() && !r.ok()) {
         r = absl::UnavailableError("the server is shutting down; reconnect and resend");
@@ -343,13 +347,10 @@ grpc::Status FerretService::Connect(
     if (in.has_observation() && session) checkpointer_->Schedule(session);
     if (!written) break;
   }
-  const absl::Status ended =
-      draining_.load() ? absl::UnavailableError("the server is shutting down; reconnect and resend")
-                       : absl::OkStatus();
-  metrics_->RecordCall(
-      "Connect", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-      ended.code());
-  return ToGrpcStatus(ended);
+  return EndConnect(
+      start, draining_.load()
+                 ? absl::UnavailableError("the server is shutting down; reconnect and resend")
+                 : absl::OkStatus());
 }
 
 grpc::Status FerretService::GetBelief(grpc::ServerContext* ctx, const v1::GetBeliefRequest* request,

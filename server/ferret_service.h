@@ -100,9 +100,9 @@ class FerretService final : public v1::Ferret::Service {
   absl::StatusOr<v1::StepReply> RunStep(grpc::ServerContext* ctx,
                                         const std::shared_ptr<ServerSession>& session,
                                         const v1::ObservationMessage& message);
-  // Ends a Connect stream begun at `start` whose `session` another replica took over
-  // (UNAVAILABLE: the robot reconnects and resends).
-  grpc::Status MovedAway(const ServerSession& session, std::chrono::steady_clock::time_point start);
+  // Ends a Connect stream begun at `start` with `ended` (recorded with its latency); e.g.
+  // UNAVAILABLE when another replica took its session over: the robot reconnects and resends.
+  grpc::Status EndConnect(std::chrono::steady_clock::time_point start, const absl::Status& ended);
 
   SessionRegistry* const registry_;
   PlanningPool* const pool_;
