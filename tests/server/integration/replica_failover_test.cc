@@ -183,6 +183,8 @@ TEST(ReplicaFailoverTest, TrialsThroughTheProxyOutliveAKilledAndAPausedReplica) 
   WaitFor(proxy, 10);
   ASSERT_EQ(bench_code, 0) << ReadAll(dir + "/bench-replicas.log") << ReadAll(proxy_log);
 
+  std::string logs;  // which replica served, took over and cut what: a failure explains itself
+  for (const auto& r : replicas) logs += r->log();
   const auto got = Trials(dir + "/replicas.jsonl");
   ASSERT_EQ(got.size(), expected.size()) << ReadAll(dir + "/bench-replicas.log");
   auto reader = server::PostgresSessionStore::Open((*pg)->url(), 1, {"reader", 5.0});
@@ -191,7 +193,7 @@ TEST(ReplicaFailoverTest, TrialsThroughTheProxyOutliveAKilledAndAPausedReplica) 
     ASSERT_EQ(got.count(key), 1u) << key;
     const nlohmann::json& trial = got.at(key);
     EXPECT_EQ(trial["outcome"], want["outcome"]) << key;
-    EXPECT_EQ(trial["actions"], want["actions"]) << key;
+    EXPECT_EQ(trial["actions"], want["actions"]) << key << "\n" << logs;
     // The store's step log is what the robot was answered, once per step.
     auto steps = (*reader)->LoadStepsAfter(trial["session_id"].get<std::string>(), 0);
     ASSERT_TRUE(steps.ok()) << steps.status();
@@ -206,8 +208,6 @@ TEST(ReplicaFailoverTest, TrialsThroughTheProxyOutliveAKilledAndAPausedReplica) 
   // a robot came back within the lease, else when it ended: the reconnects' timing decides),
   // the paused one's only when its lease ended (what it did after SIGCONT never landed: the
   // step logs above).
-  std::string logs;
-  for (const auto& r : replicas) logs += r->log();
   const std::string killed_id = fmt::format("'r{}'", killed + 1);
   const std::string paused_id = fmt::format("'r{}'", stopped + 1);
   EXPECT_NE(logs.find("taken over from replica " + killed_id), std::string::npos) << logs;
