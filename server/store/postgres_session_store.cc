@@ -184,6 +184,20 @@ class PostgresSessionStore::Pool {
         lock_holder_(std::move(lock_holder)) {
     for (int i = 0; i < size; ++i) free_.push_back(nullptr);  // opened on first use
   }
+  // The lock is released before the connection closes: the server ends a closed connection's
+  // backend (and its locks) a moment later, and a replica asking in between would see this
+  // store's sessions as still held.
+  ~Pool() {
+    try {
+      pqxx::nontransaction n(*lock_holder_);
+      n.exec("SELECT pg_advisory_unlock_all()");
+    } catch (const std::exception& e) {
+      spdlog::warn("store: the lock is released when the server notices the closed connection ({})",
+                   e.what());
+    }
+  }
+  Pool(const Pool&) = delete;
+  Pool& operator=(const Pool&) = delete;
 
   // Inside a writing transaction: the backend holding the store's lock is still there, so no
   // other ferretd can have taken the store (a server restart ends it, and the store is
