@@ -189,11 +189,11 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.metrics = metrics_;
   step.deadline = Deadline(ctx);
   step.deadline_margin = options_.deadline_margin;
-  // At once when the drain's end cut the call (no resend can come); also once another replica
-  // took the session over: this copy's answer can never be stored.
-  step.cancelled = [gone = GoneForGrace(ctx, options_.gone_client_grace_seconds), ctx, session,
-                    registry = registry_, draining = &draining_] {
-    return (draining->load() && ctx->IsCancelled()) || gone() || !registry->Serves(session->id());
+  step.client_gone = GoneForGrace(ctx, options_.gone_client_grace_seconds);
+  // The drain's end cut the call (no resend can come to this server), or another replica took
+  // the session over (this copy's answer can never be stored).
+  step.cut = [ctx, session, registry = registry_, draining = &draining_] {
+    return (draining->load() && ctx->IsCancelled()) || !registry->Serves(session->id());
   };
   step.observation_limits = options_.observation_limits;
   step.input_limits = options_.input_limits;

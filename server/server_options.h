@@ -51,7 +51,8 @@ struct ServerOptions {
   double commit_lead_seconds = 0.005;
   // A search whose client went away (a broken connection, a proxy that cut its stream) runs on
   // this long, so that the robot, which reconnects and resends, is answered with the search of
-  // its whole budget; past it the search ends and the step keeps what ran.
+  // its whole budget; past it the search ends and the step is not stored (a later resend plans
+  // it afresh), unless its count was committed: then it runs to that count.
   double gone_client_grace_seconds = 2.0;
   // TLS: PEM files. A client CA turns on mutual TLS (clients must present a certificate).
   std::string tls_cert;

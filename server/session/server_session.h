@@ -79,7 +79,14 @@ struct StepContext {
   // seconds before it.
   std::optional<std::chrono::system_clock::time_point> deadline;
   double deadline_margin = 0.05;
-  std::function<bool()> cancelled;  // the client went away, or the session is no longer ours
+  // The client has been gone for the grace (ServerOptions::gone_client_grace_seconds) and no
+  // resend waits for the step: a search whose count is not committed yet ends, and its step is
+  // not stored (the resend plans it afresh, as it would have run); a committed one runs to its
+  // count, which the store already says it ran.
+  std::function<bool()> client_gone;
+  // Nobody can take the answer: the drain's end cut the call, or another replica holds the
+  // session now. The search ends at once.
+  std::function<bool()> cut;
   ObservationLimits observation_limits;
   perception::CloudLimits cloud_limits;
   perception::ImageLimits image_limits;
@@ -263,6 +270,7 @@ class ServerSession final : public Checkpointable {
     // Whether the step may be re-executed from a redo record (Plan decides; Commit reads it).
     bool may_redo = false;
     std::optional<std::future<absl::Status>> intent;
+    std::atomic<bool> intent_posted{false};  // `intent` is set (read by the cancel watcher)
     std::optional<std::uint64_t> intent_simulations;  // the count the posted record holds
     std::optional<absl::Status> intent_stored;
     AppliedAction applied;
@@ -304,10 +312,13 @@ class ServerSession final : public Checkpointable {
   std::optional<std::uint64_t> CommitIntent(const planner::StopCondition::CommitPoint& point,
                                             double elapsed, const StepContext& ctx,
                                             StepInFlight& step);
-  // A step that could not be stored: the domain rolled back to the store, planning over,
-  // UNAVAILABLE "nothing changed, resend it".
+  // A step that could not be stored: withdrawn (Withdraw), UNAVAILABLE "nothing changed,
+  // resend it".
   absl::Status FailCommit(StepInFlight& step, const absl::Status& why)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
+  // A step that is not stored: the domain rolled back to the store (unless the session is
+  // another replica's now: this copy is dropped), planning over.
+  void Withdraw(StepInFlight& step) ABSL_EXCLUSIVE_LOCKS_REQUIRED(domain_mu_);
   // Queues the commitment's write on `writer`: step `sequence` with its redo record only, and
   // the row counting it (row_ follows once stored); its time from post to stored goes to
   // `lead` when given.

@@ -183,12 +183,23 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
   // that record while its search finishes.
   step.may_redo = MayRedo(ctx);
   const bool may_commit = step.may_redo && ctx.writer != nullptr && ctx.commit_lead_seconds > 0.0;
-  // The session is being closed, a resend with another budget came, or the client went away
-  // (ctx.cancelled: past the grace, or the session is another replica's) and nobody resent
-  // the step.
+  // The search ends when the session is being closed, a resend with another budget came,
+  // nobody can take the answer (ctx.cut), or its client is gone (ctx.client_gone) while nobody
+  // resent the step and its count is not committed yet. The first of these seen is kept.
+  enum Cause : int { kNotCancelled, kClosing, kSuperseded, kCut, kClientGone };
+  std::atomic<int> cause{kNotCancelled};
   const std::function<bool()> cancelled = [&] {
-    return closing_.load() || superseded_.load() ||
-           (!awaited_.load() && ctx.cancelled && ctx.cancelled());
+    const int why =
+        closing_.load()        ? kClosing
+        : superseded_.load()   ? kSuperseded
+        : ctx.cut && ctx.cut() ? kCut
+        : !awaited_.load() && !step.intent_posted.load() && ctx.client_gone && ctx.client_gone()
+            ? kClientGone
+            : kNotCancelled;
+    if (why == kNotCancelled) return false;
+    int first = kNotCancelled;
+    cause.compare_exchange_strong(first, why);
+    return true;
   };
   const absl::Status ran = ctx.pool->Run(
       [&]() ABSL_NO_THREAD_SAFETY_ANALYSIS {
@@ -259,12 +270,25 @@ absl::Status ServerSession::Plan(const StepContext& ctx,
     return FailCommit(step, *step.intent_stored);
   }
   if (step.result->plan.termination == planner::Termination::kCancelled) {
-    // Its answer is what a resend gets: worth a line when a search ends early.
-    spdlog::info("session {}: step {} search cancelled after {} simulations ({})", id_,
+    // Its answer is what a resend gets, or the step is withdrawn: worth a line either way.
+    const int why = cause.load();
+    const bool withdrawn = why == kClientGone && !step.intent;
+    spdlog::info("session {}: step {} search cancelled after {} simulations ({}){}", id_,
                  step.sequence, step.result->plan.simulations,
-                 closing_.load()      ? "the session is closing"
-                 : superseded_.load() ? "a resend changed its budget"
-                                      : "its client is gone, or another replica took it over");
+                 why == kClosing      ? "the session is closing"
+                 : why == kSuperseded ? "a resend changed its budget"
+                 : why == kCut        ? "the drain ended its call, or another replica took it over"
+                                      : "its client is gone",
+                 withdrawn ? "; the step is not stored" : "");
+    if (withdrawn) {
+      // Stored, its short answer would be what the robot's resend gets, and the episode would
+      // differ from one whose connection held: the resend plans it afresh instead.
+      Withdraw(step);
+      return absl::CancelledError(
+          fmt::format("the client went away before the search of step {} ended; the step was "
+                      "not stored, resend it",
+                      step.sequence));
+    }
   }
   if (ctx.metrics) {
     ctx.metrics->Record("planning", step.result->plan.elapsed_seconds);

@@ -51,6 +51,7 @@ std::optional<std::uint64_t> ServerSession::CommitIntent(
   step.intent = PostIntent(
       step.sequence, [&step, total] { return RedoBytes(step, total, step.pending_override); },
       step.queue_seconds, *ctx.writer, ctx.metrics, ctx.commit_lead);
+  step.intent_posted.store(true);
   return total;
 }
 
@@ -90,9 +91,7 @@ std::shared_future<absl::Status> ServerSession::PostFrame(std::uint64_t sequence
       .share();
 }
 
-absl::Status ServerSession::FailCommit(StepInFlight& step, const absl::Status& why) {
-  spdlog::error("session {}: step {} not committed: {}", id_, step.sequence,
-                std::string(why.message()));
+void ServerSession::Withdraw(StepInFlight& step) {
   // A copy another replica took over is stale: nothing of it is put back (the store is that
   // replica's now), and the registry drops it at its next lookup.
   const absl::Status back = store_->Holds(id_) ? RollBack() : absl::OkStatus();
@@ -104,6 +103,12 @@ absl::Status ServerSession::FailCommit(StepInFlight& step, const absl::Status& w
   if (!back.ok()) {
     spdlog::error("session {}: rollback failed: {}", id_, std::string(back.message()));
   }
+}
+
+absl::Status ServerSession::FailCommit(StepInFlight& step, const absl::Status& why) {
+  spdlog::error("session {}: step {} not committed: {}", id_, step.sequence,
+                std::string(why.message()));
+  Withdraw(step);
   return absl::UnavailableError(fmt::format(
       "the step could not be stored ({}); nothing changed, resend it", std::string(why.message())));
 }
@@ -144,8 +149,9 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
   const double redo_seconds = step.planning_seconds + st.perception_seconds;
   if (st.intent_stored) {
     // Stored already; the complete row follows the reply, off its path. A search cancelled
-    // after its count was committed ran fewer simulations than its record says: the record
-    // of what ran replaces it before the reply, so that a restore re-executes this search.
+    // after its count was committed (a close, a resend with another budget, the drain's end)
+    // ran fewer simulations than its record says: the record of what ran replaces it before
+    // the reply, so that a restore re-executes this search.
     // Otherwise the complete row leaves the stored record as it is (step.redo empty).
     const bool cut_short =
         st.intent_simulations && result.plan.simulations != *st.intent_simulations;

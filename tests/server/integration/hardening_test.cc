@@ -359,10 +359,10 @@ grpc::StatusCode StepCancelledAfter(v1::Ferret::Stub& stub, const std::string& i
   return call.get();
 }
 
-// A client that gives up on a search whose count was committed ends it (once
-// gone_client_grace_seconds, 2 s, have passed); the redo record then says what ran, so that a
-// restart rebuilds the same session and the resent step gets the answer the search gave.
-TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
+// A robot that gave up on a search whose count was committed and resends the step with
+// another budget ends that search; the redo record then says what ran, so that a restart
+// rebuilds the same session and the resent step gets the answer the search gave.
+TEST(HardeningRestoreTest, ASupersededCommittedSearchIsRestoredAsItRan) {
   FerretdProcess server({"--redo-limit-seconds", "300"});
   ASSERT_TRUE(server.Start()) << server.log();
   auto stub = server.Stub();
@@ -373,19 +373,16 @@ TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
   // The session's rate is known now: a count without a deadline is committed at once. (The
   // robot stayed where it was: the same view again.)
   const v1::Observation second = FirstObservation(scene);
-  // No deadline: the client cancels instead, as one that gives up does.
   v1::PlanningBudget long_search;
   long_search.set_simulations(1'000'000);
   EXPECT_EQ(
       StepCancelledAfter(*stub, s.id(), 2, second, long_search, std::chrono::milliseconds(800)),
       grpc::CANCELLED);
-  // The search ended after the grace (it would have run for minutes): the session takes steps.
-  for (int i = 0; i < 100 && GetSession(*stub, s.id()).next_sequence() != 3; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_EQ(GetSession(*stub, s.id()).next_sequence(), 3u);
+  // Committed, the search runs on after its client left; the quick resend ends it.
+  v1::PlanningBudget quick;
+  quick.set_simulations(200);
   v1::StepReply answered;
-  ASSERT_TRUE(Step(*stub, s.id(), 2, second, &answered).ok());
+  ASSERT_TRUE(Step(*stub, s.id(), 2, second, &answered, quick).ok());
   EXPECT_TRUE(answered.replayed());
   EXPECT_LT(answered.stats().simulations_fresh(), 1'000'000u);
   EXPECT_NE(server.log().find("cut short at"), std::string::npos) << server.log();
@@ -399,6 +396,84 @@ TEST(HardeningRestoreTest, ACancelledCommittedSearchIsRestoredAsItRan) {
   EXPECT_EQ(after.action().SerializeAsString(), answered.action().SerializeAsString());
   EXPECT_EQ(after.stats().simulations_fresh(), answered.stats().simulations_fresh());
   EXPECT_EQ(server.log().find("re-executed to"), std::string::npos) << server.log();
+}
+
+// A ferretd whose clients' grace (gone_client_grace_seconds) is 0.2 s.
+class ShortGraceServer {
+ public:
+  explicit ShortGraceServer(std::vector<std::string> args) {
+    const std::string config = holder_.dir() + "/grace.yaml";
+    std::ofstream(config) << "gone_client_grace_seconds: 0.2\n";
+    args.insert(args.end(), {"--config", config});
+    server_ = std::make_unique<FerretdProcess>(std::move(args));
+  }
+  FerretdProcess* operator->() { return server_.get(); }
+
+ private:
+  FerretdProcess holder_;  // not started: its directory holds the config file
+  std::unique_ptr<FerretdProcess> server_;
+};
+
+// Polls `done` every 50 ms for up to a minute; whether it came true.
+bool Eventually(const std::function<bool()>& done) {
+  for (int i = 0; i < 1200; ++i) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return done();
+}
+
+// A step whose client left for longer than the grace, and which nobody resent, is never
+// stored with what its search ran by then: the robot's later resend would get that short
+// answer, and its episode would differ from one whose connection held. Not committed yet, the
+// search ends and the step is not stored (the resend plans it afresh); committed (its record
+// stored while it searched), it runs to its count.
+TEST(HardeningRestoreTest, AStepItsClientLeftIsNeverStoredCutShort) {
+  const sim::Scene scene = LoadScene("table_4");
+  const v1::Observation first = FirstObservation(scene);
+  v1::PlanningBudget budget;
+  budget.set_simulations(400'000);  // about a second of a core: well past the grace
+  v1::PlanningBudget short_budget;
+  short_budget.set_simulations(2'000);
+  {
+    // Every step snapshotted after its search: nothing is committed while it runs.
+    ShortGraceServer server({"--redo-limit-seconds", "0"});
+    ASSERT_TRUE(server->Start()) << server->log();
+    auto stub = server->Stub();
+    v1::StepReply twin_reply, cut_reply;
+    const v1::Session twin = CreateSession(*stub, scene, 14);
+    const v1::Session cut = CreateSession(*stub, scene, 14);
+    ASSERT_TRUE(Step(*stub, twin.id(), 1, first, &twin_reply, short_budget).ok());
+    ASSERT_TRUE(Step(*stub, twin.id(), 2, first, &twin_reply, budget).ok());
+    ASSERT_TRUE(Step(*stub, cut.id(), 1, first, &cut_reply, short_budget).ok());
+    EXPECT_EQ(StepCancelledAfter(*stub, cut.id(), 2, first, budget, std::chrono::milliseconds(100)),
+              grpc::CANCELLED);
+    ASSERT_TRUE(Eventually([&] {
+      return server->log().find("step 2 search cancelled") != std::string::npos;
+    })) << server->log();
+    EXPECT_NE(server->log().find("the step is not stored"), std::string::npos) << server->log();
+    EXPECT_EQ(GetSession(*stub, cut.id()).next_sequence(), 2u);
+    ASSERT_TRUE(Step(*stub, cut.id(), 2, first, &cut_reply, budget).ok());
+    EXPECT_FALSE(cut_reply.replayed());
+    EXPECT_EQ(cut_reply.stats().simulations_fresh(), twin_reply.stats().simulations_fresh());
+    EXPECT_EQ(cut_reply.action().SerializeAsString(), twin_reply.action().SerializeAsString());
+  }
+  {
+    ShortGraceServer server({"--redo-limit-seconds", "300"});
+    ASSERT_TRUE(server->Start()) << server->log();
+    auto stub = server->Stub();
+    v1::StepReply reply;
+    const v1::Session s = CreateSession(*stub, scene, 15);
+    // The session's rate is known after it: the next count is committed at once.
+    ASSERT_TRUE(Step(*stub, s.id(), 1, first, &reply, short_budget).ok());
+    EXPECT_EQ(StepCancelledAfter(*stub, s.id(), 2, first, budget, std::chrono::milliseconds(100)),
+              grpc::CANCELLED);
+    ASSERT_TRUE(Eventually([&] { return GetSession(*stub, s.id()).next_sequence() == 3u; }));
+    ASSERT_TRUE(Step(*stub, s.id(), 2, first, &reply, budget).ok());
+    EXPECT_TRUE(reply.replayed());
+    EXPECT_EQ(reply.stats().simulations_fresh(), 400'000u);
+    EXPECT_EQ(server->log().find("search cancelled"), std::string::npos) << server->log();
+  }
 }
 
 // A robot whose connection broke mid-step reconnects and resends: the search ran on meanwhile
@@ -431,12 +506,9 @@ TEST(HardeningRestoreTest, AStepWhoseClientWentAwayIsAnsweredWithItsWholeBudget)
 // resumed from a pause is slow to finish it): the resend waits for it and gets its whole
 // budget, where a search nobody resent would have been cut at the grace.
 TEST(HardeningRestoreTest, AResentStepWaitsForItsSearchBeyondTheGrace) {
-  FerretdProcess probe;
-  const std::string config = probe.dir() + "/grace.yaml";
-  std::ofstream(config) << "gone_client_grace_seconds: 0.2\n";
-  FerretdProcess server({"--config", config});
-  ASSERT_TRUE(server.Start()) << server.log();
-  auto stub = server.Stub();
+  ShortGraceServer server({});
+  ASSERT_TRUE(server->Start()) << server->log();
+  auto stub = server->Stub();
   const sim::Scene scene = LoadScene("table_4");
   const v1::Observation first = FirstObservation(scene);
   v1::PlanningBudget budget;
@@ -450,7 +522,7 @@ TEST(HardeningRestoreTest, AResentStepWaitsForItsSearchBeyondTheGrace) {
   ASSERT_TRUE(Step(*stub, s.id(), 2, first, &resent, budget).ok());
   EXPECT_TRUE(resent.replayed());
   EXPECT_EQ(resent.stats().simulations_fresh(), 1'000'000u);
-  EXPECT_EQ(server.log().find("search cancelled"), std::string::npos) << server.log();
+  EXPECT_EQ(server->log().find("search cancelled"), std::string::npos) << server->log();
 }
 
 // Runs `sql` on the store of a stopped server.
