@@ -68,7 +68,10 @@ struct PomcpOptions {
   // histories shrink about tenfold. Off keeps the full rollout for inspection.
   bool compact_rollouts = false;
   // Memory cap of the recorded trajectories, per search thread; recording stops when reached.
-  std::size_t trajectory_budget_bytes = std::size_t{256} << 20;
+  // 32 MiB: a search of 5,000 simulations per step never reaches it on the scene suite, and at
+  // 1 s per step (~250k simulations) gpomcp's rewards with it equal those with 256 MiB within
+  // their intervals (ferret-searchbench --history-budget-mb), for an eighth of the memory.
+  std::size_t trajectory_budget_bytes = std::size_t{32} << 20;
 
   // Also report exploration-free root values (PlanResult::greedy) from belief nodes with at
   // least greedy_min_visits visits; one extra pass over the tree per step.

@@ -16,6 +16,7 @@
 #include "planner/bench/search_report.h"
 #include "planner/bench/search_trials.h"
 #include "planner/object_search/planner_variant.h"
+#include "planner/pomcp_options.h"
 #include "sim/scene_yaml.h"
 
 namespace {
@@ -53,6 +54,10 @@ int main(int argc, char** argv) {
                "an object's own box hides its octants that face away from the camera");
   app.add_option("--n-odds", n_odds, "octants averaged by declare/remove tests")
       ->check(CLI::Range(1, 8));
+  std::size_t history_mb = ferret::planner::PomcpOptions{}.trajectory_budget_bytes >> 20;
+  app.add_option("--history-budget-mb", history_mb,
+                 "memory of the recorded histories per search, MiB (recording stops there)")
+      ->check(CLI::Range(1, 1 << 20));
   app.add_flag("--quick", quick, "smoke run: 2 trials at 300 simulations per step");
   app.add_flag("--progress", progress, "print each finished trial on stderr");
   bool trace = false;
@@ -122,6 +127,7 @@ int main(int argc, char** argv) {
   base.max_steps = max_steps;
   base.pomcp.particles = particles;
   base.pomcp.max_particles_per_node = particles;
+  base.pomcp.trajectory_budget_bytes = history_mb << 20;
   base.grid.resolution = grid_resolution;
   base.allow_coarse_grid = true;
   base.model.reward_step = r_min;

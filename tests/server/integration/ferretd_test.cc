@@ -273,7 +273,7 @@ TEST_F(FerretdTest, BadSessionConfigsAreRefused) {
 // more than the server allows is refused.
 TEST(FerretdLimitsTest, HistoryBudgetFollowsTheServersLimit) {
   const std::string config = ::testing::TempDir() + "/ferretd-history.yaml";
-  std::ofstream(config) << "max_history_bytes: 67108864\n";  // 64 MiB per session
+  std::ofstream(config) << "max_history_bytes: 50331648\n";  // 48 MiB per session
   FerretdProcess server({"--config", config});
   ASSERT_TRUE(server.Start()) << server.log();
   auto stub = server.Stub();
@@ -287,13 +287,15 @@ TEST(FerretdLimitsTest, HistoryBudgetFollowsTheServersLimit) {
     return stub->CreateSession(&ctx, request, s).error_code();
   };
   v1::Session s;
+  // The planner's default (32 MiB per search thread) where the limit leaves room for it, the
+  // limit's share where it does not; a budget named beyond the limit is refused.
   ASSERT_EQ(create(0, 1, &s), grpc::OK);
-  EXPECT_EQ(s.config().planner_options().history_budget_bytes(), 64u << 20);
-  ASSERT_EQ(create(0, 2, &s), grpc::OK);
   EXPECT_EQ(s.config().planner_options().history_budget_bytes(), 32u << 20);
+  ASSERT_EQ(create(0, 2, &s), grpc::OK);
+  EXPECT_EQ(s.config().planner_options().history_budget_bytes(), 24u << 20);
   ASSERT_EQ(create(16u << 20, 1, &s), grpc::OK);
   EXPECT_EQ(s.config().planner_options().history_budget_bytes(), 16u << 20);
-  EXPECT_EQ(create(40u << 20, 2, &s), grpc::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(create(30u << 20, 2, &s), grpc::RESOURCE_EXHAUSTED);
 }
 
 // A second server on the same store would restore its sessions and answer their sequence
