@@ -2,10 +2,14 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <functional>
+#include <future>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
+#include <thread>
 #include <utility>
 
 #include <fmt/format.h>
@@ -186,14 +190,25 @@ class PostgresSessionStore::Pool {
   }
   // The lock is released before the connection closes: the server ends a closed connection's
   // backend (and its locks) a moment later, and a replica asking in between would see this
-  // store's sessions as still held.
+  // store's sessions as still held. Waited for a second at most: a server that stopped
+  // answering must not hold up the exit (it releases the lock once it notices the close).
   ~Pool() {
-    try {
-      pqxx::nontransaction n(*lock_holder_);
-      n.exec("SELECT pg_advisory_unlock_all()");
-    } catch (const std::exception& e) {
-      spdlog::warn("store: the lock is released when the server notices the closed connection ({})",
-                   e.what());
+    auto released = std::make_shared<std::promise<void>>();
+    std::future<void> done = released->get_future();
+    std::thread([holder = std::move(lock_holder_), released]() mutable {
+      try {
+        pqxx::nontransaction n(*holder);
+        n.exec("SELECT pg_advisory_unlock_all()");
+      } catch (const std::exception&) {
+        // Broken: the server ends the backend, and its locks, by itself.
+      }
+      holder.reset();
+      released->set_value();
+    }).detach();
+    if (done.wait_for(std::chrono::seconds(1)) != std::future_status::ready) {
+      spdlog::warn(
+          "store: the server did not answer the lock's release within 1 s; it ends "
+          "with the connection");
     }
   }
   Pool(const Pool&) = delete;
@@ -248,7 +263,7 @@ class PostgresSessionStore::Pool {
 
   const std::string url_;
   const int holder_pid_;
-  const std::unique_ptr<pqxx::connection> lock_holder_;  // not used after Open: it holds the lock
+  std::unique_ptr<pqxx::connection> lock_holder_;  // not used after Open: it holds the lock
   absl::Mutex mu_;
   // Free slots; null: not opened yet, or dropped after it broke.
   std::vector<std::unique_ptr<pqxx::connection>> free_ ABSL_GUARDED_BY(mu_);
