@@ -69,6 +69,11 @@ int main(int argc, char** argv) {
                  "measurement | sensor (rendered 640x480 frames; perception in the server, "
                  "reported apart from the overhead)")
       ->check(CLI::IsMember({"measurement", "sensor"}));
+  double action_seconds = 0.0;
+  app.add_option("--action-seconds", action_seconds,
+                 "seconds each robot spends executing an action before it observes again (0: "
+                 "at once, the worst case for what the server does between steps)")
+      ->check(CLI::Range(0.0, 60.0));
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--quick", quick, "4 sessions for 3 s (a smoke run)");
   CLI11_PARSE(app, argc, argv);
@@ -146,6 +151,10 @@ int main(int argc, char** argv) {
             ++episodes;
             break;
           }
+          // A real robot moves its base, lift or head, or picks, before its next frame.
+          if (action_seconds > 0.0) {
+            std::this_thread::sleep_for(std::chrono::duration<double>(action_seconds));
+          }
         }
         grpc::ClientContext ctx;
         ferret::client::Authorize(connection, &ctx);
@@ -184,6 +193,7 @@ int main(int argc, char** argv) {
   nlohmann::json j = {{"mode", mode},
                       {"sessions", sessions},
                       {"budget_seconds", budget_seconds},
+                      {"action_seconds", action_seconds},
                       {"seconds", elapsed},
                       {"steps", samples.size()},
                       {"episodes", episodes.load()},
@@ -212,7 +222,8 @@ int main(int argc, char** argv) {
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf(
-        "%d sessions, %.3f s budget, %.1f s: %zu steps (%.1f steps/s), %d episodes, %d errors\n"
+        "%d sessions, %.3f s budget, %.1f s per action, %.1f s: %zu steps (%.1f steps/s), %d "
+        "episodes, %d errors\n"
         "step latency p50 %.1f ms  p99 %.1f ms (queue wait p50 %.1f ms, p99 %.1f ms)\n"
         "server overhead beyond the domain step (queue and perception apart): p50 %.2f ms  p99 "
         "%.2f ms\n"
@@ -221,7 +232,7 @@ int main(int argc, char** argv) {
         "perception p50 %.1f ms  p99 %.1f ms\n"
         "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session; %.0f MB (%.3f of the start) "
         "%.1f s after the last close\n",
-        sessions, budget_seconds, elapsed, samples.size(),
+        sessions, budget_seconds, action_seconds, elapsed, samples.size(),
         static_cast<double>(samples.size()) / elapsed, episodes.load(), errors.load(),
         1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5),
         1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99),
