@@ -163,6 +163,9 @@ class Pomcp {
   const ObservationTable<Observation>& observations(int thread = 0) const {
     return workers_[thread].observations;
   }
+  const internal::ParticleSlots<State>& particle_slots(int thread = 0) const {
+    return workers_[thread].particle_slots;
+  }
 
   // Searches from the current belief until `stop` says so and returns the greedy action.
   // Precondition: Reset() was called with a non-empty belief.
@@ -636,6 +639,7 @@ class Pomcp {
   }
 
   void StoreParticle(Worker& w, NodeId c, const State& s) {
+    if (options_.max_particles_per_node == 0) return;
     std::int32_t slot = w.tree.v(c).particle_slot;
     if (slot < 0) {
       slot = w.particle_slots.NewSlot();

@@ -39,7 +39,10 @@ struct PomcpOptions {
 
   // Particles of the root belief after an update (POMCP's NumStartStates).
   int particles = 1000;
-  // Particles kept per child of the root for the next belief update.
+  // Particles kept per child of the root for the next belief update (Update reads those of the
+  // child the real step reached). 0 keeps none: for callers that update the belief themselves
+  // (AdvanceTree, then SetBelief), to whom they are only memory; Update then has rejection
+  // sampling and the model's reinvigoration alone.
   int max_particles_per_node = 1000;
   // Rejection-sampling attempts per missing particle when the matching child has fewer than
   // `particles` particles. 0 disables rejection sampling.

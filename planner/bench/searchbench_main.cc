@@ -126,7 +126,6 @@ int main(int argc, char** argv) {
   SessionOptions& base = run.base;
   base.max_steps = max_steps;
   base.pomcp.particles = particles;
-  base.pomcp.max_particles_per_node = particles;
   base.pomcp.trajectory_budget_bytes = history_mb << 20;
   base.grid.resolution = grid_resolution;
   base.allow_coarse_grid = true;

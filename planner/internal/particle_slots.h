@@ -25,6 +25,10 @@ class ParticleSlots {
     return static_cast<std::int32_t>(slots_.size() - 1);
   }
   std::size_t num_slots() const { return slots_.size(); }
+  // Bytes held, kept capacity included.
+  std::size_t MemoryBytes() const {
+    return entries_.CapacityBytes() + slots_.capacity() * sizeof(Slot);
+  }
 
   // Appends `s` to `slot` unless it holds `cap` states already. Precondition: slot < num_slots().
   void Add(std::int32_t slot, const State& s, std::size_t cap) {

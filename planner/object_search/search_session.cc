@@ -18,7 +18,10 @@ PomcpOptions SessionOptions::DefaultPomcpOptions() {
   o.max_depth = 50;
   o.rollout_max_depth = 50;
   o.particles = 500;
-  o.max_particles_per_node = 500;
+  // The session weighs and resamples its belief itself (AdvanceTree, SetBelief): particles
+  // kept at the root's children would be ~800 bytes each, up to 500 per child, never read
+  // (110-120 MB per search thread at ~250k simulations a step).
+  o.max_particles_per_node = 0;
   o.rejection_attempts_per_particle = 0;  // the session weighs and resamples itself
   o.rollout_knowledge = Knowledge::kPreferred;
   o.node_budget = 2'000'000;

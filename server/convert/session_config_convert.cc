@@ -313,10 +313,7 @@ absl::StatusOr<DomainConfig> FromProto(const v1::SessionConfig& config, const In
   } else if (t.images_size() > 0) {
     o.avoid_revisits_after = kImageTargetAvoidRevisitsAfter;
   }
-  if (p.particles() != 0) {
-    o.pomcp.particles = static_cast<int>(p.particles());
-    o.pomcp.max_particles_per_node = o.pomcp.particles;
-  }
+  if (p.particles() != 0) o.pomcp.particles = static_cast<int>(p.particles());
   if (p.max_depth() != 0) o.pomcp.max_depth = static_cast<int>(p.max_depth());
   if (p.rollout_max_steps() != 0)
     o.pomcp.rollout_max_depth = static_cast<int>(p.rollout_max_steps());

@@ -183,6 +183,35 @@ TEST(PomcpTest, DepletionIsReportedAndRefilledByRejectionSampling) {
   EXPECT_NEAR(right / 1000.0, 0.85, 0.05);
 }
 
+TEST(PomcpTest, WithoutKeptParticlesTheSearchIsTheSameAndUpdateSamplesAfresh) {
+  const Tiger model;
+  PomcpOptions keep;
+  keep.particles = 500;
+  PomcpOptions none = keep;
+  none.max_particles_per_node = 0;
+  Pomcp<Tiger> a(model, keep, 9);
+  Pomcp<Tiger> b(model, none, 9);
+  a.Reset(Prior(model, 500, 3));
+  b.Reset(Prior(model, 500, 3));
+  const PlanResult pa = a.Plan(StopCondition::Simulations(5000));
+  const PlanResult pb = b.Plan(StopCondition::Simulations(5000));
+  EXPECT_EQ(pa.action, pb.action);
+  EXPECT_EQ(pa.stats.expected_value, pb.stats.expected_value);
+  EXPECT_EQ(a.tree().num_nodes(), b.tree().num_nodes());
+  EXPECT_GT(a.particle_slots().MemoryBytes(), 0u);
+  EXPECT_EQ(b.particle_slots().MemoryBytes(), 0u);
+  UpdateStats ua, ub;
+  ASSERT_TRUE(a.Update(Tiger::kListen, Tiger::kHearRight, &ua).ok());
+  ASSERT_TRUE(b.Update(Tiger::kListen, Tiger::kHearRight, &ub).ok());
+  EXPECT_GT(ua.from_tree, 0);
+  EXPECT_EQ(ub.from_tree, 0);
+  EXPECT_EQ(ub.from_rejection, 500);
+  // The same posterior either way: "tiger right" for about 85 % of the particles.
+  int right = 0;
+  for (const Tiger::State& s : b.belief()) right += s.tiger_left ? 0 : 1;
+  EXPECT_NEAR(right / 500.0, 0.85, 0.06);
+}
+
 TEST(PomcpTest, AnImpossibleObservationFailsAndChangesNothing) {
   const Tag model;
   PomcpOptions o;

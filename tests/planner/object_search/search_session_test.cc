@@ -516,6 +516,37 @@ TEST_F(SearchSessionTest, NewObjectsInFrontMarkReplaysApproximate) {
   EXPECT_LE(st->replayed_approximate, st->replayed);
 }
 
+TEST_F(SearchSessionTest, KeepsNoParticlesInItsTreeAndPlansAsIfItDid) {
+  // The session updates its belief itself, so particles at the root's children would only be
+  // memory (hundreds of bytes each, up to `particles` per child).
+  auto session = Make(PlannerKind::kGpomcp);
+  SessionOptions o;
+  o.planner = PlannerKind::kGpomcp;
+  o.pomcp.particles = 200;
+  EXPECT_EQ(o.pomcp.max_particles_per_node, 0);
+  o.pomcp.max_particles_per_node = 200;
+  auto keeping = SearchSession::Create(workspace_, o, 7);
+  ASSERT_TRUE(keeping.ok()) << keeping.status();
+  Measurement m;
+  m.objects.push_back(Seen(1, mug_, 0.2));
+  m.objects.push_back(Seen(2, OnTable(1.0, 0.3, 0.2, 0.2, 0.25), 0.1));
+  for (int step = 0; step < 3; ++step) {
+    const absl::StatusOr<SessionStep> a = session->Step(m, StopCondition::Simulations(4000));
+    const absl::StatusOr<SessionStep> b = (*keeping)->Step(m, StopCondition::Simulations(4000));
+    ASSERT_TRUE(a.ok()) << a.status();
+    ASSERT_TRUE(b.ok()) << b.status();
+    EXPECT_EQ(a->action.action, b->action.action) << "step " << step;
+    EXPECT_EQ(a->plan.expected_value, b->plan.expected_value) << "step " << step;
+    EXPECT_EQ(session->planner().particle_slots().MemoryBytes(), 0u);
+    EXPECT_GT((*keeping)->planner().particle_slots().MemoryBytes(), 0u);
+    if (a->action.done) break;
+    if (a->action.kind == ObjectSearchModel::Kind::kMoveBase) m.config.base = a->action.index;
+    if (a->action.kind == ObjectSearchModel::Kind::kMoveHead) m.config.head = a->action.index;
+    if (a->action.kind == ObjectSearchModel::Kind::kMoveLift) m.config.lift = a->action.index;
+    m.last_action_outcome = ActionOutcome::kSucceeded;
+  }
+}
+
 TEST(SearchEpisodeTest, EveryPlannerFindsTheTargetOnTheSuite) {
   for (const char* name : {"table_4", "hidden_1"}) {
     auto scene = sim::LoadSceneFile(kSuite + name + ".yaml");
