@@ -1,6 +1,7 @@
 #include "client/sensor_frame_packing.h"
 
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -74,13 +75,38 @@ ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
   return Pack(points, rgb, width, height);
 }
 
+ferret::v1::DepthImage PackDepthMono16(std::span<const Eigen::Vector3f> points, std::uint32_t width,
+                                       std::uint32_t height) {
+  ferret::v1::DepthImage depth;
+  depth.set_encoding(ferret::v1::DepthImage::ENCODING_MONO16_MM);
+  depth.set_width(width);
+  depth.set_height(height);
+  if (width == 0 || static_cast<std::size_t>(width) * height != points.size()) return depth;
+  std::string* data = depth.mutable_data();
+  data->resize(points.size() * 2);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const float z = points[i].z();
+    std::uint16_t mm = 0;
+    if (std::isfinite(z) && z > 0.0f && z * 1000.0f < 65535.5f) {
+      mm = static_cast<std::uint16_t>(std::lround(z * 1000.0f));
+    }
+    std::memcpy(data->data() + 2 * i, &mm, 2);
+  }
+  return depth;
+}
+
 ferret::v1::SensorFrame PackSensorFrame(std::span<const Eigen::Vector3f> points,
                                         std::uint32_t width, std::uint32_t height,
                                         std::span<const std::uint8_t> bgr,
                                         const world::Intrinsics& in,
-                                        const Eigen::Isometry3d& camera_in_base) {
+                                        const Eigen::Isometry3d& camera_in_base,
+                                        FrameGeometry geometry) {
   ferret::v1::SensorFrame f;
-  *f.mutable_cloud() = PackXyzOrganized(points, width, height);
+  if (geometry == FrameGeometry::kDepth16) {
+    *f.mutable_depth() = PackDepthMono16(points, width, height);
+  } else {
+    *f.mutable_cloud() = PackXyzOrganized(points, width, height);
+  }
   ferret::v1::Image* image = f.mutable_image();
   image->set_encoding(ferret::v1::Image::ENCODING_BGR8);
   image->set_width(width);

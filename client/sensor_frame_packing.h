@@ -33,13 +33,25 @@ ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
                                   std::span<const std::uint32_t> rgb, std::uint32_t width = 0,
                                   std::uint32_t height = 0);
 
-// A whole frame: the organized cloud (`width` x `height`), its BGR image of the same size
-// (`bgr`: 3 bytes per pixel), the intrinsics and the camera's optical frame in the robot's base
-// frame. The cloud is empty when the sizes disagree (the server then refuses the frame).
+// An organized cloud's depth (z) as a raw 16-bit depth image in millimetres, a sixth of the
+// cloud's bytes (0 where a point is invalid or beyond 65.535 m; depth quantized to 1 mm).
+// Empty (no data) when the sizes disagree.
+ferret::v1::DepthImage PackDepthMono16(std::span<const Eigen::Vector3f> points, std::uint32_t width,
+                                       std::uint32_t height);
+
+// How a frame carries its geometry: the organized cloud, or the depth image the server
+// back-projects through the intrinsics (what a depth camera's driver publishes).
+enum class FrameGeometry { kCloud, kDepth16 };
+
+// A whole frame: the organized cloud (`width` x `height`) or its depth image, its BGR image of
+// the same size (`bgr`: 3 bytes per pixel), the intrinsics and the camera's optical frame in
+// the robot's base frame. The geometry is empty when the sizes disagree (the server then
+// refuses the frame).
 ferret::v1::SensorFrame PackSensorFrame(std::span<const Eigen::Vector3f> points,
                                         std::uint32_t width, std::uint32_t height,
                                         std::span<const std::uint8_t> bgr,
                                         const world::Intrinsics& intrinsics,
-                                        const Eigen::Isometry3d& camera_in_base);
+                                        const Eigen::Isometry3d& camera_in_base,
+                                        FrameGeometry geometry = FrameGeometry::kCloud);
 
 }  // namespace ferret::client

@@ -9,11 +9,14 @@
 #include <string_view>
 
 #include "client/convert/scene_convert.h"
+#include "client/sensor_frame_packing.h"
 #include "fuzz/fuzz_session.h"
+#include "perception/depth_image.h"
 #include "perception/image.h"
 #include "planner/object_search/search_session.h"
 #include "planner/stop_condition.h"
 #include "server/convert/observation_convert.h"
+#include "server/convert/point_cloud_convert.h"
 #include "server/convert/sensor_frame_convert.h"
 #include "server/session/session_perception.h"
 #include "server/session/session_snapshot.h"
@@ -69,7 +72,19 @@ int main(int argc, char** argv) {
     image->set_encoding(v1::Image::ENCODING_PNG);
     image->set_data(perception::EncodePng(decoded));
     Write(out / "sensor_frame_fuzz", "png_" + std::to_string(stride), frame.SerializeAsString());
-    written += 2;
+    // The same geometry as a raw 16-bit depth image and as a 16-bit PNG.
+    auto cloud = server::FromProto(frame.sensor_frame().cloud(), {});
+    if (!cloud.ok()) return Fail("the fuzz frame's cloud");
+    v1::SensorFrame* f = frame.mutable_sensor_frame();
+    f->clear_cloud();
+    *f->mutable_depth() = client::PackDepthMono16(cloud->points, cloud->width, cloud->height);
+    Write(out / "sensor_frame_fuzz", "depth16_" + std::to_string(stride),
+          frame.SerializeAsString());
+    f->mutable_depth()->set_encoding(v1::DepthImage::ENCODING_PNG16_MM);
+    f->mutable_depth()->set_data(perception::EncodeDepthPng16(*cloud));
+    Write(out / "sensor_frame_fuzz", "depth_png_" + std::to_string(stride),
+          frame.SerializeAsString());
+    written += 4;
   }
 
   // Snapshots: after one measurement step, and after one sensor step (with perception state).

@@ -14,6 +14,7 @@ add_library(ferret_perception STATIC
   pipeline.cc
   point_cloud.cc
   cloud_normalize.cc
+  depth_image.cc
   real_scene.cc
   registration.cc
   segmentation.cc

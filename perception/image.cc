@@ -29,8 +29,18 @@ std::uint32_t BigEndian(std::string_view d, std::size_t at, int bytes) {
   return v;
 }
 
-// The width and height an encoded PNG or JPEG file declares, read from its header before
-// anything is decoded (a small file can declare a huge image). nullopt for data that is neither.
+Image FromMat(const cv::Mat& bgr) {
+  Image out;
+  out.width = bgr.cols;
+  out.height = bgr.rows;
+  out.bgr.resize(static_cast<std::size_t>(bgr.cols) * static_cast<std::size_t>(bgr.rows) * 3);
+  cv::Mat dst(bgr.rows, bgr.cols, CV_8UC3, out.bgr.data());
+  bgr.copyTo(dst);
+  return out;
+}
+
+}  // namespace
+
 std::optional<std::pair<std::uint32_t, std::uint32_t>> DeclaredSize(std::string_view d) {
   constexpr std::string_view kPng = "\x89PNG\r\n\x1a\n";
   if (d.substr(0, kPng.size()) == kPng) {
@@ -67,18 +77,6 @@ std::optional<std::pair<std::uint32_t, std::uint32_t>> DeclaredSize(std::string_
   }
   return std::nullopt;
 }
-
-Image FromMat(const cv::Mat& bgr) {
-  Image out;
-  out.width = bgr.cols;
-  out.height = bgr.rows;
-  out.bgr.resize(static_cast<std::size_t>(bgr.cols) * static_cast<std::size_t>(bgr.rows) * 3);
-  cv::Mat dst(bgr.rows, bgr.cols, CV_8UC3, out.bgr.data());
-  bgr.copyTo(dst);
-  return out;
-}
-
-}  // namespace
 
 absl::StatusOr<Image> DecodeImage(std::string_view data, ImageEncoding encoding, int width,
                                   int height, const ImageLimits& limits) {

@@ -3,8 +3,10 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -32,6 +34,10 @@ enum class ImageEncoding { kPng, kJpeg, kRgb8, kBgr8, kMono8 };
 // beyond `limits`. OpenCV errors never escape as exceptions.
 absl::StatusOr<Image> DecodeImage(std::string_view data, ImageEncoding encoding, int width,
                                   int height, const ImageLimits& limits = {});
+
+// The width and height an encoded PNG or JPEG file declares, read from its header before
+// anything is decoded (a small file can declare a huge image). nullopt for data that is neither.
+std::optional<std::pair<std::uint32_t, std::uint32_t>> DeclaredSize(std::string_view data);
 
 // The image as a PNG file (for target images and tests). Empty on failure.
 std::string EncodePng(const Image& image);

@@ -60,6 +60,7 @@ target_link_libraries(perception_test PRIVATE ${PCL_LIBRARIES})
 
 ferret_add_test(server_test
   SOURCES server/grpc_status_test.cc server/convert/point_cloud_convert_test.cc
+          server/convert/depth_image_convert_test.cc
           server/convert/planner_kind_convert_test.cc server/convert/session_config_convert_test.cc
           server/store/snapshot_codec_test.cc server/store/sqlite_session_store_test.cc
           server/session/redo_record_test.cc server/session/observation_packing_test.cc

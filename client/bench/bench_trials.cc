@@ -83,6 +83,7 @@ int RunTrials(const BenchRun& run, const std::vector<Job>& todo, int concurrency
       o.labels = {{"bench", "ferret-bench"}, {"trial", std::to_string(job.trial)}};
       o.session.connection = c;
       o.sensor_frames = run.sensor_frames;
+      o.frame_geometry = run.frame_geometry;
       nlohmann::json r = {
           {"key", job.key},         {"scene", scene.name}, {"objects", scene.objects.size()},
           {"planner", job.planner}, {"trial", job.trial},  {"budget", run.budget_tag},

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/connection.h"
+#include "client/sensor_frame_packing.h"
 #include "sim/scene.h"
 
 namespace ferret::client::bench {
@@ -23,7 +24,8 @@ struct BenchRun {
   std::uint64_t seed = 1;       // trial t uses world and session seed + t
   double budget_seconds = 1.0;  // used when budget_sims is 0
   std::uint64_t budget_sims = 0;
-  bool sensor_frames = false;        // --mode sensor
+  bool sensor_frames = false;                            // --mode sensor
+  FrameGeometry frame_geometry = FrameGeometry::kCloud;  // --frames
   std::string budget_tag;            // "1s", "5000sims", "...-sensor": part of every key
   ConnectionOptions connection;      // token, TLS; the server is one of `servers`
   std::vector<std::string> servers;  // trial workers take them in turn

@@ -64,6 +64,10 @@ int main(int argc, char** argv) {
   app.add_option("--mode", mode,
                  "measurement | sensor (rendered 640x480 frames, perception in the server)")
       ->check(CLI::IsMember({"measurement", "sensor"}));
+  std::string frames = "cloud";
+  app.add_option("--frames", frames,
+                 "cloud | depth: sensor frames carry the organized cloud or a 16-bit depth image")
+      ->check(CLI::IsMember({"cloud", "depth"}));
   CLI11_PARSE(app, argc, argv);
   if (servers.empty()) servers.push_back(connection.server);
   if (baseline.empty() && planners.size() > 1 &&
@@ -82,7 +86,7 @@ int main(int argc, char** argv) {
   // (and with it of every trial's key and of the plots' selection).
   const std::string budget_tag =
       (budget_sims > 0 ? fmt::format("{}sims", budget_sims) : fmt::format("{}s", budget_seconds)) +
-      (mode == "sensor" ? "-sensor" : "");
+      (mode == "sensor" ? "-sensor" : "") + (mode == "sensor" && frames == "depth" ? "-depth" : "");
 
   namespace bench = ferret::client::bench;
   bench::BenchRun run;
@@ -100,6 +104,8 @@ int main(int argc, char** argv) {
   run.budget_seconds = budget_seconds;
   run.budget_sims = budget_sims;
   run.sensor_frames = mode == "sensor";
+  run.frame_geometry = frames == "depth" ? ferret::client::FrameGeometry::kDepth16
+                                         : ferret::client::FrameGeometry::kCloud;
   run.budget_tag = budget_tag;
   run.connection = connection;
   run.servers = servers;

@@ -69,6 +69,11 @@ int main(int argc, char** argv) {
                  "measurement | sensor (rendered 640x480 frames; perception in the server, "
                  "reported apart from the overhead)")
       ->check(CLI::IsMember({"measurement", "sensor"}));
+  std::string frames = "cloud";
+  app.add_option("--frames", frames,
+                 "cloud | depth: sensor frames carry the organized cloud (3.7 MB) or a 16-bit "
+                 "depth image (0.6 MB) the server back-projects")
+      ->check(CLI::IsMember({"cloud", "depth"}));
   double action_seconds = 0.0;
   app.add_option("--action-seconds", action_seconds,
                  "seconds each robot spends executing an action before it observes again (0: "
@@ -121,6 +126,8 @@ int main(int argc, char** argv) {
         o.budget.set_seconds(budget_seconds);
         o.world_seed = seed++;
         o.sensor_frames = mode == "sensor";
+        o.frame_geometry = frames == "depth" ? ferret::client::FrameGeometry::kDepth16
+                                             : ferret::client::FrameGeometry::kCloud;
         o.session.connection = connection;
         auto e = ferret::client::RemoteEpisode::Start(stub.get(), *scene, o);
         if (!e.ok()) {
@@ -191,6 +198,7 @@ int main(int argc, char** argv) {
   const double per_session_mb =
       static_cast<double>(rss_peak - rss_before) / sessions / (1024.0 * 1024.0);
   nlohmann::json j = {{"mode", mode},
+                      {"frames", frames},
                       {"sessions", sessions},
                       {"budget_seconds", budget_seconds},
                       {"action_seconds", action_seconds},

@@ -107,6 +107,10 @@ int main(int argc, char** argv) {
   auto* scene_option = app.add_option("--scene", scene_file, "scene YAML file");
   app.add_option("--mode", mode, "sensor | measurement")
       ->check(CLI::IsMember({"sensor", "measurement"}));
+  std::string frames = "cloud";
+  app.add_option("--frames", frames,
+                 "cloud | depth: sensor frames carry the organized cloud or a 16-bit depth image")
+      ->check(CLI::IsMember({"cloud", "depth"}));
   app.add_option("--planner", planner, os::PlannerVariantNames(" | "))
       ->check(CLI::IsMember(os::PlannerVariantNameList()));
   app.add_option("--budget-seconds", budget_seconds, "planning seconds per step (default 1)");
@@ -149,6 +153,8 @@ int main(int argc, char** argv) {
   options.world_seed = seed;
   options.session.connection = connection;
   options.sensor_frames = mode == "sensor";
+  options.frame_geometry = frames == "depth" ? ferret::client::FrameGeometry::kDepth16
+                                             : ferret::client::FrameGeometry::kCloud;
   options.localization_sd = localization_sd;
   options.localization_yaw_sd = localization_yaw_sd;
   options.target_class = target_class;

@@ -132,6 +132,11 @@ absl::Status RecordingWriter::Add(const v1::Observation& observation, const v1::
     return absl::InvalidArgumentError("only sensor frames are recorded (use --mode sensor)");
   }
   const v1::SensorFrame& f = observation.sensor_frame();
+  if (f.has_depth()) {
+    return absl::InvalidArgumentError(
+        "a recording stores each frame's cloud as PCD; record frames sent as clouds (--frames "
+        "cloud)");
+  }
   const int k = static_cast<int>(frames_.size()) + 1;
   auto cloud = Unpack(f.cloud());
   if (!cloud.ok()) return cloud.status();

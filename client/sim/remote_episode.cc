@@ -12,6 +12,7 @@ absl::StatusOr<std::unique_ptr<RemoteEpisode>> RemoteEpisode::Start(
   robot.world_seed = options.world_seed;
   robot.world = options.world;
   robot.sensor_frames = options.sensor_frames;
+  robot.frame_geometry = options.frame_geometry;
   robot.render = options.render;
   robot.target_images = options.target_images;
   robot.localization_sd = options.localization_sd;

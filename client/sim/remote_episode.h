@@ -40,6 +40,7 @@ struct RemoteEpisodeOptions {
   // session config, and localization error on the reported base pose (metres / radians, the
   // standard deviation of each component).
   bool sensor_frames = false;
+  FrameGeometry frame_geometry = FrameGeometry::kCloud;  // the frames' cloud or depth image
   sim::RenderOptions render;
   int target_images = 4;
   double localization_sd = 0.0;

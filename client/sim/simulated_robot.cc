@@ -48,9 +48,9 @@ v1::Observation SimulatedRobot::SensorObservation(const v1::Observation& measure
   reported->set_x(b.x + options_.localization_sd * normal());
   reported->set_y(b.y + options_.localization_sd * normal());
   reported->set_yaw(b.yaw + options_.localization_yaw_sd * normal());
-  *o.mutable_sensor_frame() =
-      PackSensorFrame(frame.cloud.points, frame.cloud.width, frame.cloud.height, frame.image.bgr,
-                      camera.intrinsics(), base.inverse() * camera.camera_to_map());
+  *o.mutable_sensor_frame() = PackSensorFrame(
+      frame.cloud.points, frame.cloud.width, frame.cloud.height, frame.image.bgr,
+      camera.intrinsics(), base.inverse() * camera.camera_to_map(), options_.frame_geometry);
   return o;
 }
 

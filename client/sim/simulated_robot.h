@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "client/sensor_frame_packing.h"
 #include "ferret/v1/service.pb.h"
 #include "sim/measurement_world.h"
 #include "sim/render/scene_renderer.h"
@@ -30,6 +31,8 @@ struct SimulatedRobotOptions {
   // session config, and localization error on the reported base pose (metres / radians, the
   // standard deviation of each component).
   bool sensor_frames = false;
+  // The frames' geometry: the organized cloud, or a 16-bit depth image (a sixth of the bytes).
+  FrameGeometry frame_geometry = FrameGeometry::kCloud;
   sim::RenderOptions render;
   int target_images = 4;
   double localization_sd = 0.0;

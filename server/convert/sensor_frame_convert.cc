@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "perception/cloud_normalize.h"
+#include "perception/depth_image.h"
 #include "server/convert/geometry_convert.h"
 #include "server/convert/point_cloud_convert.h"
 
@@ -47,6 +48,40 @@ absl::StatusOr<perception::Image> ImageFromProto(const v1::Image& image,
   return decoded;
 }
 
+absl::StatusOr<perception::PointCloud> DepthFromProto(const v1::DepthImage& depth,
+                                                      const world::Intrinsics& intrinsics,
+                                                      const perception::CloudLimits& limits) {
+  perception::DepthEncoding encoding = perception::DepthEncoding::kMono16Millimetres;
+  switch (depth.encoding()) {
+    case v1::DepthImage::ENCODING_MONO16_MM:
+      encoding = perception::DepthEncoding::kMono16Millimetres;
+      break;
+    case v1::DepthImage::ENCODING_PNG16_MM:
+      encoding = perception::DepthEncoding::kPng16Millimetres;
+      break;
+    case v1::DepthImage::ENCODING_F32_M:
+      encoding = perception::DepthEncoding::kFloat32Metres;
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          fmt::format("sensor_frame.depth.encoding = {}, unknown or unspecified",
+                      static_cast<int>(depth.encoding())));
+  }
+  // Sizes beyond int are refused here, before the decoder sees them.
+  constexpr std::uint32_t kMaxSide = 1u << 20;
+  if (depth.width() > kMaxSide || depth.height() > kMaxSide) {
+    return absl::InvalidArgumentError(fmt::format("sensor_frame.depth is {}x{}, at most {} a side",
+                                                  depth.width(), depth.height(), kMaxSide));
+  }
+  auto cloud = perception::CloudFromDepth(depth.data(), encoding, static_cast<int>(depth.width()),
+                                          static_cast<int>(depth.height()), intrinsics, limits);
+  if (!cloud.ok()) {
+    return absl::Status(cloud.status().code(), fmt::format("sensor_frame.depth: {}",
+                                                           std::string(cloud.status().message())));
+  }
+  return cloud;
+}
+
 absl::StatusOr<SensorObservation> SensorFrameFromProto(
     const v1::Observation& observation, const world::Workspace& workspace,
     const ObservationLimits& limits, const perception::CloudLimits& cloud_limits,
@@ -59,12 +94,24 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
   const v1::SensorFrame& f = observation.sensor_frame();
   SensorObservation out;
   out.measurement = *std::move(robot);
-  auto cloud = FromProto(f.cloud(), cloud_limits);
-  if (!cloud.ok()) return cloud.status();
-  out.frame.cloud = *std::move(cloud);
-  // A driver's raw millimetres become metres (cloud_normalize.h says how it is told).
-  if (const double scale = perception::CloudUnitScale(out.frame.cloud); scale != 1.0) {
-    perception::ScaleCloud(&out.frame.cloud, scale);
+  if (f.has_depth()) {
+    if (f.has_cloud()) {
+      return absl::InvalidArgumentError("sensor_frame sets both cloud and depth; set one of them");
+    }
+    auto intrinsics =
+        IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
+    if (!intrinsics.ok()) return intrinsics.status();
+    auto cloud = DepthFromProto(f.depth(), *intrinsics, cloud_limits);
+    if (!cloud.ok()) return cloud.status();
+    out.frame.cloud = *std::move(cloud);
+  } else {
+    auto cloud = FromProto(f.cloud(), cloud_limits);
+    if (!cloud.ok()) return cloud.status();
+    out.frame.cloud = *std::move(cloud);
+    // A driver's raw millimetres become metres (cloud_normalize.h says how it is told).
+    if (const double scale = perception::CloudUnitScale(out.frame.cloud); scale != 1.0) {
+      perception::ScaleCloud(&out.frame.cloud, scale);
+    }
   }
   auto intrinsics =
       IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");

@@ -107,6 +107,7 @@ std::string FromPlanes(std::string_view planes, std::size_t stride) {
 bool IsRaw(v1::Image::Encoding e) {
   return e != v1::Image::ENCODING_PNG && e != v1::Image::ENCODING_JPEG;
 }
+bool IsRaw(v1::DepthImage::Encoding e) { return e != v1::DepthImage::ENCODING_PNG16_MM; }
 
 }  // namespace
 
@@ -119,11 +120,20 @@ std::string PackObservation(const v1::Observation& observation) {
   }
   const v1::SensorFrame& frame = observation.sensor_frame();
   v1::Observation rest = observation;
-  rest.mutable_sensor_frame()->mutable_cloud()->clear_data();
+  if (frame.has_depth()) {
+    rest.mutable_sensor_frame()->mutable_depth()->clear_data();
+  } else {
+    rest.mutable_sensor_frame()->mutable_cloud()->clear_data();
+  }
   if (frame.has_image()) rest.mutable_sensor_frame()->mutable_image()->clear_data();
   out.push_back(kFrame);
   PutBytes(out, rest.SerializeAsString());
-  PutBytes(out, Compress(ToPlanes(frame.cloud().data(), Stride(frame.cloud().encoding()))));
+  if (frame.has_depth()) {
+    PutBytes(out, IsRaw(frame.depth().encoding()) ? Compress(frame.depth().data())
+                                                  : frame.depth().data());
+  } else {
+    PutBytes(out, Compress(ToPlanes(frame.cloud().data(), Stride(frame.cloud().encoding()))));
+  }
   const bool compress_image = frame.has_image() && IsRaw(frame.image().encoding());
   out.push_back(compress_image ? 1 : 0);
   PutBytes(out, compress_image ? Compress(frame.image().data()) : frame.image().data());
@@ -152,10 +162,20 @@ absl::StatusOr<v1::Observation> UnpackObservation(std::string_view packed) {
       !observation.has_sensor_frame()) {
     return Damaged();
   }
-  auto planes = Decompress(cloud);
-  if (!planes.ok()) return planes.status();
   v1::SensorFrame* frame = observation.mutable_sensor_frame();
-  frame->mutable_cloud()->set_data(FromPlanes(*planes, Stride(frame->cloud().encoding())));
+  if (frame->has_depth()) {
+    if (!IsRaw(frame->depth().encoding())) {
+      frame->mutable_depth()->set_data(std::string(cloud));
+    } else {
+      auto depth = Decompress(cloud);
+      if (!depth.ok()) return depth.status();
+      frame->mutable_depth()->set_data(*std::move(depth));
+    }
+  } else {
+    auto planes = Decompress(cloud);
+    if (!planes.ok()) return planes.status();
+    frame->mutable_cloud()->set_data(FromPlanes(*planes, Stride(frame->cloud().encoding())));
+  }
   if (!frame->has_image()) {
     if (!image.empty()) return Damaged();
   } else if (image_compressed == 1) {

@@ -32,6 +32,7 @@ namespace ferret::testing {
 namespace {
 
 namespace os = planner::object_search;
+using client::FrameGeometry;
 using client::RemoteEpisode;
 using client::RemoteEpisodeOptions;
 
@@ -55,6 +56,9 @@ v1::SensorFrame* SmallFrame(v1::Observation& o) {
 class FerretdTest : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_TRUE(server_.Start()) << server_.log(); }
+  // A sensor-level episode run whole, then again with the server killed after two steps: the
+  // restarted one takes the same actions.
+  void ExpectSensorEpisodeAcrossARestart(FrameGeometry geometry);
   FerretdProcess server_;
 };
 
@@ -391,9 +395,20 @@ TEST_F(FerretdTest, KilledServerResumesTheEpisodeWhereItStood) {
 // killed after two steps; the restarted one continues with the stored perception state (fused
 // map, tracks), so the episode takes the same actions as an uninterrupted one.
 TEST_F(FerretdTest, SensorLevelRobotFindsTheTargetAcrossARestart) {
+  ExpectSensorEpisodeAcrossARestart(FrameGeometry::kCloud);
+}
+
+// The same with the frames' geometry sent as 16-bit depth images: back-projected by the
+// server, stored as the robot sent them, and back-projected alike on restore.
+TEST_F(FerretdTest, DepthImageRobotFindsTheTargetAcrossARestart) {
+  ExpectSensorEpisodeAcrossARestart(FrameGeometry::kDepth16);
+}
+
+void FerretdTest::ExpectSensorEpisodeAcrossARestart(FrameGeometry geometry) {
   const sim::Scene scene = LoadScene("hidden_1");
   RemoteEpisodeOptions options = Deterministic(1, 2000);
   options.sensor_frames = true;
+  options.frame_geometry = geometry;
   options.localization_sd = 0.01;
   options.localization_yaw_sd = 0.01;
   std::vector<std::string> expected;
@@ -417,7 +432,8 @@ TEST_F(FerretdTest, SensorLevelRobotFindsTheTargetAcrossARestart) {
   ASSERT_TRUE(server_.Start()) << server_.log();
   auto stub2 = server_.Stub();
   ASSERT_TRUE((*e)->Reconnect(stub2.get()).ok());
-  ASSERT_TRUE((*e)->Run().ok());
+  const absl::Status rest = (*e)->Run();
+  ASSERT_TRUE(rest.ok()) << rest << "\n" << server_.log();
   EXPECT_EQ((*e)->result().actions, expected);
 }
 

@@ -60,6 +60,40 @@ TEST(ObservationPackingTest, AFrameComesBackByteForByteInLessThanHalfItsSize) {
   }
 }
 
+TEST(ObservationPackingTest, AFrameSentAsADepthImageComesBackAsItWasSent) {
+  // The same frame with its geometry as a depth image (raw millimetres, then a PNG): unpacked,
+  // it has the depth image and no cloud, as the robot sent it.
+  const v1::Observation cloud_frame = DepthFrame(true);
+  const std::string& xyz = cloud_frame.sensor_frame().cloud().data();
+  std::string mm(640 * 480 * 2, '\0');
+  for (std::size_t i = 0; i < 640 * 480; ++i) {
+    float z = 0.0f;
+    std::memcpy(&z, xyz.data() + 12 * i + 8, sizeof(z));
+    const auto d = static_cast<std::uint16_t>(std::isfinite(z) ? std::lround(z * 1000.0f) : 0);
+    std::memcpy(&mm[2 * i], &d, sizeof(d));
+  }
+  for (const auto encoding :
+       {v1::DepthImage::ENCODING_MONO16_MM, v1::DepthImage::ENCODING_PNG16_MM}) {
+    v1::Observation frame = cloud_frame;
+    v1::SensorFrame* f = frame.mutable_sensor_frame();
+    f->clear_cloud();
+    v1::DepthImage* d = f->mutable_depth();
+    d->set_encoding(encoding);
+    d->set_width(640);
+    d->set_height(480);
+    d->set_data(mm);  // as the packing sees it, a PNG's bytes are opaque
+    const std::string packed = PackObservation(frame);
+    auto back = UnpackObservation(packed);
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_FALSE(back->sensor_frame().has_cloud());
+    EXPECT_TRUE(back->sensor_frame().has_depth());
+    EXPECT_EQ(back->SerializeAsString(), frame.SerializeAsString());
+    if (encoding == v1::DepthImage::ENCODING_MONO16_MM) {
+      EXPECT_LT(packed.size(), frame.ByteSizeLong() / 2);
+    }
+  }
+}
+
 TEST(ObservationPackingTest, MeasurementsAndEncodedImagesArePackedAsTheyAre) {
   v1::Observation measured;
   measured.mutable_robot()->set_last_action_id(9);
