@@ -1,6 +1,7 @@
 """Packing numpy arrays into ferret's wire messages, so that robot code never writes bytes:
-clouds as little-endian float32 (ferret.v1.PointCloud), images raw or encoded, the camera's
-pose from a 4x4 matrix, and whole sensor frames and observations."""
+clouds as little-endian float32 (ferret.v1.PointCloud), depth images (ferret.v1.DepthImage),
+images raw or encoded, the camera's pose from a 4x4 matrix, and whole sensor frames and
+observations."""
 
 import numpy as np
 
@@ -113,6 +114,46 @@ def sensor_frame(points, bgr, fx, fy, cx, cy, camera_in_base, stamp=0.0):
             raise ValueError(f"image {np.asarray(bgr).shape[:2]} and cloud {pts.shape[:2]} differ")
         frame.image.CopyFrom(pack_image(bgr))
     frame.intrinsics.height, frame.intrinsics.width = pts.shape[0], pts.shape[1]
+    frame.intrinsics.fx, frame.intrinsics.fy = float(fx), float(fy)
+    frame.intrinsics.cx, frame.intrinsics.cy = float(cx), float(cy)
+    frame.camera_pose.CopyFrom(pose_from_matrix(camera_in_base))
+    frame.stamp = float(stamp)
+    return frame
+
+
+def pack_depth(depth, units="mm"):
+    """A DepthImage from an (H, W) array: uint16 millimetres (a depth camera's 16UC1, 0 for no
+    reading) with units="mm", or float metres (32FC1, 0 or NaN for no reading) with units="m".
+    A sixth of an organized cloud's bytes at 16 bits; the server back-projects it."""
+    d = np.asarray(depth)
+    if d.ndim != 2:
+        raise ValueError(f"a depth image is (H, W), not {d.shape}")
+    image = observation_pb2.DepthImage()
+    image.height, image.width = d.shape
+    if units == "mm":
+        if d.dtype != np.uint16:
+            raise ValueError(f"millimetre depth is uint16, not {d.dtype}")
+        image.encoding = observation_pb2.DepthImage.ENCODING_MONO16_MM
+        image.data = d.astype("<u2").tobytes()
+    elif units == "m":
+        image.encoding = observation_pb2.DepthImage.ENCODING_F32_M
+        image.data = d.astype("<f4").tobytes()
+    else:
+        raise ValueError(f'units must be "mm" or "m", not {units!r}')
+    return image
+
+
+def depth_frame(depth, bgr, fx, fy, cx, cy, camera_in_base, units="mm", stamp=0.0):
+    """A SensorFrame carrying an (H, W) depth image (see pack_depth) instead of the cloud,
+    otherwise as sensor_frame."""
+    frame = observation_pb2.SensorFrame()
+    frame.depth.CopyFrom(pack_depth(depth, units))
+    shape = (frame.depth.height, frame.depth.width)
+    if bgr is not None:
+        if np.asarray(bgr).shape[:2] != shape:
+            raise ValueError(f"image {np.asarray(bgr).shape[:2]} and depth {shape} differ")
+        frame.image.CopyFrom(pack_image(bgr))
+    frame.intrinsics.height, frame.intrinsics.width = shape
     frame.intrinsics.fx, frame.intrinsics.fy = float(fx), float(fy)
     frame.intrinsics.cx, frame.intrinsics.cy = float(cx), float(cy)
     frame.camera_pose.CopyFrom(pose_from_matrix(camera_in_base))

@@ -10,6 +10,7 @@ import pytest
 
 import ferret
 from ferret import errors
+from ferret._proto import observation_pb2
 from ferret.sim import World
 
 from conftest import scene
@@ -109,6 +110,38 @@ def test_a_frame_packed_from_numpy_is_accepted(ferretd):
         with pytest.raises(errors.InvalidArgument):
             session.step(obs)
         assert session.describe().steps == 1
+
+
+def test_a_depth_image_frame_is_accepted_and_a_mismatched_one_refused(ferretd):
+    """A depth camera's 16-bit millimetre image instead of the cloud: a wall 1.2 m away."""
+    with ferret.Client(ferretd.address) as client, World(scene("table_4")) as world:
+        session = client.create_session(world.config())
+        h, w = 48, 64
+        depth = np.full((h, w), 1200, dtype=np.uint16)
+        depth[:4, :4] = 0  # no reading
+        pixels = np.full((h, w, 3), 128, dtype=np.uint8)
+        camera = np.eye(4)
+        camera[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]
+        camera[:3, 3] = [0.1, 0.0, 1.1]
+        robot = world.observe().robot
+        pose = (robot.base_pose.x, robot.base_pose.y, robot.base_pose.yaw)
+
+        def observe(frame):
+            return ferret.frames.observation(pose, robot.head_pan, robot.head_tilt,
+                                             robot.lift_height, frame)
+
+        bad = ferret.frames.depth_frame(depth, pixels, 50, 50, w / 2, h / 2, camera)
+        bad.intrinsics.width = w + 1  # the depth image is not on the intrinsics' grid
+        with pytest.raises(errors.InvalidArgument, match="sensor_frame"):
+            session.step(observe(bad))
+        assert session.describe().steps == 0
+        frame = ferret.frames.depth_frame(depth, pixels, 50, 50, w / 2, h / 2, camera)
+        reply = session.step(observe(frame), ferret.budget(simulations=100))
+        assert reply.sequence == 1
+        assert reply.stats.perception_seconds > 0.0
+        metres = ferret.frames.pack_depth(depth.astype(np.float32) / 1000.0, units="m")
+        assert metres.encoding == observation_pb2.DepthImage.ENCODING_F32_M
+        assert len(metres.data) == 2 * len(frame.depth.data)
 
 
 def test_a_lost_answer_is_resent_and_answered_from_the_store(ferretd):
