@@ -58,6 +58,11 @@ int main(int argc, char** argv) {
   app.add_option("--history-budget-mb", history_mb,
                  "memory of the recorded histories per search, MiB (recording stops there)")
       ->check(CLI::Range(1, 1 << 20));
+  std::size_t node_budget =
+      ferret::planner::object_search::SessionOptions::DefaultPomcpOptions().node_budget;
+  app.add_option("--node-budget", node_budget,
+                 "tree nodes per search (the tree stops growing there)")
+      ->check(CLI::Range(std::size_t{1000}, std::size_t{1} << 32));
   app.add_flag("--quick", quick, "smoke run: 2 trials at 300 simulations per step");
   app.add_flag("--progress", progress, "print each finished trial on stderr");
   bool trace = false;
@@ -127,6 +132,7 @@ int main(int argc, char** argv) {
   base.max_steps = max_steps;
   base.pomcp.particles = particles;
   base.pomcp.trajectory_budget_bytes = history_mb << 20;
+  base.pomcp.node_budget = node_budget;
   base.grid.resolution = grid_resolution;
   base.allow_coarse_grid = true;
   base.model.reward_step = r_min;
