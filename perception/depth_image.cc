@@ -34,7 +34,8 @@ const char* Name(DepthEncoding e) {
   return "unknown";
 }
 
-// z (metres) of every pixel, row-major, NaN where there is no reading.
+// The organized cloud of the pixels' depths: depth_of(i) is pixel i's z in metres (row-major);
+// a pixel without a reading becomes a NaN point.
 template <typename Depth>
 void BackProject(int width, int height, const world::Intrinsics& in, Depth depth_of,
                  PointCloud* cloud) {
