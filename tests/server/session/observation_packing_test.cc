@@ -65,8 +65,9 @@ TEST(ObservationPackingTest, AFrameSentAsADepthImageComesBackAsItWasSent) {
   // it has the depth image and no cloud, as the robot sent it.
   const v1::Observation cloud_frame = DepthFrame(true);
   const std::string& xyz = cloud_frame.sensor_frame().cloud().data();
-  std::string mm(640 * 480 * 2, '\0');
-  for (std::size_t i = 0; i < 640 * 480; ++i) {
+  constexpr std::size_t kPixels = std::size_t{640} * 480;
+  std::string mm(kPixels * 2, '\0');
+  for (std::size_t i = 0; i < kPixels; ++i) {
     float z = 0.0f;
     std::memcpy(&z, xyz.data() + 12 * i + 8, sizeof(z));
     const auto d = static_cast<std::uint16_t>(std::isfinite(z) ? std::lround(z * 1000.0f) : 0);
