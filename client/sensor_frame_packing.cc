@@ -95,6 +95,10 @@ ferret::v1::DepthImage PackDepthMono16(std::span<const Eigen::Vector3f> points, 
   return depth;
 }
 
+FrameGeometry FrameGeometryFromName(std::string_view name) {
+  return name == "depth" ? FrameGeometry::kDepth16 : FrameGeometry::kCloud;
+}
+
 ferret::v1::SensorFrame PackSensorFrame(std::span<const Eigen::Vector3f> points,
                                         std::uint32_t width, std::uint32_t height,
                                         std::span<const std::uint8_t> bgr,

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -42,6 +43,8 @@ ferret::v1::DepthImage PackDepthMono16(std::span<const Eigen::Vector3f> points, 
 // How a frame carries its geometry: the organized cloud, or the depth image the server
 // back-projects through the intrinsics (what a depth camera's driver publishes).
 enum class FrameGeometry { kCloud, kDepth16 };
+// The programs' --frames names: "cloud" and "depth" (anything else is kCloud).
+FrameGeometry FrameGeometryFromName(std::string_view name);
 
 // A whole frame: the organized cloud (`width` x `height`) or its depth image, its BGR image of
 // the same size (`bgr`: 3 bytes per pixel), the intrinsics and the camera's optical frame in

@@ -104,8 +104,7 @@ int main(int argc, char** argv) {
   run.budget_seconds = budget_seconds;
   run.budget_sims = budget_sims;
   run.sensor_frames = mode == "sensor";
-  run.frame_geometry = frames == "depth" ? ferret::client::FrameGeometry::kDepth16
-                                         : ferret::client::FrameGeometry::kCloud;
+  run.frame_geometry = ferret::client::FrameGeometryFromName(frames);
   run.budget_tag = budget_tag;
   run.connection = connection;
   run.servers = servers;

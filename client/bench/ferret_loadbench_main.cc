@@ -126,8 +126,7 @@ int main(int argc, char** argv) {
         o.budget.set_seconds(budget_seconds);
         o.world_seed = seed++;
         o.sensor_frames = mode == "sensor";
-        o.frame_geometry = frames == "depth" ? ferret::client::FrameGeometry::kDepth16
-                                             : ferret::client::FrameGeometry::kCloud;
+        o.frame_geometry = ferret::client::FrameGeometryFromName(frames);
         o.session.connection = connection;
         auto e = ferret::client::RemoteEpisode::Start(stub.get(), *scene, o);
         if (!e.ok()) {
@@ -230,8 +229,8 @@ int main(int argc, char** argv) {
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf(
-        "%d sessions, %.3f s budget, %.1f s per action, %.1f s: %zu steps (%.1f steps/s), %d "
-        "episodes, %d errors\n"
+        "%d sessions (%s, %s frames), %.3f s budget, %.1f s per action, %.1f s: %zu steps (%.1f "
+        "steps/s), %d episodes, %d errors\n"
         "step latency p50 %.1f ms  p99 %.1f ms (queue wait p50 %.1f ms, p99 %.1f ms)\n"
         "server overhead beyond the domain step (queue and perception apart): p50 %.2f ms  p99 "
         "%.2f ms\n"
@@ -240,15 +239,15 @@ int main(int argc, char** argv) {
         "perception p50 %.1f ms  p99 %.1f ms\n"
         "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session; %.0f MB (%.3f of the start) "
         "%.1f s after the last close\n",
-        sessions, budget_seconds, action_seconds, elapsed, samples.size(),
-        static_cast<double>(samples.size()) / elapsed, episodes.load(), errors.load(),
-        1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5),
-        1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99),
-        1e3 * Quantile(update, 0.5), 1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
-        1e3 * Quantile(with_update, 0.99), 1e3 * Quantile(perception, 0.5),
-        1e3 * Quantile(perception, 0.99), static_cast<double>(rss_before) / 1048576.0,
-        static_cast<double>(rss_peak) / 1048576.0, per_session_mb,
-        static_cast<double>(rss_after) / 1048576.0, after_ratio, settle_seconds);
+        sessions, mode.c_str(), frames.c_str(), budget_seconds, action_seconds, elapsed,
+        samples.size(), static_cast<double>(samples.size()) / elapsed, episodes.load(),
+        errors.load(), 1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99),
+        1e3 * Quantile(queue, 0.5), 1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5),
+        1e3 * Quantile(overhead, 0.99), 1e3 * Quantile(update, 0.5), 1e3 * Quantile(update, 0.99),
+        1e3 * Quantile(with_update, 0.5), 1e3 * Quantile(with_update, 0.99),
+        1e3 * Quantile(perception, 0.5), 1e3 * Quantile(perception, 0.99),
+        static_cast<double>(rss_before) / 1048576.0, static_cast<double>(rss_peak) / 1048576.0,
+        per_session_mb, static_cast<double>(rss_after) / 1048576.0, after_ratio, settle_seconds);
     if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
   }
   return errors.load() == 0 ? 0 : 1;

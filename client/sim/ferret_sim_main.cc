@@ -153,8 +153,7 @@ int main(int argc, char** argv) {
   options.world_seed = seed;
   options.session.connection = connection;
   options.sensor_frames = mode == "sensor";
-  options.frame_geometry = frames == "depth" ? ferret::client::FrameGeometry::kDepth16
-                                             : ferret::client::FrameGeometry::kCloud;
+  options.frame_geometry = ferret::client::FrameGeometryFromName(frames);
   options.localization_sd = localization_sd;
   options.localization_yaw_sd = localization_yaw_sd;
   options.target_class = target_class;

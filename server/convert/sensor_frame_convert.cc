@@ -94,13 +94,13 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
   const v1::SensorFrame& f = observation.sensor_frame();
   SensorObservation out;
   out.measurement = *std::move(robot);
+  auto intrinsics =
+      IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
+  if (!intrinsics.ok()) return intrinsics.status();
   if (f.has_depth()) {
     if (f.has_cloud()) {
       return absl::InvalidArgumentError("sensor_frame sets both cloud and depth; set one of them");
     }
-    auto intrinsics =
-        IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
-    if (!intrinsics.ok()) return intrinsics.status();
     auto cloud = DepthFromProto(f.depth(), *intrinsics, cloud_limits);
     if (!cloud.ok()) return cloud.status();
     out.frame.cloud = *std::move(cloud);
@@ -113,9 +113,6 @@ absl::StatusOr<SensorObservation> SensorFrameFromProto(
       perception::ScaleCloud(&out.frame.cloud, scale);
     }
   }
-  auto intrinsics =
-      IntrinsicsFromProto(f.intrinsics(), workspace.robot.camera, "sensor_frame.intrinsics");
-  if (!intrinsics.ok()) return intrinsics.status();
   if (!out.frame.cloud.organized()) {
     // Points without the image grid (stereo, laser, a PCD file): projected onto the grid of
     // the frame's intrinsics (the robot model's camera when the frame names none), which is
