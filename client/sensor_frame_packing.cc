@@ -75,6 +75,11 @@ ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
   return Pack(points, rgb, width, height);
 }
 
+std::uint16_t DepthMillimetres(float z) {
+  if (!std::isfinite(z) || !(z > 0.0f) || !(z * 1000.0f < 65535.5f)) return 0;
+  return static_cast<std::uint16_t>(std::lround(z * 1000.0f));
+}
+
 ferret::v1::DepthImage PackDepthMono16(std::span<const Eigen::Vector3f> points, std::uint32_t width,
                                        std::uint32_t height) {
   ferret::v1::DepthImage depth;
@@ -85,11 +90,7 @@ ferret::v1::DepthImage PackDepthMono16(std::span<const Eigen::Vector3f> points, 
   std::string* data = depth.mutable_data();
   data->resize(points.size() * 2);
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const float z = points[i].z();
-    std::uint16_t mm = 0;
-    if (std::isfinite(z) && z > 0.0f && z * 1000.0f < 65535.5f) {
-      mm = static_cast<std::uint16_t>(std::lround(z * 1000.0f));
-    }
+    const std::uint16_t mm = DepthMillimetres(points[i].z());
     std::memcpy(data->data() + 2 * i, &mm, 2);
   }
   return depth;

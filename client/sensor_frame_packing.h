@@ -34,6 +34,10 @@ ferret::v1::PointCloud PackXyzRgb(std::span<const Eigen::Vector3f> points,
                                   std::span<const std::uint32_t> rgb, std::uint32_t width = 0,
                                   std::uint32_t height = 0);
 
+// A depth (metres) as a 16-bit depth image holds it: millimetres, rounded; 0 for no reading
+// (not finite, not positive, or beyond 65.535 m).
+std::uint16_t DepthMillimetres(float z);
+
 // An organized cloud's depth (z) as a raw 16-bit depth image in millimetres, a sixth of the
 // cloud's bytes (0 where a point is invalid or beyond 65.535 m; depth quantized to 1 mm).
 // Empty (no data) when the sizes disagree.

@@ -299,7 +299,10 @@ void BridgeNode::Execute(const ferret_msgs::FindObjectGoalConstPtr& goal) {
     Finish(Result::FAILED, "CreateSession: " + std::string(s.message()), nullptr);
     return;
   }
-  ROS_INFO("ferret: search %s started", bridge_->session_id().c_str());
+  ROS_INFO("ferret: search %s started; frames go to ferretd as %s from %s",
+           bridge_->session_id().c_str(),
+           options_.depth_topic.empty() ? "clouds" : "the depth images",
+           (options_.depth_topic.empty() ? options_.cloud_topic : options_.depth_topic).c_str());
   ros::Time after;                             // zero: the first frame after the goal
   ros::WallTime ready = ros::WallTime::now();  // since when a frame could be taken
   std::uint64_t last_action_id = 0;

@@ -1,19 +1,19 @@
 // ferret_sim_robot: a simulated robot and its executive as ROS 1 nodes see one. It renders
 // what the camera sees in a scene of scenes/ (client/ros/core/sim_executive.h) and publishes
-// it as a robot's drivers would: the organized cloud, the BGR8 image, CameraInfo, the camera
-// in the base frame and the base in the map frame on /tf, the head and lift as JointState. It
-// executes each ferret_msgs/PlannedAction in that world and reports ActionDone, then publishes
-// the new view. While it waits for an action it republishes the current view (fresh stamps,
-// same content) so that a bridge started later still gets a frame.
+// it as a robot's drivers would: the organized cloud, its depth image (16UC1), the BGR8 image,
+// CameraInfo, the camera in the base frame and the base in the map frame on /tf, the head and
+// lift as JointState. It executes each ferret_msgs/PlannedAction in that world and reports
+// ActionDone, then publishes the new view. While it waits for an action it republishes the current
+// view (fresh stamps, same content) so that a bridge started later still gets a frame.
 //
 // Private parameters: ~scene (required), ~world_seed (1), ~map_frame (map), ~base_frame
 // (base_link), ~camera_frame (head_camera_rgb_optical_frame), ~head_pan_joint,
 // ~head_tilt_joint, ~lift_joint (as the bridge's), ~republish_seconds (1), ~bag (a rosbag to
 // write everything published and every action received into; "" none), ~target_images_dir
 // (writes target_K.png, the reference images a goal carries; "" none), ~outcome_file (JSON of
-// the episode's outcome and actions, written when it ends; "" none). Topics: points, image,
-// camera_info, joint_states, planned_action (in), action_done (out). Exits when the episode
-// ends.
+// the episode's outcome and actions, written when it ends; "" none). Topics: points, depth,
+// image, camera_info, joint_states, planned_action (in), action_done (out). Exits when the
+// episode ends.
 #include <fstream>
 #include <memory>
 #include <mutex>
@@ -57,6 +57,7 @@ class SimRobotNode {
     tf_pub_ = nh.advertise<tf2_msgs::TFMessage>("/tf", 10);
     joints_pub_ = nh.advertise<sensor_msgs::JointState>("joint_states", 10);
     cloud_pub_ = nh.advertise<sensor_msgs::PointCloud2>("points", 2);
+    depth_pub_ = nh.advertise<sensor_msgs::Image>("depth", 2);
     image_pub_ = nh.advertise<sensor_msgs::Image>("image", 2);
     info_pub_ = nh.advertise<sensor_msgs::CameraInfo>("camera_info", 2);
     done_pub_ = nh.advertise<ferret_msgs::ActionDone>("action_done", 10);
@@ -90,6 +91,7 @@ class SimRobotNode {
     Send(joints_pub_, ToJointStateMessage(capture_, pan_joint_, tilt_joint_, lift_joint_, now));
     Send(image_pub_, ToImageMessage(capture_, camera_frame_, now));
     Send(info_pub_, ToCameraInfoMessage(capture_, camera_frame_, now));
+    Send(depth_pub_, ToDepthMessage(capture_, camera_frame_, now));
     Send(cloud_pub_, ToCloudMessage(capture_, camera_frame_, now));
   }
 
@@ -147,7 +149,7 @@ class SimRobotNode {
   std::string map_frame_, base_frame_, camera_frame_, pan_joint_, tilt_joint_, lift_joint_;
   std::string outcome_file_;
   std::unique_ptr<rosbag::Bag> bag_;
-  ros::Publisher tf_pub_, joints_pub_, cloud_pub_, image_pub_, info_pub_, done_pub_;
+  ros::Publisher tf_pub_, joints_pub_, cloud_pub_, depth_pub_, image_pub_, info_pub_, done_pub_;
   ros::Subscriber action_sub_;
   ros::Timer timer_;
 };

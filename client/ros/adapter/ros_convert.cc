@@ -75,6 +75,8 @@ std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capt
   }
   if (w == 0 || h == 0) {  // no points: ferretd refuses the empty cloud with its reason
     capture->xyz.clear();
+    capture->depth_mm.clear();
+    capture->depth_m.clear();
     capture->width = capture->height = 0;
     return "";
   }
@@ -82,6 +84,8 @@ std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capt
       cloud.data.size() < (h - 1) * std::size_t{cloud.row_step} + w * cloud.point_step) {
     return "the cloud's data is shorter than width, height and its steps say";
   }
+  capture->depth_mm.clear();
+  capture->depth_m.clear();
   capture->xyz.assign(w * h * 3, std::numeric_limits<float>::quiet_NaN());
   for (std::size_t r = 0; r < h; ++r) {
     const std::uint8_t* row = cloud.data.data() + r * cloud.row_step;
@@ -115,25 +119,30 @@ std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera
   } catch (const std::exception& e) {  // cv_bridge's own, or OpenCV's (a step it cannot use)
     return std::string("depth image: ") + e.what();
   }
-  std::vector<float> metres(std::size_t{depth.width} * depth.height);
+  if (!(camera.fx > 0) || !(camera.fy > 0)) {
+    return "the CameraInfo's focal lengths are not positive";
+  }
+  // Forwarded as the driver published it: the server back-projects it (SensorFrame.depth).
   const cv::Mat& m = image->image;
+  const std::size_t w = depth.width;
   if (m.type() == CV_16UC1) {
+    capture->depth_m.clear();
+    capture->depth_mm.resize(w * depth.height);
     for (int r = 0; r < m.rows; ++r) {
-      for (int c = 0; c < m.cols; ++c) {
-        metres[static_cast<std::size_t>(r) * depth.width + static_cast<std::size_t>(c)] =
-            static_cast<float>(m.at<std::uint16_t>(r, c)) / 1000.0f;
-      }
+      std::memcpy(&capture->depth_mm[static_cast<std::size_t>(r) * w], m.ptr<std::uint16_t>(r),
+                  w * sizeof(std::uint16_t));
     }
   } else if (m.type() == CV_32FC1) {
+    capture->depth_mm.clear();
+    capture->depth_m.resize(w * depth.height);
     for (int r = 0; r < m.rows; ++r) {
-      std::memcpy(&metres[static_cast<std::size_t>(r) * depth.width], m.ptr<float>(r),
-                  depth.width * sizeof(float));
+      std::memcpy(&capture->depth_m[static_cast<std::size_t>(r) * w], m.ptr<float>(r),
+                  w * sizeof(float));
     }
   } else {
     return "depth encoding '" + depth.encoding + "': want 16UC1 (mm) or 32FC1 (m)";
   }
-  capture->xyz = PointsFromDepth(metres, camera);
-  if (capture->xyz.empty()) return "the CameraInfo's focal lengths are not positive";
+  capture->xyz.clear();
   capture->width = depth.width;
   capture->height = depth.height;
   return "";
@@ -301,6 +310,22 @@ sensor_msgs::PointCloud2 ToCloudMessage(const SensorCapture& c, const std::strin
   m.is_dense = false;
   m.data.resize(c.xyz.size() * sizeof(float));
   std::memcpy(m.data.data(), c.xyz.data(), m.data.size());
+  return m;
+}
+
+sensor_msgs::Image ToDepthMessage(const SensorCapture& c, const std::string& frame,
+                                  const ros::Time& stamp) {
+  sensor_msgs::Image m;
+  m.header.frame_id = frame;
+  m.header.stamp = stamp;
+  m.width = c.width;
+  m.height = c.height;
+  m.encoding = sensor_msgs::image_encodings::TYPE_16UC1;
+  m.is_bigendian = 0;
+  m.step = 2 * m.width;
+  const std::vector<std::uint16_t> mm = DepthMillimetresOf(c.xyz);
+  m.data.resize(mm.size() * sizeof(std::uint16_t));
+  std::memcpy(m.data.data(), mm.data(), m.data.size());
   return m;
 }
 

@@ -31,9 +31,10 @@ inline constexpr std::size_t kMaxImagePixels = std::size_t{1} << 24;
 // than kMaxCloudPoints points, or with fewer bytes than its shape says.
 std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capture);
 
-// A depth image (16UC1 millimetres or 32FC1 metres, as depth drivers publish) as organized
-// points through `camera` (its intrinsics; its size must be the image's). Images here and in
-// ReadColour must hold the bytes their header says (an error otherwise, nothing read).
+// A depth image (16UC1 millimetres or 32FC1 metres, as depth drivers publish) into
+// capture->depth_mm or depth_m as it is, for the server to back-project through `camera` (its
+// size must be the image's, its focal lengths positive). Images here and in ReadColour must
+// hold the bytes their header says (an error otherwise, nothing read).
 std::string ReadDepth(const sensor_msgs::Image& depth, const CameraModel& camera,
                       SensorCapture* capture);
 
@@ -61,11 +62,13 @@ PlannedStep FromMessage(const ferret_msgs::PlannedAction& message);
 ferret_msgs::ObjectBox ToMessage(const Box& box);
 
 // For a node that publishes a capture as a robot's drivers would (the simulated robot): the
-// organized cloud (x, y, z float32), the BGR8 image, the CameraInfo (K and P from the
-// intrinsics, no distortion), the camera in the base and the base in the map as transforms,
-// the joints as a JointState.
+// organized cloud (x, y, z float32), its depth image (16UC1, millimetres), the BGR8 image, the
+// CameraInfo (K and P from the intrinsics, no distortion), the camera in the base and the base
+// in the map as transforms, the joints as a JointState.
 sensor_msgs::PointCloud2 ToCloudMessage(const SensorCapture& capture, const std::string& frame,
                                         const ros::Time& stamp);
+sensor_msgs::Image ToDepthMessage(const SensorCapture& capture, const std::string& frame,
+                                  const ros::Time& stamp);
 sensor_msgs::Image ToImageMessage(const SensorCapture& capture, const std::string& frame,
                                   const ros::Time& stamp);
 sensor_msgs::CameraInfo ToCameraInfoMessage(const SensorCapture& capture, const std::string& frame,

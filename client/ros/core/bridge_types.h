@@ -47,6 +47,12 @@ struct SensorCapture {
   // width * height points: row-major, width and height the image's.
   std::vector<float> xyz;
   std::uint32_t width = 0, height = 0;  // 0 x 0: unorganized
+  // Instead of xyz, the depth image as the camera's driver published it, camera.width x
+  // camera.height pixels, row-major, forwarded as it is (the server back-projects it through
+  // `camera`, a sixth of the bytes of the cloud for 16UC1): millimetres (16UC1, 0 = no
+  // reading) or metres (32FC1, 0 or NaN = none). At most one of xyz, depth_mm, depth_m is set.
+  std::vector<std::uint16_t> depth_mm;
+  std::vector<float> depth_m;
   // The colour image, BGR8, width x height (empty: none).
   std::vector<std::uint8_t> bgr;
   CameraModel camera;

@@ -77,10 +77,18 @@ std::string NameAt(const List& list, std::uint32_t i) {
   return i < list.size() ? list[i].name : std::string();
 }
 
-std::vector<float> Floats(const std::string& bytes) {
-  std::vector<float> out(bytes.size() / sizeof(float));
-  std::memcpy(out.data(), bytes.data(), out.size() * sizeof(float));
+// Little-endian values to and from the wire's bytes (the machines ferret runs on are
+// little-endian, as the wire is).
+template <typename T>
+std::vector<T> Values(const std::string& bytes) {
+  std::vector<T> out(bytes.size() / sizeof(T));
+  std::memcpy(out.data(), bytes.data(), out.size() * sizeof(T));
   return out;
+}
+
+template <typename T>
+std::string Bytes(const std::vector<T>& values) {
+  return {reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T)};
 }
 
 }  // namespace
@@ -97,7 +105,20 @@ v1::Observation ToObservation(const SensorCapture& c) {
   r->set_last_action_id(c.last_action_id);
   r->set_last_action_outcome(ToWire(c.last_outcome));
   v1::SensorFrame* f = o.mutable_sensor_frame();
-  *f->mutable_cloud() = PackXyzFloats(c.xyz, c.width, c.height);
+  if (!c.depth_mm.empty() || !c.depth_m.empty()) {
+    v1::DepthImage* d = f->mutable_depth();
+    d->set_width(c.width);
+    d->set_height(c.height);
+    if (!c.depth_mm.empty()) {
+      d->set_encoding(v1::DepthImage::ENCODING_MONO16_MM);
+      d->set_data(Bytes(c.depth_mm));
+    } else {
+      d->set_encoding(v1::DepthImage::ENCODING_F32_M);
+      d->set_data(Bytes(c.depth_m));
+    }
+  } else {
+    *f->mutable_cloud() = PackXyzFloats(c.xyz, c.width, c.height);
+  }
   if (!c.bgr.empty()) {
     v1::Image* image = f->mutable_image();
     image->set_encoding(v1::Image::ENCODING_BGR8);
@@ -120,7 +141,14 @@ v1::Observation ToObservation(const SensorCapture& c) {
 SensorCapture ToCapture(const v1::Observation& o) {
   SensorCapture c;
   const v1::SensorFrame& f = o.sensor_frame();
-  if (!o.has_sensor_frame() || f.cloud().encoding() != v1::PointCloud::ENCODING_XYZ_F32) return c;
+  const v1::DepthImage::Encoding depth =
+      f.has_depth() ? f.depth().encoding() : v1::DepthImage::ENCODING_UNSPECIFIED;
+  const bool raw_depth =
+      depth == v1::DepthImage::ENCODING_MONO16_MM || depth == v1::DepthImage::ENCODING_F32_M;
+  if (!o.has_sensor_frame() ||
+      (!raw_depth && f.cloud().encoding() != v1::PointCloud::ENCODING_XYZ_F32)) {
+    return c;
+  }
   const v1::RobotState& r = o.robot();
   c.base_in_map = {r.base_pose().x(), r.base_pose().y(), r.base_pose().yaw()};
   c.head_pan = r.head_pan();
@@ -128,9 +156,15 @@ SensorCapture ToCapture(const v1::Observation& o) {
   c.lift_height = r.lift_height();
   c.last_action_id = r.last_action_id();
   c.last_outcome = FromWire(r.last_action_outcome());
-  c.xyz = Floats(f.cloud().data());
-  c.width = f.cloud().width();
-  c.height = f.cloud().height();
+  if (depth == v1::DepthImage::ENCODING_MONO16_MM) {
+    c.depth_mm = Values<std::uint16_t>(f.depth().data());
+  } else if (depth == v1::DepthImage::ENCODING_F32_M) {
+    c.depth_m = Values<float>(f.depth().data());
+  } else {
+    c.xyz = Values<float>(f.cloud().data());
+  }
+  c.width = raw_depth ? f.depth().width() : f.cloud().width();
+  c.height = raw_depth ? f.depth().height() : f.cloud().height();
   if (f.image().encoding() == v1::Image::ENCODING_BGR8) {
     c.bgr.assign(f.image().data().begin(), f.image().data().end());
   }
@@ -250,7 +284,7 @@ BeliefView ToBeliefView(const v1::Belief& belief, const world::Workspace& w,
   v.cell_size = g.resolution();
   const std::size_t cells = static_cast<std::size_t>(g.rows()) * g.cols();
   auto add_cells = [&](const std::string& bytes, double z) {
-    const std::vector<float> p = Floats(bytes);
+    const std::vector<float> p = Values<float>(bytes);
     if (p.size() != cells) return;
     for (std::size_t i = 0; i < cells; ++i) {
       if (!(p[i] >= min_probability) || p[i] <= 0) continue;

@@ -14,14 +14,16 @@
 
 namespace ferret::client::ros_bridge {
 
-// The observation of `capture`: its robot state and its sensor frame (organized cloud when
-// the capture is, BGR8 image when it has one). The quaternion goes on the wire as given (the
-// server normalises it).
+// The observation of `capture`: its robot state and its sensor frame (the depth image as it
+// is when the capture has one, MONO16_MM or F32_M, else the cloud, organized when the capture
+// is; the BGR8 image when it has one). The quaternion goes on the wire as given (the server
+// normalises it).
 v1::Observation ToObservation(const SensorCapture& capture);
 
 // The other way, for a simulated robot that publishes what it would send: the observation
-// must carry a sensor frame with an XYZ_F32 cloud (others give an empty capture) and a BGR8
-// image or none. ToObservation(ToCapture(o)) == o for such an observation.
+// must carry a sensor frame with an XYZ_F32 cloud or a MONO16_MM or F32_M depth image (others
+// give an empty capture) and a BGR8 image or none. ToObservation(ToCapture(o)) == o for such
+// an observation.
 SensorCapture ToCapture(const v1::Observation& observation);
 
 // The reply's action with the names of `workspace`, the belief summary and the server's

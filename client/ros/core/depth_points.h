@@ -1,17 +1,15 @@
-// The organized points a depth image shows, for adapters whose robot publishes depth images
-// rather than clouds. Compiles as C++17 (the ROS 1 adapter includes it).
+// The depth image of organized points, for a node that publishes a capture as a depth camera's
+// driver would (the simulated robot). Compiles as C++17 (the ROS 1 adapter includes it).
 #pragma once
 
+#include <cstdint>
 #include <vector>
-
-#include "client/ros/core/bridge_types.h"
 
 namespace ferret::client::ros_bridge {
 
-// Metres per pixel, row-major, camera.width x camera.height; 0, negative or non-finite depth
-// gives no point (NaN). x = (u - cx) z / fx, y = (v - cy) z / fy in the optical frame, pixel
-// centres at integer u, v. Empty when depth.size() != width * height or a focal length is not
-// positive.
-std::vector<float> PointsFromDepth(const std::vector<float>& depth, const CameraModel& camera);
+// The z of each point of `xyz` (3 floats per point) in millimetres, as a 16UC1 image holds
+// it: 0 where the point is invalid or beyond 65.535 m, the same values the direct client's
+// depth frames carry (client::DepthMillimetres). Empty when xyz.size() is not a multiple of 3.
+std::vector<std::uint16_t> DepthMillimetresOf(const std::vector<float>& xyz);
 
 }  // namespace ferret::client::ros_bridge

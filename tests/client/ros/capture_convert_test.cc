@@ -10,6 +10,7 @@
 #include "client/ros/core/depth_points.h"
 #include "client/ros/core/search_bridge.h"
 #include "client/ros/core/sim_executive.h"
+#include "client/sensor_frame_packing.h"
 #include "sim/scene_yaml.h"
 
 namespace ferret::client::ros_bridge {
@@ -133,21 +134,39 @@ TEST(CaptureConvertTest, TheBeliefViewKeepsTheGuessCellsAboveTheThresholdOnTheir
   EXPECT_EQ(v.base_poses.size(), scene->workspace.base_poses.size());
 }
 
-TEST(DepthPointsTest, PixelsBackProjectThroughTheIntrinsicsAndHolesStayHoles) {
-  const CameraModel k{3, 2, 100, 200, 1, 0.5};
-  const std::vector<float> depth = {2.0f, 0.0f, 1.0f, NAN, -1.0f, 4.0f};
-  const std::vector<float> xyz = PointsFromDepth(depth, k);
-  ASSERT_EQ(xyz.size(), 18u);
-  EXPECT_FLOAT_EQ(xyz[0], (0 - 1.0f) * 2.0f / 100);  // (u=0, v=0)
-  EXPECT_FLOAT_EQ(xyz[1], (0 - 0.5f) * 2.0f / 200);
-  EXPECT_FLOAT_EQ(xyz[2], 2.0f);
-  EXPECT_TRUE(std::isnan(xyz[3 * 1 + 2]));  // zero depth
-  EXPECT_FLOAT_EQ(xyz[3 * 2 + 0], (2 - 1.0f) * 1.0f / 100);
-  EXPECT_TRUE(std::isnan(xyz[9]));   // NaN depth (pixel 3)
-  EXPECT_TRUE(std::isnan(xyz[12]));  // negative depth (pixel 4)
-  EXPECT_FLOAT_EQ(xyz[3 * 5 + 1], (1 - 0.5f) * 4.0f / 200);
-  EXPECT_TRUE(PointsFromDepth({1.0f, 2.0f}, k).empty());  // wrong size
-  EXPECT_TRUE(PointsFromDepth(depth, {3, 2, 0, 200, 1, 0.5}).empty());
+// A depth camera's capture goes out as its depth image, not as the cloud it stands for, and
+// the simulated robot's depth images carry the millimetres the direct client's depth frames
+// carry: a search through ROS then plans on the same bytes.
+TEST(CaptureConvertTest, ADepthCaptureIsSentAsItsDepthImage) {
+  auto exec = SimExecutive::Create({kScenes + "hidden_1.yaml", 3, 2});
+  ASSERT_TRUE(exec.ok()) << exec.status();
+  const SensorCapture rendered = (*exec)->Capture();
+  SensorCapture c = rendered;
+  c.depth_mm = DepthMillimetresOf(c.xyz);
+  c.xyz.clear();
+  const v1::Observation o = ToObservation(c);
+  EXPECT_FALSE(o.sensor_frame().has_cloud());
+  const v1::DepthImage& d = o.sensor_frame().depth();
+  EXPECT_EQ(d.encoding(), v1::DepthImage::ENCODING_MONO16_MM);
+  EXPECT_EQ(d.width(), 640u);
+  EXPECT_EQ(d.height(), 480u);
+  std::vector<Eigen::Vector3f> points(640 * 480);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    points[i] = {rendered.xyz[3 * i], rendered.xyz[3 * i + 1], rendered.xyz[3 * i + 2]};
+  }
+  EXPECT_EQ(d.data(), PackDepthMono16(points, 640, 480).data());
+  EXPECT_EQ(ToObservation(ToCapture(o)).SerializeAsString(), o.SerializeAsString());
+
+  SensorCapture metres;
+  metres.depth_m = {1.0f, 0.0f, NAN, 2.5f};
+  metres.width = 2;
+  metres.height = 2;
+  metres.camera = {2, 2, 100, 100, 0.5, 0.5};
+  const v1::Observation m = ToObservation(metres);
+  EXPECT_EQ(m.sensor_frame().depth().encoding(), v1::DepthImage::ENCODING_F32_M);
+  EXPECT_EQ(m.sensor_frame().depth().data().size(), 16u);
+  EXPECT_EQ(ToObservation(ToCapture(m)).SerializeAsString(), m.SerializeAsString());
+  EXPECT_TRUE(DepthMillimetresOf({1.0f, 2.0f}).empty());  // not whole points
 }
 
 TEST(SearchBridgeTest, OptionsNameWhatIsWrong) {

@@ -138,7 +138,9 @@ class RosBridgeTest : public ::testing::Test {
     const int port = FreePort();
     env_ = new std::vector<std::string>{"ROS_MASTER_URI=http://127.0.0.1:" + std::to_string(port),
                                         "ROS_HOSTNAME=127.0.0.1", "ROS_HOME=" + *dir_ + "/ros",
-                                        "ROS_LOG_DIR=" + *dir_ + "/ros/log"};
+                                        "ROS_LOG_DIR=" + *dir_ + "/ros/log",
+                                        // the nodes' logs as they go, to read while they run
+                                        "ROSCONSOLE_STDOUT_LINE_BUFFERED=1"};
     master_ = new Child({"rosmaster", "--core", "-p", std::to_string(port)}, *env_,
                         *dir_ + "/master.log");
     master_up_ = Listening(port, 20);
@@ -162,11 +164,13 @@ class RosBridgeTest : public ::testing::Test {
   }
 
   // The direct client's episode: ferret-sim's sensor mode without localization noise.
-  client::RemoteEpisodeResult Direct(const std::string& scene) {
+  client::RemoteEpisodeResult Direct(
+      const std::string& scene, client::FrameGeometry geometry = client::FrameGeometry::kCloud) {
     auto loaded = sim::LoadSceneFile(Scene(scene));
     EXPECT_TRUE(loaded.ok()) << loaded.status();
     client::RemoteEpisodeOptions o = Deterministic(kSeed, kSimulations);
     o.sensor_frames = true;
+    o.frame_geometry = geometry;
     auto stub = server_.Stub();
     auto episode = client::RemoteEpisode::Start(stub.get(), *loaded, o);
     EXPECT_TRUE(episode.ok()) << episode.status();
@@ -279,6 +283,32 @@ TEST_F(RosBridgeTest, ASearchThroughRosTakesTheDirectClientsActionsAndItsBagRepl
   ASSERT_TRUE(replayed.is_object()) << ReadAll(replay + "/client.json");
   EXPECT_EQ(replayed["status"], "found");
   EXPECT_EQ(replayed["actions"].get<std::vector<std::string>>(), direct.actions);
+}
+
+// A depth camera's robot: the bridge takes its 16UC1 images instead of clouds and sends them as
+// they are; the search is the direct client's with depth frames, action for action.
+TEST_F(RosBridgeTest, ADepthCameraRobotThroughRosTakesTheDirectClientsActions) {
+  const client::RemoteEpisodeResult direct = Direct("hidden_1", client::FrameGeometry::kDepth16);
+  ASSERT_EQ(direct.outcome, sim::EpisodeOutcome::kFound);
+  const std::string run = *dir_ + "/depth";
+  fs::create_directories(run + "/images");
+  Child robot(
+      Named({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"),
+             "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images"}),
+      *env_, run + "/robot.log");
+  Child bridge(BridgeArgs("hidden_1", {"_depth_topic:=depth"}), *env_, run + "/bridge.log");
+  for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  int code = -1;
+  const nlohmann::json found = FindObject(run + "/images", run + "/client", &code);
+  EXPECT_EQ(code, 0) << ReadAll(run + "/client.log") << ReadAll(run + "/bridge.log");
+  ASSERT_TRUE(found.is_object()) << ReadAll(run + "/client.json");
+  EXPECT_EQ(found["status"], "found");
+  EXPECT_EQ(found["actions"].get<std::vector<std::string>>(), direct.actions);
+  EXPECT_EQ(found["steps"], direct.steps);
+  EXPECT_NE(ReadAll(run + "/bridge.log").find("as the depth images from depth"), std::string::npos)
+      << ReadAll(run + "/bridge.log");
 }
 
 // A robot whose tf has no map frame: each frame is skipped, the third in a row aborts the goal

@@ -118,16 +118,18 @@ TEST(RosConvertTest, ACloudWithoutFloatXyzOrWithTooFewBytesIsRefused) {
   EXPECT_NE(ReadCloud(far_field, &read).find("point_step"), std::string::npos);
 }
 
-TEST(RosConvertTest, DepthInMillimetresOrMetresBecomesTheSamePoints) {
+// A depth camera's image goes to the server as the driver published it (the server
+// back-projects it), not as the cloud it stands for.
+TEST(RosConvertTest, DepthInMillimetresOrMetresIsForwardedAsItIs) {
   const CameraModel k{2, 2, 100, 100, 0.5, 0.5};
   sensor_msgs::Image mm;
   mm.width = 2;
   mm.height = 2;
   mm.encoding = sensor_msgs::image_encodings::TYPE_16UC1;
-  mm.step = 4;
-  const std::uint16_t d16[4] = {1000, 0, 2000, 1500};
-  mm.data.resize(8);
-  std::memcpy(mm.data.data(), d16, 8);
+  mm.step = 6;  // rows padded by 2 bytes: the padding is not forwarded
+  const std::uint16_t d16[6] = {1000, 0, 0xFFFF, 2000, 1500, 0xFFFF};
+  mm.data.resize(12);
+  std::memcpy(mm.data.data(), d16, 12);
   sensor_msgs::Image m = mm;
   m.encoding = sensor_msgs::image_encodings::TYPE_32FC1;
   m.step = 8;
@@ -137,10 +139,12 @@ TEST(RosConvertTest, DepthInMillimetresOrMetresBecomesTheSamePoints) {
   SensorCapture a, b;
   ASSERT_EQ(ReadDepth(mm, k, &a), "");
   ASSERT_EQ(ReadDepth(m, k, &b), "");
-  ExpectSamePoints(a.xyz, b.xyz);
-  EXPECT_FLOAT_EQ(a.xyz[2], 1.0f);
-  EXPECT_TRUE(std::isnan(a.xyz[3 + 2]));
+  EXPECT_EQ(a.depth_mm, (std::vector<std::uint16_t>{1000, 0, 2000, 1500}));
+  EXPECT_EQ(b.depth_m, (std::vector<float>{1.0f, 0.0f, 2.0f, 1.5f}));
+  EXPECT_TRUE(a.xyz.empty());
+  EXPECT_TRUE(b.xyz.empty());
   EXPECT_EQ(a.width, 2u);
+  EXPECT_EQ(a.height, 2u);
   SensorCapture c;
   EXPECT_NE(ReadDepth(mm, CameraModel{4, 2, 100, 100, 0, 0}, &c).find("CameraInfo"),
             std::string::npos);
