@@ -21,6 +21,7 @@ add_library(ferret_service STATIC
   metrics/latency_recorder.cc
   metrics/prometheus_collector.cc
   metrics/metrics_endpoint.cc
+  work/perception_workers.cc
   work/planning_pool.cc
   work/checkpointer.cc
   work/store_writer.cc

@@ -186,6 +186,7 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
                                                      const v1::ObservationMessage& message) {
   StepContext step;
   step.pool = pool_;
+  step.perception = options_.perception;
   step.metrics = metrics_;
   step.deadline = Deadline(ctx);
   step.deadline_margin = options_.deadline_margin;
@@ -236,8 +237,8 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
     metrics_->Record(
         "step_overhead",
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() -
-            st.queue_seconds() - st.perception_seconds() - st.belief_update_seconds() -
-            st.replay_seconds() - st.planning_seconds());
+            st.queue_seconds() - st.perception_queue_seconds() - st.perception_seconds() -
+            st.belief_update_seconds() - st.replay_seconds() - st.planning_seconds());
   }
   return reply;
 }

@@ -24,6 +24,7 @@
 #include "server/work/checkpointer.h"
 #include "server/work/commit_lead.h"
 #include "server/work/memory_trimmer.h"
+#include "server/work/perception_workers.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
 
@@ -35,15 +36,16 @@ struct ServiceOptions {
   // The step's (budget, objects, cloud points, image size); observation_limits' max_objects
   // and the cloud and image limits follow it.
   InputLimits input_limits;
-  double redo_limit_seconds = 2.0;         // StepContext::redo_limit_seconds
-  StoreWriter* writer = nullptr;           // StepContext::writer (borrowed, outlives the service)
-  StoreWriter* log_writer = nullptr;       // StepContext::log_writer (likewise)
-  double commit_lead_seconds = 0.005;      // StepContext::commit_lead_seconds
-  double gone_client_grace_seconds = 2.0;  // ServerOptions::gone_client_grace_seconds
-  int max_watches_per_principal = 32;      // ServerOptions::max_watches_per_principal
-  CommitLead* commit_lead = nullptr;       // StepContext::commit_lead (borrowed)
-  MemoryTrimmer* trimmer = nullptr;        // told when a session closes (borrowed, optional)
-  StepCounters* counters = nullptr;        // each step's counts added (borrowed, optional)
+  double redo_limit_seconds = 2.0;          // StepContext::redo_limit_seconds
+  StoreWriter* writer = nullptr;            // StepContext::writer (borrowed, outlives the service)
+  StoreWriter* log_writer = nullptr;        // StepContext::log_writer (likewise)
+  double commit_lead_seconds = 0.005;       // StepContext::commit_lead_seconds
+  double gone_client_grace_seconds = 2.0;   // ServerOptions::gone_client_grace_seconds
+  int max_watches_per_principal = 32;       // ServerOptions::max_watches_per_principal
+  CommitLead* commit_lead = nullptr;        // StepContext::commit_lead (borrowed)
+  PerceptionWorkers* perception = nullptr;  // StepContext::perception (borrowed)
+  MemoryTrimmer* trimmer = nullptr;         // told when a session closes (borrowed, optional)
+  StepCounters* counters = nullptr;         // each step's counts added (borrowed, optional)
   std::string version = "0.1.0";
 };
 

@@ -74,6 +74,9 @@ absl::Status Ferretd::Start() {
                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   LimitMallocArenas(workers);
   pool_ = std::make_unique<PlanningPool>(workers, options_.max_queued_steps);
+  if (options_.perception_threads > 0) {
+    perception_ = std::make_unique<PerceptionWorkers>(options_.perception_threads);
+  }
   metrics_ = std::make_unique<LatencyRecorder>();
   if (options_.commit_lead_seconds > 0.0) {
     CommitLeadOptions lead;
@@ -99,6 +102,7 @@ absl::Status Ferretd::Start() {
   so.gone_client_grace_seconds = options_.gone_client_grace_seconds;
   so.max_watches_per_principal = options_.max_watches_per_principal;
   so.commit_lead = commit_lead_.get();
+  so.perception = perception_.get();
   trimmer_ = std::make_unique<MemoryTrimmer>();
   so.trimmer = trimmer_.get();
   counters_ = std::make_unique<StepCounters>();

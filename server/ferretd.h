@@ -38,6 +38,7 @@ class Ferretd {
   std::unique_ptr<SessionStore> store_;
   std::unique_ptr<SessionRegistry> registry_;
   std::unique_ptr<PlanningPool> pool_;
+  std::unique_ptr<PerceptionWorkers> perception_;
   std::unique_ptr<Authenticator> auth_;
   std::unique_ptr<LatencyRecorder> metrics_;
   std::unique_ptr<StepCounters> counters_;

@@ -34,6 +34,10 @@ int main(int argc, char** argv) {
   auto* lease = app.add_option("--lease-seconds", flags.lease_seconds,
                                "replicas: how long a paused replica keeps its sessions");
   auto* workers = app.add_option("--workers", flags.workers, "planning workers (0: one per core)");
+  auto* perception_threads =
+      app.add_option("--perception-threads", flags.perception_threads,
+                     "threads perceiving sensor frames, frames beyond wait their turn (0: each "
+                     "on the thread of its step)");
   auto* max_sessions =
       app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
   auto* max_queued =
@@ -95,6 +99,7 @@ int main(int argc, char** argv) {
   if (*lease) options.lease_seconds = flags.lease_seconds;
   if (*metrics_listen) options.metrics_listen = flags.metrics_listen;
   if (*workers) options.workers = flags.workers;
+  if (*perception_threads) options.perception_threads = flags.perception_threads;
   if (*max_sessions) options.limits.max_sessions = flags.limits.max_sessions;
   if (*max_queued) options.max_queued_steps = flags.max_queued_steps;
   if (*max_message) options.max_message_bytes = flags.max_message_bytes;

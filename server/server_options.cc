@@ -77,6 +77,10 @@ absl::Status ServerOptions::Validate() const {
   if (max_rpc_threads < 16) {
     return Bad(fmt::format("max_rpc_threads = {}, must be >= 16", max_rpc_threads));
   }
+  if (perception_threads < 0 || perception_threads > 64) {
+    return Bad(fmt::format("perception_threads = {}, must be in [0, 64] (0: on the step's thread)",
+                           perception_threads));
+  }
   if (max_queued_steps < 1) {
     return Bad(fmt::format("max_queued_steps = {}, must be >= 1", max_queued_steps));
   }
@@ -231,6 +235,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.lease_seconds = v.as<double>();
       else if (key == "workers")
         o.workers = v.as<int>();
+      else if (key == "perception_threads")
+        o.perception_threads = v.as<int>();
       else if (key == "max_queued_steps")
         o.max_queued_steps = v.as<int>();
       else if (key == "max_watches_per_principal")

@@ -68,6 +68,7 @@ ferret_add_test(server_test
           server/session/event_feed_test.cc
           server/work/checkpointer_test.cc
           server/work/store_writer_test.cc server/work/planning_pool_test.cc
+          server/work/perception_workers_test.cc
           server/work/commit_lead_test.cc server/work/memory_trimmer_test.cc
           server/metrics/latency_recorder_test.cc server/convert/belief_picture_test.cc
   LIBS ferret_service ferret_client SQLite::SQLite3 opencv_core opencv_imgcodecs)

@@ -148,10 +148,12 @@ int main(int argc, char** argv) {
           {
             std::lock_guard lock(mu);
             const double update = st.belief_update_seconds() + st.replay_seconds();
-            samples.push_back({latency,
-                               latency - st.planning_seconds() - update - st.queue_seconds() -
-                                   st.perception_seconds(),
-                               update, st.queue_seconds(), st.perception_seconds()});
+            // Waiting for a planning worker or a perception thread is queueing.
+            const double queue = st.queue_seconds() + st.perception_queue_seconds();
+            samples.push_back(
+                {latency,
+                 latency - st.planning_seconds() - update - queue - st.perception_seconds(), update,
+                 queue, st.perception_seconds()});
           }
           if (!*more) {
             ++episodes;

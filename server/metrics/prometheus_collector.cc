@@ -36,10 +36,11 @@ struct Phase {
   std::string_view help;
   bool errors;
 };
-constexpr std::array<Phase, 14> kPhases = {{
+constexpr std::array<Phase, 15> kPhases = {{
     {"planning", "Planner search of a step (wall clock)", false},
     {"queue_wait", "Time a step waited for a planning worker", false},
     {"perception", "Perception pipeline of a sensor-frame step", false},
+    {"perception_wait", "Time a sensor-frame step waited for a perception thread", false},
     {"belief_update", "Belief update before a step's search (replay excluded)", false},
     {"domain_step", "Belief update, replay and search of a step together", false},
     {"step_overhead",

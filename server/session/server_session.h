@@ -66,6 +66,7 @@
 #include "server/store/session_store.h"
 #include "server/work/checkpointer.h"
 #include "server/work/commit_lead.h"
+#include "server/work/perception_workers.h"
 #include "server/work/planning_pool.h"
 #include "server/work/store_writer.h"
 
@@ -74,6 +75,8 @@ namespace ferret::server {
 // What a step needs from the server around it. Borrowed pointers outlive the call.
 struct StepContext {
   PlanningPool* pool = nullptr;
+  // Where a sensor frame's conversion and perception run; null: on the step's own thread.
+  PerceptionWorkers* perception = nullptr;
   LatencyRecorder* metrics = nullptr;  // optional
   // The call's deadline (system clock, as gRPC reports it); planning ends `deadline_margin`
   // seconds before it.
@@ -262,6 +265,7 @@ class ServerSession final : public Checkpointable {
     // the redo record refers to.
     std::shared_future<absl::Status> frame_write;
     double perception_seconds = 0.0;
+    double perception_queue_seconds = 0.0;  // waiting for a perception thread
     StepBudget budget;
     double queue_seconds = 0.0;
     double domain_seconds = 0.0;

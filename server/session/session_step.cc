@@ -140,8 +140,26 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
         "planning budget plus a margin");
   };
   if (step.sensor) {
-    auto frame = SensorFrameFromProto(observation, domain_config_->workspace,
-                                      ctx.observation_limits, ctx.cloud_limits, ctx.image_limits);
+    // The frame's conversion (a depth image back-projected, images decoded) and its perception
+    // run on a perception thread (perception_workers.h), this thread waiting.
+    const auto on_perception_thread = [&](const std::function<void()>& job) -> absl::Status {
+      if (ctx.perception == nullptr) {
+        job();
+        return absl::OkStatus();
+      }
+      double waited = 0.0;
+      absl::Status ran = ctx.perception->Run(job, &waited);
+      step.perception_queue_seconds += waited;
+      return ran;
+    };
+    absl::StatusOr<SensorObservation> frame;
+    if (absl::Status s = on_perception_thread([&] {
+          frame = SensorFrameFromProto(observation, domain_config_->workspace,
+                                       ctx.observation_limits, ctx.cloud_limits, ctx.image_limits);
+        });
+        !s.ok()) {
+      return s;
+    }
     if (!frame.ok()) return frame.status();
     if (absl::Status s = time_left(); !s.ok()) return s;
     // Stored while perception and the search run; the redo record refers to it. Not for a
@@ -153,10 +171,17 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     LockDomain();
     step.holds_domain = true;
     uncommitted_ = true;
-    auto perceived = PerceiveFrame(*perception_, *domain_, step.removed_object, *std::move(frame),
-                                   id_, &step.perception_changed);
+    absl::StatusOr<PerceivedFrame> perceived;
+    absl::Status ran = on_perception_thread([&] {
+      perceived = PerceiveFrame(*perception_, *domain_, step.removed_object, *std::move(frame), id_,
+                                &step.perception_changed);
+    });
     if (step.perception_changed) perception_used_ = true;
+    if (!ran.ok()) return ran;
     if (!perceived.ok()) return perceived.status();
+    if (ctx.metrics && ctx.perception != nullptr) {
+      ctx.metrics->Record("perception_wait", step.perception_queue_seconds);
+    }
     step.perception_seconds = perceived->seconds;
     if (ctx.metrics) ctx.metrics->Record("perception", step.perception_seconds);
     step.measurement = std::move(perceived->measurement);

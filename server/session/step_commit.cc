@@ -129,6 +129,7 @@ absl::StatusOr<v1::StepReply> ServerSession::Commit(const StepContext& ctx, Step
       ToStepReply(id_, *domain_, st.sequence, action_id, choice, st.applied.overridden, result,
                   st.queue_seconds, st.budget.seconds, st.budget.simulations);
   reply.mutable_stats()->set_perception_seconds(st.perception_seconds);
+  reply.mutable_stats()->set_perception_queue_seconds(st.perception_queue_seconds);
   StoredStep step;
   step.sequence = st.sequence;
   step.completed_at = UnixNow();

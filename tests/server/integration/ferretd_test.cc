@@ -903,6 +903,10 @@ TEST(FerretdCommandLineTest, ClearErrorsAndExitCodes) {
   std::ofstream(config) << "listen: 127.0.0.1:0\nworkerz: 3\n";
   EXPECT_EQ(FerretdProcess::RunToExit({"--config", config}, &out), 2);
   EXPECT_NE(out.find("unknown key 'workerz'"), std::string::npos) << out;
+  EXPECT_EQ(
+      FerretdProcess::RunToExit({"--listen", "127.0.0.1:0", "--perception-threads", "-1"}, &out),
+      2);
+  EXPECT_NE(out.find("perception_threads = -1"), std::string::npos) << out;
 
   FerretdProcess first;
   ASSERT_TRUE(first.Start());
