@@ -17,13 +17,23 @@ absl::Status FusionOptions::Validate() const {
   return absl::OkStatus();
 }
 
+namespace {
+
+// 21 bits per axis, offset so that +-5 km at 5 mm fits.
+constexpr std::int64_t kCellOffset = 1 << 20;
+
+std::int64_t CellKey(std::int64_t ix, std::int64_t iy, std::int64_t iz) {
+  return ((ix + kCellOffset) << 42) | ((iy + kCellOffset) << 21) | (iz + kCellOffset);
+}
+
+}  // namespace
+
+std::int64_t VoxelMap::Cell(double coordinate) const {
+  return static_cast<std::int64_t>(std::floor(coordinate / options_.voxel_size));
+}
+
 std::int64_t VoxelMap::Key(const Eigen::Vector3d& p) const {
-  // 21 bits per axis, offset so that +-5 km at 5 mm fits.
-  constexpr std::int64_t kOffset = 1 << 20;
-  const auto ix = static_cast<std::int64_t>(std::floor(p.x() / options_.voxel_size)) + kOffset;
-  const auto iy = static_cast<std::int64_t>(std::floor(p.y() / options_.voxel_size)) + kOffset;
-  const auto iz = static_cast<std::int64_t>(std::floor(p.z() / options_.voxel_size)) + kOffset;
-  return (ix << 42) | (iy << 21) | iz;
+  return CellKey(Cell(p.x()), Cell(p.y()), Cell(p.z()));
 }
 
 std::size_t VoxelMap::Insert(const std::vector<Eigen::Vector3d>& points,
@@ -69,7 +79,38 @@ std::size_t VoxelMap::Carve(const world::Camera& camera, const PointCloud& cloud
 }
 
 std::size_t VoxelMap::EraseInside(const world::Box& box, double margin) {
-  return EraseWhere([&](const Eigen::Vector3d& p) { return box.Contains(p, margin); });
+  const auto inside = [&](const Eigen::Vector3d& p) { return box.Contains(p, margin); };
+  // A centroid inside lies in a cell of the box's axis-aligned bounds, widened by kSlack (a
+  // voxel's centroid lies in its own cell but for the rounding of its float sums, ~1e-5 m, and
+  // floor is monotonic): those cells are looked up one by one when they are fewer than the
+  // voxels (an object's few thousand against a map's 10^5), every voxel is tested otherwise.
+  // The same voxels go either way, and erasing leaves the order of the others as it was.
+  const Eigen::Vector3d h = box.extents * 0.5 + Eigen::Vector3d::Constant(margin);
+  const double c = std::abs(std::cos(box.yaw)), s = std::abs(std::sin(box.yaw));
+  constexpr double kSlack = 1e-4;
+  const Eigen::Vector3d reach(c * h.x() + s * h.y() + kSlack, s * h.x() + c * h.y() + kSlack,
+                              h.z() + kSlack);
+  const Eigen::Vector3d lo = box.center - reach, hi = box.center + reach;
+  if (!lo.allFinite() || !hi.allFinite()) return EraseWhere(inside);
+  double cells = 1.0;
+  for (int a = 0; a < 3; ++a) {
+    cells *= static_cast<double>(Cell(hi[a]) - Cell(lo[a]) + 1);
+  }
+  if (!(cells < static_cast<double>(voxels_.size()))) return EraseWhere(inside);
+  std::size_t removed = 0;
+  for (std::int64_t ix = Cell(lo.x()); ix <= Cell(hi.x()); ++ix) {
+    for (std::int64_t iy = Cell(lo.y()); iy <= Cell(hi.y()); ++iy) {
+      for (std::int64_t iz = Cell(lo.z()); iz <= Cell(hi.z()); ++iz) {
+        const auto it = voxels_.find(CellKey(ix, iy, iz));
+        if (it != voxels_.end() && inside(Centroid(it->second))) {
+          voxels_.erase(it);
+          ++removed;
+        }
+      }
+    }
+  }
+  if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
+  return removed;
 }
 
 std::vector<Eigen::Vector3d> VoxelMap::Points() const {

@@ -51,6 +51,8 @@ class VoxelMap {
   std::size_t memory_bytes() const;
   // The key of the voxel holding map point `p` (a voxel's centroid lies in its own voxel).
   std::int64_t Key(const Eigen::Vector3d& p) const;
+  // The index along one axis of the cell holding `coordinate`.
+  std::int64_t Cell(double coordinate) const;
 
   // The voxels as bytes, and back (INVALID_ARGUMENT for bytes that are not such a map).
   std::string Serialize() const;

@@ -154,6 +154,37 @@ TEST(FusionTest, CarvesWhatTheViewSeesThroughAndStaysWithinItsBudget) {
   EXPECT_FALSE(copy.Deserialize("garbage").ok());
 }
 
+// An object picked away takes exactly the voxels whose centroid is in its box (plus the
+// margin) with it, yawed or not, small or larger than the whole map, and the voxels left keep
+// their order (segmentation reads them in it: a restore re-executes it).
+TEST(FusionTest, AnObjectTakenAwayTakesExactlyTheVoxelsInItsBox) {
+  Rendered r = RenderAt("table_4", {3, 0, 1});
+  ASSERT_FALSE(r.scene.objects.empty());
+  std::vector<world::Box> boxes;
+  for (const sim::SceneObject& o : r.scene.objects) boxes.push_back(o.box);
+  world::Box yawed = r.scene.objects[0].box;
+  yawed.yaw += 0.7;
+  yawed.extents *= 2.0;
+  boxes.push_back(yawed);
+  world::Box everything;
+  everything.center = {1.0, 0.0, 0.5};
+  everything.extents = {20.0, 20.0, 20.0};
+  boxes.push_back(everything);
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    VoxelMap map(FusionOptions{});
+    map.Insert(MapPoints(r), {});
+    ASSERT_GT(map.size(), 1000u);
+    const double margin = 0.0025;
+    std::vector<Eigen::Vector3d> kept;
+    for (const Eigen::Vector3d& p : map.Points()) {
+      if (!boxes[i].Contains(p, margin)) kept.push_back(p);
+    }
+    const std::size_t before = map.size();
+    EXPECT_EQ(map.EraseInside(boxes[i], margin), before - kept.size()) << "box " << i;
+    EXPECT_EQ(map.Points(), kept) << "box " << i;
+  }
+}
+
 TEST(SegmentationTest, FindsEachObjectOnTheTableWithAnAccurateBox) {
   // From the left pose with the lift up every object of table_4 is in view.
   Rendered r = RenderAt("table_4", {3, 0, 1});
