@@ -66,6 +66,7 @@ class Pomcp {
       std::fprintf(stderr, "Pomcp: invalid options: %s\n", valid.ToString().c_str());
       std::abort();
     }
+    CheckActions(model);
     exploration_ = options_.exploration >= 0.0 ? options_.exploration
                                                : model_->Rewards().max - model_->Rewards().min;
     gamma_ = model_->Discount();
@@ -87,7 +88,10 @@ class Pomcp {
   // Points the planner at another model, keeping trees, belief and recorded histories. The
   // new model must keep the old one's action ids and observations meaningful (the object
   // search does when objects are added). `model` is borrowed and must outlive the planner.
-  void ReplaceModel(const M& model) { model_ = &model; }
+  void ReplaceModel(const M& model) {
+    CheckActions(model);
+    model_ = &model;
+  }
 
   // One history to replay into a tree (GPOMCP, Algorithms 3 and 5): a start state and its
   // steps, possibly extended with new objects, each flagged when the extension's
@@ -354,6 +358,16 @@ class Pomcp {
  private:
   // Rollout steps between two checks of MustAbandon (one clock read each).
   static constexpr int kRolloutCheckSteps = 64;
+
+  // A model with more actions than a tree holds is a programming error (the models bound
+  // theirs far below: the object search by kMaxObjects and the workspace's limits).
+  static void CheckActions(const M& model) {
+    if (model.NumActions() > SearchTree::kMaxActions) {
+      std::fprintf(stderr, "Pomcp: the model has %d actions, a search tree holds at most %d\n",
+                   static_cast<int>(model.NumActions()), SearchTree::kMaxActions);
+      std::abort();
+    }
+  }
 
   // Per thread, the child of the root reached by (action, observation), or kNoNode.
   std::vector<NodeId> MatchingChildren(Action action, const Observation& observation) const {

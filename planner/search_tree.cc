@@ -26,7 +26,8 @@ bool SearchTree::Expand(NodeId v, const ActionList& legal, const ActionList& pre
   const auto first = static_cast<std::uint32_t>(qnodes_.size());
   for (Action a : legal) {
     QNode& qn = qnodes_.emplace_back();
-    qn.action = a;
+    assert(a >= 0 && a < kMaxActions);
+    qn.action = static_cast<std::int16_t>(a);
     if (prior_count > 0 && preferred.contains(a)) {
       qn.visits = static_cast<std::uint32_t>(prior_count);
       qn.value = prior_value;
@@ -61,7 +62,7 @@ NodeId SearchTree::AddChild(std::uint32_t q, ObservationId obs) {
   QNode& qn = qnodes_[q];
   child.next_sibling = qn.first_child;
   qn.first_child = id;
-  ++qn.num_children;
+  if (qn.num_children < kMaxCountedChildren) ++qn.num_children;
   if (qn.num_children == kScanLimit + 1) {
     for (NodeId c = id; c != kNoNode; c = vnodes_[c].next_sibling) {
       edges_.emplace(EdgeKey(q, vnodes_[c].obs), c);

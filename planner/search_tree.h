@@ -35,20 +35,27 @@ struct VNode {
   std::int32_t particle_slot = -1;  // planner-owned particle storage, -1 for none
 };
 
+// 24 bytes (most of a search's tree is action nodes): the action in 16 bits (models have at
+// most SearchTree::kMaxActions), the children counted up to kMaxCountedChildren (the count
+// only says whether lookups go through the hash map).
 struct QNode {
-  Action action = kNoAction;
+  std::int16_t action = kNoAction;
+  std::uint16_t num_children = 0;  // saturates at kMaxCountedChildren
   std::uint32_t visits = 0;
   double value = 0.0;  // mean discounted return of the simulations through this action
   NodeId first_child = kNoNode;
-  std::uint32_t num_children = 0;
   // Visits that came from replayed histories whose observations the reuse approximation would
   // have changed (GPOMCP's belief distance: delta(b,a) ~ approximate / visits).
   std::uint32_t approximate = 0;
 };
+static_assert(sizeof(QNode) == 24);
+inline constexpr std::uint16_t kMaxCountedChildren = 0xFFFF;
 
 class SearchTree {
  public:
   static constexpr std::uint32_t kScanLimit = 8;
+  // Action ids a tree holds: [0, kMaxActions) (QNode::action is 16 bits).
+  static constexpr int kMaxActions = 0x7FFF;
 
   explicit SearchTree(std::size_t node_budget = 4'000'000) : node_budget_(node_budget) {}
 
@@ -58,7 +65,8 @@ class SearchTree {
 
   // Expands `v` with one action node per entry of `legal`; entries also in `preferred` start
   // with (prior_count, prior_value). Returns false, changing nothing, when the budget would be
-  // exceeded. Precondition: `v` is not expanded and `legal` is not empty.
+  // exceeded. Precondition: `v` is not expanded, `legal` is not empty and its actions are in
+  // [0, kMaxActions).
   bool Expand(NodeId v, const ActionList& legal, const ActionList& preferred, int prior_count,
               double prior_value);
 
