@@ -223,6 +223,7 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<v1::StepReply> reply =
       session->Step(message.sequence(), message.observation(), message.budget(), step);
+  if (options_.trimmer != nullptr) options_.trimmer->StepEnded();
   if (reply.ok() && reply->replayed() && options_.counters != nullptr) {
     options_.counters->Add(options_.counters->replayed_steps, 1);
   }

@@ -74,9 +74,8 @@ absl::Status Ferretd::Start() {
                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   LimitMallocArenas(workers);
   pool_ = std::make_unique<PlanningPool>(workers, options_.max_queued_steps);
-  if (options_.perception_threads > 0) {
-    perception_ = std::make_unique<PerceptionWorkers>(options_.perception_threads);
-  }
+  perception_ = std::make_unique<PerceptionWorkers>(
+      options_.perception_threads > 0 ? options_.perception_threads : workers);
   metrics_ = std::make_unique<LatencyRecorder>();
   if (options_.commit_lead_seconds > 0.0) {
     CommitLeadOptions lead;

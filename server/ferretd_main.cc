@@ -36,8 +36,8 @@ int main(int argc, char** argv) {
   auto* workers = app.add_option("--workers", flags.workers, "planning workers (0: one per core)");
   auto* perception_threads =
       app.add_option("--perception-threads", flags.perception_threads,
-                     "threads perceiving sensor frames, frames beyond wait their turn (0: each "
-                     "on the thread of its step)");
+                     "threads perceiving sensor frames, frames beyond wait their turn (0: one per "
+                     "planning worker)");
   auto* max_sessions =
       app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
   auto* max_queued =

@@ -78,8 +78,9 @@ absl::Status ServerOptions::Validate() const {
     return Bad(fmt::format("max_rpc_threads = {}, must be >= 16", max_rpc_threads));
   }
   if (perception_threads < 0 || perception_threads > 64) {
-    return Bad(fmt::format("perception_threads = {}, must be in [0, 64] (0: on the step's thread)",
-                           perception_threads));
+    return Bad(
+        fmt::format("perception_threads = {}, must be in [0, 64] (0: one per planning worker)",
+                    perception_threads));
   }
   if (max_queued_steps < 1) {
     return Bad(fmt::format("max_queued_steps = {}, must be >= 1", max_queued_steps));

@@ -30,9 +30,8 @@ struct ServerOptions {
   int workers = 0;             // planning workers; 0 = one per core
   int max_queued_steps = 256;  // steps waiting for a worker
   // Threads that run the sessions' perception (perception_workers.h): at most this many frames
-  // are perceived at once, the others wait in arrival order. 0: each on the gRPC thread that
-  // took its step, as many at once as steps arrive.
-  int perception_threads = 1;
+  // are perceived at once, the others wait in arrival order. 0: one per planning worker.
+  int perception_threads = 0;
   // Each open stream holds one of gRPC's threads: WatchSession streams one principal may hold
   // open at once, and gRPC's threads for all calls together (its ResourceQuota; beyond,
   // RESOURCE_EXHAUSTED before the call reaches ferret).

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include <spdlog/spdlog.h>
@@ -41,6 +42,11 @@ void MemoryTrimmer::SessionClosed() {
   last_close_ = std::chrono::steady_clock::now();
 }
 
+void MemoryTrimmer::StepEnded() {
+  absl::MutexLock lock(&mu_);
+  last_step_ = std::chrono::steady_clock::now();
+}
+
 std::uint64_t MemoryTrimmer::trims() const {
   absl::MutexLock lock(&mu_);
   return trims_;
@@ -51,8 +57,8 @@ void MemoryTrimmer::Loop() {
   while (true) {
     mu_.Await(absl::Condition(this, &MemoryTrimmer::StoppingOrPending));
     if (stopping_) return;
-    // Quiet for `quiet_` since the last close (a later close moves the time on).
-    const auto due = last_close_ + quiet_;
+    // Quiet for `quiet_` since the last close and the last step (later ones move it on).
+    const auto due = std::max(last_close_, last_step_) + quiet_;
     const auto now = std::chrono::steady_clock::now();
     if (now < due) {
       mu_.AwaitWithTimeout(absl::Condition(&stopping_), absl::FromChrono(due - now));

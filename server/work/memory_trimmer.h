@@ -2,12 +2,15 @@
 // what a program frees in its arenas for the next allocation, so a server whose sessions
 // closed stayed at its peak RSS (64 robots' measurement sessions for a minute: 97 MB at start,
 // 965 MB at the peak, still 964 MB after all of them closed). Told that a session closed, one
-// background thread waits until no session has closed for `quiet` (a benchmark closing 64
-// sessions at its end trims once, not 64 times), then runs malloc_trim(0), which walks every
-// arena and releases its free pages. Planning threads that allocate meanwhile wait for the
-// arena being walked: measured 9 ms for a trim that released 10-20 MB while sessions ran,
-// 158 ms for one that released 400 MB after the last close. So it runs after closes, never
-// after steps.
+// background thread waits until no session has closed and no step has ended for `quiet` (a
+// benchmark closing 64 sessions at its end trims once, not 64 times), then runs
+// malloc_trim(0), which walks every arena and releases its free pages. Planning threads that
+// allocate meanwhile wait for the arena being walked: measured 9 ms for a trim that released
+// 10-20 MB while sessions ran, 158 ms for one that released 400 MB after the last close. And
+// what it released comes back as page faults at the next step that needs it: the next sensor
+// frame's conversion took 12 ms instead of 1 after each trim while a robot stepped on. So it
+// runs once the server is idle, never between the steps of a busy one (whose freed memory its
+// next sessions take again).
 //
 // Thread-safety: all methods may be called from any thread. Without glibc it does nothing.
 #pragma once
@@ -31,8 +34,10 @@ class MemoryTrimmer {
   MemoryTrimmer(const MemoryTrimmer&) = delete;
   MemoryTrimmer& operator=(const MemoryTrimmer&) = delete;
 
-  // A session closed: trim once none has for `quiet`.
+  // A session closed: trim once none has and no step has ended for `quiet`.
   void SessionClosed();
+  // A step ended (the server is busy: a trim waits).
+  void StepEnded();
   // Trims run so far.
   std::uint64_t trims() const;
 
@@ -47,6 +52,7 @@ class MemoryTrimmer {
   bool pending_ ABSL_GUARDED_BY(mu_) = false;
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::chrono::steady_clock::time_point last_close_ ABSL_GUARDED_BY(mu_);
+  std::chrono::steady_clock::time_point last_step_ ABSL_GUARDED_BY(mu_);
   std::uint64_t trims_ ABSL_GUARDED_BY(mu_) = 0;
   std::thread thread_;
 };

@@ -9,8 +9,20 @@ namespace ferret::server {
 
 PerceptionWorkers::PerceptionWorkers(int threads) {
   const int n = std::max(1, threads);
+  {
+    absl::MutexLock lock(&mu_);
+    busy_.assign(static_cast<std::size_t>(n), 0);
+  }
   threads_.reserve(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) threads_.emplace_back([this] { Loop(); });
+  for (int i = 0; i < n; ++i) threads_.emplace_back([this, i] { Loop(i); });
+}
+
+bool PerceptionWorkers::Turn::Ready() const {
+  if (pool->queue_.empty()) return pool->stopping_;
+  for (std::size_t i = 0; i < pool->busy_.size(); ++i) {
+    if (pool->busy_[i] == 0) return static_cast<int>(i) == index;
+  }
+  return false;
 }
 
 PerceptionWorkers::~PerceptionWorkers() {
@@ -35,14 +47,17 @@ absl::Status PerceptionWorkers::Run(const std::function<void()>& fn, double* wai
   return job->status;
 }
 
-void PerceptionWorkers::Loop() {
+void PerceptionWorkers::Loop(int index) {
+  const Turn turn{this, index};
+  const auto self = static_cast<std::size_t>(index);
   absl::MutexLock lock(&mu_);
   while (true) {
-    mu_.Await(absl::Condition(this, &PerceptionWorkers::WorkOrStop));
+    mu_.Await(absl::Condition(&turn, &Turn::Ready));
     if (queue_.empty()) return;  // stopping, nothing left
     std::shared_ptr<Job> job = queue_.front();
     queue_.pop_front();
     job->started = std::chrono::steady_clock::now();
+    busy_[self] = 1;
     mu_.Unlock();
     absl::Status status;
     try {
@@ -53,6 +68,7 @@ void PerceptionWorkers::Loop() {
       status = absl::InternalError("perception failed: an unknown exception");
     }
     mu_.Lock();
+    busy_[self] = 0;
     job->status = std::move(status);
     job->finished = true;
   }

@@ -1,13 +1,16 @@
 // PerceptionWorkers: the threads every session's perception runs on (ServerOptions::
-// perception_threads, default 1), in arrival order.
+// perception_threads, default one per planning worker), in arrival order, each job on the
+// idle thread of lowest index.
 //
 // Why threads of its own: a 640x480 frame's perception allocates its large short-lived buffers
 // (clouds, voxel lists, images; tens of MB live at its peak, ~115 MB allocated per frame)
 // through malloc. Run on whichever gRPC thread took the step, it raised the high-water mark of
 // every malloc arena those threads share, and each arena keeps its mark resident: one sensor
-// session at 1 s budgets peaked 25-35 MB higher than with a single arena. Its own threads keep
-// one mark per thread. Perception also no longer runs on more threads at once than this, so
-// that under load it does not take the cores from the planning workers.
+// session at 1 s budgets peaked 10-35 MB higher than with a single arena. Its own threads keep
+// one mark per thread used, and the lowest idle thread taking each job keeps a lone session's
+// frames on one thread: the others are used only when frames arrive together. Perception also
+// no longer runs on more threads at once than this, so that under load it leaves the planning
+// workers their cores.
 //
 // Thread-safety: Run may be called from any thread, also while others run.
 #pragma once
@@ -47,13 +50,17 @@ class PerceptionWorkers {
     bool finished = false;
     absl::Status status;
   };
-  void Loop();
-  bool WorkOrStop() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    return !queue_.empty() || stopping_;
-  }
+  // What worker `index` waits for: a job it is the lowest idle worker for, or the end.
+  struct Turn {
+    const PerceptionWorkers* pool;
+    int index;
+    bool Ready() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(pool->mu_);
+  };
+  void Loop(int index);
 
   mutable absl::Mutex mu_;
   std::deque<std::shared_ptr<Job>> queue_ ABSL_GUARDED_BY(mu_);
+  std::vector<char> busy_ ABSL_GUARDED_BY(mu_);  // per worker
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::vector<std::thread> threads_;
 };

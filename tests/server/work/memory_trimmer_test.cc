@@ -32,6 +32,20 @@ TEST(MemoryTrimmerTest, ABurstOfClosesTrimsOnceAfterTheLast) {
   EXPECT_TRUE(WaitForTrims(trimmer, 2));
 }
 
+// While robots step, what a closed session freed is for the next sessions: the trim waits
+// until the steps stop.
+TEST(MemoryTrimmerTest, StepsHoldTheTrimBackUntilTheyStop) {
+  MemoryTrimmer trimmer(milliseconds(500));
+  trimmer.SessionClosed();
+  const auto stepping_until = std::chrono::steady_clock::now() + milliseconds(1500);
+  while (std::chrono::steady_clock::now() < stepping_until) {
+    trimmer.StepEnded();
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  EXPECT_EQ(trimmer.trims(), 0u);
+  EXPECT_TRUE(WaitForTrims(trimmer, 1));
+}
+
 TEST(MemoryTrimmerTest, NothingClosedNothingTrimmedAndStopsAtOnce) {
   auto trimmer = std::make_unique<MemoryTrimmer>(std::chrono::hours(1));
   std::this_thread::sleep_for(milliseconds(50));

@@ -25,6 +25,17 @@ TEST(PerceptionWorkersTest, JobsRunOnTheWorkersThreadNotTheCallers) {
   EXPECT_NE(*ran_on.begin(), std::this_thread::get_id());
 }
 
+// One robot's frames, one after another, all go to the first thread (one arena's mark), even
+// with more threads.
+TEST(PerceptionWorkersTest, FramesOneAfterAnotherAllRunOnTheFirstThread) {
+  PerceptionWorkers workers(3);
+  std::set<std::thread::id> ran_on;
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(workers.Run([&] { ran_on.insert(std::this_thread::get_id()); }).ok());
+  }
+  EXPECT_EQ(ran_on.size(), 1u);
+}
+
 TEST(PerceptionWorkersTest, NoMoreJobsRunAtOnceThanThreadsAndEveryCallerGetsItsOwn) {
   PerceptionWorkers workers(2);
   std::atomic<int> running{0}, most{0}, done{0};
