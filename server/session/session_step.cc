@@ -171,9 +171,12 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     LockDomain();
     step.holds_domain = true;
     uncommitted_ = true;
+    // Taken here, under the domain lock this thread holds while the perception thread runs.
+    perception::Pipeline& pipeline = *perception_;
+    const os::SearchSession& domain = *domain_;
     absl::StatusOr<PerceivedFrame> perceived;
     absl::Status ran = on_perception_thread([&] {
-      perceived = PerceiveFrame(*perception_, *domain_, step.removed_object, *std::move(frame), id_,
+      perceived = PerceiveFrame(pipeline, domain, step.removed_object, *std::move(frame), id_,
                                 &step.perception_changed);
     });
     if (step.perception_changed) perception_used_ = true;

@@ -150,7 +150,7 @@ TEST(CaptureConvertTest, ADepthCaptureIsSentAsItsDepthImage) {
   EXPECT_EQ(d.encoding(), v1::DepthImage::ENCODING_MONO16_MM);
   EXPECT_EQ(d.width(), 640u);
   EXPECT_EQ(d.height(), 480u);
-  std::vector<Eigen::Vector3f> points(640 * 480);
+  std::vector<Eigen::Vector3f> points(std::size_t{640} * 480);
   for (std::size_t i = 0; i < points.size(); ++i) {
     points[i] = {rendered.xyz[3 * i], rendered.xyz[3 * i + 1], rendered.xyz[3 * i + 2]};
   }
