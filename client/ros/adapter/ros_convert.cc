@@ -54,6 +54,21 @@ std::string CheckImageBytes(const sensor_msgs::Image& m, const char* what) {
   return "";
 }
 
+// An image message's header and geometry (little-endian, rows unpadded), without its bytes.
+sensor_msgs::Image ImageMessage(const std::string& frame, const ros::Time& stamp,
+                                std::uint32_t width, std::uint32_t height,
+                                const std::string& encoding, std::uint32_t bytes_per_pixel) {
+  sensor_msgs::Image m;
+  m.header.frame_id = frame;
+  m.header.stamp = stamp;
+  m.width = width;
+  m.height = height;
+  m.encoding = encoding;
+  m.is_bigendian = 0;
+  m.step = bytes_per_pixel * width;
+  return m;
+}
+
 }  // namespace
 
 std::string ReadCloud(const sensor_msgs::PointCloud2& cloud, SensorCapture* capture) {
@@ -315,14 +330,8 @@ sensor_msgs::PointCloud2 ToCloudMessage(const SensorCapture& c, const std::strin
 
 sensor_msgs::Image ToDepthMessage(const SensorCapture& c, const std::string& frame,
                                   const ros::Time& stamp) {
-  sensor_msgs::Image m;
-  m.header.frame_id = frame;
-  m.header.stamp = stamp;
-  m.width = c.width;
-  m.height = c.height;
-  m.encoding = sensor_msgs::image_encodings::TYPE_16UC1;
-  m.is_bigendian = 0;
-  m.step = 2 * m.width;
+  sensor_msgs::Image m =
+      ImageMessage(frame, stamp, c.width, c.height, sensor_msgs::image_encodings::TYPE_16UC1, 2);
   const std::vector<std::uint16_t> mm = DepthMillimetresOf(c.xyz);
   m.data.resize(mm.size() * sizeof(std::uint16_t));
   std::memcpy(m.data.data(), mm.data(), m.data.size());
@@ -331,14 +340,8 @@ sensor_msgs::Image ToDepthMessage(const SensorCapture& c, const std::string& fra
 
 sensor_msgs::Image ToImageMessage(const SensorCapture& c, const std::string& frame,
                                   const ros::Time& stamp) {
-  sensor_msgs::Image m;
-  m.header.frame_id = frame;
-  m.header.stamp = stamp;
-  m.width = c.camera.width;
-  m.height = c.camera.height;
-  m.encoding = sensor_msgs::image_encodings::BGR8;
-  m.is_bigendian = 0;
-  m.step = 3 * m.width;
+  sensor_msgs::Image m = ImageMessage(frame, stamp, c.camera.width, c.camera.height,
+                                      sensor_msgs::image_encodings::BGR8, 3);
   m.data = c.bgr;
   return m;
 }
