@@ -92,15 +92,18 @@ std::size_t VoxelMap::EraseInside(const world::Box& box, double margin) {
                               h.z() + kSlack);
   const Eigen::Vector3d lo = box.center - reach, hi = box.center + reach;
   if (!lo.allFinite() || !hi.allFinite()) return EraseWhere(inside);
+  std::int64_t first[3], last[3];
   double cells = 1.0;
   for (int a = 0; a < 3; ++a) {
-    cells *= static_cast<double>(Cell(hi[a]) - Cell(lo[a]) + 1);
+    first[a] = Cell(lo[a]);
+    last[a] = Cell(hi[a]);
+    cells *= static_cast<double>(last[a] - first[a] + 1);
   }
   if (!(cells < static_cast<double>(voxels_.size()))) return EraseWhere(inside);
   std::size_t removed = 0;
-  for (std::int64_t ix = Cell(lo.x()); ix <= Cell(hi.x()); ++ix) {
-    for (std::int64_t iy = Cell(lo.y()); iy <= Cell(hi.y()); ++iy) {
-      for (std::int64_t iz = Cell(lo.z()); iz <= Cell(hi.z()); ++iz) {
+  for (std::int64_t ix = first[0]; ix <= last[0]; ++ix) {
+    for (std::int64_t iy = first[1]; iy <= last[1]; ++iy) {
+      for (std::int64_t iz = first[2]; iz <= last[2]; ++iz) {
         const auto it = voxels_.find(CellKey(ix, iy, iz));
         if (it != voxels_.end() && inside(Centroid(it->second))) {
           voxels_.erase(it);

@@ -41,8 +41,6 @@ class PerceptionWorkers {
   absl::Status Run(const std::function<void()>& job, double* wait_seconds = nullptr)
       ABSL_LOCKS_EXCLUDED(mu_);
 
-  int threads() const { return static_cast<int>(threads_.size()); }
-
  private:
   struct Job {
     const std::function<void()>* fn = nullptr;
