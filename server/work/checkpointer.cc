@@ -68,6 +68,9 @@ void Checkpointer::Loop() {
     if (!target) continue;
     mu_.Unlock();
     Run(target, true);
+    // Here, not in the commits: a WAL checkpoint copies megabytes and fsyncs the database file,
+    // which a step's reply must not wait for.
+    if (maintain_) maintain_();
     mu_.Lock();
   }
 }

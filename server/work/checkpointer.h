@@ -32,7 +32,8 @@ class Checkpointer {
   // `metrics` (optional, borrowed) gets a "checkpoint" series (stored ones; failed ones as
   // errors) and a "checkpoint_deferred" one (those that gave way to a step: not errors, the
   // session is checkpointed later). `maintain` (optional) runs after each checkpoint attempt on
-  // the same thread: the store's housekeeping (SessionStore::Maintain).
+  // the background thread (not after those Flush() or a Schedule() after it runs): the store's
+  // housekeeping (SessionStore::Maintain).
   explicit Checkpointer(LatencyRecorder* metrics = nullptr,
                         std::function<void()> maintain = nullptr,
                         std::chrono::milliseconds delay = std::chrono::milliseconds(0));

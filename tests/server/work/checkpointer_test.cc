@@ -53,6 +53,31 @@ TEST(CheckpointerTest, ScheduledSessionsAreCheckpointedInTheBackground) {
   EXPECT_EQ(metrics.Summary("checkpoint").errors, 0u);
 }
 
+TEST(CheckpointerTest, TheStoresHousekeepingRunsAfterEachAttemptOnTheBackgroundThread) {
+  // The store's WAL is copied into its database file there, not inside a step's commit.
+  std::atomic<int> maintained{0};
+  std::atomic<bool> on_caller{false};
+  const std::thread::id caller = std::this_thread::get_id();
+  Checkpointer checkpointer(nullptr, [&] {
+    if (std::this_thread::get_id() == caller) on_caller = true;
+    ++maintained;
+  });
+  auto stored = std::make_shared<FakeSession>();
+  auto busy = std::make_shared<FakeSession>(/*yields=*/1);
+  checkpointer.Schedule(stored);
+  EXPECT_TRUE(WaitFor([&] { return maintained == 1; }));
+  EXPECT_EQ(stored->stored, 1);
+  checkpointer.Schedule(busy);  // gives way: still an attempt
+  EXPECT_TRUE(WaitFor([&] { return maintained == 2; }));
+  EXPECT_EQ(busy->stored, 0);
+  checkpointer.Flush();
+  busy->due = true;
+  checkpointer.Schedule(busy);  // runs on this thread, which may be a step's
+  EXPECT_EQ(busy->stored, 1);
+  EXPECT_EQ(maintained, 2);
+  EXPECT_FALSE(on_caller);
+}
+
 TEST(CheckpointerTest, AFailedCheckpointIsAnErrorAndADeferredOneIsNot) {
   LatencyRecorder metrics;
   Checkpointer checkpointer(&metrics);
