@@ -29,7 +29,7 @@ target_include_directories(ferret_perception PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(ferret_perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
                            ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ferret_perception
-  PUBLIC ferret_world Eigen3::Eigen absl::status absl::statusor
+  PUBLIC ferret_world Eigen3::Eigen absl::status absl::statusor absl::flat_hash_map
   PRIVATE fmt::fmt ${PCL_LIBRARIES} ${OpenCV_LIBS})
 target_compile_definitions(ferret_perception PRIVATE ${PCL_DEFINITIONS})
 

@@ -1,5 +1,6 @@
 #include "perception/fusion.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -41,16 +42,17 @@ std::size_t VoxelMap::Insert(const std::vector<Eigen::Vector3d>& points,
   std::size_t dropped = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const std::int64_t key = Key(points[i]);
-    auto it = voxels_.find(key);
-    if (it == voxels_.end()) {
+    auto it = index_.find(key);
+    if (it == index_.end()) {
       if (voxels_.size() >= options_.max_voxels) {
         saturated_ = true;
         ++dropped;
         continue;
       }
-      it = voxels_.emplace(key, Voxel{}).first;
+      it = index_.emplace(key, static_cast<std::uint32_t>(voxels_.size())).first;
+      voxels_.emplace_back(key, Voxel{});
     }
-    Voxel& v = it->second;
+    Voxel& v = voxels_[it->second].second;
     if (v.count >= 64) continue;  // enough samples: keeps the sums in float precision
     v.sx += static_cast<float>(points[i].x());
     v.sy += static_cast<float>(points[i].y());
@@ -84,7 +86,7 @@ std::size_t VoxelMap::EraseInside(const world::Box& box, double margin) {
   // voxel's centroid lies in its own cell but for the rounding of its float sums, ~1e-5 m, and
   // floor is monotonic): those cells are looked up one by one when they are fewer than the
   // voxels (an object's few thousand against a map's 10^5), every voxel is tested otherwise.
-  // The same voxels go either way, and erasing leaves the order of the others as it was.
+  // The same voxels go either way, and so the same order is left.
   const Eigen::Vector3d h = box.extents * 0.5 + Eigen::Vector3d::Constant(margin);
   const double c = std::abs(std::cos(box.yaw)), s = std::abs(std::sin(box.yaw));
   constexpr double kSlack = 1e-4;
@@ -100,20 +102,33 @@ std::size_t VoxelMap::EraseInside(const world::Box& box, double margin) {
     cells *= static_cast<double>(last[a] - first[a] + 1);
   }
   if (!(cells < static_cast<double>(voxels_.size()))) return EraseWhere(inside);
-  std::size_t removed = 0;
+  std::vector<std::size_t> doomed;
   for (std::int64_t ix = first[0]; ix <= last[0]; ++ix) {
     for (std::int64_t iy = first[1]; iy <= last[1]; ++iy) {
       for (std::int64_t iz = first[2]; iz <= last[2]; ++iz) {
-        const auto it = voxels_.find(CellKey(ix, iy, iz));
-        if (it != voxels_.end() && inside(Centroid(it->second))) {
-          voxels_.erase(it);
-          ++removed;
+        const auto it = index_.find(CellKey(ix, iy, iz));
+        if (it != index_.end() && inside(Centroid(voxels_[it->second].second))) {
+          doomed.push_back(it->second);
         }
       }
     }
   }
-  if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
-  return removed;
+  std::sort(doomed.begin(), doomed.end());
+  EraseAt(doomed);
+  return doomed.size();
+}
+
+void VoxelMap::EraseAt(const std::vector<std::size_t>& ascending) {
+  for (std::size_t k = ascending.size(); k-- > 0;) {
+    const std::size_t i = ascending[k];
+    index_.erase(voxels_[i].first);
+    if (i + 1 != voxels_.size()) {
+      voxels_[i] = voxels_.back();
+      index_[voxels_[i].first] = static_cast<std::uint32_t>(i);
+    }
+    voxels_.pop_back();
+  }
+  if (!ascending.empty()) saturated_ = voxels_.size() >= options_.max_voxels;
 }
 
 std::vector<Eigen::Vector3d> VoxelMap::Points() const {
@@ -136,9 +151,9 @@ std::vector<std::uint32_t> VoxelMap::Colours() const {
 }
 
 std::size_t VoxelMap::memory_bytes() const {
-  // Node (key, value, next pointer, cached hash) plus the bucket array.
-  return voxels_.size() * (sizeof(std::int64_t) + sizeof(Voxel) + 2 * sizeof(void*)) +
-         voxels_.bucket_count() * sizeof(void*);
+  // The voxels, and the index's slots with their control bytes.
+  return voxels_.capacity() * sizeof(voxels_[0]) +
+         index_.capacity() * (sizeof(std::pair<std::int64_t, std::uint32_t>) + 1);
 }
 
 std::string VoxelMap::Serialize() const {
@@ -159,18 +174,26 @@ absl::Status VoxelMap::Deserialize(std::string_view bytes) {
   if (!r.GetCount(&n, sizeof(std::int64_t) + sizeof(Voxel)) || !r.Get(&saturated)) {
     return absl::InvalidArgumentError("voxel map bytes are truncated");
   }
-  std::unordered_map<std::int64_t, Voxel> voxels;
-  voxels.reserve(n);
+  if (n > options_.max_voxels) {
+    return absl::InvalidArgumentError(fmt::format(
+        "voxel map bytes hold {} voxels, more than max_voxels = {}", n, options_.max_voxels));
+  }
+  // In the order they were written: the order of the map that wrote them.
+  std::vector<std::pair<std::int64_t, Voxel>> voxels(n);
+  absl::flat_hash_map<std::int64_t, std::uint32_t> index;
+  index.reserve(n);
   for (std::uint64_t i = 0; i < n; ++i) {
-    std::int64_t key = 0;
-    Voxel v;
+    auto& [key, v] = voxels[i];
     if (!r.Get(&key) || !r.Get(&v) || v.count == 0) {
       return absl::InvalidArgumentError("voxel map bytes are truncated or damaged");
     }
-    voxels.emplace(key, v);
+    if (!index.emplace(key, static_cast<std::uint32_t>(i)).second) {
+      return absl::InvalidArgumentError("voxel map bytes hold a voxel twice");
+    }
   }
   if (!r.done()) return absl::InvalidArgumentError("voxel map bytes have trailing data");
   voxels_ = std::move(voxels);
+  index_ = std::move(index);
   saturated_ = saturated != 0;
   return absl::OkStatus();
 }

@@ -2,16 +2,20 @@
 // frame, so that objects seen from several poses are segmented from all their views. Space the
 // current frame sees through is carved out, which is how a removed object leaves the map.
 // Memory is bounded by `max_voxels`: beyond it new voxels are dropped and saturated() says so.
+// The voxels are kept in an order that follows from the map's history alone and that
+// Serialize/Deserialize carry over, so that a restored map segments the next frame exactly as
+// the original does (the planner's belief, rebuilt on a restart, depends on it).
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <string_view>
-#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "absl/container/flat_hash_map.h"
 #include "absl/status/status.h"
 #include "perception/point_cloud.h"
 #include "world/camera.h"
@@ -41,7 +45,10 @@ class VoxelMap {
   // Removes the voxels whose centroid lies within `margin` of `box` (an object taken away:
   // its unseen back would otherwise stay in the map). Returns how many were removed.
   std::size_t EraseInside(const world::Box& box, double margin);
-  void Clear() { voxels_.clear(); }
+  void Clear() {
+    voxels_.clear();
+    index_.clear();
+  }
 
   // The voxels' centroids and mean colours.
   std::vector<Eigen::Vector3d> Points() const;
@@ -70,14 +77,20 @@ class VoxelMap {
   // Erases the voxels whose centroid `gone` holds; returns how many.
   template <typename Gone>
   std::size_t EraseWhere(const Gone& gone) {
-    const std::size_t removed =
-        std::erase_if(voxels_, [&gone](const auto& kv) { return gone(Centroid(kv.second)); });
-    if (removed > 0) saturated_ = voxels_.size() >= options_.max_voxels;
-    return removed;
+    std::vector<std::size_t> doomed;
+    for (std::size_t i = 0; i < voxels_.size(); ++i) {
+      if (gone(Centroid(voxels_[i].second))) doomed.push_back(i);
+    }
+    EraseAt(doomed);
+    return doomed.size();
   }
+  // Erases the voxels at `ascending` (indices into voxels_, increasing): each is replaced by
+  // the last voxel, from the highest index down, so the order left depends only on which went.
+  void EraseAt(const std::vector<std::size_t>& ascending);
 
   FusionOptions options_;
-  std::unordered_map<std::int64_t, Voxel> voxels_;
+  std::vector<std::pair<std::int64_t, Voxel>> voxels_;      // key, voxel
+  absl::flat_hash_map<std::int64_t, std::uint32_t> index_;  // key -> position in voxels_
   bool saturated_ = false;
 };
 

@@ -155,8 +155,9 @@ TEST(FusionTest, CarvesWhatTheViewSeesThroughAndStaysWithinItsBudget) {
 }
 
 // An object picked away takes exactly the voxels whose centroid is in its box (plus the
-// margin) with it, yawed or not, small or larger than the whole map, and the voxels left keep
-// their order (segmentation reads them in it: a restore re-executes it).
+// margin) with it, yawed or not, small or larger than the whole map; a copy of the map through
+// its bytes then holds the voxels in the same order as the original, and keeps doing so as both
+// go on (segmentation reads them in that order: a restore re-executes it).
 TEST(FusionTest, AnObjectTakenAwayTakesExactlyTheVoxelsInItsBox) {
   Rendered r = RenderAt("table_4", {3, 0, 1});
   ASSERT_FALSE(r.scene.objects.empty());
@@ -179,9 +180,26 @@ TEST(FusionTest, AnObjectTakenAwayTakesExactlyTheVoxelsInItsBox) {
     for (const Eigen::Vector3d& p : map.Points()) {
       if (!boxes[i].Contains(p, margin)) kept.push_back(p);
     }
+    VoxelMap copy(FusionOptions{});
+    ASSERT_TRUE(copy.Deserialize(map.Serialize()).ok());
+    ASSERT_EQ(copy.Points(), map.Points());
     const std::size_t before = map.size();
     EXPECT_EQ(map.EraseInside(boxes[i], margin), before - kept.size()) << "box " << i;
-    EXPECT_EQ(map.Points(), kept) << "box " << i;
+    std::vector<Eigen::Vector3d> left = map.Points();
+    const auto lexicographic = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+      return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+    };
+    std::sort(left.begin(), left.end(), lexicographic);
+    std::sort(kept.begin(), kept.end(), lexicographic);
+    EXPECT_EQ(left, kept) << "box " << i;
+    copy.EraseInside(boxes[i], margin);
+    EXPECT_EQ(copy.Points(), map.Points()) << "box " << i;
+    // New voxels and old ones in both, in the same order.
+    std::vector<Eigen::Vector3d> more = MapPoints(r);
+    for (Eigen::Vector3d& p : more) p.z() += 0.0123;
+    map.Insert(more, {});
+    copy.Insert(more, {});
+    EXPECT_EQ(copy.Points(), map.Points()) << "box " << i;
   }
 }
 
