@@ -107,6 +107,10 @@ class Pomcp {
   struct Replay {
     State start;
     std::vector<ReplayStepRecord> steps;
+    // The history was kept by a reroot (its first step was below the root when it ran): the
+    // root's child it reaches exists only if it went on inside the tree, and gets no particle,
+    // as in the tree that reroot left. False: it ran from this root (or is placed as if).
+    bool rerooted = false;
   };
   struct RebuildStats {
     std::uint64_t replayed = 0;        // histories replayed into the trees
@@ -132,6 +136,7 @@ class Pomcp {
       ClearWorker(w);
       for (const Replay& r : replays[t]) {
         ReplayInto(w, r, &rs);
+        if (r.rerooted) w.rerooted = w.trajectories.size();
       }
       inherited_visits_ += w.tree.v(w.tree.root()).visits;
     }
@@ -164,6 +169,9 @@ class Pomcp {
   // Per-thread internals, for tests and statistics.
   const SearchTree& tree(int thread = 0) const { return workers_[thread].tree; }
   const Trajectories& trajectories(int thread = 0) const { return workers_[thread].trajectories; }
+  // How many of trajectories(thread), from the first, a reroot kept (Replay::rerooted): a
+  // snapshot's rebuild places them so, for the tree to come out as it is.
+  std::size_t rerooted_trajectories(int thread = 0) const { return workers_[thread].rerooted; }
   const ObservationTable<Observation>& observations(int thread = 0) const {
     return workers_[thread].observations;
   }
@@ -397,6 +405,7 @@ class Pomcp {
         w.observations.clear();
       }
       w.particle_slots.clear();
+      w.rerooted = 0;
       if (options_.record_trajectories) {
         const auto equal = [](const Observation& a, const Observation& b) { return a == b; };
         if constexpr (HasReplayStep<M>) {
@@ -411,6 +420,7 @@ class Pomcp {
               action, observation, equal,
               [](State&, const typename Trajectories::Step&) { return false; });
         }
+        w.rerooted = w.trajectories.size();
       }
     }
   }
@@ -427,6 +437,7 @@ class Pomcp {
     int max_depth = 0;
     Termination termination = Termination::kSimulations;
     bool rollout_cut = false;             // a rollout of this plan ended at MustAbandon
+    std::size_t rerooted = 0;             // rerooted_trajectories()
     const StopCondition* stop = nullptr;  // the running search's, for checks inside rollouts
     char padding[128] = {};               // keeps the next worker's first fields off these lines
   };
@@ -436,6 +447,7 @@ class Pomcp {
     w.observations.clear();
     w.particle_slots.clear();
     w.trajectories.Clear();
+    w.rerooted = 0;
     inherited_visits_ = 0;
   }
 
@@ -490,15 +502,16 @@ class Pomcp {
       ++rs->replayed_steps;
       model_->ReplayStep(s, st.action, st.observation);
       if (st.terminal) break;
-      // As Simulate: the root's children always exist; deeper, a child exists when the
-      // history went on inside the tree.
+      // As Simulate: the root's children always exist; deeper (and for a history a reroot
+      // kept), a child exists when the history went on inside the tree.
+      const bool at_root = j == 0 && !r.rerooted;
       const bool continues = j + 1 < n && r.steps[j + 1].in_tree;
-      if (j != 0 && !continues) break;
+      if (!at_root && !continues) break;
       const ObservationId oid = w.observations.Intern(st.observation);
       NodeId c = w.tree.FindChild(static_cast<std::uint32_t>(q), oid);
       if (c == kNoNode) c = w.tree.AddChild(static_cast<std::uint32_t>(q), oid);
       if (c == kNoNode) break;
-      if (j == 0) StoreParticle(w, c, s);
+      if (at_root) StoreParticle(w, c, s);
       v = c;
     }
   }

@@ -97,6 +97,10 @@ absl::Status SearchSession::RebuildModel() {
   for (const TrackedObject& o : objects_) {
     known.push_back({o.box, o.BelievedMoveability(options_.model.failed_removal_discount)});
   }
+  return RebuildModel(std::move(known));
+}
+
+absl::Status SearchSession::RebuildModel(std::vector<KnownObject> known) {
   auto model = ObjectSearchModel::Create(workspace_, std::move(known), options_.model);
   if (!model.ok()) return model.status();
   auto next = std::make_unique<ObjectSearchModel>(*std::move(model));

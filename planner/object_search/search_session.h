@@ -213,6 +213,9 @@ class SearchSession {
   // Indices into objects_ per measured object (new objects appended).
   std::vector<int> Associate(const Measurement& m, int* new_count);
   absl::Status RebuildModel();
+  // The same from the objects as the model is to see them (Restore: the model a snapshot's
+  // session had, which may date from a step before the objects' last measurement).
+  absl::Status RebuildModel(std::vector<KnownObject> known);
   // Step 2.'s slab refresh, before RebuildModel.
   void RefreshSlabs();
   // Drops the removed objects, renumbering the others (in order) in objects_, knowledge_ and

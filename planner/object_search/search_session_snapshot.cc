@@ -24,7 +24,13 @@ constexpr std::uint64_t kSnapshotMagic = 0x31534e53'52524546ULL;  // "FERRSNS1"
 // before).
 // Version 6: the quiet streak (SearchSession::QuietStreak) after the failed removals; older
 // snapshots restore with none.
-constexpr std::uint32_t kSnapshotVersion = 6;
+// Version 7: after the quiet streak, the model's objects (box and moveability as the model was
+// last built with them: moveabilities are measured every step, the model is rebuilt only when
+// objects appear), then per search thread how many of its histories (from the first) the last
+// reroot kept (Pomcp::rerooted_trajectories): they are rebuilt as that reroot left them. Older
+// snapshots restore with a model of the objects' latest moveabilities and every history
+// rebuilt as run from the root (root children and particles the session did not have).
+constexpr std::uint32_t kSnapshotVersion = 7;
 constexpr std::uint32_t kOldestSnapshotVersion = 3;
 
 static_assert(std::is_trivially_copyable_v<SearchState>);
@@ -164,6 +170,14 @@ void SearchSession::Snapshot(const std::function<void(std::string_view)>& sink) 
     w.Put(static_cast<std::int32_t>(c.base));
     w.Put(static_cast<std::int32_t>(c.head));
     w.Put(static_cast<std::int32_t>(c.lift));
+  }
+  w.Put(static_cast<std::uint64_t>(model_->objects().size()));
+  for (const KnownObject& k : model_->objects()) {
+    PutBox(w, k.box);
+    w.Put(k.moveability);
+  }
+  for (int t = 0; t < planner_->threads(); ++t) {
+    w.Put(static_cast<std::uint64_t>(planner_->rerooted_trajectories(t)));
   }
   w.Flush();
 }
@@ -328,6 +342,24 @@ absl::StatusOr<std::unique_ptr<SearchSession>> SearchSession::Restore(const Work
         return corrupt("quiet configuration");
       }
       c = {b, h, l};
+    }
+  }
+  if (version >= 7) {
+    if (!r.GetCount(&n, 8 * sizeof(double)) || n != s->objects_.size()) {
+      return corrupt("model object count");
+    }
+    std::vector<KnownObject> known(n);
+    for (KnownObject& k : known) {
+      if (!GetBox(r, &k.box) || !r.Get(&k.moveability) || !ValidBox(k.box) ||
+          !(k.moveability >= 0.0) || !(k.moveability <= 1.0)) {
+        return corrupt("model objects");
+      }
+    }
+    if (absl::Status st = s->RebuildModel(std::move(known)); !st.ok()) return st;
+    for (auto& list : replays) {
+      std::uint64_t rerooted = 0;
+      if (!r.Get(&rerooted) || rerooted > list.size()) return corrupt("rerooted history count");
+      for (std::uint64_t i = 0; i < rerooted; ++i) list[i].rerooted = true;
     }
   }
   if (!r.done()) return corrupt("trailing bytes");

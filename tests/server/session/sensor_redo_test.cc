@@ -5,6 +5,7 @@
 #include <memory>
 #include <string>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "client/sim/simulated_robot.h"
@@ -35,8 +36,12 @@ std::string Comparable(const absl::StatusOr<v1::Belief>& belief) {
 
 class SensorRedoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    auto scene = sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/hidden_1.yaml");
+  void SetUp() override { Start("hidden_1", v1::PLANNER_KIND_GPOMCP); }
+
+  // A robot in the suite's scene `scene_name` and a session of `planner` on it.
+  void Start(const std::string& scene_name, v1::PlannerKind planner) {
+    auto scene =
+        sim::LoadSceneFile(std::string(FERRET_SOURCE_DIR) + "/scenes/" + scene_name + ".yaml");
     ASSERT_TRUE(scene.ok()) << scene.status();
     client::SimulatedRobotOptions options;
     options.world_seed = 3;
@@ -50,7 +55,7 @@ class SensorRedoTest : public ::testing::Test {
     registry_ = std::make_unique<SessionRegistry>(store_.get(), RegistryLimits{});
     v1::CreateSessionRequest request;
     *request.mutable_config() = robot_->config();
-    request.mutable_config()->set_planner(v1::PLANNER_KIND_GPOMCP);
+    request.mutable_config()->set_planner(planner);
     request.mutable_config()->set_seed(7);
     auto session = registry_->Create(Principal{}, request);
     ASSERT_TRUE(session.ok()) << session.status();
@@ -151,6 +156,28 @@ TEST_F(SensorRedoTest, AFrameIsItsStepsRecordAndARestorePerceivesItAgain) {
   }
   StepAndExecute();
   ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal());
+}
+
+// A server that stops at any step of a long episode (16 objects, removals, objects appearing
+// and measured again from other views) restores a session that answers as the original would:
+// from a snapshot alone, and from a snapshot and frames after it. Both had broken here: the
+// fused map came back in another order (segmentation read it in that order), the tree came back
+// with root children a reroot had not kept, and the model with moveabilities measured after
+// the one the session planned with.
+TEST_F(SensorRedoTest, ARestoreAtAnyStepOfALongEpisodeContinuesLikeTheOriginal) {
+  store_.reset();
+  registry_.reset();
+  session_.reset();
+  ASSERT_NO_FATAL_FAILURE(Start("table_16", v1::PLANNER_KIND_POMCP));
+  for (int i = 0; i < 16; ++i) {
+    if (i % 3 == 2) {
+      auto stored = session_->Checkpoint(false);
+      ASSERT_TRUE(stored.ok()) << stored.status();
+    }
+    writer_.Flush();
+    SCOPED_TRACE(fmt::format("step {}", i));
+    ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal());
+  }
 }
 
 // A step that fails after perception changed the pipeline (here: the call's deadline ran out
