@@ -152,7 +152,7 @@ std::vector<std::uint32_t> VoxelMap::Colours() const {
 
 std::size_t VoxelMap::memory_bytes() const {
   // The voxels, and the index's slots with their control bytes.
-  return voxels_.capacity() * sizeof(voxels_[0]) +
+  return voxels_.size() * sizeof(voxels_[0]) +
          index_.capacity() * (sizeof(std::pair<std::int64_t, std::uint32_t>) + 1);
 }
 
@@ -179,7 +179,7 @@ absl::Status VoxelMap::Deserialize(std::string_view bytes) {
         "voxel map bytes hold {} voxels, more than max_voxels = {}", n, options_.max_voxels));
   }
   // In the order they were written: the order of the map that wrote them.
-  std::vector<std::pair<std::int64_t, Voxel>> voxels(n);
+  std::deque<std::pair<std::int64_t, Voxel>> voxels(n);
   absl::flat_hash_map<std::int64_t, std::uint32_t> index;
   index.reserve(n);
   for (std::uint64_t i = 0; i < n; ++i) {

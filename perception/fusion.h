@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -89,7 +90,9 @@ class VoxelMap {
   void EraseAt(const std::vector<std::size_t>& ascending);
 
   FusionOptions options_;
-  std::vector<std::pair<std::int64_t, Voxel>> voxels_;      // key, voxel
+  // Key and voxel; a deque, so that the map grows by blocks and never copies itself into a
+  // buffer twice its size (a frame adds tens of thousands of voxels).
+  std::deque<std::pair<std::int64_t, Voxel>> voxels_;
   absl::flat_hash_map<std::int64_t, std::uint32_t> index_;  // key -> position in voxels_
   bool saturated_ = false;
 };
