@@ -38,6 +38,9 @@ class TrajectoryStore {
     bool in_tree = false;  // false: the rollout part
     bool terminal = false;
     bool approximate = false;  // a replayed step the reuse approximation changed (GPOMCP)
+    // What would be padding, named so that a step's bytes (snapshots copy them as blocks) are
+    // all set: two equal sessions write equal snapshots.
+    std::uint8_t unused = 0;
   };
   struct Trajectory {
     std::size_t first_step = 0;

@@ -126,6 +126,7 @@ TEST(SearchSessionSnapshotTest, ARestoreAtEveryStepRebuildsTheSameTree) {
       auto restored = SearchSession::Restore(scene->workspace, o, 99, (*running)->Snapshot());
       ASSERT_TRUE(restored.ok()) << restored.status();
       ASSERT_EQ(TreeText(**restored), TreeText(**running));
+      ASSERT_EQ((*restored)->Snapshot(), (*running)->Snapshot());
       const auto a = (*running)->Step(m, StopCondition::Simulations(300));
       const auto b = (*restored)->Step(m, StopCondition::Simulations(300));
       ASSERT_TRUE(a.ok() && b.ok());
