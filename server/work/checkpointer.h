@@ -31,9 +31,10 @@ class Checkpointer {
  public:
   // `metrics` (optional, borrowed) gets a "checkpoint" series (stored ones; failed ones as
   // errors) and a "checkpoint_deferred" one (those that gave way to a step: not errors, the
-  // session is checkpointed later). `maintain` (optional) runs after each checkpoint attempt on
-  // the background thread (not after those Flush() or a Schedule() after it runs): the store's
-  // housekeeping (SessionStore::Maintain).
+  // session is checkpointed later). `maintain` (optional) runs on the background thread after
+  // each checkpoint it attempts (not after those Flush() runs, nor after those a Schedule()
+  // after Flush() runs on its caller's thread): the store's housekeeping
+  // (SessionStore::Maintain).
   explicit Checkpointer(LatencyRecorder* metrics = nullptr,
                         std::function<void()> maintain = nullptr,
                         std::chrono::milliseconds delay = std::chrono::milliseconds(0));
