@@ -13,6 +13,7 @@ add_library(ferret_service STATIC
   convert/belief_picture.cc
   convert/plan_stats_convert.cc
   convert/budget_convert.cc
+  store/session_store.cc
   store/sqlite_session_store.cc
   store/postgres_session_store.cc
   store/open_store.cc

@@ -175,6 +175,7 @@ grpc::Status FerretService::CloseSession(grpc::ServerContext* ctx,
     if (!s.ok()) return s.status();
     auto closed = (*s)->Close();
     if (!closed.ok()) return closed.status();
+    registry_->Closed((*s)->id());
     if (options_.trimmer != nullptr) options_.trimmer->SessionClosed();
     *response = *std::move(closed);
     return absl::OkStatus();

@@ -231,10 +231,9 @@ class Collector final : public prometheus::Collectable {
 
   void Sessions(std::vector<MetricFamily>* out) const {
     std::map<std::pair<std::string, std::string_view>, int> counts;
-    for (const auto& session : s_.registry->All()) {
-      const v1::SessionState state = session->state();
+    for (const auto& [key, n] : s_.registry->Census()) {
       for (const auto& [value, label] : kStates) {
-        if (value == state) ++counts[{PlannerLabel(session->config().planner()), label}];
+        if (value == key.second) counts[{PlannerLabel(key.first), label}] += n;
       }
     }
     auto f = Family("ferret_sessions",

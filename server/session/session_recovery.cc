@@ -44,7 +44,11 @@ absl::StatusOr<std::unique_ptr<ServerSession>> ServerSession::Restore(
         "replicas taking it over were killed); it is not tried again",
         row.restore_attempts);
   }
-  if (!failure.empty()) return Failed(std::move(row), store, setup, failure);
+  // A closed session has nothing to restore: it comes back closed, whatever failed before
+  // its close (its row keeps why).
+  if (!failure.empty() && row.state != v1::SESSION_STATE_CLOSED) {
+    return Failed(std::move(row), store, setup, failure);
+  }
   const std::uint32_t attempts = row.restore_attempts;
   row.restore_attempts = 0;  // as a finished restore leaves it
   if (row.state == v1::SESSION_STATE_PLANNING || row.state == v1::SESSION_STATE_RESTORING) {

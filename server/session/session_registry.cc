@@ -123,8 +123,10 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
       auto it = by_request_.find({who.name, request.request_id()});
       if (it != by_request_.end()) {
         auto live = by_id_.find(it->second);
-        if (live != by_id_.end()) return SameRequest(live->second, request, completed);
-        if (!store_->shared()) {
+        if (live != by_id_.end() && live->second.live) {
+          return SameRequest(live->second.live, request, completed);
+        }
+        if (live == by_id_.end() && !store_->shared()) {
           return absl::FailedPreconditionError(fmt::format(
               "request_id '{}' created session {}, closed since and evicted from memory (its "
               "step log is in the store)",
@@ -146,7 +148,7 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::CreateLocked(
     std::string config_bytes) {
   EvictClosedLocked();
   int open = 0;
-  for (const auto& s : in_order_) open += s->closed() ? 0 : 1;
+  for (const Listed& s : in_order_) open += s.is_closed() ? 0 : 1;
   if (open >= limits_.max_sessions) {
     return absl::ResourceExhaustedError(
         fmt::format("limit max_sessions = {} reached: close sessions or raise the limit",
@@ -197,31 +199,83 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::SameRequest(
   return existing;
 }
 
+v1::Session SessionRegistry::Listed::Describe() const {
+  if (live) return live->Describe();
+  v1::Session s;
+  s.ParseFromString(closed->session);
+  return s;
+}
+
+std::shared_ptr<const SessionRegistry::ClosedListing> SessionRegistry::MakeListing(
+    const ServerSession& s) {
+  auto listing = std::make_shared<ClosedListing>();
+  listing->id = s.id();
+  listing->owner = s.owner();
+  listing->closed_at = s.closed_at().value_or(0.0);
+  const v1::Session described = s.Describe();
+  listing->planner = described.config().planner();
+  described.SerializeToString(&listing->session);
+  return listing;
+}
+
+absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Reopen(
+    const std::string& id) const {
+  auto row = store_->LoadSession(id);
+  if (!row.ok()) return row.status();
+  auto restored =
+      ServerSession::Restore(*std::move(row), store_, perception_, limits_.restore_limit_seconds);
+  if (!restored.ok()) return restored.status();
+  return std::shared_ptr<ServerSession>(*std::move(restored));
+}
+
 void SessionRegistry::RegisterLocked(std::shared_ptr<ServerSession> s) {
   if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
-  by_id_[s->id()] = s;
-  in_order_.push_back(std::move(s));
+  Listed listed;
+  if (s->closed()) {
+    listed.closed = MakeListing(*s);
+  } else {
+    listed.live = std::move(s);
+  }
+  by_id_[listed.id()] = listed;
+  in_order_.push_back(std::move(listed));
+}
+
+void SessionRegistry::Closed(const std::string& id) {
+  absl::MutexLock lock(&mu_);
+  auto it = by_id_.find(id);
+  if (it == by_id_.end() || !it->second.live || !it->second.live->closed()) return;
+  Listed listed;
+  listed.closed = MakeListing(*it->second.live);
+  // Sessions close in about the order they were created: looked for from the newest.
+  for (auto s = in_order_.rbegin(); s != in_order_.rend(); ++s) {
+    if (s->live == it->second.live) {
+      *s = listed;
+      break;
+    }
+  }
+  it->second = std::move(listed);
 }
 
 void SessionRegistry::ForgetLocked(const std::string& id) {
   if (by_id_.erase(id) == 0) return;
   in_order_.erase(std::remove_if(in_order_.begin(), in_order_.end(),
-                                 [&](const auto& s) { return s->id() == id; }),
+                                 [&](const Listed& s) { return s.id() == id; }),
                   in_order_.end());
 }
 
 absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Principal& who,
                                                                      const std::string& id) {
+  bool listed_closed = false;
   {
     absl::ReaderMutexLock lock(&mu_);
     auto it = by_id_.find(id);
     if (it != by_id_.end() && store_->Holds(id)) {
-      if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) {
+      if (absl::Status s = Authenticator::CheckAccess(who, it->second.owner()); !s.ok()) {
         return s;
       }
-      return it->second;
-    }
-    if (!store_->shared()) {
+      if (it->second.live) return it->second.live;
+      listed_closed = true;
+    } else if (!store_->shared()) {
       if (evicted_.count(id) > 0) {
         return absl::NotFoundError(fmt::format(
             "session '{}' was closed more than {} s ago and is no longer in memory (its step "
@@ -231,6 +285,8 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Princ
       return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
     }
   }
+  // Read back outside the lock: a row and a step from the store.
+  if (listed_closed) return Reopen(id);
   return TakeOver(who, id);
 }
 
@@ -238,18 +294,23 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::TakeOver(const P
                                                                          const std::string& id) {
   if (id.size() > 128) return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
   absl::MutexLock one(&takeover_mu_);
+  bool listed_closed = false;
   {
     absl::MutexLock lock(&mu_);
     auto it = by_id_.find(id);
     if (it != by_id_.end() && store_->Holds(id)) {  // taken over by a call before this one
-      if (absl::Status s = Authenticator::CheckAccess(who, it->second->owner()); !s.ok()) {
+      if (absl::Status s = Authenticator::CheckAccess(who, it->second.owner()); !s.ok()) {
         return s;
       }
-      return it->second;
+      if (it->second.live) return it->second.live;
+      listed_closed = true;
+    } else {
+      // Another replica took it since: this copy is stale (calls holding it fail their
+      // writes).
+      ForgetLocked(id);
     }
-    // Another replica took it since: this copy is stale (calls holding it fail their writes).
-    ForgetLocked(id);
   }
+  if (listed_closed) return Reopen(id);
   auto row = store_->Acquire(id);
   if (!row.ok()) return row.status();
   if (absl::Status s = Authenticator::CheckAccess(who, row->owner); !s.ok()) {
@@ -272,22 +333,22 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::TakeOver(const P
 void SessionRegistry::EvictClosedLocked() {
   const double now =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  auto due = [&](const ServerSession& s) {
+  auto due = [&](const Listed& s) {
     const std::optional<double> closed = s.closed_at();
     return closed && now - *closed >= limits_.evict_closed_after_seconds;
   };
-  if (std::none_of(in_order_.begin(), in_order_.end(), [&](const auto& s) { return due(*s); })) {
+  if (std::none_of(in_order_.begin(), in_order_.end(), due)) {
     return;  // the common case: nothing to rebuild
   }
-  std::vector<std::shared_ptr<ServerSession>> kept;
+  std::vector<Listed> kept;
   kept.reserve(in_order_.size());
-  for (std::shared_ptr<ServerSession>& s : in_order_) {
-    if (!due(*s)) {
+  for (Listed& s : in_order_) {
+    if (!due(s)) {
       kept.push_back(std::move(s));
       continue;
     }
-    by_id_.erase(s->id());
-    evicted_.insert(s->id());
+    by_id_.erase(s.id());
+    evicted_.insert(s.id());
   }
   in_order_ = std::move(kept);
 }
@@ -307,7 +368,7 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
   if (!request.page_token().empty()) {
     // The token is the id of the last session of the previous page.
     auto it = std::find_if(in_order_.begin(), in_order_.end(),
-                           [&](const auto& s) { return s->id() == request.page_token(); });
+                           [&](const Listed& s) { return s.id() == request.page_token(); });
     if (it == in_order_.end()) {
       return absl::InvalidArgumentError("page_token does not come from ListSessions");
     }
@@ -317,10 +378,10 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
   std::size_t i = start;
   std::size_t bytes = 0;
   for (; i < in_order_.size() && static_cast<std::size_t>(out.sessions_size()) < page; ++i) {
-    const auto& s = in_order_[i];
-    if (!Authenticator::CheckAccess(who, s->owner()).ok()) continue;
-    if (!request.include_closed() && s->closed()) continue;
-    v1::Session described = s->Describe();
+    const Listed& s = in_order_[i];
+    if (!Authenticator::CheckAccess(who, s.owner()).ok()) continue;
+    if (!request.include_closed() && s.is_closed()) continue;
+    v1::Session described = s.Describe();
     // A page ends before it outgrows kListPageBytes (configs carry target images), so that
     // the answer always fits a message; it holds one session at least.
     const std::size_t size = described.ByteSizeLong();
@@ -330,10 +391,10 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
   }
   // More visible sessions after this page?
   for (std::size_t j = i; j < in_order_.size(); ++j) {
-    const auto& s = in_order_[j];
-    if (!Authenticator::CheckAccess(who, s->owner()).ok()) continue;
-    if (!request.include_closed() && s->closed()) continue;
-    out.set_next_page_token(in_order_[i - 1]->id());
+    const Listed& s = in_order_[j];
+    if (!Authenticator::CheckAccess(who, s.owner()).ok()) continue;
+    if (!request.include_closed() && s.is_closed()) continue;
+    out.set_next_page_token(in_order_[i - 1].id());
     break;
   }
   return out;
@@ -341,15 +402,33 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
 
 std::vector<std::shared_ptr<ServerSession>> SessionRegistry::All() const {
   absl::ReaderMutexLock lock(&mu_);
-  return in_order_;
+  std::vector<std::shared_ptr<ServerSession>> out;
+  out.reserve(in_order_.size());
+  for (const Listed& s : in_order_) {
+    if (s.live) out.push_back(s.live);
+  }
+  return out;
+}
+
+std::map<std::pair<v1::PlannerKind, v1::SessionState>, int> SessionRegistry::Census() const {
+  absl::ReaderMutexLock lock(&mu_);
+  std::map<std::pair<v1::PlannerKind, v1::SessionState>, int> out;
+  for (const Listed& s : in_order_) {
+    if (s.closed) {
+      ++out[{s.closed->planner, v1::SESSION_STATE_CLOSED}];
+    } else {
+      ++out[{s.live->config().planner(), s.live->state()}];
+    }
+  }
+  return out;
 }
 
 int SessionRegistry::open_sessions(const Principal* who) const {
   absl::ReaderMutexLock lock(&mu_);
   int n = 0;
-  for (const auto& s : in_order_) {
-    if (who != nullptr && !Authenticator::CheckAccess(*who, s->owner()).ok()) continue;
-    n += s->closed() ? 0 : 1;
+  for (const Listed& s : in_order_) {
+    if (who != nullptr && !Authenticator::CheckAccess(*who, s.owner()).ok()) continue;
+    n += s.is_closed() ? 0 : 1;
   }
   return n;
 }

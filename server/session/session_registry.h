@@ -8,6 +8,13 @@
 // drops a copy whose session another replica took; a new session is written and released at
 // once, so that the replica its id routes to (x-ferret-session) takes it at its first call.
 //
+// A closed session is kept as its listing only (Closed): what ListSessions, the metrics and
+// eviction read, made at the close in a few allocations. A call that needs the session itself
+// (GetSession, a resent step, a watch) gets it read back from the store, as a restart would
+// (ServerSession::Restore of a closed row: one row and the last step). A closed ServerSession,
+// little as it keeps, is a kilobyte in dozens of allocations made over its life among other
+// sessions' trees, whose freed pages it keeps resident.
+//
 // Thread-safety: all methods may be called concurrently; sessions are shared with the RPCs
 // using them (a closed session stays valid for a call that still holds it).
 #pragma once
@@ -15,6 +22,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -75,11 +83,43 @@ class SessionRegistry {
   absl::StatusOr<v1::ListSessionsResponse> List(const Principal& who,
                                                 const v1::ListSessionsRequest& request) const;
 
+  // Session `id` was closed (ServerSession::Close): from now on it is kept as its listing.
+  // A call still holding the session keeps it as it is.
+  void Closed(const std::string& id) ABSL_LOCKS_EXCLUDED(mu_);
+
+  // The sessions held whole: every one but the closed ones kept as listings.
   std::vector<std::shared_ptr<ServerSession>> All() const;
+  // Sessions in memory (closed ones until evicted) by planner and state.
+  std::map<std::pair<v1::PlannerKind, v1::SessionState>, int> Census() const;
   // Sessions not closed: all of them, or those `who` may see.
   int open_sessions(const Principal* who = nullptr) const;
 
  private:
+  // A closed session as the registry keeps it (Closed).
+  struct ClosedListing {
+    std::string id;
+    std::string owner;
+    double closed_at = 0.0;
+    v1::PlannerKind planner = v1::PLANNER_KIND_UNSPECIFIED;
+    std::string session;  // its ferret.v1.Session at the close, serialized
+  };
+  // One session in memory: held whole (`live`) or as its listing (`closed`), never both.
+  struct Listed {
+    std::shared_ptr<ServerSession> live;
+    std::shared_ptr<const ClosedListing> closed;
+
+    const std::string& id() const { return live ? live->id() : closed->id; }
+    const std::string& owner() const { return live ? live->owner() : closed->owner; }
+    bool is_closed() const { return closed != nullptr || live->closed(); }
+    std::optional<double> closed_at() const {
+      return live ? live->closed_at() : std::optional<double>(closed->closed_at);
+    }
+    v1::Session Describe() const;
+  };
+  static std::shared_ptr<const ClosedListing> MakeListing(const ServerSession& s);
+  // A listed closed session read back from the store.
+  absl::StatusOr<std::shared_ptr<ServerSession>> Reopen(const std::string& id) const;
+
   // Drops the sessions closed more than evict_closed_after_seconds ago (checked at Create
   // and after a restore).
   void EvictClosedLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -91,6 +131,7 @@ class SessionRegistry {
   absl::StatusOr<std::shared_ptr<ServerSession>> CreateLocked(
       const Principal& who, const v1::CreateSessionRequest& request, const v1::SessionConfig& given,
       std::string config_bytes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Listed, as a listing when it is closed (a restored closed session).
   void RegisterLocked(std::shared_ptr<ServerSession> s) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void ForgetLocked(const std::string& id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // A CreateSession repeated with `existing`'s request id: the same session, or why not.
@@ -103,8 +144,8 @@ class SessionRegistry {
   const PerceptionSetup perception_;
   absl::Mutex takeover_mu_ ABSL_ACQUIRED_BEFORE(mu_);  // one take-over at a time
   mutable absl::Mutex mu_;                             // readers share it
-  std::map<std::string, std::shared_ptr<ServerSession>> by_id_ ABSL_GUARDED_BY(mu_);
-  std::vector<std::shared_ptr<ServerSession>> in_order_ ABSL_GUARDED_BY(mu_);  // creation order
+  std::map<std::string, Listed> by_id_ ABSL_GUARDED_BY(mu_);
+  std::vector<Listed> in_order_ ABSL_GUARDED_BY(mu_);  // creation order
   // (owner, request id) -> session id
   std::map<std::pair<std::string, std::string>, std::string> by_request_ ABSL_GUARDED_BY(mu_);
   std::set<std::string> evicted_ ABSL_GUARDED_BY(mu_);  // ids of closed sessions dropped

@@ -624,6 +624,20 @@ absl::StatusOr<std::vector<StoredSession>> PostgresSessionStore::LoadSessions() 
   return out;
 }
 
+absl::StatusOr<StoredSession> PostgresSessionStore::LoadSession(const std::string& id) {
+  std::optional<StoredSession> out;
+  absl::Status s = pool_->Run([&](pqxx::connection& c) {
+    pqxx::read_transaction t(c);
+    const pqxx::result r =
+        t.exec_params(fmt::format("SELECT {} FROM sessions WHERE id = $1", kSessionColumns), id);
+    if (!r.empty()) out = ReadSession(r[0]);
+    return absl::OkStatus();
+  });
+  if (!s.ok()) return s;
+  if (!out) return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+  return *std::move(out);
+}
+
 absl::StatusOr<std::optional<StoredSnapshot>> PostgresSessionStore::LoadSnapshot(
     const std::string& id) {
   std::optional<StoredSnapshot> out;

@@ -99,6 +99,9 @@ class SessionStore {
 
   // Every session, oldest first.
   virtual absl::StatusOr<std::vector<StoredSession>> LoadSessions() = 0;
+  // Session `id`'s row; NOT_FOUND when there is none. (This default reads every row; the
+  // stores read the one.)
+  virtual absl::StatusOr<StoredSession> LoadSession(const std::string& id);
   // The latest snapshot; nullopt before the first one.
   virtual absl::StatusOr<std::optional<StoredSnapshot>> LoadSnapshot(const std::string& id) = 0;
   // The steps after `sequence`, in order (the ones to redo on top of a snapshot).

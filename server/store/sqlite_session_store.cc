@@ -378,36 +378,56 @@ absl::Status SqliteSessionStore::InTransaction(const std::function<absl::Status(
   return s;
 }
 
+namespace {
+
+constexpr const char* kSessionColumns =
+    "SELECT id, owner, request_id, config, seed, state, outcome, created_at, updated_at, "
+    "next_sequence, steps, next_action_id, pending_override, restoring, failure FROM sessions";
+
+StoredSession ReadSession(Statement& st) {
+  StoredSession s;
+  s.id = st.Text(0);
+  s.owner = st.Text(1);
+  s.request_id = st.Text(2);
+  s.config = st.Text(3);
+  s.seed = static_cast<std::uint64_t>(st.Int(4));
+  s.state = static_cast<int>(st.Int(5));
+  s.outcome = static_cast<int>(st.Int(6));
+  s.created_at = st.Real(7);
+  s.updated_at = st.Real(8);
+  s.next_sequence = static_cast<std::uint64_t>(st.Int(9));
+  s.steps = static_cast<std::uint32_t>(st.Int(10));
+  s.next_action_id = static_cast<std::uint64_t>(st.Int(11));
+  s.pending_override = st.Text(12);
+  s.restore_attempts = static_cast<std::uint32_t>(st.Int(13));
+  s.failure = st.Text(14);
+  return s;
+}
+
+}  // namespace
+
 absl::StatusOr<std::vector<StoredSession>> SqliteSessionStore::LoadSessions() {
   absl::MutexLock lock(&mu_);
-  Statement st(db_,
-               "SELECT id, owner, request_id, config, seed, state, outcome, created_at, "
-               "updated_at, next_sequence, steps, next_action_id, pending_override, restoring, "
-               "failure FROM sessions ORDER BY created_at, id");
+  const std::string sql = std::string(kSessionColumns) + " ORDER BY created_at, id";
+  Statement st(db_, sql.c_str());
   if (absl::Status e = st.status(); !e.ok()) return e;
   std::vector<StoredSession> out;
   int rc = 0;
-  while ((rc = st.Step()) == SQLITE_ROW) {
-    StoredSession s;
-    s.id = st.Text(0);
-    s.owner = st.Text(1);
-    s.request_id = st.Text(2);
-    s.config = st.Text(3);
-    s.seed = static_cast<std::uint64_t>(st.Int(4));
-    s.state = static_cast<int>(st.Int(5));
-    s.outcome = static_cast<int>(st.Int(6));
-    s.created_at = st.Real(7);
-    s.updated_at = st.Real(8);
-    s.next_sequence = static_cast<std::uint64_t>(st.Int(9));
-    s.steps = static_cast<std::uint32_t>(st.Int(10));
-    s.next_action_id = static_cast<std::uint64_t>(st.Int(11));
-    s.pending_override = st.Text(12);
-    s.restore_attempts = static_cast<std::uint32_t>(st.Int(13));
-    s.failure = st.Text(14);
-    out.push_back(std::move(s));
-  }
+  while ((rc = st.Step()) == SQLITE_ROW) out.push_back(ReadSession(st));
   if (rc != SQLITE_DONE) return st.Error();
   return out;
+}
+
+absl::StatusOr<StoredSession> SqliteSessionStore::LoadSession(const std::string& id) {
+  absl::MutexLock lock(&mu_);
+  const std::string sql = std::string(kSessionColumns) + " WHERE id = ?1";
+  Statement st(db_, sql.c_str());
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, id);
+  const int rc = st.Step();
+  if (rc == SQLITE_ROW) return ReadSession(st);
+  if (rc != SQLITE_DONE) return st.Error();
+  return absl::NotFoundError("no session '" + id.substr(0, 64) + "'");
 }
 
 absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64_t sequence,

@@ -41,6 +41,7 @@ class SqliteSessionStore final : public SessionStore {
                             std::string_view snapshot) override;
   absl::Status UpdateSession(const StoredSession& session) override;
   absl::StatusOr<std::vector<StoredSession>> LoadSessions() override;
+  absl::StatusOr<StoredSession> LoadSession(const std::string& id) override;
   absl::StatusOr<std::optional<StoredSnapshot>> LoadSnapshot(const std::string& id) override;
   absl::StatusOr<std::vector<StoredStep>> LoadStepsAfter(const std::string& id,
                                                          std::uint64_t sequence) override;

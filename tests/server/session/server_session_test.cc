@@ -222,6 +222,54 @@ TEST_F(DeferredSnapshotTest, AClosedSessionStillDescribesItselfAndRefusesSteps) 
             absl::StatusCode::kFailedPrecondition);
 }
 
+// Once closed, a session is listed from what the registry kept at its close and read back
+// from the store for any call that needs it: the same answers as the session itself gave.
+TEST_F(DeferredSnapshotTest, AClosedSessionIsListedAndFoundAgainFromTheStore) {
+  OpenSession("closed_listed.db");
+  StepAndExecute(*session_, NextObservation());
+  const v1::Observation last = NextObservation();
+  const v1::StepReply answered = StepAndExecute(*session_, last);
+  ASSERT_TRUE(session_->Close().ok());
+  const v1::Session closed = session_->Describe();
+  registry_->Closed(session_->id());
+
+  EXPECT_TRUE(registry_->All().empty());  // nothing to checkpoint or wake
+  EXPECT_EQ(registry_->open_sessions(), 0);
+  const auto census = registry_->Census();
+  ASSERT_EQ(census.size(), 1u);
+  EXPECT_EQ(census.begin()->first,
+            std::make_pair(v1::PLANNER_KIND_GPOMCP, v1::SESSION_STATE_CLOSED));
+  v1::ListSessionsRequest list;
+  auto listed = registry_->List(Principal{}, list);
+  ASSERT_TRUE(listed.ok());
+  EXPECT_EQ(listed->sessions_size(), 0);
+  list.set_include_closed(true);
+  listed = registry_->List(Principal{}, list);
+  ASSERT_TRUE(listed.ok());
+  ASSERT_EQ(listed->sessions_size(), 1);
+  EXPECT_EQ(listed->sessions(0).SerializeAsString(), closed.SerializeAsString());
+
+  auto found = registry_->Find(Principal{}, session_->id());
+  ASSERT_TRUE(found.ok()) << found.status();
+  EXPECT_NE(found->get(), session_.get());
+  EXPECT_EQ((*found)->Describe().SerializeAsString(), closed.SerializeAsString());
+  EXPECT_EQ((*found)->SnapshotEvent().step().SerializeAsString(),
+            session_->SnapshotEvent().step().SerializeAsString());
+  EXPECT_EQ((*found)->SnapshotEvent().step().action().SerializeAsString(),
+            answered.action().SerializeAsString());
+  // Steps, resent or new, are refused as the session itself refuses them.
+  for (std::uint64_t sequence : {sequence_ - 1, sequence_}) {
+    const absl::Status refused = (*found)->Step(sequence, last, budget_, Context()).status();
+    EXPECT_EQ(refused, session_->Step(sequence, last, budget_, Context()).status());
+    EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition);
+  }
+  EXPECT_TRUE((*found)->Close().ok());  // closing again changes nothing
+  EXPECT_EQ((*found)->Describe().SerializeAsString(), closed.SerializeAsString());
+  EXPECT_EQ(
+      registry_->Find(Principal{"someone else", Role::kRobot}, session_->id()).status().code(),
+      absl::StatusCode::kPermissionDenied);
+}
+
 TEST_F(DeferredSnapshotTest, SessionsRestoredSideBySideComeBackInTheirOrder) {
   ASSERT_NO_FATAL_FAILURE(OpenSession("side-by-side.db"));
   std::vector<std::string> ids = {session_->id()};
