@@ -54,7 +54,7 @@ bool Authenticator::ShouldLogFailure(std::uint64_t* suppressed) const {
   return true;
 }
 
-absl::Status Authenticator::CheckAccess(const Principal& who, const std::string& owner) {
+absl::Status Authenticator::CheckAccess(const Principal& who, std::string_view owner) {
   if (who.role == Role::kOperator || who.name == owner) return absl::OkStatus();
   return absl::PermissionDeniedError(
       fmt::format("'{}' may only touch the sessions it created", who.name));

@@ -47,7 +47,7 @@ class Authenticator {
   // UNAUTHENTICATED when auth is on and it is missing, malformed or unknown.
   absl::StatusOr<Principal> Authenticate(std::string_view authorization) const;
   // PERMISSION_DENIED unless `who` may touch a session owned by `owner`.
-  static absl::Status CheckAccess(const Principal& who, const std::string& owner);
+  static absl::Status CheckAccess(const Principal& who, std::string_view owner);
 
   // Whether a failed authentication is logged now: the first in each second is, with the
   // number left unlogged since the last one in `*suppressed`.

@@ -116,29 +116,45 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Create(
   std::string config_bytes;
   completed.SerializeToString(&config_bytes);
 
-  std::string away;  // shared store: the request's session, created before, not held here
+  if (request.request_id().empty()) {
+    absl::MutexLock lock(&mu_);
+    return CreateLocked(who, request, given, std::move(config_bytes));
+  }
+  // A request id seen before: the session it made (SameRequest), found here or in the store.
+  const std::string key = RequestKey(who.name, request.request_id());
+  std::string made;  // that session's id
   {
     absl::MutexLock lock(&mu_);
-    if (!request.request_id().empty()) {
-      auto it = by_request_.find({who.name, request.request_id()});
-      if (it != by_request_.end()) {
-        auto live = by_id_.find(it->second);
-        if (live != by_id_.end() && live->second.live) {
-          return SameRequest(live->second.live, request, completed);
-        }
-        if (live == by_id_.end() && !store_->shared()) {
-          return absl::FailedPreconditionError(fmt::format(
-              "request_id '{}' created session {}, closed since and evicted from memory (its "
-              "step log is in the store)",
-              request.request_id(), it->second));
-        }
-        away = it->second;
-      }
+    auto it = by_request_.find(key);
+    if (it != by_request_.end()) {
+      const Listed& listed = *by_id_.at(it->second);
+      if (listed.live) return SameRequest(listed.live, request, completed);
+      made = it->second;  // closed: read back below
     }
-    if (away.empty()) return CreateLocked(who, request, given, std::move(config_bytes));
   }
-  // Released at its creation, or taken over since: from the store, as any call would.
-  auto existing = Find(who, away);
+  if (made.empty()) {
+    auto row = store_->FindRequest(who.name, request.request_id());
+    if (!row.ok()) return row.status();
+    absl::MutexLock lock(&mu_);
+    if (auto it = by_request_.find(key); it != by_request_.end()) {
+      made = it->second;  // made meanwhile by a call with the same request id
+    } else if (!row->has_value()) {
+      return CreateLocked(who, request, given, std::move(config_bytes));
+    } else if (store_->shared()) {
+      made = (*row)->id;  // released at its creation, or held by another replica
+    } else if ((*row)->state == v1::SESSION_STATE_CLOSED) {
+      return absl::FailedPreconditionError(fmt::format(
+          "request_id '{}' created session {}, closed since and evicted from memory (its "
+          "step log is in the store)",
+          request.request_id(), (*row)->id));
+    } else {
+      return absl::FailedPreconditionError(
+          fmt::format("request_id '{}' created session {}, which this server does not serve "
+                      "(its restore at start failed: see the server's log)",
+                      request.request_id(), (*row)->id));
+    }
+  }
+  auto existing = Find(who, made);
   if (!existing.ok()) return existing.status();
   return SameRequest(*std::move(existing), request, completed);
 }
@@ -169,8 +185,7 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::CreateLocked(
   std::shared_ptr<ServerSession> s = *std::move(session);
   if (store_->shared()) {
     // The replica the session's id routes to takes it over at its first call (cheap: nothing
-    // to re-execute yet).
-    if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
+    // to re-execute yet); a repeated request finds it in the store.
     store_->Release(s->id());
     return s;
   }
@@ -202,20 +217,29 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::SameRequest(
 v1::Session SessionRegistry::Listed::Describe() const {
   if (live) return live->Describe();
   v1::Session s;
-  s.ParseFromString(closed->session);
+  s.ParseFromArray(closed->session.data(), static_cast<int>(closed->session.size()));
   return s;
 }
 
-std::shared_ptr<const SessionRegistry::ClosedListing> SessionRegistry::MakeListing(
-    const ServerSession& s) {
-  auto listing = std::make_shared<ClosedListing>();
-  listing->id = s.id();
-  listing->owner = s.owner();
-  listing->closed_at = s.closed_at().value_or(0.0);
+std::string SessionRegistry::RequestKey(std::string_view owner, std::string_view request_id) {
+  std::string key(owner);
+  key.push_back('\0');  // owners are names from the token file: no NUL in them
+  key.append(request_id);
+  return key;
+}
+
+void SessionRegistry::MakeListingLocked(Listed& listed) {
+  const ServerSession& s = *listed.live;
+  ClosedListing& listing = listed.closed.emplace(&pool_);
+  listing.id = s.id();
+  listing.owner = s.owner();
+  listing.request_id = s.request_id();
+  listing.closed_at = s.closed_at().value_or(0.0);
   const v1::Session described = s.Describe();
-  listing->planner = described.config().planner();
-  described.SerializeToString(&listing->session);
-  return listing;
+  listing.planner = described.config().planner();
+  listing.session.resize(described.ByteSizeLong());
+  described.SerializeToArray(listing.session.data(), static_cast<int>(listing.session.size()));
+  listed.live.reset();
 }
 
 absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Reopen(
@@ -228,65 +252,78 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Reopen(
   return std::shared_ptr<ServerSession>(*std::move(restored));
 }
 
-void SessionRegistry::RegisterLocked(std::shared_ptr<ServerSession> s) {
-  if (!s->request_id().empty()) by_request_[{s->owner(), s->request_id()}] = s->id();
-  Listed listed;
-  if (s->closed()) {
-    listed.closed = MakeListing(*s);
-  } else {
-    listed.live = std::move(s);
+absl::Status SessionRegistry::NotHeld(const std::string& id) const {
+  absl::Status none = absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+  if (id.size() > 128) return none;
+  auto row = store_->LoadSession(id);
+  if (!row.ok()) return row.status().code() == absl::StatusCode::kNotFound ? none : row.status();
+  if (row->state == v1::SESSION_STATE_CLOSED) {
+    return absl::NotFoundError(
+        fmt::format("session '{}' was closed more than {} s ago and is no longer in memory (its "
+                    "step log is in the store)",
+                    id, limits_.evict_closed_after_seconds));
   }
-  by_id_[listed.id()] = listed;
-  in_order_.push_back(std::move(listed));
+  return absl::NotFoundError(fmt::format(
+      "session '{}' is in the store but not served: its restore at start failed (see the "
+      "server's log)",
+      id));
+}
+
+void SessionRegistry::RegisterLocked(std::shared_ptr<ServerSession> s) {
+  const bool closed = s->closed();
+  Listed& listed = in_order_.emplace_back();
+  listed.live = std::move(s);
+  if (closed) MakeListingLocked(listed);
+  const auto it = std::prev(in_order_.end());
+  by_id_.emplace(listed.id(), it);
+  if (!listed.request_id().empty()) {
+    by_request_.insert_or_assign(
+        std::pmr::string(RequestKey(listed.owner(), listed.request_id()), &pool_),
+        std::pmr::string(listed.id(), &pool_));
+  }
 }
 
 void SessionRegistry::Closed(const std::string& id) {
   absl::MutexLock lock(&mu_);
   auto it = by_id_.find(id);
-  if (it == by_id_.end() || !it->second.live || !it->second.live->closed()) return;
-  Listed listed;
-  listed.closed = MakeListing(*it->second.live);
-  // Sessions close in about the order they were created: looked for from the newest.
-  for (auto s = in_order_.rbegin(); s != in_order_.rend(); ++s) {
-    if (s->live == it->second.live) {
-      *s = listed;
-      break;
-    }
-  }
-  it->second = std::move(listed);
+  if (it == by_id_.end()) return;
+  Listed& listed = *it->second;
+  if (listed.live && listed.live->closed()) MakeListingLocked(listed);
 }
 
-void SessionRegistry::ForgetLocked(const std::string& id) {
-  if (by_id_.erase(id) == 0) return;
-  in_order_.erase(std::remove_if(in_order_.begin(), in_order_.end(),
-                                 [&](const Listed& s) { return s.id() == id; }),
-                  in_order_.end());
+void SessionRegistry::ForgetLocked(Order::iterator it) {
+  if (!it->request_id().empty()) {
+    auto request = by_request_.find(RequestKey(it->owner(), it->request_id()));
+    if (request != by_request_.end() && request->second == it->id()) by_request_.erase(request);
+  }
+  by_id_.erase(by_id_.find(it->id()));
+  in_order_.erase(it);
 }
 
 absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::Find(const Principal& who,
                                                                      const std::string& id) {
-  bool listed_closed = false;
+  enum class Next { kReopen, kNotHeld, kTakeOver } next = Next::kTakeOver;
   {
     absl::ReaderMutexLock lock(&mu_);
     auto it = by_id_.find(id);
     if (it != by_id_.end() && store_->Holds(id)) {
-      if (absl::Status s = Authenticator::CheckAccess(who, it->second.owner()); !s.ok()) {
-        return s;
-      }
-      if (it->second.live) return it->second.live;
-      listed_closed = true;
+      const Listed& listed = *it->second;
+      if (absl::Status s = Authenticator::CheckAccess(who, listed.owner()); !s.ok()) return s;
+      if (listed.live) return listed.live;
+      next = Next::kReopen;
     } else if (!store_->shared()) {
-      if (evicted_.count(id) > 0) {
-        return absl::NotFoundError(fmt::format(
-            "session '{}' was closed more than {} s ago and is no longer in memory (its step "
-            "log is in the store)",
-            id, limits_.evict_closed_after_seconds));
-      }
-      return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
+      next = Next::kNotHeld;
     }
   }
-  // Read back outside the lock: a row and a step from the store.
-  if (listed_closed) return Reopen(id);
+  // Outside the lock: each reads the store.
+  switch (next) {
+    case Next::kReopen:  // a closed session's listing: its row and last step
+      return Reopen(id);
+    case Next::kNotHeld:
+      return NotHeld(id);
+    case Next::kTakeOver:
+      break;
+  }
   return TakeOver(who, id);
 }
 
@@ -299,15 +336,14 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::TakeOver(const P
     absl::MutexLock lock(&mu_);
     auto it = by_id_.find(id);
     if (it != by_id_.end() && store_->Holds(id)) {  // taken over by a call before this one
-      if (absl::Status s = Authenticator::CheckAccess(who, it->second.owner()); !s.ok()) {
-        return s;
-      }
-      if (it->second.live) return it->second.live;
+      const Listed& listed = *it->second;
+      if (absl::Status s = Authenticator::CheckAccess(who, listed.owner()); !s.ok()) return s;
+      if (listed.live) return listed.live;
       listed_closed = true;
-    } else {
+    } else if (it != by_id_.end()) {
       // Another replica took it since: this copy is stale (calls holding it fail their
       // writes).
-      ForgetLocked(id);
+      ForgetLocked(it->second);
     }
   }
   if (listed_closed) return Reopen(id);
@@ -333,24 +369,11 @@ absl::StatusOr<std::shared_ptr<ServerSession>> SessionRegistry::TakeOver(const P
 void SessionRegistry::EvictClosedLocked() {
   const double now =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  auto due = [&](const Listed& s) {
-    const std::optional<double> closed = s.closed_at();
-    return closed && now - *closed >= limits_.evict_closed_after_seconds;
-  };
-  if (std::none_of(in_order_.begin(), in_order_.end(), due)) {
-    return;  // the common case: nothing to rebuild
+  for (auto it = in_order_.begin(); it != in_order_.end();) {
+    const std::optional<double> closed = it->closed_at();
+    const auto here = it++;
+    if (closed && now - *closed >= limits_.evict_closed_after_seconds) ForgetLocked(here);
   }
-  std::vector<Listed> kept;
-  kept.reserve(in_order_.size());
-  for (Listed& s : in_order_) {
-    if (!due(s)) {
-      kept.push_back(std::move(s));
-      continue;
-    }
-    by_id_.erase(s.id());
-    evicted_.insert(s.id());
-  }
-  in_order_ = std::move(kept);
 }
 
 // Bytes of sessions one ListSessions page holds at most (beyond its first session).
@@ -364,46 +387,44 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(
   }
   const std::size_t page = request.page_size() == 0 ? 50 : request.page_size();
   absl::ReaderMutexLock lock(&mu_);
-  std::size_t start = 0;
+  auto i = in_order_.begin();
   if (!request.page_token().empty()) {
     // The token is the id of the last session of the previous page.
-    auto it = std::find_if(in_order_.begin(), in_order_.end(),
-                           [&](const Listed& s) { return s.id() == request.page_token(); });
-    if (it == in_order_.end()) {
+    auto it = by_id_.find(request.page_token());
+    if (it == by_id_.end()) {
       return absl::InvalidArgumentError("page_token does not come from ListSessions");
     }
-    start = static_cast<std::size_t>(it - in_order_.begin()) + 1;
+    i = std::next(it->second);
   }
+  const auto visible = [&](const Listed& s) {
+    return Authenticator::CheckAccess(who, s.owner()).ok() &&
+           (request.include_closed() || !s.is_closed());
+  };
   v1::ListSessionsResponse out;
-  std::size_t i = start;
   std::size_t bytes = 0;
-  for (; i < in_order_.size() && static_cast<std::size_t>(out.sessions_size()) < page; ++i) {
-    const Listed& s = in_order_[i];
-    if (!Authenticator::CheckAccess(who, s.owner()).ok()) continue;
-    if (!request.include_closed() && s.is_closed()) continue;
-    v1::Session described = s.Describe();
+  std::string_view last;  // the last session looked at
+  for (; i != in_order_.end() && static_cast<std::size_t>(out.sessions_size()) < page; ++i) {
+    if (!visible(*i)) {
+      last = i->id();
+      continue;
+    }
+    v1::Session described = i->Describe();
     // A page ends before it outgrows kListPageBytes (configs carry target images), so that
     // the answer always fits a message; it holds one session at least.
     const std::size_t size = described.ByteSizeLong();
     if (out.sessions_size() > 0 && bytes + size > kListPageBytes) break;
     bytes += size;
     *out.add_sessions() = std::move(described);
+    last = i->id();
   }
   // More visible sessions after this page?
-  for (std::size_t j = i; j < in_order_.size(); ++j) {
-    const Listed& s = in_order_[j];
-    if (!Authenticator::CheckAccess(who, s.owner()).ok()) continue;
-    if (!request.include_closed() && s.is_closed()) continue;
-    out.set_next_page_token(in_order_[i - 1].id());
-    break;
-  }
+  if (std::any_of(i, in_order_.end(), visible)) out.set_next_page_token(std::string(last));
   return out;
 }
 
 std::vector<std::shared_ptr<ServerSession>> SessionRegistry::All() const {
   absl::ReaderMutexLock lock(&mu_);
   std::vector<std::shared_ptr<ServerSession>> out;
-  out.reserve(in_order_.size());
   for (const Listed& s : in_order_) {
     if (s.live) out.push_back(s.live);
   }

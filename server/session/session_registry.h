@@ -20,11 +20,13 @@
 #pragma once
 
 #include <cstdint>
+#include <list>
 #include <map>
 #include <memory>
+#include <memory_resource>
 #include <optional>
-#include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
@@ -35,6 +37,7 @@
 #include "server/convert/input_limits.h"
 #include "server/session/server_session.h"
 #include "server/store/session_store.h"
+#include "world/mapped_resource.h"
 
 namespace ferret::server {
 
@@ -95,30 +98,56 @@ class SessionRegistry {
   int open_sessions(const Principal* who = nullptr) const;
 
  private:
-  // A closed session as the registry keeps it (Closed).
+  // A closed session as the registry keeps it (Closed). Its strings live in the registry's
+  // pool, as do the containers' nodes.
   struct ClosedListing {
-    std::string id;
-    std::string owner;
+    explicit ClosedListing(std::pmr::memory_resource* memory)
+        : id(memory), owner(memory), request_id(memory), session(memory) {}
+    std::pmr::string id;
+    std::pmr::string owner;
+    std::pmr::string request_id;
     double closed_at = 0.0;
     v1::PlannerKind planner = v1::PLANNER_KIND_UNSPECIFIED;
-    std::string session;  // its ferret.v1.Session at the close, serialized
+    std::pmr::string session;  // its ferret.v1.Session at the close, serialized
   };
-  // One session in memory: held whole (`live`) or as its listing (`closed`), never both.
+  // One session in memory: held whole (`live`) or as its listing (`closed`), never both. Not
+  // copied: a copy's strings would leave the pool.
   struct Listed {
-    std::shared_ptr<ServerSession> live;
-    std::shared_ptr<const ClosedListing> closed;
+    Listed() = default;
+    Listed(const Listed&) = delete;
+    Listed& operator=(const Listed&) = delete;
 
-    const std::string& id() const { return live ? live->id() : closed->id; }
-    const std::string& owner() const { return live ? live->owner() : closed->owner; }
-    bool is_closed() const { return closed != nullptr || live->closed(); }
+    std::shared_ptr<ServerSession> live;
+    std::optional<ClosedListing> closed;
+
+    std::string_view id() const { return live ? std::string_view(live->id()) : closed->id; }
+    std::string_view owner() const {
+      return live ? std::string_view(live->owner()) : closed->owner;
+    }
+    std::string_view request_id() const {
+      return live ? std::string_view(live->request_id()) : closed->request_id;
+    }
+    bool is_closed() const { return closed.has_value() || live->closed(); }
     std::optional<double> closed_at() const {
       return live ? live->closed_at() : std::optional<double>(closed->closed_at);
     }
     v1::Session Describe() const;
   };
-  static std::shared_ptr<const ClosedListing> MakeListing(const ServerSession& s);
+  using Order = std::pmr::list<Listed>;
+  // Maps keyed by id (or owner and request id) looked up with any string.
+  struct ByView {
+    using is_transparent = void;
+    bool operator()(std::string_view a, std::string_view b) const { return a < b; }
+  };
+  static std::string RequestKey(std::string_view owner, std::string_view request_id);
+
+  // `listed` becomes the listing of its closed session.
+  void MakeListingLocked(Listed& listed) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // A listed closed session read back from the store.
   absl::StatusOr<std::shared_ptr<ServerSession>> Reopen(const std::string& id) const;
+  // NOT_FOUND for a session this server does not hold, saying why (evicted, never restored,
+  // none).
+  absl::Status NotHeld(const std::string& id) const ABSL_LOCKS_EXCLUDED(mu_);
 
   // Drops the sessions closed more than evict_closed_after_seconds ago (checked at Create
   // and after a restore).
@@ -133,7 +162,7 @@ class SessionRegistry {
       std::string config_bytes) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Listed, as a listing when it is closed (a restored closed session).
   void RegisterLocked(std::shared_ptr<ServerSession> s) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  void ForgetLocked(const std::string& id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void ForgetLocked(Order::iterator it) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // A CreateSession repeated with `existing`'s request id: the same session, or why not.
   static absl::StatusOr<std::shared_ptr<ServerSession>> SameRequest(
       std::shared_ptr<ServerSession> existing, const v1::CreateSessionRequest& request,
@@ -144,11 +173,17 @@ class SessionRegistry {
   const PerceptionSetup perception_;
   absl::Mutex takeover_mu_ ABSL_ACQUIRED_BEFORE(mu_);  // one take-over at a time
   mutable absl::Mutex mu_;                             // readers share it
-  std::map<std::string, Listed> by_id_ ABSL_GUARDED_BY(mu_);
-  std::vector<Listed> in_order_ ABSL_GUARDED_BY(mu_);  // creation order
-  // (owner, request id) -> session id
-  std::map<std::pair<std::string, std::string>, std::string> by_request_ ABSL_GUARDED_BY(mu_);
-  std::set<std::string> evicted_ ABSL_GUARDED_BY(mu_);  // ids of closed sessions dropped
+  // What the registry keeps lives in a pool of its own mapped blocks (world::MappedResource):
+  // records made while sessions run, which in malloc's heaps kept the pages of the sessions'
+  // freed memory resident. Allocated from only with mu_ held exclusively.
+  world::MappedResource upstream_;
+  std::pmr::unsynchronized_pool_resource pool_{&upstream_};
+  Order in_order_ ABSL_GUARDED_BY(mu_){&pool_};  // creation order
+  std::pmr::map<std::pmr::string, Order::iterator, ByView> by_id_ ABSL_GUARDED_BY(mu_){&pool_};
+  // RequestKey(owner, request id) -> session id, for the sessions listed here; the store
+  // answers for the others (SessionStore::FindRequest).
+  std::pmr::map<std::pmr::string, std::pmr::string, ByView> by_request_ ABSL_GUARDED_BY(mu_){
+      &pool_};
 };
 
 }  // namespace ferret::server

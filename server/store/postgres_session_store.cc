@@ -42,6 +42,8 @@ CREATE TABLE IF NOT EXISTS sessions (
   restoring INTEGER NOT NULL DEFAULT 0,
   failure TEXT NOT NULL DEFAULT ''
 );
+-- A repeated CreateSession finds the session its request id made (FindRequest).
+CREATE INDEX IF NOT EXISTS sessions_by_request ON sessions (owner, request_id);
 CREATE TABLE IF NOT EXISTS steps (
   session_id TEXT NOT NULL,
   sequence BIGINT NOT NULL,
@@ -636,6 +638,23 @@ absl::StatusOr<StoredSession> PostgresSessionStore::LoadSession(const std::strin
   if (!s.ok()) return s;
   if (!out) return absl::NotFoundError(fmt::format("no session '{}'", id.substr(0, 64)));
   return *std::move(out);
+}
+
+absl::StatusOr<std::optional<StoredSession>> PostgresSessionStore::FindRequest(
+    const std::string& owner, const std::string& request_id) {
+  std::optional<StoredSession> out;
+  absl::Status s = pool_->Run([&](pqxx::connection& c) {
+    pqxx::read_transaction t(c);
+    const pqxx::result r = t.exec_params(
+        fmt::format("SELECT {} FROM sessions WHERE owner = $1 AND request_id = $2 LIMIT 1",
+                    kSessionColumns),
+        owner, request_id);
+    out.reset();
+    if (!r.empty()) out = ReadSession(r[0]);
+    return absl::OkStatus();
+  });
+  if (!s.ok()) return s;
+  return out;
 }
 
 absl::StatusOr<std::optional<StoredSnapshot>> PostgresSessionStore::LoadSnapshot(

@@ -80,6 +80,8 @@ class PostgresSessionStore final : public SessionStore {
   absl::Status UpdateSession(const StoredSession& session) override;
   absl::StatusOr<std::vector<StoredSession>> LoadSessions() override;
   absl::StatusOr<StoredSession> LoadSession(const std::string& id) override;
+  absl::StatusOr<std::optional<StoredSession>> FindRequest(const std::string& owner,
+                                                           const std::string& request_id) override;
   absl::StatusOr<std::optional<StoredSnapshot>> LoadSnapshot(const std::string& id) override;
   absl::StatusOr<std::vector<StoredStep>> LoadStepsAfter(const std::string& id,
                                                          std::uint64_t sequence) override;

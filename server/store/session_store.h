@@ -102,6 +102,11 @@ class SessionStore {
   // Session `id`'s row; NOT_FOUND when there is none. (This default reads every row; the
   // stores read the one.)
   virtual absl::StatusOr<StoredSession> LoadSession(const std::string& id);
+  // The row of the session `owner` created with `request_id` (CreateSessionRequest's, not
+  // empty), nullopt when there is none. (This default reads every row; the stores look it up
+  // in an index.)
+  virtual absl::StatusOr<std::optional<StoredSession>> FindRequest(const std::string& owner,
+                                                                   const std::string& request_id);
   // The latest snapshot; nullopt before the first one.
   virtual absl::StatusOr<std::optional<StoredSnapshot>> LoadSnapshot(const std::string& id) = 0;
   // The steps after `sequence`, in order (the ones to redo on top of a snapshot).

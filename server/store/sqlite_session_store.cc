@@ -25,6 +25,8 @@ CREATE TABLE IF NOT EXISTS sessions (
   restoring INTEGER NOT NULL DEFAULT 0,
   failure TEXT NOT NULL DEFAULT ''
 );
+-- A repeated CreateSession finds the session its request id made (FindRequest).
+CREATE INDEX IF NOT EXISTS sessions_by_request ON sessions (owner, request_id);
 CREATE TABLE IF NOT EXISTS steps (
   session_id TEXT NOT NULL,
   sequence INTEGER NOT NULL,
@@ -428,6 +430,21 @@ absl::StatusOr<StoredSession> SqliteSessionStore::LoadSession(const std::string&
   if (rc == SQLITE_ROW) return ReadSession(st);
   if (rc != SQLITE_DONE) return st.Error();
   return absl::NotFoundError("no session '" + id.substr(0, 64) + "'");
+}
+
+absl::StatusOr<std::optional<StoredSession>> SqliteSessionStore::FindRequest(
+    const std::string& owner, const std::string& request_id) {
+  absl::MutexLock lock(&mu_);
+  const std::string sql =
+      std::string(kSessionColumns) + " WHERE owner = ?1 AND request_id = ?2 LIMIT 1";
+  Statement st(db_, sql.c_str());
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, owner);
+  st.Bind(2, request_id);
+  const int rc = st.Step();
+  if (rc == SQLITE_ROW) return std::optional<StoredSession>(ReadSession(st));
+  if (rc != SQLITE_DONE) return st.Error();
+  return std::nullopt;
 }
 
 absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64_t sequence,

@@ -243,6 +243,40 @@ TEST(HardeningConfigTest, ClosedSessionsAreEvictedFromMemory) {
   EXPECT_NE(st.error_message().find("no longer in memory"), std::string::npos)
       << st.error_message();
   EXPECT_EQ(GetSession(*stub, open.id()).state(), v1::SESSION_STATE_WAITING);
+
+  // A creation repeated with an evicted session's request id is answered from the store, also
+  // after a restart; a listed closed session's is the session itself.
+  const auto create = [&](const std::string& request_id, v1::Session* out) {
+    grpc::ClientContext c;
+    c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+    v1::CreateSessionRequest r;
+    *r.mutable_config() = client::SessionConfigFor(scene);
+    r.mutable_config()->set_seed(5);
+    r.set_request_id(request_id);
+    return stub->CreateSession(&c, r, out);
+  };
+  v1::Session first, again;
+  ASSERT_TRUE(create("robot-run-1", &first).ok());
+  ASSERT_EQ(CloseSession(*stub, first.id()), grpc::OK);
+  ASSERT_TRUE(create("robot-run-1", &again).ok());  // still listed
+  EXPECT_EQ(again.id(), first.id());
+  EXPECT_EQ(again.state(), v1::SESSION_STATE_CLOSED);
+  CreateSession(*stub, scene, 3);  // evicts it
+  for (int start = 0; start < 2; ++start) {
+    const grpc::Status repeated = create("robot-run-1", &again);
+    EXPECT_EQ(repeated.error_code(), grpc::FAILED_PRECONDITION) << repeated.error_message();
+    EXPECT_NE(repeated.error_message().find("evicted"), std::string::npos)
+        << repeated.error_message();
+    grpc::ClientContext c;
+    request.set_session_id(first.id());
+    const grpc::Status gone = stub->GetSession(&c, request, &got);
+    EXPECT_EQ(gone.error_code(), grpc::NOT_FOUND);
+    EXPECT_NE(gone.error_message().find("no longer in memory"), std::string::npos)
+        << gone.error_message();
+    server.Kill();
+    ASSERT_TRUE(server.Start()) << server.log();
+    stub = server.Stub();
+  }
 }
 
 // A failed authentication is logged with the peer and the reason, never with the token, and
