@@ -1,9 +1,13 @@
 #include "server/session/observation_packing.h"
 
+#include <google/protobuf/field_mask.pb.h>
+#include <google/protobuf/util/field_mask_util.h>
 #include <zstd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <string>
 
 namespace ferret::server {
 namespace {
@@ -75,18 +79,60 @@ std::uint32_t Word(const char* p) {
   return w;
 }
 
-// Every word XORed with the one `stride` words before it, then byte k of every word for
-// k = 0..3, then the bytes after the last whole word.
-std::string ToPlanes(std::string_view data, std::size_t stride) {
+// The planes of `data`: every word XORed with the one `stride` words before it, then byte k
+// of every word for k = 0..3, then the bytes after the last whole word. Appended to `out` as
+// u64 length + their zstd frame, compressed a slice of planes at a time: neither the planes
+// (a cloud's size) nor a bound-sized output buffer exist whole.
+void PutPlanes(std::string& out, std::string_view data, std::size_t stride) {
   const std::size_t words = data.size() / 4;
-  std::string out(data.size(), '\0');
-  for (std::size_t i = 0; i < words; ++i) {
-    std::uint32_t w = Word(data.data() + 4 * i);
-    if (i >= stride) w ^= Word(data.data() + 4 * (i - stride));
-    for (std::size_t k = 0; k < 4; ++k) out[k * words + i] = static_cast<char>(w >> (8 * k));
+  const std::size_t length_at = out.size();
+  PutU64(out, 0);  // the frame's length, once known
+  const std::size_t frame_at = out.size();
+  ZSTD_CCtx* cctx = ZSTD_createCCtx();
+  ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, 1);
+  ZSTD_CCtx_setPledgedSrcSize(cctx, data.size());  // the frame records its content size
+  constexpr std::size_t kSlice = std::size_t{64} << 10;
+  std::string slice;
+  slice.reserve(kSlice);
+  // Room for what a frame usually packs to (about half), grown by half when it packs to more.
+  out.resize(frame_at + data.size() / 2 + ZSTD_CStreamOutSize());
+  std::size_t written = frame_at;
+  const auto feed = [&](std::string_view in, ZSTD_EndDirective mode) {
+    ZSTD_inBuffer input{in.data(), in.size(), 0};
+    for (;;) {
+      if (out.size() - written < ZSTD_CStreamOutSize()) {
+        out.resize(std::max(out.size() * 3 / 2, written + ZSTD_CStreamOutSize()));
+      }
+      ZSTD_outBuffer output{out.data() + written, out.size() - written, 0};
+      const std::size_t left = ZSTD_compressStream2(cctx, &output, &input, mode);
+      written += output.pos;
+      // Errors cannot happen with a valid level and context; an empty frame shows one.
+      if (ZSTD_isError(left)) return false;
+      if (mode == ZSTD_e_end ? left == 0 : input.pos == input.size) return true;
+    }
+  };
+  bool ok = true;
+  const char* d = data.data();
+  for (std::size_t k = 0; k < 4 && ok; ++k) {
+    for (std::size_t begin = 0; begin < words && ok; begin += kSlice) {
+      const std::size_t end = std::min(words, begin + kSlice);
+      slice.resize(end - begin);
+      char* plane = slice.data() - begin;
+      std::size_t i = begin;
+      for (; i < std::min(end, stride); ++i)
+        plane[i] = static_cast<char>(Word(d + 4 * i) >> (8 * k));
+      for (; i < end; ++i) {
+        plane[i] = static_cast<char>((Word(d + 4 * i) ^ Word(d + 4 * (i - stride))) >> (8 * k));
+      }
+      ok = feed(slice, ZSTD_e_continue);
+    }
   }
-  std::memcpy(out.data() + 4 * words, data.data() + 4 * words, data.size() - 4 * words);
-  return out;
+  ok = ok && feed(data.substr(4 * words), ZSTD_e_end);
+  ZSTD_freeCCtx(cctx);
+  if (!ok) written = frame_at;
+  out.resize(written);
+  const std::uint64_t n = written - frame_at;
+  std::memcpy(out.data() + length_at, &n, sizeof(n));
 }
 
 std::string FromPlanes(std::string_view planes, std::size_t stride) {
@@ -104,6 +150,38 @@ std::string FromPlanes(std::string_view planes, std::size_t stride) {
   return out;
 }
 
+// The paths of `message`'s fields under `prefix`, into the messages of a sensor frame that are
+// set, but for the bulk `data` of its cloud, depth image and image.
+void FramePaths(const google::protobuf::Message& message, const std::string& prefix, bool in_frame,
+                google::protobuf::FieldMask* mask) {
+  const google::protobuf::Descriptor* d = message.GetDescriptor();
+  const google::protobuf::Reflection* r = message.GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const google::protobuf::FieldDescriptor* f = d->field(i);
+    if (in_frame && f->name() == "data") continue;
+    const bool singular_message =
+        f->type() == google::protobuf::FieldDescriptor::TYPE_MESSAGE && !f->is_repeated();
+    // A path to an unset message would set it (a frame's cloud or depth image tells which it
+    // carries).
+    if (singular_message && !r->HasField(message, f)) continue;
+    if (singular_message && (in_frame || f->message_type() == v1::SensorFrame::descriptor())) {
+      FramePaths(r->GetMessage(message, f), prefix + f->name() + ".", true, mask);
+    } else {
+      mask->add_paths(prefix + f->name());
+    }
+  }
+}
+
+// The observation without its frame's bulk data (what is compressed apart), copied field by
+// field: a copy of the whole would first copy megabytes.
+v1::Observation WithoutBulk(const v1::Observation& observation) {
+  google::protobuf::FieldMask mask;
+  FramePaths(observation, "", false, &mask);
+  v1::Observation rest;
+  google::protobuf::util::FieldMaskUtil::MergeMessageTo(observation, mask, {}, &rest);
+  return rest;
+}
+
 bool IsRaw(v1::Image::Encoding e) {
   return e != v1::Image::ENCODING_PNG && e != v1::Image::ENCODING_JPEG;
 }
@@ -119,20 +197,13 @@ std::string PackObservation(const v1::Observation& observation) {
     return out;
   }
   const v1::SensorFrame& frame = observation.sensor_frame();
-  v1::Observation rest = observation;
-  if (frame.has_depth()) {
-    rest.mutable_sensor_frame()->mutable_depth()->clear_data();
-  } else {
-    rest.mutable_sensor_frame()->mutable_cloud()->clear_data();
-  }
-  if (frame.has_image()) rest.mutable_sensor_frame()->mutable_image()->clear_data();
   out.push_back(kFrame);
-  PutBytes(out, rest.SerializeAsString());
+  PutBytes(out, WithoutBulk(observation).SerializeAsString());
   if (frame.has_depth()) {
     PutBytes(out, IsRaw(frame.depth().encoding()) ? Compress(frame.depth().data())
                                                   : frame.depth().data());
   } else {
-    PutBytes(out, Compress(ToPlanes(frame.cloud().data(), Stride(frame.cloud().encoding()))));
+    PutPlanes(out, frame.cloud().data(), Stride(frame.cloud().encoding()));
   }
   const bool compress_image = frame.has_image() && IsRaw(frame.image().encoding());
   out.push_back(compress_image ? 1 : 0);

@@ -60,6 +60,24 @@ TEST(ObservationPackingTest, AFrameComesBackByteForByteInLessThanHalfItsSize) {
   }
 }
 
+// The frame's other fields come back as they were sent: those set, and only those.
+TEST(ObservationPackingTest, AFrameComesBackWithTheFieldsItHadAndNoOthers) {
+  v1::Observation frame = DepthFrame(false);
+  frame.clear_robot();
+  frame.mutable_sensor_frame()->clear_camera_pose();
+  frame.mutable_sensor_frame()->mutable_intrinsics()->set_fx(525.0);
+  // A cloud whose bytes are not whole words (refused later by the conversion, stored as sent).
+  frame.mutable_sensor_frame()->mutable_cloud()->mutable_data()->append("xyz");
+  auto back = UnpackObservation(PackObservation(frame));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->SerializeAsString(), frame.SerializeAsString());
+  EXPECT_FALSE(back->has_robot());
+  EXPECT_FALSE(back->sensor_frame().has_camera_pose());
+  EXPECT_FALSE(back->sensor_frame().has_depth());
+  EXPECT_FALSE(back->sensor_frame().has_image());
+  EXPECT_EQ(back->sensor_frame().intrinsics().fx(), 525.0);
+}
+
 TEST(ObservationPackingTest, AFrameSentAsADepthImageComesBackAsItWasSent) {
   // The same frame with its geometry as a depth image (raw millimetres, then a PNG): unpacked,
   // it has the depth image and no cloud, as the robot sent it.
