@@ -116,6 +116,23 @@ absl::Status WithRetries(const RobotSessionOptions& options,
   }
 }
 
+// Holds `observation` in `message` without copying it (a sensor frame is megabytes, and the
+// message is serialized, not changed) until the guard goes, which is before `message` does.
+class BorrowedObservation {
+ public:
+  BorrowedObservation(v1::ObservationMessage* message, const v1::Observation& observation)
+      : message_(message) {
+    // Read only: serialization does not change it.
+    message_->unsafe_arena_set_allocated_observation(const_cast<v1::Observation*>(&observation));
+  }
+  ~BorrowedObservation() { (void)message_->unsafe_arena_release_observation(); }
+  BorrowedObservation(const BorrowedObservation&) = delete;
+  BorrowedObservation& operator=(const BorrowedObservation&) = delete;
+
+ private:
+  v1::ObservationMessage* message_;
+};
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<RobotSession>> RobotSession::Create(
@@ -228,7 +245,7 @@ absl::StatusOr<v1::StepReply> RobotSession::Step(const v1::Observation& observat
   v1::RobotMessage message;
   v1::ObservationMessage* m = message.mutable_observation();
   m->set_sequence(next_sequence_);
-  *m->mutable_observation() = observation;
+  const BorrowedObservation borrowed(m, observation);
   *m->mutable_budget() = budget;
   double budget_seconds =
       budget.seconds() > 0.0 ? budget.seconds() : session_.config().default_budget().seconds();
@@ -255,7 +272,7 @@ absl::Status RobotSession::SendAndDrop(const v1::Observation& observation,
   v1::RobotMessage message;
   v1::ObservationMessage* m = message.mutable_observation();
   m->set_sequence(next_sequence_);
-  *m->mutable_observation() = observation;
+  const BorrowedObservation borrowed(m, observation);
   *m->mutable_budget() = budget;
   v1::ServerMessage lost;
   const bool answered = stream_->Write(message) && stream_->Read(&lost);
