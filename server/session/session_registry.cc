@@ -270,6 +270,8 @@ absl::Status SessionRegistry::NotHeld(const std::string& id) const {
 }
 
 void SessionRegistry::RegisterLocked(std::shared_ptr<ServerSession> s) {
+  // Registered again (a session taken over anew): the new copy replaces the stale entry.
+  if (auto old = by_id_.find(s->id()); old != by_id_.end()) ForgetLocked(old->second);
   const bool closed = s->closed();
   Listed& listed = in_order_.emplace_back();
   listed.live = std::move(s);
