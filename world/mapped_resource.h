@@ -2,8 +2,9 @@
 // its own (whole multiples of world::kMinMappedBytes) and unmapped when freed. The upstream of
 // a std::pmr pool for long-lived small records made while a busy server runs (the session
 // registry's listings): in malloc's heaps each such record lands in a page that a session's
-// freed memory left, and keeps it resident (a closed session's listing of 1.6 KB kept 8 KB of
-// RSS); in the pool's own blocks they pack together. Pages of a block are resident only once
+// freed memory left, and keeps it resident (430 closed sessions' listings of ~1.6 KB kept the
+// server at 1.10 of its start RSS, 1.07-1.08 in the pool); in the pool's own blocks they pack
+// together. Pages of a block are resident only once
 // touched, so the rounding costs address space, not memory.
 //
 // Thread-safety: stateless; allocations from any thread (a pool over it is not thread-safe).
@@ -11,6 +12,7 @@
 
 #include <cstddef>
 #include <memory_resource>
+#include <new>
 
 #include "world/page_allocator.h"
 

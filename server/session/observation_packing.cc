@@ -117,12 +117,14 @@ void PutPlanes(std::string& out, std::string_view data, std::size_t stride) {
     for (std::size_t begin = 0; begin < words && ok; begin += kSlice) {
       const std::size_t end = std::min(words, begin + kSlice);
       slice.resize(end - begin);
-      char* plane = slice.data() - begin;
+      char* plane = slice.data();  // words begin..end
       std::size_t i = begin;
-      for (; i < std::min(end, stride); ++i)
-        plane[i] = static_cast<char>(Word(d + 4 * i) >> (8 * k));
+      for (; i < std::min(end, stride); ++i) {
+        plane[i - begin] = static_cast<char>(Word(d + 4 * i) >> (8 * k));
+      }
       for (; i < end; ++i) {
-        plane[i] = static_cast<char>((Word(d + 4 * i) ^ Word(d + 4 * (i - stride))) >> (8 * k));
+        plane[i - begin] =
+            static_cast<char>((Word(d + 4 * i) ^ Word(d + 4 * (i - stride))) >> (8 * k));
       }
       ok = feed(slice, ZSTD_e_continue);
     }

@@ -12,8 +12,8 @@
 // eviction read, made at the close in a few allocations. A call that needs the session itself
 // (GetSession, a resent step, a watch) gets it read back from the store, as a restart would
 // (ServerSession::Restore of a closed row: one row and the last step). A closed ServerSession,
-// little as it keeps, is a kilobyte in dozens of allocations made over its life among other
-// sessions' trees, whose freed pages it keeps resident.
+// little as it keeps, is ~4.7 KB in dozens of allocations made over its life among other
+// sessions' trees, whose freed pages it keeps resident (~10 KB of RSS each).
 //
 // Thread-safety: all methods may be called concurrently; sessions are shared with the RPCs
 // using them (a closed session stays valid for a call that still holds it).
