@@ -40,10 +40,20 @@ CREATE TABLE IF NOT EXISTS steps (
   redo BLOB NOT NULL DEFAULT x'',
   PRIMARY KEY (session_id, sequence)
 );
+-- `parts` 0: the snapshot is `bytes`; otherwise it is the `parts` rows of snapshot_parts with
+-- its session and sequence, in order (SaveSnapshot).
 CREATE TABLE IF NOT EXISTS snapshots (
   session_id TEXT PRIMARY KEY,
   bytes BLOB NOT NULL,
-  sequence INTEGER NOT NULL DEFAULT 0
+  sequence INTEGER NOT NULL DEFAULT 0,
+  parts INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE IF NOT EXISTS snapshot_parts (
+  session_id TEXT NOT NULL,
+  sequence INTEGER NOT NULL,
+  part INTEGER NOT NULL,
+  bytes BLOB NOT NULL,
+  PRIMARY KEY (session_id, sequence, part)
 );
 CREATE TABLE IF NOT EXISTS step_frames (
   session_id TEXT NOT NULL,
@@ -70,8 +80,10 @@ class Statement {
   void Bind(int i, const std::string& text) {
     sqlite3_bind_text(stmt_, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
   }
+  // An empty view is an empty blob (SQLite binds a null pointer as NULL).
   void BindBlob(int i, std::string_view bytes) {
-    sqlite3_bind_blob64(stmt_, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
+    sqlite3_bind_blob64(stmt_, i, bytes.data() != nullptr ? bytes.data() : "", bytes.size(),
+                        SQLITE_TRANSIENT);
   }
   void Bind(int i, std::int64_t v) { sqlite3_bind_int64(stmt_, i, v); }
   void Bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); }
@@ -160,7 +172,10 @@ absl::StatusOr<std::unique_ptr<SqliteSessionStore>> SqliteSessionStore::Open(
   for (const char* sql :
        {"PRAGMA journal_mode=WAL;", "PRAGMA synchronous=FULL;", "PRAGMA wal_autocheckpoint=0;",
         // the WAL file is cut back to this after a checkpoint
-        "PRAGMA journal_size_limit=67108864;", kSchema}) {
+        "PRAGMA journal_size_limit=67108864;",
+        // Debian builds SQLite to overwrite what is deleted: every snapshot part and frame the
+        // store deletes would be written again as zeros (a 256 KiB part: 10 ms of writes).
+        "PRAGMA secure_delete=FAST;", kSchema}) {
     if (absl::Status s = store->Exec(sql); !s.ok()) {
       return absl::UnavailableError(
           fmt::format("cannot open store '{}': {}", path, std::string(s.message())));
@@ -247,27 +262,24 @@ absl::Status SqliteSessionStore::Migrate() {
       return s;
     }
   }
+  if (!has_column("snapshots", "parts")) {
+    if (absl::Status s = Exec("ALTER TABLE snapshots ADD COLUMN parts INTEGER NOT NULL DEFAULT 0;");
+        !s.ok()) {
+      return s;
+    }
+  }
   return absl::OkStatus();
 }
 
 absl::Status SqliteSessionStore::WriteSnapshot(const std::string& id, std::uint64_t sequence,
                                                std::string_view snapshot) {
-  Statement st(db_,
-               "INSERT INTO snapshots (session_id, sequence, bytes) VALUES (?1, ?2, ?3) "
-               "ON CONFLICT (session_id) DO UPDATE SET sequence = excluded.sequence, "
-               "bytes = excluded.bytes WHERE excluded.sequence > snapshots.sequence");
-  if (absl::Status e = st.status(); !e.ok()) return e;
-  st.Bind(1, id);
-  st.Bind(2, static_cast<std::int64_t>(sequence));
-  st.BindBlob(3, snapshot);
-  if (st.Step() != SQLITE_DONE) return st.Error();
-  // The redo records and frames the stored snapshot covers are never read again; a sensor
-  // step's frame is megabytes.
-  for (const char* sql :
-       {"UPDATE steps SET redo = x'' WHERE session_id = ?1 AND length(redo) > 0 AND sequence <= "
-        "(SELECT sequence FROM snapshots WHERE session_id = ?1)",
-        "DELETE FROM step_frames WHERE session_id = ?1 AND sequence <= (SELECT sequence FROM "
-        "snapshots WHERE session_id = ?1)"}) {
+  if (absl::Status s = PointSnapshot(id, sequence, snapshot, 0); !s.ok()) return s;
+  // The frames and parts the stored snapshot covers are never read again; a sensor step's
+  // frame is megabytes.
+  for (const char* sql : {"DELETE FROM step_frames WHERE session_id = ?1 AND sequence <= (SELECT "
+                          "sequence FROM snapshots WHERE session_id = ?1)",
+                          "DELETE FROM snapshot_parts WHERE session_id = ?1 AND sequence < (SELECT "
+                          "sequence FROM snapshots WHERE session_id = ?1)"}) {
     Statement drop(db_, sql);
     if (absl::Status e = drop.status(); !e.ok()) return e;
     drop.Bind(1, id);
@@ -447,26 +459,124 @@ absl::StatusOr<std::optional<StoredSession>> SqliteSessionStore::FindRequest(
   return std::nullopt;
 }
 
+absl::Status SqliteSessionStore::PointSnapshot(const std::string& id, std::uint64_t sequence,
+                                               std::string_view bytes, std::size_t parts) {
+  Statement st(db_,
+               "INSERT INTO snapshots (session_id, sequence, bytes, parts) VALUES (?1, ?2, ?3, ?4) "
+               "ON CONFLICT (session_id) DO UPDATE SET sequence = excluded.sequence, "
+               "bytes = excluded.bytes, parts = excluded.parts "
+               "WHERE excluded.sequence > snapshots.sequence");
+  if (absl::Status e = st.status(); !e.ok()) return e;
+  st.Bind(1, id);
+  st.Bind(2, static_cast<std::int64_t>(sequence));
+  st.BindBlob(3, bytes);
+  st.Bind(4, static_cast<std::int64_t>(parts));
+  if (st.Step() != SQLITE_DONE) return st.Error();
+  // The redo records the stored snapshot covers are never read again.
+  Statement drop(db_,
+                 "UPDATE steps SET redo = x'' WHERE session_id = ?1 AND length(redo) > 0 AND "
+                 "sequence <= (SELECT sequence FROM snapshots WHERE session_id = ?1)");
+  if (absl::Status e = drop.status(); !e.ok()) return e;
+  drop.Bind(1, id);
+  if (drop.Step() != SQLITE_DONE) return drop.Error();
+  return absl::OkStatus();
+}
+
 absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64_t sequence,
                                               std::string_view snapshot) {
-  absl::MutexLock lock(&mu_);
-  return InTransaction(
-      [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return WriteSnapshot(id, sequence, snapshot); });
+  if (snapshot.size() <= kSnapshotPartBytes) {
+    absl::MutexLock lock(&mu_);
+    return InTransaction(
+        [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return WriteSnapshot(id, sequence, snapshot); });
+  }
+  // In parts, each its own transaction, so that a step's commit waits for one part at most
+  // (not for megabytes); the row points to them once all are stored. Parts of a write that
+  // never got that far are at a sequence the row does not name: unread, and deleted by a later
+  // snapshot.
+  const std::size_t parts = (snapshot.size() + kSnapshotPartBytes - 1) / kSnapshotPartBytes;
+  for (std::size_t i = 0; i < parts; ++i) {
+    absl::MutexLock lock(&mu_);
+    Statement st(db_,
+                 "INSERT OR REPLACE INTO snapshot_parts (session_id, sequence, part, bytes) "
+                 "VALUES (?1, ?2, ?3, ?4)");
+    if (absl::Status e = st.status(); !e.ok()) return e;
+    st.Bind(1, id);
+    st.Bind(2, static_cast<std::int64_t>(sequence));
+    st.Bind(3, static_cast<std::int64_t>(i));
+    st.BindBlob(4, snapshot.substr(i * kSnapshotPartBytes, kSnapshotPartBytes));
+    if (st.Step() != SQLITE_DONE) return st.Error();
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    if (absl::Status s = InTransaction([&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+          return PointSnapshot(id, sequence, {}, parts);
+        });
+        !s.ok()) {
+      return s;
+    }
+  }
+  // What the stored snapshot covers, a row per transaction for the same reason (an older
+  // snapshot's parts, the frames of the steps before it; this one's parts when a newer one
+  // was stored meanwhile).
+  if (absl::Status s = DeleteEach(id,
+                                  "SELECT rowid FROM step_frames WHERE session_id = ?1 AND "
+                                  "sequence <= (SELECT sequence FROM snapshots WHERE session_id "
+                                  "= ?1) LIMIT 1",
+                                  "step_frames");
+      !s.ok()) {
+    return s;
+  }
+  return DeleteEach(id,
+                    "SELECT rowid FROM snapshot_parts WHERE session_id = ?1 AND sequence < (SELECT "
+                    "sequence FROM snapshots WHERE session_id = ?1) LIMIT 1",
+                    "snapshot_parts");
+}
+
+absl::Status SqliteSessionStore::DeleteEach(const std::string& id, const char* select_one,
+                                            const char* table) {
+  const std::string sql = fmt::format("DELETE FROM {} WHERE rowid = ({})", table, select_one);
+  while (true) {
+    absl::MutexLock lock(&mu_);
+    Statement st(db_, sql.c_str());
+    if (absl::Status e = st.status(); !e.ok()) return e;
+    st.Bind(1, id);
+    if (st.Step() != SQLITE_DONE) return st.Error();
+    if (sqlite3_changes(db_) == 0) return absl::OkStatus();
+  }
 }
 
 absl::StatusOr<std::optional<StoredSnapshot>> SqliteSessionStore::LoadSnapshot(
     const std::string& id) {
   absl::MutexLock lock(&mu_);
-  Statement st(db_, "SELECT sequence, bytes FROM snapshots WHERE session_id = ?1");
+  Statement st(db_, "SELECT sequence, bytes, parts FROM snapshots WHERE session_id = ?1");
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, id);
   const int rc = st.Step();
-  if (rc == SQLITE_ROW) {
-    return std::optional<StoredSnapshot>(
-        StoredSnapshot{static_cast<std::uint64_t>(st.Int(0)), st.Text(1)});
+  if (rc == SQLITE_DONE) return std::optional<StoredSnapshot>();
+  if (rc != SQLITE_ROW) return st.Error();
+  StoredSnapshot snapshot{static_cast<std::uint64_t>(st.Int(0)), st.Text(1)};
+  const std::int64_t parts = st.Int(2);
+  if (parts == 0) return std::optional<StoredSnapshot>(std::move(snapshot));
+  Statement read(db_,
+                 "SELECT part, bytes FROM snapshot_parts WHERE session_id = ?1 AND sequence = ?2 "
+                 "AND part < ?3 ORDER BY part");
+  if (absl::Status e = read.status(); !e.ok()) return e;
+  read.Bind(1, id);
+  read.Bind(2, static_cast<std::int64_t>(snapshot.sequence));
+  read.Bind(3, parts);
+  std::int64_t next = 0;
+  int step = 0;
+  while ((step = read.Step()) == SQLITE_ROW && read.Int(0) == next) {
+    snapshot.bytes += read.Text(1);
+    ++next;
   }
-  if (rc != SQLITE_DONE) return st.Error();
-  return std::optional<StoredSnapshot>();
+  if (step != SQLITE_ROW && step != SQLITE_DONE) return read.Error();
+  if (next != parts) {
+    return absl::DataLossError(
+        fmt::format("store: the snapshot of session {} after step {} has {} of its {} parts", id,
+                    snapshot.sequence, next, parts));
+  }
+  return std::optional<StoredSnapshot>(std::move(snapshot));
 }
 
 absl::StatusOr<std::optional<StoredStep>> SqliteSessionStore::LoadLastStep(const std::string& id) {
@@ -500,17 +610,21 @@ absl::StatusOr<std::vector<StoredStep>> SqliteSessionStore::LoadStepsAfter(const
 }
 
 absl::Status SqliteSessionStore::DropSnapshot(const std::string& id) {
-  absl::MutexLock lock(&mu_);
-  return InTransaction([&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    for (const char* sql : {"DELETE FROM snapshots WHERE session_id = ?1",
-                            "DELETE FROM step_frames WHERE session_id = ?1"}) {
-      Statement st(db_, sql);
-      if (absl::Status e = st.status(); !e.ok()) return e;
-      st.Bind(1, id);
-      if (st.Step() != SQLITE_DONE) return st.Error();
-    }
-    return absl::OkStatus();
-  });
+  {
+    absl::MutexLock lock(&mu_);
+    Statement st(db_, "DELETE FROM snapshots WHERE session_id = ?1");
+    if (absl::Status e = st.status(); !e.ok()) return e;
+    st.Bind(1, id);
+    if (st.Step() != SQLITE_DONE) return st.Error();
+  }
+  // Unread from now on; a row per transaction (SaveSnapshot).
+  if (absl::Status s = DeleteEach(id, "SELECT rowid FROM step_frames WHERE session_id = ?1 LIMIT 1",
+                                  "step_frames");
+      !s.ok()) {
+    return s;
+  }
+  return DeleteEach(id, "SELECT rowid FROM snapshot_parts WHERE session_id = ?1 LIMIT 1",
+                    "snapshot_parts");
 }
 
 absl::Status SqliteSessionStore::SaveFrame(const std::string& id, std::uint64_t sequence,

@@ -149,6 +149,100 @@ TEST(SqliteSessionStoreTest, FramesStoredApartComeWithTheirStepsUntilASnapshotCo
   EXPECT_EQ((*steps)[0].frame, "");
 }
 
+// Rows of `table` for session s-1, read through a connection of its own.
+int RowsOf(const std::string& path, const std::string& table) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  const std::string sql = "SELECT count(*) FROM " + table + " WHERE session_id = 's-1'";
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr), SQLITE_OK);
+  EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
+  const int n = sqlite3_column_int(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return n;
+}
+
+// Bytes of every value, zeros included, `size` long.
+std::string Noise(std::size_t size, unsigned seed) {
+  std::string out(size, '\0');
+  for (std::size_t i = 0; i < size; ++i) {
+    seed = seed * 1103515245u + 12345u;
+    out[i] = static_cast<char>(seed >> 23);
+  }
+  return out;
+}
+
+TEST(SqliteSessionStoreTest, ALargeSnapshotIsStoredInPartsAndComesBackWhole) {
+  const std::string path = TempStore("store-parts.db");
+  auto store = SqliteSessionStore::Open(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  StoredSession row;
+  row.id = "s-1";
+  ASSERT_TRUE((*store)->CreateSession(row).ok());
+  StoredStep step;
+  step.redo = "record";
+  for (std::uint64_t seq = 1; seq <= 4; ++seq) {
+    ASSERT_TRUE((*store)->SaveFrame("s-1", seq, "frame " + std::to_string(seq)).ok());
+    step.sequence = seq;
+    ASSERT_TRUE((*store)->CommitStep(row, step, std::nullopt).ok());
+  }
+  const std::string first = Noise(1'100'000, 1);  // five parts of 256 KiB
+  const absl::Status saved = (*store)->SaveSnapshot("s-1", 2, first);
+  ASSERT_TRUE(saved.ok()) << saved;
+  auto loaded = (*store)->LoadSnapshot("s-1");
+  ASSERT_TRUE(loaded.ok() && loaded->has_value()) << loaded.status();
+  EXPECT_EQ((*loaded)->sequence, 2u);
+  EXPECT_TRUE((*loaded)->bytes == first);
+  EXPECT_EQ(RowsOf(path, "snapshot_parts"), 5);
+  // What it covers is gone, the rest stays.
+  auto steps = (*store)->LoadStepsAfter("s-1", 0);
+  ASSERT_TRUE(steps.ok());
+  ASSERT_EQ(steps->size(), 4u);
+  EXPECT_EQ((*steps)[1].frame, "");
+  EXPECT_TRUE((*steps)[1].redo.empty());
+  EXPECT_EQ((*steps)[2].frame, "frame 3");
+  EXPECT_EQ((*steps)[2].redo, "record");
+
+  // A newer one replaces it and takes its parts away; a late older one changes nothing and
+  // leaves nothing behind.
+  const std::string second = Noise(600'000, 2);
+  ASSERT_TRUE((*store)->SaveSnapshot("s-1", 3, second).ok());
+  const absl::Status late = (*store)->SaveSnapshot("s-1", 2, first);
+  ASSERT_TRUE(late.ok()) << late;
+  loaded = (*store)->LoadSnapshot("s-1");
+  ASSERT_TRUE(loaded.ok() && loaded->has_value());
+  EXPECT_EQ((*loaded)->sequence, 3u);
+  EXPECT_TRUE((*loaded)->bytes == second);
+  EXPECT_EQ(RowsOf(path, "snapshot_parts"), 3);
+  EXPECT_EQ(RowsOf(path, "step_frames"), 1);  // step 4's
+
+  // Parts of a write that stopped half-way (a crash) are not read.
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "INSERT INTO snapshot_parts VALUES ('s-1', 4, 0, x'00');"
+                           "DELETE FROM snapshot_parts WHERE sequence = 3 AND part = 1;",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  // One missing from the stored snapshot is a loss, said so.
+  EXPECT_EQ((*store)->LoadSnapshot("s-1").status().code(), absl::StatusCode::kDataLoss);
+  // A step committed with its snapshot replaces a snapshot in parts, and takes those away.
+  step.sequence = 4;
+  ASSERT_TRUE((*store)->CommitStep(row, step, std::string("snapshot 4")).ok());
+  loaded = (*store)->LoadSnapshot("s-1");
+  ASSERT_TRUE(loaded.ok() && loaded->has_value());
+  EXPECT_EQ((*loaded)->bytes, "snapshot 4");
+  EXPECT_EQ(RowsOf(path, "snapshot_parts"), 1);  // the half-written one at step 4
+  ASSERT_TRUE((*store)->DropSnapshot("s-1").ok());
+  EXPECT_FALSE((*store)->LoadSnapshot("s-1")->has_value());
+  EXPECT_EQ(RowsOf(path, "snapshot_parts"), 0);
+  EXPECT_EQ(RowsOf(path, "step_frames"), 0);
+}
+
 TEST(SqliteSessionStoreTest, AStoreWithoutRedoColumnsIsMigrated) {
   const std::string path = TempStore("store-old.db");
   {
