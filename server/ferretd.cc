@@ -83,9 +83,10 @@ absl::Status Ferretd::Start() {
     commit_lead_ = std::make_unique<CommitLead>(lead);
   }
   writer_ = std::make_unique<StoreWriter>();
-  // Complete step rows: below the planning threads, 20 ms after the reply (during the next
-  // step's search when a robot steps back to back).
-  log_writer_ = std::make_unique<StoreWriter>(10, std::chrono::milliseconds(20));
+  // Complete step rows, 20 ms after the reply (during the next step's search when a robot
+  // steps back to back). At normal priority (store_writer.h): below the planning threads, a
+  // completion held the store for up to 70 ms with 8 sensor sessions on 2 cores.
+  log_writer_ = std::make_unique<StoreWriter>(std::chrono::milliseconds(20));
   // 50 ms after a step: a robot executing its action is idle by then, a benchmark's next
   // step is already queued (and the checkpoint usually waits for a later one).
   checkpointer_ = std::make_unique<Checkpointer>(

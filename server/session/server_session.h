@@ -194,8 +194,9 @@ class ServerSession final : public Checkpointable {
   // meanwhile, and, while the next step is merely queued, waits until the steps to redo hold a
   // quarter of the redo limit's planning time; the next step schedules it again. Without
   // (shutdown), it waits for the session and always stores. Either way it stores only once
-  // the session's step rows posted to a StoreWriter are written.
-  absl::StatusOr<bool> Checkpoint(bool may_yield) override
+  // the session's step rows posted to a StoreWriter are written. The snapshot is written on
+  // `writes` when given (Checkpointable), else on this thread.
+  absl::StatusOr<bool> Checkpoint(bool may_yield, StoreWriter* writes) override
       ABSL_LOCKS_EXCLUDED(step_mu_, domain_mu_);
 
  private:

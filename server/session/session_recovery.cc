@@ -309,7 +309,7 @@ std::optional<world::PageString> ServerSession::SnapshotBytes(
   return EncodeSessionSnapshot(perception_used_ ? perception_.get() : nullptr, *domain_, yield);
 }
 
-absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield) {
+absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield, StoreWriter* writes) {
   {
     // A snapshot must not cover a step whose complete row is still being written: a restore
     // would then neither re-execute the step nor find its reply.
@@ -348,12 +348,16 @@ absl::StatusOr<bool> ServerSession::Checkpoint(bool may_yield) {
   if (!bytes->has_value()) return false;
   // Stored without step_mu_, so that a step arriving meanwhile does not wait for the write:
   // the store keeps the newest snapshot whatever the order.
-  if (absl::Status s = store_->SaveSnapshot(id_, sequence, **bytes); !s.ok()) {
+  const auto save = [&]() -> absl::Status {
+    absl::Status s = store_->SaveSnapshot(id_, sequence, **bytes);
+    if (s.ok() && closed()) {
+      // Closed meanwhile: its snapshot is dropped after this one was written.
+      (void)store_->DropSnapshot(id_);
+    }
+    return s;
+  };
+  if (absl::Status s = writes != nullptr ? writes->Post(save).get() : save(); !s.ok()) {
     return absl::Status(s.code(), fmt::format("session {}: {}", id_, std::string(s.message())));
-  }
-  if (closed()) {
-    // Closed meanwhile: its snapshot is dropped after this one was written.
-    (void)store_->DropSnapshot(id_);
   }
   redo_log_.DropThrough(sequence);
   return true;

@@ -77,7 +77,8 @@ void Checkpointer::Loop() {
 
 void Checkpointer::Run(const std::shared_ptr<Checkpointable>& target, bool may_yield) {
   const auto start = std::chrono::steady_clock::now();
-  absl::StatusOr<bool> stored = target->Checkpoint(may_yield);
+  // Flush() runs on its caller's thread, which has not given up its priority.
+  absl::StatusOr<bool> stored = target->Checkpoint(may_yield, may_yield ? &writes_ : nullptr);
   if (!stored.ok() && stored.status().code() != absl::StatusCode::kAborted) {
     spdlog::warn("checkpoint not stored: {}", std::string(stored.status().message()));
   }

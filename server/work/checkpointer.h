@@ -1,5 +1,7 @@
 // Checkpointer: one background thread that stores the snapshots steps deferred (a step
-// committed with a redo record returns its reply first). Sessions are scheduled after each
+// committed with a redo record returns its reply first). It takes them below the priority of
+// the threads that answer robots and plan, and hands their store writes to a writer thread of
+// its own at normal priority. Sessions are scheduled after each
 // step and checkpointed `delay` later, so that a session whose next step has begun by then
 // can decide to wait (ServerSession::Checkpoint); a checkpoint that gives way to a step is
 // scheduled again by that step.
@@ -17,14 +19,17 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "server/metrics/latency_recorder.h"
+#include "server/work/store_writer.h"
 
 namespace ferret::server {
 
 class Checkpointable {
  public:
   virtual ~Checkpointable() = default;
-  // See ServerSession::Checkpoint.
-  virtual absl::StatusOr<bool> Checkpoint(bool may_yield) = 0;
+  // See ServerSession::Checkpoint. `writes` (null: this thread) runs the store writes: the
+  // background thread calls it below normal priority, and a write there would hold the store's
+  // one writer while planning threads keep it off the core.
+  virtual absl::StatusOr<bool> Checkpoint(bool may_yield, StoreWriter* writes) = 0;
 };
 
 class Checkpointer {
@@ -66,6 +71,7 @@ class Checkpointer {
   mutable absl::Mutex mu_;
   std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);  // in order of `due` (one delay for all)
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  StoreWriter writes_;  // the background checkpoints' store writes
   std::thread thread_;  // last: starts once the rest is built
 };
 

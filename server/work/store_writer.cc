@@ -2,15 +2,12 @@
 
 #include <utility>
 
-#include <sys/resource.h>
-#include <unistd.h>
-
 #include "server/work/steady_deadline.h"
 
 namespace ferret::server {
 
-StoreWriter::StoreWriter(int nice, std::chrono::milliseconds delay)
-    : nice_(nice), delay_(delay), thread_([this] { Loop(); }) {}
+StoreWriter::StoreWriter(std::chrono::milliseconds delay)
+    : delay_(delay), thread_([this] { Loop(); }) {}
 
 StoreWriter::~StoreWriter() { Flush(); }
 
@@ -42,7 +39,6 @@ std::size_t StoreWriter::pending() const {
 }
 
 void StoreWriter::Loop() {
-  if (nice_ > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice_);
   absl::MutexLock lock(&mu_);
   while (true) {
     mu_.Await(absl::Condition(this, &StoreWriter::StoppingOrQueued));

@@ -1,8 +1,10 @@
 // StoreWriter: one background thread that runs store writes in the order they were posted.
 // Steps hand it the writes that need not hold up their caller: the redo record a step stores
 // while its search finishes (the reply waits for it, the search does not), and, on a second
-// writer below the planning threads' priority, the complete step row written after the reply.
-// SQLite serialises writers anyway; one thread per kind of write is enough.
+// writer, the complete step row written after the reply; the Checkpointer its snapshots.
+// SQLite serialises writers anyway; one thread per kind of write is enough. The thread keeps
+// its creator's priority: a write holds the store's one writer, which step commits wait for,
+// and must not be kept off the core by the planning threads meanwhile.
 //
 // Thread-safety: all methods may be called from any thread.
 #pragma once
@@ -21,11 +23,9 @@ namespace ferret::server {
 
 class StoreWriter {
  public:
-  // `nice` > 0 runs the writes below the threads that answer robots and plan (Linux: per-thread
-  // nice value); each write runs `delay` after it was posted at the earliest (the moment a
-  // reply leaves is the busiest of a step: the next request, the robot's own work).
-  explicit StoreWriter(int nice = 0,
-                       std::chrono::milliseconds delay = std::chrono::milliseconds(0));
+  // Each write runs `delay` after it was posted at the earliest (the moment a reply leaves is
+  // the busiest of a step: the next request, the robot's own work).
+  explicit StoreWriter(std::chrono::milliseconds delay = std::chrono::milliseconds(0));
   ~StoreWriter();  // Flush()
   StoreWriter(const StoreWriter&) = delete;
   StoreWriter& operator=(const StoreWriter&) = delete;
@@ -50,7 +50,6 @@ class StoreWriter {
     std::promise<absl::Status> done;
     std::chrono::steady_clock::time_point due;
   };
-  const int nice_;
   const std::chrono::milliseconds delay_;
   mutable absl::Mutex mu_;
   std::deque<Entry> queue_ ABSL_GUARDED_BY(mu_);  // in order of `due` (one delay for all)

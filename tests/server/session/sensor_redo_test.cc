@@ -144,7 +144,7 @@ TEST_F(SensorRedoTest, AFrameIsItsStepsRecordAndARestorePerceivesItAgain) {
 
   // A checkpoint covers the four steps and drops their frames; snapshot plus one more frame
   // restores exactly too.
-  auto stored = session_->Checkpoint(false);
+  auto stored = session_->Checkpoint(false, nullptr);
   ASSERT_TRUE(stored.ok()) << stored.status();
   EXPECT_TRUE(*stored);
   auto all = store_->LoadStepsAfter(session_->id(), 0);
@@ -171,7 +171,7 @@ TEST_F(SensorRedoTest, ARestoreAtAnyStepOfALongEpisodeContinuesLikeTheOriginal) 
   ASSERT_NO_FATAL_FAILURE(Start("table_16", v1::PLANNER_KIND_POMCP));
   for (int i = 0; i < 16; ++i) {
     if (i % 3 == 2) {
-      auto stored = session_->Checkpoint(false);
+      auto stored = session_->Checkpoint(false, nullptr);
       ASSERT_TRUE(stored.ok()) << stored.status();
     }
     writer_.Flush();

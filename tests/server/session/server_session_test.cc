@@ -163,10 +163,10 @@ TEST_F(DeferredSnapshotTest, ARestoreReExecutesTheStepsAfterTheLastSnapshotExact
   ASSERT_NO_FATAL_FAILURE(ExpectRestoreContinuesLikeTheOriginal(store, *session));
 
   // The checkpoint stores the snapshot after step 4; nothing is left to redo.
-  auto stored = session->Checkpoint(false);
+  auto stored = session->Checkpoint(false, nullptr);
   ASSERT_TRUE(stored.ok()) << stored.status();
   EXPECT_TRUE(*stored);
-  EXPECT_FALSE(*session->Checkpoint(false));  // nothing is due any more
+  EXPECT_FALSE(*session->Checkpoint(false, nullptr));  // nothing is due any more
   snapshot = store->LoadSnapshot(session->id());
   ASSERT_TRUE(snapshot.ok() && snapshot->has_value());
   EXPECT_EQ((*snapshot)->sequence, 4u);
@@ -490,20 +490,20 @@ TEST_F(DeferredSnapshotTest, ACheckpointWaitsForTheStepRowsBeingWritten) {
   // A snapshot covering a step whose complete row is not written yet would leave a restore
   // with neither the step to re-execute nor its reply.
   writer_ = std::make_unique<StoreWriter>();
-  log_writer_ = std::make_unique<StoreWriter>(0, std::chrono::milliseconds(1500));
+  log_writer_ = std::make_unique<StoreWriter>(std::chrono::milliseconds(1500));
   ASSERT_NO_FATAL_FAILURE(OpenSession("row-before-snapshot.db"));
   SqliteSessionStore* store = store_.get();
   ServerSession* session = session_.get();
   // The first step teaches the session its rate; a count without a deadline is committed
   // while the search runs from the second on.
   StepAndExecute(*session, NextObservation());
-  ASSERT_TRUE(session->Checkpoint(false).ok());
+  ASSERT_TRUE(session->Checkpoint(false, nullptr).ok());
   StepAndExecute(*session, NextObservation());
   EXPECT_TRUE((*store->LoadLastStep(session->id()))->action.empty());
-  const absl::StatusOr<bool> yielded = session->Checkpoint(true);
+  const absl::StatusOr<bool> yielded = session->Checkpoint(true, nullptr);
   EXPECT_EQ(yielded.status().code(), absl::StatusCode::kAborted) << yielded.status();
-  EXPECT_EQ((*store->LoadSnapshot(session->id()))->sequence, 1u);  // the first step's only
-  const absl::StatusOr<bool> stored = session->Checkpoint(false);  // waits for the row
+  EXPECT_EQ((*store->LoadSnapshot(session->id()))->sequence, 1u);           // the first step's only
+  const absl::StatusOr<bool> stored = session->Checkpoint(false, nullptr);  // waits for the row
   ASSERT_TRUE(stored.ok()) << stored.status();
   EXPECT_TRUE(*stored);
   EXPECT_FALSE((*store->LoadLastStep(session->id()))->action.empty());

@@ -6,6 +6,9 @@
 #include <memory>
 #include <thread>
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 namespace ferret::server {
@@ -15,17 +18,26 @@ namespace {
 class FakeSession final : public Checkpointable {
  public:
   explicit FakeSession(int yields = 0) : yields_(yields) {}
-  absl::StatusOr<bool> Checkpoint(bool may_yield) override {
+  absl::StatusOr<bool> Checkpoint(bool may_yield, StoreWriter* writes) override {
     ++calls;
+    taken_at_nice = ThreadNice();
     if (broken) return absl::UnavailableError("disk full");
     if (may_yield && yields_ > 0) {
       --yields_;
       return absl::AbortedError("a step arrived");
     }
     if (!due.exchange(false)) return false;
-    ++stored;
+    const auto store = [this] {
+      written_at_nice = ThreadNice();
+      ++stored;
+      return absl::OkStatus();
+    };
+    if (absl::Status s = writes != nullptr ? writes->Post(store).get() : store(); !s.ok()) return s;
     return true;
   }
+  static int ThreadNice() { return getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid())); }
+  std::atomic<int> taken_at_nice{-100};
+  std::atomic<int> written_at_nice{-100};
   std::atomic<int> calls{0};
   std::atomic<int> stored{0};
   std::atomic<bool> due{true};
@@ -51,6 +63,18 @@ TEST(CheckpointerTest, ScheduledSessionsAreCheckpointedInTheBackground) {
   EXPECT_TRUE(WaitFor([&] { return a->stored == 1 && b->stored == 1; }));
   EXPECT_TRUE(WaitFor([&] { return metrics.Summary("checkpoint").count == 2; }));
   EXPECT_EQ(metrics.Summary("checkpoint").errors, 0u);
+}
+
+// A write below normal priority would hold the store's one writer, which step commits wait
+// for, while planning threads keep it off the core.
+TEST(CheckpointerTest, SnapshotsAreTakenBelowNormalPriorityAndWrittenAtIt) {
+  const int normal = FakeSession::ThreadNice();
+  Checkpointer checkpointer;
+  auto a = std::make_shared<FakeSession>();
+  checkpointer.Schedule(a);
+  ASSERT_TRUE(WaitFor([&] { return a->stored == 1; }));
+  EXPECT_GT(a->taken_at_nice.load(), normal);
+  EXPECT_EQ(a->written_at_nice.load(), normal);
 }
 
 TEST(CheckpointerTest, TheStoresHousekeepingRunsAfterEachAttemptOnTheBackgroundThread) {

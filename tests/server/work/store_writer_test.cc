@@ -36,7 +36,7 @@ TEST(StoreWriterTest, WritesRunInTheOrderPostedAndReportTheirStatus) {
 }
 
 TEST(StoreWriterTest, ADelayedWriteWaitsAndFlushRunsItAtOnce) {
-  StoreWriter writer(10, std::chrono::milliseconds(5000));
+  StoreWriter writer(std::chrono::milliseconds(5000));
   std::atomic<bool> ran{false};
   const auto posted = std::chrono::steady_clock::now();
   std::future<absl::Status> done = writer.Post([&] {
