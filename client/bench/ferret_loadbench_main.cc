@@ -42,6 +42,7 @@ struct Sample {
   double update = 0.0;  // belief update and replay, before the search (inside the budget)
   double queue = 0.0;
   double perception = 0.0;
+  double started = 0.0;  // seconds into the run the step was sent
 };
 
 }  // namespace
@@ -64,6 +65,11 @@ int main(int argc, char** argv) {
   app.add_option("--settle-seconds", settle_seconds,
                  "seconds to wait after the last session closed before reading the server's "
                  "RSS again (it gives free memory back a second after the last close)")
+      ->check(CLI::Range(0.0, 600.0));
+  double warmup_seconds = 0.0;
+  app.add_option("--warmup-seconds", warmup_seconds,
+                 "steps sent in the run's first seconds are run but left out of the step "
+                 "figures (every robot's first frame at once: cold caches, fresh pages)")
       ->check(CLI::Range(0.0, 600.0));
   app.add_option("--mode", mode,
                  "measurement | sensor (rendered 640x480 frames; perception in the server, "
@@ -145,6 +151,8 @@ int main(int argc, char** argv) {
           }
           const auto& st = (*e)->last_reply().stats();
           const double latency = (*e)->last_step_seconds();
+          const double started =
+              std::chrono::duration<double>(Clock::now() - start).count() - latency;
           {
             std::lock_guard lock(mu);
             const double update = st.belief_update_seconds() + st.replay_seconds();
@@ -153,7 +161,7 @@ int main(int argc, char** argv) {
             samples.push_back(
                 {latency,
                  latency - st.planning_seconds() - update - queue - st.perception_seconds(), update,
-                 queue, st.perception_seconds()});
+                 queue, st.perception_seconds(), started});
           }
           if (!*more) {
             ++episodes;
@@ -188,7 +196,12 @@ int main(int argc, char** argv) {
       static_cast<double>(rss_after) / static_cast<double>(std::max<std::uint64_t>(rss_before, 1));
 
   std::vector<double> latency, overhead, update, with_update, queue, perception;
+  std::size_t warmup_steps = 0;
   for (const Sample& s : samples) {
+    if (s.started < warmup_seconds) {
+      ++warmup_steps;
+      continue;
+    }
     latency.push_back(s.latency);
     overhead.push_back(s.overhead);
     update.push_back(s.update);
@@ -204,7 +217,9 @@ int main(int argc, char** argv) {
                       {"budget_seconds", budget_seconds},
                       {"action_seconds", action_seconds},
                       {"seconds", elapsed},
-                      {"steps", samples.size()},
+                      {"steps", samples.size() - warmup_steps},
+                      {"warmup_seconds", warmup_seconds},
+                      {"warmup_steps", warmup_steps},
                       {"episodes", episodes.load()},
                       {"errors", errors.load()},
                       {"steps_per_second", static_cast<double>(samples.size()) / elapsed},
@@ -232,7 +247,8 @@ int main(int argc, char** argv) {
   } else {
     std::printf(
         "%d sessions (%s, %s frames), %.3f s budget, %.1f s per action, %.1f s: %zu steps (%.1f "
-        "steps/s), %d episodes, %d errors\n"
+        "steps/s), %d episodes, %d errors; figures below without the %zu steps sent in the first "
+        "%.1f s\n"
         "step latency p50 %.1f ms  p99 %.1f ms (queue wait p50 %.1f ms, p99 %.1f ms)\n"
         "server overhead beyond the domain step (queue and perception apart): p50 %.2f ms  p99 "
         "%.2f ms\n"
@@ -243,13 +259,14 @@ int main(int argc, char** argv) {
         "%.1f s after the last close\n",
         sessions, mode.c_str(), frames.c_str(), budget_seconds, action_seconds, elapsed,
         samples.size(), static_cast<double>(samples.size()) / elapsed, episodes.load(),
-        errors.load(), 1e3 * Quantile(latency, 0.5), 1e3 * Quantile(latency, 0.99),
-        1e3 * Quantile(queue, 0.5), 1e3 * Quantile(queue, 0.99), 1e3 * Quantile(overhead, 0.5),
-        1e3 * Quantile(overhead, 0.99), 1e3 * Quantile(update, 0.5), 1e3 * Quantile(update, 0.99),
-        1e3 * Quantile(with_update, 0.5), 1e3 * Quantile(with_update, 0.99),
-        1e3 * Quantile(perception, 0.5), 1e3 * Quantile(perception, 0.99),
-        static_cast<double>(rss_before) / 1048576.0, static_cast<double>(rss_peak) / 1048576.0,
-        per_session_mb, static_cast<double>(rss_after) / 1048576.0, after_ratio, settle_seconds);
+        errors.load(), warmup_steps, warmup_seconds, 1e3 * Quantile(latency, 0.5),
+        1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5), 1e3 * Quantile(queue, 0.99),
+        1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99), 1e3 * Quantile(update, 0.5),
+        1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
+        1e3 * Quantile(with_update, 0.99), 1e3 * Quantile(perception, 0.5),
+        1e3 * Quantile(perception, 0.99), static_cast<double>(rss_before) / 1048576.0,
+        static_cast<double>(rss_peak) / 1048576.0, per_session_mb,
+        static_cast<double>(rss_after) / 1048576.0, after_ratio, settle_seconds);
     if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
   }
   return errors.load() == 0 ? 0 : 1;
