@@ -73,7 +73,8 @@ absl::Status Ferretd::Start() {
                           ? options_.workers
                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   LimitMallocArenas(workers);
-  pool_ = std::make_unique<PlanningPool>(workers, options_.max_queued_steps);
+  pool_ =
+      std::make_unique<PlanningPool>(workers, options_.max_queued_steps, options_.planning_nice);
   perception_ = std::make_unique<PerceptionWorkers>(
       options_.perception_threads > 0 ? options_.perception_threads : workers);
   metrics_ = std::make_unique<LatencyRecorder>();

@@ -42,6 +42,10 @@ int main(int argc, char** argv) {
       app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
   auto* max_queued =
       app.add_option("--max-queued-steps", flags.max_queued_steps, "steps waiting at most");
+  auto* planning_nice = app.add_option(
+      "--planning-nice", flags.planning_nice,
+      "nice value of the planning workers, below the threads that answer robots (0: plan at "
+      "normal priority, on the step's thread when a slot is free)");
   auto* max_message =
       app.add_option("--max-message-bytes", flags.max_message_bytes, "largest request accepted");
   auto* cert = app.add_option("--tls-cert", flags.tls_cert, "server certificate (PEM)");
@@ -102,6 +106,7 @@ int main(int argc, char** argv) {
   if (*perception_threads) options.perception_threads = flags.perception_threads;
   if (*max_sessions) options.limits.max_sessions = flags.limits.max_sessions;
   if (*max_queued) options.max_queued_steps = flags.max_queued_steps;
+  if (*planning_nice) options.planning_nice = flags.planning_nice;
   if (*max_message) options.max_message_bytes = flags.max_message_bytes;
   if (*cert) options.tls_cert = flags.tls_cert;
   if (*key) options.tls_key = flags.tls_key;

@@ -82,6 +82,9 @@ absl::Status ServerOptions::Validate() const {
         fmt::format("perception_threads = {}, must be in [0, 64] (0: one per planning worker)",
                     perception_threads));
   }
+  if (planning_nice < 0 || planning_nice > 19) {
+    return Bad(fmt::format("planning_nice = {}, must be in [0, 19]", planning_nice));
+  }
   if (max_queued_steps < 1) {
     return Bad(fmt::format("max_queued_steps = {}, must be >= 1", max_queued_steps));
   }
@@ -240,6 +243,8 @@ absl::StatusOr<ServerOptions> LoadServerConfig(const std::string& path, ServerOp
         o.perception_threads = v.as<int>();
       else if (key == "max_queued_steps")
         o.max_queued_steps = v.as<int>();
+      else if (key == "planning_nice")
+        o.planning_nice = v.as<int>();
       else if (key == "max_watches_per_principal")
         o.max_watches_per_principal = v.as<int>();
       else if (key == "max_rpc_threads")

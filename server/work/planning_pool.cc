@@ -4,6 +4,9 @@
 #include <chrono>
 #include <exception>
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <fmt/format.h>
 
 namespace ferret::server {
@@ -12,8 +15,8 @@ namespace {
 constexpr std::chrono::milliseconds kPollInterval{10};
 }  // namespace
 
-PlanningPool::PlanningPool(int workers, int max_queued)
-    : slots_(std::max(1, workers)), max_queued_(max_queued) {
+PlanningPool::PlanningPool(int workers, int max_queued, int nice)
+    : slots_(std::max(1, workers)), max_queued_(max_queued), nice_(std::max(0, nice)) {
   for (int i = 0; i < slots_; ++i) threads_.emplace_back([this] { WorkerLoop(); });
 }
 
@@ -62,6 +65,7 @@ absl::Status RunGuarded(const std::function<void()>& fn) {
 }  // namespace
 
 void PlanningPool::WorkerLoop() {
+  if (nice_ > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice_);
   absl::MutexLock lock(&mu_);
   while (true) {
     if (queue_.empty() || running_ >= slots_) {
@@ -96,7 +100,7 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
                                std::atomic<bool>* cancel_flag, double* queue_seconds) {
   absl::MutexLock lock(&mu_);
   if (shutdown_) return absl::UnavailableError("the server is shutting down");
-  if (queue_.empty() && running_ < slots_) {
+  if (nice_ == 0 && queue_.empty() && running_ < slots_) {
     // A free slot and nobody before us: run here.
     ++running_;
     ++in_flight_;

@@ -1,9 +1,10 @@
 // PlanningPool: the planning slots all sessions share (default one per core). At most
-// `workers` jobs run at once. A job that finds a slot free and nobody waiting runs on the
-// calling thread itself (no hand-off, so no thread wake-up before or after it); otherwise it
-// waits in arrival order for a worker thread. Since a session has at most one step in flight,
-// first-come-first-served is also fair between sessions: a step waits for at most the steps
-// queued before it.
+// `workers` jobs run at once. Its worker threads may run below the process's other threads
+// (`nice`); then every job runs on one. At normal priority a job that finds a slot free and
+// nobody waiting runs on the calling thread itself (no hand-off, so no thread wake-up before
+// or after it); otherwise it waits in arrival order for a worker thread. Since a session has at
+// most one step in flight, first-come-first-served is also fair between sessions: a step waits for
+// at most the steps queued before it.
 //
 // Thread-safety: all methods may be called from any thread. `cancelled` callbacks are called
 // from other threads than the caller's (an idle worker polls those of jobs running inline).
@@ -27,16 +28,18 @@ namespace ferret::server {
 class PlanningPool {
  public:
   // `workers` >= 1 slots and threads; at most `max_queued` jobs wait (beyond:
-  // RESOURCE_EXHAUSTED).
-  PlanningPool(int workers, int max_queued);
+  // RESOURCE_EXHAUSTED). `nice` > 0: the workers' Linux nice value (a thread cannot raise its
+  // priority again, so no job then runs on its caller's thread).
+  PlanningPool(int workers, int max_queued, int nice = 0);
   ~PlanningPool();  // Shutdown(), then joins
   PlanningPool(const PlanningPool&) = delete;
   PlanningPool& operator=(const PlanningPool&) = delete;
 
-  // Runs `job` (on this thread when a slot is free and no job waits, else on a worker) and
-  // returns when it has run. While the job waits, `cancelled()` is polled (every 10 ms): when
-  // it turns true the job is dropped and CANCELLED returned. While it runs, `*cancel_flag` is
-  // set within about 10 ms of `cancelled()` turning true (the job's stop condition reads it).
+  // Runs `job` (on this thread when a slot is free, no job waits and the workers are not
+  // niced, else on a worker) and returns when it has run. While the job waits, `cancelled()` is
+  // polled (every 10 ms): when it turns true the job is dropped and CANCELLED returned. While it
+  // runs, `*cancel_flag` is set within about 10 ms of `cancelled()` turning true (the job's stop
+  // condition reads it).
   // `*queue_seconds` gets the time spent waiting for a slot (0 when it ran at once).
   // RESOURCE_EXHAUSTED when the queue is full, UNAVAILABLE after Shutdown(), INTERNAL when the
   // job threw (the pool and its worker carry on).
@@ -70,6 +73,7 @@ class PlanningPool {
 
   const int slots_;
   const int max_queued_;
+  const int nice_;
   mutable absl::Mutex mu_;
   absl::CondVar work_cv_;
   absl::CondVar done_cv_;

@@ -907,6 +907,9 @@ TEST(FerretdCommandLineTest, ClearErrorsAndExitCodes) {
       FerretdProcess::RunToExit({"--listen", "127.0.0.1:0", "--perception-threads", "-1"}, &out),
       2);
   EXPECT_NE(out.find("perception_threads = -1"), std::string::npos) << out;
+  EXPECT_EQ(FerretdProcess::RunToExit({"--listen", "127.0.0.1:0", "--planning-nice", "20"}, &out),
+            2);
+  EXPECT_NE(out.find("planning_nice = 20, must be in [0, 19]"), std::string::npos) << out;
 
   FerretdProcess first;
   ASSERT_TRUE(first.Start());

@@ -1,11 +1,15 @@
 #include "server/work/planning_pool.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <future>
 #include <mutex>
 #include <thread>
 #include <vector>
+
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -44,6 +48,32 @@ TEST(PlanningPoolTest, AJobWithAFreeSlotRunsOnTheCallersThreadWithoutWaiting) {
           .ok());
   EXPECT_EQ(ran_on, std::this_thread::get_id());
   EXPECT_EQ(queue_seconds, 0.0);
+  EXPECT_EQ(pool.in_flight(), 0);
+}
+
+int ThreadNice() { return getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid())); }
+
+// Niced workers leave the cores to the threads that answer robots; the caller's thread keeps
+// its priority (it could not take it back).
+TEST(PlanningPoolTest, WithNicedWorkersEveryJobPlansOnAWorkerBelowTheCaller) {
+  PlanningPool pool(1, 4, 5);
+  const int caller_nice = ThreadNice();
+  for (int i = 0; i < 3; ++i) {
+    std::thread::id ran_on;
+    int job_nice = -100;
+    double queue_seconds = -1.0;
+    ASSERT_TRUE(pool.Run(
+                        [&] {
+                          ran_on = std::this_thread::get_id();
+                          job_nice = ThreadNice();
+                        },
+                        nullptr, nullptr, &queue_seconds)
+                    .ok());
+    EXPECT_NE(ran_on, std::this_thread::get_id());
+    EXPECT_EQ(job_nice, std::min(caller_nice + 5, 19));
+    EXPECT_GE(queue_seconds, 0.0);
+  }
+  EXPECT_EQ(ThreadNice(), caller_nice);
   EXPECT_EQ(pool.in_flight(), 0);
 }
 
