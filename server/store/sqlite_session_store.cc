@@ -85,6 +85,11 @@ class Statement {
     sqlite3_bind_blob64(stmt_, i, bytes.data() != nullptr ? bytes.data() : "", bytes.size(),
                         SQLITE_TRANSIENT);
   }
+  // Without SQLite's copy: `bytes` must outlive the statement.
+  void BindBlobUncopied(int i, std::string_view bytes) {
+    sqlite3_bind_blob64(stmt_, i, bytes.data() != nullptr ? bytes.data() : "", bytes.size(),
+                        SQLITE_STATIC);
+  }
   void Bind(int i, std::int64_t v) { sqlite3_bind_int64(stmt_, i, v); }
   void Bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); }
   // SQLITE_ROW, SQLITE_DONE or an error code.
@@ -503,7 +508,8 @@ absl::Status SqliteSessionStore::SaveSnapshot(const std::string& id, std::uint64
     st.Bind(1, id);
     st.Bind(2, static_cast<std::int64_t>(sequence));
     st.Bind(3, static_cast<std::int64_t>(i));
-    st.BindBlob(4, snapshot.substr(i * kSnapshotPartBytes, kSnapshotPartBytes));
+    // Not copied into a 256 KiB buffer of malloc's per part.
+    st.BindBlobUncopied(4, snapshot.substr(i * kSnapshotPartBytes, kSnapshotPartBytes));
     if (st.Step() != SQLITE_DONE) return st.Error();
   }
   {
