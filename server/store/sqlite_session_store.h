@@ -81,7 +81,7 @@ class SqliteSessionStore final : public SessionStore {
 
   static constexpr int kWalPages = 1000;  // SQLite's own default threshold
   // A background snapshot larger than this is written in parts of this size (SaveSnapshot).
-  static constexpr std::size_t kSnapshotPartBytes = 256 * 1024;
+  static constexpr std::size_t kSnapshotPartBytes = std::size_t{256} * 1024;
   StoreLock lock_;  // first: held until both connections are closed
   absl::Mutex mu_ ABSL_ACQUIRED_BEFORE(wal_mu_);
   sqlite3* db_ ABSL_GUARDED_BY(mu_);
