@@ -156,7 +156,23 @@ void BridgeNode::OnJoints(const sensor_msgs::JointStateConstPtr& joints) {
   if (ReadJoints(*joints, options_.head_pan_joint, options_.head_tilt_joint, options_.lift_joint,
                  &read)) {
     joints_ = read;
+    joint_history_.push_back({joints->header.stamp, read});
+    if (joint_history_.size() > kJointHistory) joint_history_.pop_front();
   }
+}
+
+bool BridgeNode::JointsReachLocked(const ros::Time& stamp) const {
+  if (joint_history_.empty()) return true;
+  const ros::Time& newest = joint_history_.back().stamp;
+  return newest.isZero() || newest >= stamp;
+}
+
+Joints BridgeNode::JointsAtLocked(const ros::Time& stamp) const {
+  if (joint_history_.empty()) return joints_;
+  for (auto it = joint_history_.rbegin(); it != joint_history_.rend(); ++it) {
+    if (it->stamp <= stamp) return it->joints;
+  }
+  return joint_history_.front().joints;
 }
 
 bool BridgeNode::WaitFrame(const ros::Time& after, Frame* frame, std::string* why) {
@@ -225,12 +241,16 @@ std::string BridgeNode::Capture(const Frame& f, SensorCapture* c) {
   if (error.empty() && f.image) error = ReadColour(*f.image, c);
   if (!error.empty()) return error;
   c->camera = camera;
-  // tf2's own wait polls every 10 ms; the transforms of a frame usually arrive with it, so
-  // poll finely instead.
+  // tf2's own wait polls every 10 ms; the transforms and joint states of a frame usually
+  // arrive with it, so poll finely instead.
+  const auto joints_reach = [&] {
+    std::lock_guard<std::mutex> lock(mu_);
+    return JointsReachLocked(f.stamp);
+  };
   const ros::WallTime deadline =
       ros::WallTime::now() + ros::WallDuration(options_.tf_timeout_seconds);
   while (!(tf_.canTransform(options_.base_frame, camera_frame, f.stamp) &&
-           tf_.canTransform(options_.map_frame, options_.base_frame, f.stamp)) &&
+           tf_.canTransform(options_.map_frame, options_.base_frame, f.stamp) && joints_reach()) &&
          ros::WallTime::now() < deadline) {
     ros::WallDuration(0.0005).sleep();
   }
@@ -244,9 +264,10 @@ std::string BridgeNode::Capture(const Frame& f, SensorCapture* c) {
   }
   c->stamp = f.stamp.toSec();
   std::lock_guard<std::mutex> lock(mu_);
-  c->head_pan = joints_.head_pan;
-  c->head_tilt = joints_.head_tilt;
-  c->lift_height = joints_.lift_height;
+  const Joints joints = JointsAtLocked(f.stamp);
+  c->head_pan = joints.head_pan;
+  c->head_tilt = joints.head_tilt;
+  c->lift_height = joints.lift_height;
   return "";
 }
 

@@ -7,11 +7,14 @@
 //
 // One goal at a time. For each step the node takes the first frame stamped at or after the
 // last ActionDone (the first frame after the goal was accepted, for the first step), looks up
-// the camera in the base frame and the base in the map frame in tf at that frame's stamp,
-// steps ferretd, publishes the action and waits for its ActionDone. A frame that cannot be used
-// (no transform at its stamp, a malformed cloud, a frame ferretd refuses) is skipped for the
-// next; ~max_frame_failures of them in a row, a step that fails otherwise (ferretd unreachable
-// after the reconnects) or an executive that does not answer abort the goal with the reason.
+// the camera in the base frame and the base in the map frame in tf at that frame's stamp, and
+// the head and lift in the last joint state stamped at or before it (waiting, as for tf, until
+// one stamped at or after it has come: a driver's joint states arrive on their own topic,
+// before or after the frame), steps ferretd, publishes the action and waits for its ActionDone. A
+// frame that cannot be used (no transform at its stamp, a malformed cloud, a frame ferretd refuses)
+// is skipped for the next; ~max_frame_failures of them in a row, a step that fails otherwise
+// (ferretd unreachable after the reconnects) or an executive that does not answer abort the goal
+// with the reason.
 #pragma once
 
 #include <condition_variable>
@@ -93,6 +96,12 @@ class BridgeNode {
   bool WaitFrame(const ros::Time& after, Frame* frame, std::string* why);
   bool WaitDone(std::uint64_t action_id, ferret_msgs::ActionDone* done, std::string* why);
   std::string Capture(const Frame& frame, SensorCapture* capture);
+  // Joint states received up to `stamp` are complete: none came yet (the initial or commanded
+  // joints are all there is), the newest is unstamped, or it is stamped at or after `stamp`.
+  bool JointsReachLocked(const ros::Time& stamp) const;
+  // The joints of the newest joint state stamped at or before `stamp` (the oldest kept when
+  // all are later; the initial or commanded joints when none came).
+  Joints JointsAtLocked(const ros::Time& stamp) const;
   void Finish(std::uint8_t status, const std::string& message, const PlannedStep* last);
 
   ros::NodeHandle nh_;
@@ -113,6 +122,12 @@ class BridgeNode {
   std::deque<Frame> frames_;
   std::deque<ferret_msgs::ActionDone> dones_;
   Joints joints_;
+  struct StampedJoints {
+    ros::Time stamp;
+    Joints joints;
+  };
+  std::deque<StampedJoints> joint_history_;  // the last kJointHistory read, oldest first
+  static constexpr std::size_t kJointHistory = 256;
 
   actionlib::SimpleActionServer<ferret_msgs::FindObjectAction> server_;
 };

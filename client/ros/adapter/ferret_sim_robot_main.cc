@@ -8,12 +8,15 @@
 //
 // Private parameters: ~scene (required), ~world_seed (1), ~map_frame (map), ~base_frame
 // (base_link), ~camera_frame (head_camera_rgb_optical_frame), ~head_pan_joint,
-// ~head_tilt_joint, ~lift_joint (as the bridge's), ~republish_seconds (1), ~bag (a rosbag to
+// ~head_tilt_joint, ~lift_joint (as the bridge's), ~republish_seconds (1),
+// ~joint_states_lag_seconds (0: a view's joint states are published before its frame; above 0,
+// that long after it, as a driver whose joint topic lags its camera's), ~bag (a rosbag to
 // write everything published and every action received into; "" none), ~target_images_dir
 // (writes target_K.png, the reference images a goal carries; "" none), ~outcome_file (JSON of
 // the episode's outcome and actions, written when it ends; "" none). Topics: points, depth,
 // image, camera_info, joint_states, planned_action (in), action_done (out). Exits when the
 // episode ends.
+#include <deque>
 #include <fstream>
 #include <memory>
 #include <mutex>
@@ -37,7 +40,7 @@ using namespace ferret::client::ros_bridge;
 class SimRobotNode {
  public:
   SimRobotNode(ros::NodeHandle nh, const ros::NodeHandle& p, std::unique_ptr<SimExecutive> exec)
-      : exec_(std::move(exec)) {
+      : nh_(nh), exec_(std::move(exec)) {
     p.param<std::string>("map_frame", map_frame_, "map");
     p.param<std::string>("base_frame", base_frame_, "base_link");
     p.param<std::string>("camera_frame", camera_frame_, "head_camera_rgb_optical_frame");
@@ -47,6 +50,7 @@ class SimRobotNode {
     p.param<std::string>("outcome_file", outcome_file_, "");
     double republish = 1.0;
     p.param("republish_seconds", republish, republish);
+    p.param("joint_states_lag_seconds", joints_lag_, 0.0);
     std::string bag, images_dir;
     p.param<std::string>("bag", bag, "");
     p.param<std::string>("target_images_dir", images_dir, "");
@@ -88,11 +92,24 @@ class SimRobotNode {
     tf.transforms.push_back(
         ToTransformMessage(capture_.camera_in_base, base_frame_, camera_frame_, now));
     Send(tf_pub_, tf);
-    Send(joints_pub_, ToJointStateMessage(capture_, pan_joint_, tilt_joint_, lift_joint_, now));
+    const sensor_msgs::JointState joints =
+        ToJointStateMessage(capture_, pan_joint_, tilt_joint_, lift_joint_, now);
+    if (joints_lag_ <= 0.0) Send(joints_pub_, joints);
     Send(image_pub_, ToImageMessage(capture_, camera_frame_, now));
     Send(info_pub_, ToCameraInfoMessage(capture_, camera_frame_, now));
     Send(depth_pub_, ToDepthMessage(capture_, camera_frame_, now));
     Send(cloud_pub_, ToCloudMessage(capture_, camera_frame_, now));
+    if (joints_lag_ > 0.0) {
+      // One-shot timers, kept until they fire (a few per step).
+      while (lagged_.size() > 8) lagged_.pop_front();
+      lagged_.push_back(nh_.createTimer(
+          ros::Duration(joints_lag_),
+          [this, joints](const ros::TimerEvent&) {
+            std::lock_guard<std::mutex> lock(mu_);
+            if (!ended_) Send(joints_pub_, joints);
+          },
+          /*oneshot=*/true));
+    }
   }
 
   void OnAction(const ferret_msgs::PlannedActionConstPtr& action) {
@@ -141,8 +158,11 @@ class SimRobotNode {
     }
   }
 
+  ros::NodeHandle nh_;
   std::unique_ptr<SimExecutive> exec_;
   std::mutex mu_;
+  double joints_lag_ = 0.0;
+  std::deque<ros::Timer> lagged_;  // joint states to publish after their frame
   SensorCapture capture_;
   std::uint64_t last_action_id_ = 0;
   bool ended_ = false;

@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <string>
@@ -309,6 +310,34 @@ TEST_F(RosBridgeTest, ADepthCameraRobotThroughRosTakesTheDirectClientsActions) {
   EXPECT_EQ(found["steps"], direct.steps);
   EXPECT_NE(ReadAll(run + "/bridge.log").find("as the depth images from depth"), std::string::npos)
       << ReadAll(run + "/bridge.log");
+}
+
+// A robot whose joint states arrive 0.3 s after the frame they go with (drivers publish them on
+// their own topic): each frame is paired with the joints at its stamp, not with the last ones
+// received, and the search is the direct client's, action for action.
+TEST_F(RosBridgeTest, JointStatesThatLagTheirFramesArePairedByStamp) {
+  const client::RemoteEpisodeResult direct = Direct("hidden_1");
+  ASSERT_EQ(direct.outcome, sim::EpisodeOutcome::kFound);
+  // Only a head or lift move makes the joints of a frame differ from the last ones.
+  ASSERT_TRUE(std::any_of(direct.actions.begin(), direct.actions.end(), [](const std::string& a) {
+    return a.rfind("move_head", 0) == 0 || a.rfind("move_lift", 0) == 0;
+  })) << ::testing::PrintToString(direct.actions);
+  const std::string run = *dir_ + "/lag";
+  fs::create_directories(run + "/images");
+  Child robot(Named({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"),
+                     "_world_seed:=" + std::to_string(kSeed),
+                     "_target_images_dir:=" + run + "/images", "_joint_states_lag_seconds:=0.3"}),
+              *env_, run + "/robot.log");
+  Child bridge(BridgeArgs("hidden_1"), *env_, run + "/bridge.log");
+  for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  int code = -1;
+  const nlohmann::json found = FindObject(run + "/images", run + "/client", &code);
+  EXPECT_EQ(code, 0) << ReadAll(run + "/client.log") << ReadAll(run + "/bridge.log");
+  ASSERT_TRUE(found.is_object()) << ReadAll(run + "/client.json");
+  EXPECT_EQ(found["status"], "found");
+  EXPECT_EQ(found["actions"].get<std::vector<std::string>>(), direct.actions);
 }
 
 // A robot whose tf has no map frame: each frame is skipped, the third in a row aborts the goal
