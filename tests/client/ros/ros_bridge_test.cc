@@ -200,6 +200,27 @@ class RosBridgeTest : public ::testing::Test {
     return ReadJson(out + ".json");
   }
 
+  // A goal on `scene` through a simulated robot and a bridge (their extra private parameters),
+  // in directory `run`; ferret_find_object's JSON result.
+  nlohmann::json Search(const std::string& scene, const std::string& run,
+                        const std::vector<std::string>& robot_extra,
+                        const std::vector<std::string>& bridge_extra) {
+    fs::create_directories(run + "/images");
+    std::vector<std::string> robot_args = {Node("ferret_sim_robot"), "_scene:=" + Scene(scene),
+                                           "_world_seed:=" + std::to_string(kSeed),
+                                           "_target_images_dir:=" + run + "/images"};
+    robot_args.insert(robot_args.end(), robot_extra.begin(), robot_extra.end());
+    Child robot(Named(robot_args), *env_, run + "/robot.log");
+    Child bridge(BridgeArgs(scene, bridge_extra), *env_, run + "/bridge.log");
+    for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    int code = -1;
+    nlohmann::json found = FindObject(run + "/images", run + "/client", &code);
+    EXPECT_EQ(code, 0) << ReadAll(run + "/client.log") << ReadAll(run + "/bridge.log");
+    return found;
+  }
+
   static std::string ShellJoin(const std::vector<std::string>& a) {
     std::string s;
     for (const std::string& x : a) s += "'" + x + "' ";
@@ -292,18 +313,7 @@ TEST_F(RosBridgeTest, ADepthCameraRobotThroughRosTakesTheDirectClientsActions) {
   const client::RemoteEpisodeResult direct = Direct("hidden_1", client::FrameGeometry::kDepth16);
   ASSERT_EQ(direct.outcome, sim::EpisodeOutcome::kFound);
   const std::string run = *dir_ + "/depth";
-  fs::create_directories(run + "/images");
-  Child robot(
-      Named({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"),
-             "_world_seed:=" + std::to_string(kSeed), "_target_images_dir:=" + run + "/images"}),
-      *env_, run + "/robot.log");
-  Child bridge(BridgeArgs("hidden_1", {"_depth_topic:=depth"}), *env_, run + "/bridge.log");
-  for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  int code = -1;
-  const nlohmann::json found = FindObject(run + "/images", run + "/client", &code);
-  EXPECT_EQ(code, 0) << ReadAll(run + "/client.log") << ReadAll(run + "/bridge.log");
+  const nlohmann::json found = Search("hidden_1", run, {}, {"_depth_topic:=depth"});
   ASSERT_TRUE(found.is_object()) << ReadAll(run + "/client.json");
   EXPECT_EQ(found["status"], "found");
   EXPECT_EQ(found["actions"].get<std::vector<std::string>>(), direct.actions);
@@ -323,18 +333,7 @@ TEST_F(RosBridgeTest, JointStatesThatLagTheirFramesArePairedByStamp) {
     return a.rfind("move_head", 0) == 0 || a.rfind("move_lift", 0) == 0;
   })) << ::testing::PrintToString(direct.actions);
   const std::string run = *dir_ + "/lag";
-  fs::create_directories(run + "/images");
-  Child robot(Named({Node("ferret_sim_robot"), "_scene:=" + Scene("hidden_1"),
-                     "_world_seed:=" + std::to_string(kSeed),
-                     "_target_images_dir:=" + run + "/images", "_joint_states_lag_seconds:=0.3"}),
-              *env_, run + "/robot.log");
-  Child bridge(BridgeArgs("hidden_1"), *env_, run + "/bridge.log");
-  for (int i = 0; i < 100 && !fs::exists(run + "/images/target_0.png"); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  int code = -1;
-  const nlohmann::json found = FindObject(run + "/images", run + "/client", &code);
-  EXPECT_EQ(code, 0) << ReadAll(run + "/client.log") << ReadAll(run + "/bridge.log");
+  const nlohmann::json found = Search("hidden_1", run, {"_joint_states_lag_seconds:=0.3"}, {});
   ASSERT_TRUE(found.is_object()) << ReadAll(run + "/client.json");
   EXPECT_EQ(found["status"], "found");
   EXPECT_EQ(found["actions"].get<std::vector<std::string>>(), direct.actions);
