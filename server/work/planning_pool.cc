@@ -122,7 +122,9 @@ absl::Status PlanningPool::Run(std::function<void()> fn, const std::function<boo
     if (queue_seconds) *queue_seconds = 0.0;
     return ran;
   }
-  if (static_cast<int>(queue_.size()) >= max_queued_) {
+  // Jobs a free slot's worker is about to take do not wait: with niced workers every job passes
+  // through the queue.
+  if (static_cast<int>(queue_.size()) - std::max(0, slots_ - running_) >= max_queued_) {
     return absl::ResourceExhaustedError(
         fmt::format("limit max_queued_steps = {} reached: {} steps wait for {} planning workers",
                     max_queued_, queue_.size(), slots_));
