@@ -65,7 +65,11 @@ absl::Status RunGuarded(const std::function<void()>& fn) {
 }  // namespace
 
 void PlanningPool::WorkerLoop() {
-  if (nice_ > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice_);
+  if (nice_ > 0) {
+    // Below the thread that made the pool, by nice_ (the process may run niced already).
+    const auto tid = static_cast<id_t>(::gettid());
+    (void)setpriority(PRIO_PROCESS, tid, std::min(19, getpriority(PRIO_PROCESS, tid) + nice_));
+  }
   absl::MutexLock lock(&mu_);
   while (true) {
     if (queue_.empty() || running_ >= slots_) {

@@ -28,8 +28,9 @@ namespace ferret::server {
 class PlanningPool {
  public:
   // `workers` >= 1 slots and threads; at most `max_queued` jobs wait (beyond:
-  // RESOURCE_EXHAUSTED). `nice` > 0: the workers' Linux nice value (a thread cannot raise its
-  // priority again, so no job then runs on its caller's thread).
+  // RESOURCE_EXHAUSTED). `nice` > 0: the workers run that much above the creating thread's
+  // Linux nice value, at most 19 (a thread cannot raise its priority again, so no job then runs
+  // on its caller's thread).
   PlanningPool(int workers, int max_queued, int nice = 0);
   ~PlanningPool();  // Shutdown(), then joins
   PlanningPool(const PlanningPool&) = delete;
