@@ -104,7 +104,9 @@ absl::Status Ferretd::Start() {
   so.max_watches_per_principal = options_.max_watches_per_principal;
   so.commit_lead = commit_lead_.get();
   so.perception = perception_.get();
-  trimmer_ = std::make_unique<MemoryTrimmer>();
+  trimmer_ = std::make_unique<MemoryTrimmer>(
+      std::chrono::milliseconds(1000),
+      [registry = registry_.get()] { return registry->open_sessions(); });
   so.trimmer = trimmer_.get();
   counters_ = std::make_unique<StepCounters>();
   so.counters = counters_.get();

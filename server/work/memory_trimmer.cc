@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <utility>
 
 #include <spdlog/spdlog.h>
 
@@ -25,8 +26,8 @@ std::uint64_t ResidentBytes() {
   return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
 }
 
-MemoryTrimmer::MemoryTrimmer(std::chrono::milliseconds quiet)
-    : quiet_(quiet), thread_([this] { Loop(); }) {}
+MemoryTrimmer::MemoryTrimmer(std::chrono::milliseconds quiet, std::function<int()> open_sessions)
+    : quiet_(quiet), open_sessions_(std::move(open_sessions)), thread_([this] { Loop(); }) {}
 
 MemoryTrimmer::~MemoryTrimmer() {
   {
@@ -37,7 +38,9 @@ MemoryTrimmer::~MemoryTrimmer() {
 }
 
 void MemoryTrimmer::SessionClosed() {
+  const int open = open_sessions_ ? open_sessions_() : 0;
   absl::MutexLock lock(&mu_);
+  peak_open_ = std::max(peak_open_, open + 1);
   pending_ = true;
   last_close_ = std::chrono::steady_clock::now();
 }
@@ -50,6 +53,11 @@ void MemoryTrimmer::StepEnded() {
 std::uint64_t MemoryTrimmer::trims() const {
   absl::MutexLock lock(&mu_);
   return trims_;
+}
+
+std::uint64_t MemoryTrimmer::skipped() const {
+  absl::MutexLock lock(&mu_);
+  return skipped_;
 }
 
 void MemoryTrimmer::Loop() {
@@ -65,6 +73,16 @@ void MemoryTrimmer::Loop() {
       continue;
     }
     pending_ = false;
+    if (open_sessions_) {
+      mu_.Unlock();
+      const int open = open_sessions_();
+      mu_.Lock();
+      if (2 * open > peak_open_) {
+        ++skipped_;  // their memory is in use again, or soon will be
+        continue;
+      }
+      peak_open_ = open;
+    }
     mu_.Unlock();
 #if defined(__GLIBC__)
     const bool report = spdlog::should_log(spdlog::level::debug);

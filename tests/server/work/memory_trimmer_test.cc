@@ -1,5 +1,6 @@
 #include "server/work/memory_trimmer.h"
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -12,10 +13,20 @@ namespace {
 
 using std::chrono::milliseconds;
 
-// Waits (up to 10 s, the machines are shared) until `trimmer` has trimmed `n` times.
+// These wait (up to 10 s, the machines are shared) until `trimmer` has trimmed, or skipped a
+// trim, `n` times.
 bool WaitForTrims(const MemoryTrimmer& trimmer, std::uint64_t n) {
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (trimmer.trims() < n) {
+    if (std::chrono::steady_clock::now() > give_up) return false;
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  return true;
+}
+
+bool WaitForSkips(const MemoryTrimmer& trimmer, std::uint64_t n) {
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (trimmer.skipped() < n) {
     if (std::chrono::steady_clock::now() > give_up) return false;
     std::this_thread::sleep_for(milliseconds(5));
   }
@@ -44,6 +55,38 @@ TEST(MemoryTrimmerTest, StepsHoldTheTrimBackUntilTheyStop) {
   }
   EXPECT_EQ(trimmer.trims(), 0u);
   EXPECT_TRUE(WaitForTrims(trimmer, 1));
+}
+
+// A robot that closes its session and opens the next one takes the freed memory again: no
+// trim for that. One is due once at most half of the sessions open at the busiest close are
+// left, counted when the trim would run.
+TEST(MemoryTrimmerTest, ClosesWhoseSessionsAreReplacedDoNotTrim) {
+  std::atomic<int> open{8};
+  MemoryTrimmer trimmer(milliseconds(50), [&open] { return open.load(); });
+  for (std::uint64_t episode = 1; episode <= 3; ++episode) {
+    open = 7;
+    trimmer.SessionClosed();
+    open = 8;  // the robot's next session
+    ASSERT_TRUE(WaitForSkips(trimmer, episode));
+  }
+  EXPECT_EQ(trimmer.trims(), 0u);
+  for (int left = 7; left >= 5; --left) {
+    open = left;
+    trimmer.SessionClosed();
+  }
+  ASSERT_TRUE(WaitForSkips(trimmer, 4));
+  EXPECT_EQ(trimmer.trims(), 0u) << "5 of 8 still open";
+  open = 4;
+  trimmer.SessionClosed();
+  ASSERT_TRUE(WaitForTrims(trimmer, 1)) << "4 of 8 left";
+  // Counted from 4 now: the last of them closing trims again, two of them do not.
+  open = 3;
+  trimmer.SessionClosed();
+  ASSERT_TRUE(WaitForSkips(trimmer, 5));
+  EXPECT_EQ(trimmer.trims(), 1u);
+  open = 0;
+  trimmer.SessionClosed();
+  EXPECT_TRUE(WaitForTrims(trimmer, 2));
 }
 
 TEST(MemoryTrimmerTest, NothingClosedNothingTrimmedAndStopsAtOnce) {
