@@ -28,6 +28,7 @@ add_library(ferret_service STATIC
   work/store_writer.cc
   work/commit_lead.cc
   work/memory_trimmer.cc
+  work/malloc_tuning.cc
   auth/authenticator.cc
   session/server_session.cc
   session/session_step.cc

@@ -6,10 +6,6 @@
 #include <sstream>
 #include <thread>
 
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
-
 #include <fmt/format.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -19,6 +15,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/store/open_store.h"
+#include "server/work/malloc_tuning.h"
 
 namespace ferret::server {
 namespace {
@@ -32,23 +29,6 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
-}
-
-// Steps plan on whichever gRPC thread received them (planning_pool.h), and glibc gives every
-// thread that allocates its own arena (up to 8 per core): a session's tree, freed in one arena
-// and grown in the next, left one session at 140-300 MB of RSS instead of ~55. As many arenas
-// as planning slots (at least 2) bound that (measured with MALLOC_ARENA_MAX: 2 arenas 79 MB;
-// 1 arena 52 MB, but 64 sessions on 2 workers then contend for it: planning p99 112 ms
-// against 65). An operator's MALLOC_ARENA_MAX wins.
-void LimitMallocArenas(int planning_slots) {
-#if defined(__GLIBC__)
-  if (std::getenv("MALLOC_ARENA_MAX") != nullptr) return;
-  if (mallopt(M_ARENA_MAX, std::max(2, planning_slots)) != 1) {
-    spdlog::warn("could not limit malloc arenas; memory per session may be higher");
-  }
-#else
-  (void)planning_slots;
-#endif
 }
 
 }  // namespace
@@ -72,7 +52,7 @@ absl::Status Ferretd::Start() {
   const int workers = options_.workers > 0
                           ? options_.workers
                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  LimitMallocArenas(workers);
+  ConfigureMalloc(workers);
   pool_ =
       std::make_unique<PlanningPool>(workers, options_.max_queued_steps, options_.planning_nice);
   perception_ = std::make_unique<PerceptionWorkers>(

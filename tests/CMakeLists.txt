@@ -70,6 +70,7 @@ ferret_add_test(server_test
           server/work/store_writer_test.cc server/work/planning_pool_test.cc
           server/work/perception_workers_test.cc
           server/work/commit_lead_test.cc server/work/memory_trimmer_test.cc
+          server/work/malloc_tuning_test.cc
           server/metrics/latency_recorder_test.cc server/convert/belief_picture_test.cc
   LIBS ferret_service ferret_client SQLite::SQLite3 opencv_core opencv_imgcodecs)
 target_compile_definitions(server_test PRIVATE FERRET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

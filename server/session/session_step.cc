@@ -12,6 +12,7 @@
 #include "absl/cleanup/cleanup.h"
 #include "server/convert/sensor_frame_convert.h"
 #include "server/session/server_session.h"
+#include "server/work/malloc_tuning.h"
 
 namespace ferret::server {
 
@@ -140,6 +141,7 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
         "planning budget plus a margin");
   };
   if (step.sensor) {
+    KeepFrameSizedBlocks();  // from now on this server's steps bring frames (malloc_tuning.h)
     // The frame's conversion (a depth image back-projected, images decoded) and its perception
     // run on a perception thread (perception_workers.h), this thread waiting.
     const auto on_perception_thread = [&](const std::function<void()>& job) -> absl::Status {
