@@ -158,13 +158,23 @@ std::size_t VoxelMap::memory_bytes() const {
 
 std::string VoxelMap::Serialize() const {
   world::ByteWriter w;
+  w.Reserve(SerializedSize());
+  Serialize(w);
+  return w.Take();
+}
+
+void VoxelMap::Serialize(world::ByteWriter& w) const {
   w.Put<std::uint64_t>(voxels_.size());
   w.Put<std::uint8_t>(saturated_ ? 1 : 0);
   for (const auto& [key, v] : voxels_) {
     w.Put(key);
     w.Put(v);
   }
-  return w.Take();
+}
+
+std::uint64_t VoxelMap::SerializedSize() const {
+  return sizeof(std::uint64_t) + sizeof(std::uint8_t) +
+         voxels_.size() * (sizeof(std::int64_t) + sizeof(Voxel));
 }
 
 absl::Status VoxelMap::Deserialize(std::string_view bytes) {

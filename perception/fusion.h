@@ -19,6 +19,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "absl/status/status.h"
 #include "perception/point_cloud.h"
+#include "world/byte_codec.h"
 #include "world/camera.h"
 #include "world/geometry.h"
 
@@ -63,7 +64,11 @@ class VoxelMap {
   std::int64_t Cell(double coordinate) const;
 
   // The voxels as bytes, and back (INVALID_ARGUMENT for bytes that are not such a map).
+  // Serialize(w) writes the same bytes to `w` as they are made (a writer with a sink holds
+  // no copy of them); SerializedSize() is their count, without making them.
   std::string Serialize() const;
+  void Serialize(world::ByteWriter& w) const;
+  std::uint64_t SerializedSize() const;
   absl::Status Deserialize(std::string_view bytes);
 
  private:

@@ -373,7 +373,13 @@ absl::StatusOr<std::vector<std::uint64_t>> Pipeline::ObjectRemoved(std::uint64_t
 }
 
 std::string Pipeline::SaveState() const {
-  world::ByteWriter w;
+  std::string bytes;
+  SaveState([&bytes](std::string_view piece) { bytes.append(piece); });
+  return bytes;
+}
+
+void Pipeline::SaveState(const std::function<void(std::string_view)>& sink) const {
+  world::ByteWriter w(sink);
   w.Put(kStateMagic);
   w.Put(kStateVersion);
   w.Put<std::uint64_t>(impl_->tracker.next_id());
@@ -390,10 +396,12 @@ std::string Pipeline::SaveState() const {
   }
   w.Put<std::uint64_t>(impl_->visited.size());
   for (const Pose2D& p : impl_->visited) w.Put(p);
-  w.PutBytes(impl_->map.Serialize());
+  // As PutBytes(map.Serialize()) writes it: the size, then the bytes.
+  w.Put<std::uint64_t>(impl_->map.SerializedSize());
+  impl_->map.Serialize(w);
   w.Put<std::uint64_t>(impl_->landmark_points.size());
   for (const Eigen::Vector3d& p : impl_->landmark_points) w.PutArray(p.data(), 3);
-  return w.Take();
+  w.Flush();
 }
 
 absl::Status Pipeline::RestoreState(std::string_view bytes) {

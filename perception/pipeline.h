@@ -22,6 +22,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -125,8 +126,10 @@ class Pipeline {
   // The state that persists between frames (tracks, visited poses, the fused map, the fused
   // objects registration falls back on) as bytes, and back into a pipeline created with the
   // same workspace and options: a restored pipeline processes the next frame as the saved one
-  // would.
+  // would. SaveState(sink) hands the same bytes to `sink` in pieces of ~64 KiB (the fused map
+  // is most of them: a sensor session's checkpoint held two copies of it before compressing).
   std::string SaveState() const;
+  void SaveState(const std::function<void(std::string_view)>& sink) const;
   absl::Status RestoreState(std::string_view bytes);
 
   const VoxelMap& map() const;

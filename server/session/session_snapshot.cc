@@ -32,11 +32,13 @@ std::optional<world::PageString> EncodeSessionSnapshot(
     }
   };
   if (perception != nullptr) {
-    const std::string state = perception->SaveState();
-    const std::uint64_t n = state.size();
+    // Its size first (a pass that only counts), then its bytes as they are made: no copy of
+    // the fused map in memory.
+    std::uint64_t n = 0;
+    perception->SaveState([&n](std::string_view piece) { n += piece.size(); });
     add(kPerceptionTag);
     add(std::string_view(reinterpret_cast<const char*>(&n), sizeof(n)));
-    add(state);
+    perception->SaveState(add);
   }
   domain.Snapshot(add);
   if (yielded) return std::nullopt;

@@ -181,7 +181,10 @@ TEST(FusionTest, AnObjectTakenAwayTakesExactlyTheVoxelsInItsBox) {
       if (!boxes[i].Contains(p, margin)) kept.push_back(p);
     }
     VoxelMap copy(FusionOptions{});
-    ASSERT_TRUE(copy.Deserialize(map.Serialize()).ok());
+    const std::string bytes = map.Serialize();
+    // A snapshot writes the size before the bytes it streams.
+    EXPECT_EQ(map.SerializedSize(), bytes.size());
+    ASSERT_TRUE(copy.Deserialize(bytes).ok());
     ASSERT_EQ(copy.Points(), map.Points());
     const std::size_t before = map.size();
     EXPECT_EQ(map.EraseInside(boxes[i], margin), before - kept.size()) << "box " << i;
