@@ -206,6 +206,7 @@ absl::StatusOr<v1::StepReply> FerretService::RunStep(grpc::ServerContext* ctx,
   step.redo_limit_seconds = options_.redo_limit_seconds;
   step.writer = options_.writer;
   step.log_writer = options_.log_writer;
+  step.frame_writer = options_.frame_writer;
   step.commit_lead_seconds = options_.commit_lead_seconds;
   step.commit_lead = options_.commit_lead;
   {

@@ -39,6 +39,7 @@ struct ServiceOptions {
   double redo_limit_seconds = 2.0;          // StepContext::redo_limit_seconds
   StoreWriter* writer = nullptr;            // StepContext::writer (borrowed, outlives the service)
   StoreWriter* log_writer = nullptr;        // StepContext::log_writer (likewise)
+  StoreWriter* frame_writer = nullptr;      // StepContext::frame_writer (likewise)
   double commit_lead_seconds = 0.005;       // StepContext::commit_lead_seconds
   double gone_client_grace_seconds = 2.0;   // ServerOptions::gone_client_grace_seconds
   int max_watches_per_principal = 32;       // ServerOptions::max_watches_per_principal

@@ -68,6 +68,7 @@ absl::Status Ferretd::Start() {
   // steps back to back). At normal priority (store_writer.h): below the planning threads, a
   // completion held the store for up to 70 ms with 8 sensor sessions on 2 cores.
   log_writer_ = std::make_unique<StoreWriter>(std::chrono::milliseconds(20));
+  frame_writer_ = std::make_unique<StoreWriter>();
   // 50 ms after a step: a robot executing its action is idle by then, a benchmark's next
   // step is already queued (and the checkpoint usually waits for a later one).
   checkpointer_ = std::make_unique<Checkpointer>(
@@ -79,6 +80,7 @@ absl::Status Ferretd::Start() {
   so.input_limits = options_.limits.input;
   so.writer = writer_.get();
   so.log_writer = log_writer_.get();
+  so.frame_writer = frame_writer_.get();
   so.commit_lead_seconds = options_.commit_lead_seconds;
   so.gone_client_grace_seconds = options_.gone_client_grace_seconds;
   so.max_watches_per_principal = options_.max_watches_per_principal;
@@ -187,6 +189,7 @@ void Ferretd::Drain() {
   pool_->Shutdown();
   // The last steps' complete rows, then their deferred snapshots, so that a restart has
   // nothing to re-execute.
+  frame_writer_->Flush();  // before the records that refer to the frames
   writer_->Flush();
   log_writer_->Flush();
   checkpointer_->Flush();

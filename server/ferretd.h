@@ -46,6 +46,7 @@ class Ferretd {
   std::unique_ptr<CommitLead> commit_lead_;     // before the writers (their writes report to it)
   std::unique_ptr<StoreWriter> writer_;         // after them too (their writes use them)
   std::unique_ptr<StoreWriter> log_writer_;
+  std::unique_ptr<StoreWriter> frame_writer_;
   std::unique_ptr<MemoryTrimmer> trimmer_;  // before the service (it tells it of closes)
   std::unique_ptr<FerretService> service_;
   std::unique_ptr<grpc::Server> server_;

@@ -107,6 +107,11 @@ struct StepContext {
   CommitLead* commit_lead = nullptr;
   // Where such a step's complete row is written after the reply (null: `writer`).
   StoreWriter* log_writer = nullptr;
+  // Where a sensor step's frame is written while it is perceived and searched (null:
+  // `writer`). Apart from `writer`, a redo record does not queue behind other sessions' frames
+  // (each compressed and written in 10-40 ms: 8 cloud-frame sessions' records waited up to 80
+  // ms); a record waits for its own frame only.
+  StoreWriter* frame_writer = nullptr;
 };
 
 class ServerSession final : public Checkpointable {

@@ -168,7 +168,9 @@ absl::Status ServerSession::Perceive(const v1::Observation& observation,
     // step whose budget alone takes the redo log past its limit: it is snapshotted (Commit).
     if (MayRedo(ctx) && ctx.writer != nullptr &&
         redo_log_.Seconds() + step.budget.seconds <= ctx.redo_limit_seconds) {
-      step.frame_write = PostFrame(step.sequence, observation, *ctx.writer, ctx.metrics);
+      step.frame_write =
+          PostFrame(step.sequence, observation,
+                    ctx.frame_writer != nullptr ? *ctx.frame_writer : *ctx.writer, ctx.metrics);
     }
     LockDomain();
     step.holds_domain = true;

@@ -64,7 +64,8 @@ absl::StatusOr<std::string> ServerSession::RedoBytes(const StepInFlight& step,
   redo.removed_object = step.removed_object;
   redo.perception_seconds = step.perception_seconds;
   if (step.frame_write.valid()) {
-    // Posted before the record to the same writer: done by now.
+    // Posted before the record (to the frame writer, or to the same writer); the record may
+    // be stored only after it.
     if (absl::Status stored = step.frame_write.get(); !stored.ok()) return stored;
     return EncodeRedoWithoutObservation(redo);
   }

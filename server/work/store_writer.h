@@ -1,7 +1,8 @@
 // StoreWriter: one background thread that runs store writes in the order they were posted.
 // Steps hand it the writes that need not hold up their caller: the redo record a step stores
-// while its search finishes (the reply waits for it, the search does not), and, on a second
-// writer, the complete step row written after the reply; the Checkpointer its snapshots.
+// while its search finishes (the reply waits for it, the search does not), on a second writer
+// the complete step row written after the reply, on a third the frames of sensor steps; the
+// Checkpointer its snapshots.
 // SQLite serialises writers anyway; one thread per kind of write is enough. The thread keeps
 // its creator's priority: a write holds the store's one writer, which step commits wait for,
 // and must not be kept off the core by the planning threads meanwhile.
