@@ -182,10 +182,16 @@ int main(int argc, char** argv) {
       }
     });
   }
+  // Read every 0.5 s: the peak, and (after the warm-up) the steady state, their median.
   std::uint64_t rss_peak = rss_before;
+  std::vector<double> rss_steady;
   while (Clock::now() < end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    rss_peak = std::max(rss_peak, server_rss());
+    const std::uint64_t rss = server_rss();
+    rss_peak = std::max(rss_peak, rss);
+    if (std::chrono::duration<double>(Clock::now() - start).count() >= warmup_seconds) {
+      rss_steady.push_back(static_cast<double>(rss));
+    }
   }
   for (auto& t : robots) t.join();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
@@ -211,6 +217,10 @@ int main(int argc, char** argv) {
   }
   const double per_session_mb =
       static_cast<double>(rss_peak - rss_before) / sessions / (1024.0 * 1024.0);
+  const double steady_mb = Quantile(rss_steady, 0.5) / 1048576.0;
+  const double steady_per_session_mb =
+      rss_steady.empty() ? 0.0
+                         : (steady_mb - static_cast<double>(rss_before) / 1048576.0) / sessions;
   nlohmann::json j = {{"mode", mode},
                       {"frames", frames},
                       {"sessions", sessions},
@@ -238,6 +248,8 @@ int main(int argc, char** argv) {
                       {"server_rss_before_mb", static_cast<double>(rss_before) / 1048576.0},
                       {"server_rss_peak_mb", static_cast<double>(rss_peak) / 1048576.0},
                       {"rss_per_session_mb", per_session_mb},
+                      {"server_rss_steady_mb", steady_mb},
+                      {"rss_steady_per_session_mb", steady_per_session_mb},
                       {"server_rss_after_mb", static_cast<double>(rss_after) / 1048576.0},
                       {"server_rss_after_ratio", after_ratio},
                       {"settle_seconds", settle_seconds}};
@@ -255,8 +267,9 @@ int main(int argc, char** argv) {
         "belief update + replay before the search (inside the budget): p50 %.2f ms  p99 %.2f ms; "
         "overhead with it: p50 %.2f ms  p99 %.2f ms\n"
         "perception p50 %.1f ms  p99 %.1f ms\n"
-        "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session; %.0f MB (%.3f of the start) "
-        "%.1f s after the last close\n",
+        "server RSS %.0f MB -> peak %.0f MB: %.1f MB per session (steady, the median after the "
+        "warm-up: %.0f MB, %.1f per session); %.0f MB (%.3f of the start) %.1f s after the last "
+        "close\n",
         sessions, mode.c_str(), frames.c_str(), budget_seconds, action_seconds, elapsed,
         samples.size(), static_cast<double>(samples.size()) / elapsed, episodes.load(),
         errors.load(), warmup_steps, warmup_seconds, 1e3 * Quantile(latency, 0.5),
@@ -265,7 +278,7 @@ int main(int argc, char** argv) {
         1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
         1e3 * Quantile(with_update, 0.99), 1e3 * Quantile(perception, 0.5),
         1e3 * Quantile(perception, 0.99), static_cast<double>(rss_before) / 1048576.0,
-        static_cast<double>(rss_peak) / 1048576.0, per_session_mb,
+        static_cast<double>(rss_peak) / 1048576.0, per_session_mb, steady_mb, steady_per_session_mb,
         static_cast<double>(rss_after) / 1048576.0, after_ratio, settle_seconds);
     if (!first_error.empty()) std::printf("first error: %s\n", first_error.c_str());
   }
