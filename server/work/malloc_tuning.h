@@ -16,10 +16,10 @@
 // 2-core VM: 9 ms for a 4.6 MB message), and a sensor session's frames spent 7-12 ms more in a
 // third of its steps. Once the server takes sensor frames, blocks below 16 MB (a 1280x720
 // cloud with colour is 14.7 MB) come from the heaps and up to 32 MB of free top stay for the
-// next frame. Not before: a server of measurement sessions keeps glibc's rule, under which
-// its heaps' tops go back sooner (64 measurement sessions peaked at 473 MB with the fixed
-// thresholds against 423 without); the planner's bulk memory is not malloc's anyway
-// (world/page_allocator.h).
+// next frame. Not before: a server of measurement sessions has no such blocks to keep and
+// stays on glibc's rule, under which its heaps' tops go back sooner (64 measurement sessions
+// peaked at 473 MB with the thresholds fixed from the start, at 423-473 MB without: runs vary
+// that much); the planner's bulk memory is not malloc's anyway (world/page_allocator.h).
 //
 // Thread-safety: ConfigureMalloc before the process starts its threads; KeepFrameSizedBlocks
 // from any thread (glibc changes these values itself from any thread that frees).
