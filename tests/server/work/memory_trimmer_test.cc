@@ -13,24 +13,22 @@ namespace {
 
 using std::chrono::milliseconds;
 
-// These wait (up to 10 s, the machines are shared) until `trimmer` has trimmed, or skipped a
-// trim, `n` times.
-bool WaitForTrims(const MemoryTrimmer& trimmer, std::uint64_t n) {
+// Waits (up to 10 s, the machines are shared) until `count` of `trimmer` (trims or skipped)
+// reaches `n`.
+bool WaitFor(const MemoryTrimmer& trimmer, std::uint64_t (MemoryTrimmer::*count)() const,
+             std::uint64_t n) {
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (trimmer.trims() < n) {
+  while ((trimmer.*count)() < n) {
     if (std::chrono::steady_clock::now() > give_up) return false;
     std::this_thread::sleep_for(milliseconds(5));
   }
   return true;
 }
-
+bool WaitForTrims(const MemoryTrimmer& trimmer, std::uint64_t n) {
+  return WaitFor(trimmer, &MemoryTrimmer::trims, n);
+}
 bool WaitForSkips(const MemoryTrimmer& trimmer, std::uint64_t n) {
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (trimmer.skipped() < n) {
-    if (std::chrono::steady_clock::now() > give_up) return false;
-    std::this_thread::sleep_for(milliseconds(5));
-  }
-  return true;
+  return WaitFor(trimmer, &MemoryTrimmer::skipped, n);
 }
 
 TEST(MemoryTrimmerTest, ABurstOfClosesTrimsOnceAfterTheLast) {
