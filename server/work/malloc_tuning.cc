@@ -44,7 +44,8 @@ void ConfigureMalloc(int planning_slots) {
 
 void KeepFrameSizedBlocks() {
 #if defined(__GLIBC__)
-  if (!thresholds_ours.exchange(false)) return;
+  // Read first: every sensor step calls this, and only the first may write.
+  if (!thresholds_ours.load(std::memory_order_relaxed) || !thresholds_ours.exchange(false)) return;
   if (mallopt(M_MMAP_THRESHOLD, 16 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 32 << 20) != 1) {
     spdlog::warn("could not set malloc's thresholds; sensor frames may cost page faults");
   }
