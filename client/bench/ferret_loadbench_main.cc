@@ -43,6 +43,7 @@ struct Sample {
   double queue = 0.0;
   double perception = 0.0;
   double started = 0.0;  // seconds into the run the step was sent
+  bool first = false;    // the first step of its session (a fresh session's first frame)
 };
 
 }  // namespace
@@ -141,7 +142,7 @@ int main(int argc, char** argv) {
           ++errors;
           return;
         }
-        while (Clock::now() < end) {
+        for (int step = 0; Clock::now() < end; ++step) {
           absl::StatusOr<bool> more = (*e)->Advance();
           if (!more.ok()) {
             std::lock_guard lock(mu);
@@ -161,7 +162,7 @@ int main(int argc, char** argv) {
             samples.push_back(
                 {latency,
                  latency - st.planning_seconds() - update - queue - st.perception_seconds(), update,
-                 queue, st.perception_seconds(), started});
+                 queue, st.perception_seconds(), started, step == 0});
           }
           if (!*more) {
             ++episodes;
@@ -202,6 +203,7 @@ int main(int argc, char** argv) {
       static_cast<double>(rss_after) / static_cast<double>(std::max<std::uint64_t>(rss_before, 1));
 
   std::vector<double> latency, overhead, update, with_update, queue, perception;
+  std::vector<double> overhead_first, overhead_later;  // sessions' first steps, the others
   std::size_t warmup_steps = 0;
   for (const Sample& s : samples) {
     if (s.started < warmup_seconds) {
@@ -210,6 +212,7 @@ int main(int argc, char** argv) {
     }
     latency.push_back(s.latency);
     overhead.push_back(s.overhead);
+    (s.first ? overhead_first : overhead_later).push_back(s.overhead);
     update.push_back(s.update);
     with_update.push_back(s.overhead + s.update);
     queue.push_back(s.queue);
@@ -239,6 +242,11 @@ int main(int argc, char** argv) {
                       {"queue_p99_ms", 1e3 * Quantile(queue, 0.99)},
                       {"overhead_p50_ms", 1e3 * Quantile(overhead, 0.5)},
                       {"overhead_p99_ms", 1e3 * Quantile(overhead, 0.99)},
+                      {"first_steps", overhead_first.size()},
+                      {"overhead_first_steps_p50_ms", 1e3 * Quantile(overhead_first, 0.5)},
+                      {"overhead_first_steps_p99_ms", 1e3 * Quantile(overhead_first, 0.99)},
+                      {"overhead_later_steps_p50_ms", 1e3 * Quantile(overhead_later, 0.5)},
+                      {"overhead_later_steps_p99_ms", 1e3 * Quantile(overhead_later, 0.99)},
                       {"update_p50_ms", 1e3 * Quantile(update, 0.5)},
                       {"update_p99_ms", 1e3 * Quantile(update, 0.99)},
                       {"overhead_with_update_p50_ms", 1e3 * Quantile(with_update, 0.5)},
@@ -263,7 +271,8 @@ int main(int argc, char** argv) {
         "%.1f s\n"
         "step latency p50 %.1f ms  p99 %.1f ms (queue wait p50 %.1f ms, p99 %.1f ms)\n"
         "server overhead beyond the domain step (queue and perception apart): p50 %.2f ms  p99 "
-        "%.2f ms\n"
+        "%.2f ms (sessions' %zu first steps p50 %.2f / p99 %.2f ms, the later steps p50 %.2f / "
+        "p99 %.2f ms)\n"
         "belief update + replay before the search (inside the budget): p50 %.2f ms  p99 %.2f ms; "
         "overhead with it: p50 %.2f ms  p99 %.2f ms\n"
         "perception p50 %.1f ms  p99 %.1f ms\n"
@@ -274,8 +283,10 @@ int main(int argc, char** argv) {
         samples.size(), static_cast<double>(samples.size()) / elapsed, episodes.load(),
         errors.load(), warmup_steps, warmup_seconds, 1e3 * Quantile(latency, 0.5),
         1e3 * Quantile(latency, 0.99), 1e3 * Quantile(queue, 0.5), 1e3 * Quantile(queue, 0.99),
-        1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99), 1e3 * Quantile(update, 0.5),
-        1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
+        1e3 * Quantile(overhead, 0.5), 1e3 * Quantile(overhead, 0.99), overhead_first.size(),
+        1e3 * Quantile(overhead_first, 0.5), 1e3 * Quantile(overhead_first, 0.99),
+        1e3 * Quantile(overhead_later, 0.5), 1e3 * Quantile(overhead_later, 0.99),
+        1e3 * Quantile(update, 0.5), 1e3 * Quantile(update, 0.99), 1e3 * Quantile(with_update, 0.5),
         1e3 * Quantile(with_update, 0.99), 1e3 * Quantile(perception, 0.5),
         1e3 * Quantile(perception, 0.99), static_cast<double>(rss_before) / 1048576.0,
         static_cast<double>(rss_peak) / 1048576.0, per_session_mb, steady_mb, steady_per_session_mb,
