@@ -31,10 +31,12 @@ struct ServerOptions {
   int max_queued_steps = 256;  // steps waiting for a worker
   // How far below the other threads (answering robots, perceiving, storing) the planning
   // workers run, as a Linux nice value: on a server whose cores all plan, a step's conversion,
-  // commit and reply are then not kept waiting behind other sessions' searches, whose time is
-  // their budget anyway. Every step plans on a worker. 0: planning at normal priority, on the
-  // step's own thread when a slot is free (no hand-off, ~0.15 ms less per step).
-  int planning_nice = 5;
+  // commit and reply, and other sessions' perception, are then not kept waiting behind
+  // searches, whose time is their budget anyway (the searches get what the rest leaves, as
+  // many simulations per step as at 5). Every step plans on a worker. 0: planning at normal
+  // priority, on the step's own thread when a slot is free (no hand-off, ~0.15 ms less per
+  // step).
+  int planning_nice = 19;
   // Threads that run the sessions' perception (perception_workers.h): at most this many frames
   // are perceived at once, the others wait in arrival order. 0: one per planning worker.
   int perception_threads = 0;

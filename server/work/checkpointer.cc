@@ -55,7 +55,9 @@ void Checkpointer::Flush() {
 }
 
 void Checkpointer::Loop() {
-  // Background work: below the threads that answer robots and plan (Linux: per-thread nice).
+  // Background work: below the threads that answer robots and perceive (Linux: per-thread
+  // nice), above the planning workers at their default nice of 19: their searches take every
+  // cycle left, and a snapshot put off for long is taken on a step's answer (the redo limit).
   (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10);
   absl::MutexLock lock(&mu_);
   while (true) {
