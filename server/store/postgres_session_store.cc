@@ -145,20 +145,25 @@ StoredStep ReadStep(const pqxx::row& r) {
 }
 
 void WriteSession(pqxx::work& w, const StoredSession& s, bool insert) {
-  const std::string sql =
-      insert ? fmt::format(
-                   "INSERT INTO sessions ({}) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, "
-                   "$10, $11, $12, $13, $14, $15)",
-                   kSessionColumns)
-             : "UPDATE sessions SET owner = $2, request_id = $3, config = $4, seed = $5, state = "
-               "$6, outcome = $7, created_at = $8, updated_at = $9, next_sequence = $10, steps = "
-               "$11, next_action_id = $12, pending_override = $13, restoring = $14, failure = $15 "
-               "WHERE id = $1";
-  w.exec_params(sql, s.id, s.owner, s.request_id, Bytes(s.config), Signed(s.seed), s.state,
-                s.outcome, s.created_at, s.updated_at, Signed(s.next_sequence),
-                static_cast<std::int64_t>(s.steps), Signed(s.next_action_id),
-                Bytes(s.pending_override), static_cast<std::int64_t>(s.restore_attempts),
-                s.failure);
+  if (insert) {
+    w.exec_params(fmt::format("INSERT INTO sessions ({}) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, "
+                              "$9, $10, $11, $12, $13, $14, $15)",
+                              kSessionColumns),
+                  s.id, s.owner, s.request_id, Bytes(s.config), Signed(s.seed), s.state, s.outcome,
+                  s.created_at, s.updated_at, Signed(s.next_sequence),
+                  static_cast<std::int64_t>(s.steps), Signed(s.next_action_id),
+                  Bytes(s.pending_override), static_cast<std::int64_t>(s.restore_attempts),
+                  s.failure);
+    return;
+  }
+  // The configuration stays as CreateSession wrote it (session_store.h).
+  w.exec_params(
+      "UPDATE sessions SET owner = $2, request_id = $3, seed = $4, state = $5, outcome = $6, "
+      "created_at = $7, updated_at = $8, next_sequence = $9, steps = $10, next_action_id = $11, "
+      "pending_override = $12, restoring = $13, failure = $14 WHERE id = $1",
+      s.id, s.owner, s.request_id, Signed(s.seed), s.state, s.outcome, s.created_at, s.updated_at,
+      Signed(s.next_sequence), static_cast<std::int64_t>(s.steps), Signed(s.next_action_id),
+      Bytes(s.pending_override), static_cast<std::int64_t>(s.restore_attempts), s.failure);
 }
 
 // The snapshot, and the redo records and frames it covers dropped (sqlite_session_store.cc).

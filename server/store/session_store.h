@@ -21,8 +21,10 @@
 
 namespace ferret::server {
 
-// One session's row. `config` is a serialized, completed ferret.v1.SessionConfig; state and
-// outcome hold the ferret.v1 enum numbers.
+// One session's row. `config` is a serialized, completed ferret.v1.SessionConfig, written by
+// CreateSession only: CommitStep and UpdateSession keep the stored one whatever the row they
+// are given holds (a sensor session's is ~80 kB with its target images, and a step writes
+// its row twice). State and outcome hold the ferret.v1 enum numbers.
 struct StoredSession {
   std::string id;
   std::string owner;

@@ -299,7 +299,8 @@ absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool inser
                "created_at, updated_at, next_sequence, steps, next_action_id, pending_override, "
                "restoring, failure, id) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, "
                "?12, ?14, ?15, ?13)"
-             : "UPDATE sessions SET owner = ?1, request_id = ?2, config = ?3, seed = ?4, "
+             // The configuration stays as CreateSession wrote it (session_store.h).
+             : "UPDATE sessions SET owner = ?1, request_id = ?2, seed = ?4, "
                "state = ?5, outcome = ?6, created_at = ?7, updated_at = ?8, next_sequence = ?9, "
                "steps = ?10, next_action_id = ?11, pending_override = ?12, restoring = ?14, "
                "failure = ?15 WHERE id = ?13";
@@ -307,7 +308,7 @@ absl::Status SqliteSessionStore::WriteSession(const StoredSession& s, bool inser
   if (absl::Status e = st.status(); !e.ok()) return e;
   st.Bind(1, s.owner);
   st.Bind(2, s.request_id);
-  st.BindBlob(3, s.config);
+  if (insert) st.BindBlob(3, s.config);
   st.Bind(4, static_cast<std::int64_t>(s.seed));
   st.Bind(5, static_cast<std::int64_t>(s.state));
   st.Bind(6, static_cast<std::int64_t>(s.outcome));

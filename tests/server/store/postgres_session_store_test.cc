@@ -105,9 +105,12 @@ TEST_F(PostgresSessionStoreTest, SessionsStepsSnapshotsAndFramesRoundTrip) {
     EXPECT_TRUE(s.frame.empty()) << s.sequence;
   }
   EXPECT_EQ((*all)[0].reply, std::string("reply\x00 1", 8));
+  // A row written after creation keeps the stored configuration, whatever it carries.
   row.state = 5;
+  row.config.clear();
   ASSERT_TRUE(store_->UpdateSession(row).ok());
   EXPECT_EQ((*store_->LoadSessions())[0].state, 5);
+  EXPECT_EQ((*store_->LoadSessions())[0].config, back.config);
   ASSERT_TRUE(store_->DropSnapshot("s-1").ok());
   EXPECT_FALSE(store_->LoadSnapshot("s-1")->has_value());
 }

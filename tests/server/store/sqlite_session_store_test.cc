@@ -34,6 +34,15 @@ TEST(SqliteSessionStoreTest, CommittedStepsSurviveReopening) {
       step.reply = "reply " + std::to_string(seq);
       ASSERT_TRUE((*store)->CommitStep(row, step, "snapshot " + std::to_string(seq)).ok());
     }
+    // A step's row, or a pause's, does not carry the configuration: the stored one stays.
+    StoredSession without_config = row;
+    without_config.config.clear();
+    ASSERT_TRUE((*store)->UpdateSession(without_config).ok());
+    StoredStep third;
+    third.sequence = 3;
+    third.redo = "record";
+    without_config.next_sequence = 4;
+    ASSERT_TRUE((*store)->CommitStep(without_config, third, std::nullopt).ok());
     StoredSession ghost;
     ghost.id = "s-unknown";
     EXPECT_EQ((*store)->UpdateSession(ghost).code(), absl::StatusCode::kNotFound);
@@ -44,12 +53,12 @@ TEST(SqliteSessionStoreTest, CommittedStepsSurviveReopening) {
   ASSERT_TRUE(rows.ok());
   ASSERT_EQ(rows->size(), 1u);
   EXPECT_EQ(rows->front().config, row.config);
-  EXPECT_EQ(rows->front().next_sequence, 3u);
+  EXPECT_EQ(rows->front().next_sequence, 4u);
   EXPECT_EQ(rows->front().owner, "robot-a");
   auto last = (*store)->LoadLastStep("s-1");
   ASSERT_TRUE(last.ok() && last->has_value());
-  EXPECT_EQ((*last)->sequence, 2u);
-  EXPECT_EQ((*last)->reply, "reply 2");
+  EXPECT_EQ((*last)->sequence, 3u);
+  EXPECT_EQ((*last)->redo, "record");
   EXPECT_EQ((*(*store)->LoadSnapshot("s-1"))->bytes, "snapshot 2");
   EXPECT_EQ((*(*store)->LoadSnapshot("s-1"))->sequence, 2u);
   ASSERT_TRUE((*store)->DropSnapshot("s-1").ok());
