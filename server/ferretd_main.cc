@@ -42,10 +42,12 @@ int main(int argc, char** argv) {
       app.add_option("--max-sessions", flags.limits.max_sessions, "open sessions at most");
   auto* max_queued =
       app.add_option("--max-queued-steps", flags.max_queued_steps, "steps waiting at most");
-  auto* planning_nice = app.add_option(
-      "--planning-nice", flags.planning_nice,
-      "nice value of the planning workers, below the threads that answer robots (0: plan at "
-      "normal priority, on the step's thread when a slot is free)");
+  auto* planning_nice =
+      app.add_option(
+             "--planning-nice", flags.planning_nice,
+             "nice value of the planning workers, below the threads that answer robots (0: plan at "
+             "normal priority, on the step's thread when a slot is free)")
+          ->capture_default_str();
   auto* max_message =
       app.add_option("--max-message-bytes", flags.max_message_bytes, "largest request accepted");
   auto* cert = app.add_option("--tls-cert", flags.tls_cert, "server certificate (PEM)");
